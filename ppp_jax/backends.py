@@ -1,0 +1,83 @@
+"""The backend switch: every planner asks its one-movable questions through a :class:`Backend`.
+
+``reference`` answers with NumPy/SciPy (the ground truth); ``jax`` with the batched kernels.
+Both take whole batches of queries and return NumPy, so planners never cross a device boundary
+per search node, and any result can be recomputed on the reference.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+import numpy as np
+
+from . import reference
+from .queries import Costs, CPath, PushQuery
+from .world import Cell
+
+BACKENDS = ("jax", "reference")
+
+
+class Backend(Protocol):
+    name: str
+
+    def is_pushable(self, queries: Sequence[PushQuery]) -> np.ndarray:
+        """``(B,)`` bool: IsPushable of each query (robot start and end ignored)."""
+        ...
+
+    def cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
+        """Backward cost maps, each ``(H, W, H, W)`` int32 (see :mod:`ppp_jax.reference`)."""
+        ...
+
+    def forward_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
+        """Forward cost maps from each query's start, each ``(H, W, H, W)`` int32."""
+        ...
+
+    def reachable_contacts(self, queries: Sequence[PushQuery]) -> list[tuple[Cell, ...]]:
+        """Per query, the goal contact cells the robot can end in after the push (PPP's contacts),
+        in the order of :func:`~ppp_jax.queries.contact_cells`; only ``robot_goal`` when it is set."""
+        ...
+
+    def neighbourhoods(self, queries: Sequence[PushQuery], eps: float, costs: Costs = Costs()) -> list[dict[Cell, int]]:
+        """Per query, the anchors within ``eps`` of the start reachable by pushing, with costs."""
+        ...
+
+    def push_c_paths(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[CPath | None]:
+        """Per query, an optimal pushing C-path from ``(robot_start, start)`` to the goal, or None."""
+        ...
+
+
+class ReferenceBackend:
+    """NumPy/SciPy, one query at a time."""
+
+    name = "reference"
+
+    def is_pushable(self, queries: Sequence[PushQuery]) -> np.ndarray:
+        return np.array([reference.is_pushable(q) for q in queries], dtype=bool)
+
+    def cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
+        return [reference.cost_map(q, costs) for q in queries]
+
+    def forward_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
+        return [reference.forward_map(q, costs) for q in queries]
+
+    def reachable_contacts(self, queries: Sequence[PushQuery]) -> list[tuple[Cell, ...]]:
+        return [reference.reachable_contacts(q) for q in queries]
+
+    def neighbourhoods(self, queries: Sequence[PushQuery], eps: float, costs: Costs = Costs()) -> list[dict[Cell, int]]:
+        return [reference.neighbourhood(q, eps, costs) for q in queries]
+
+    def push_c_paths(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[CPath | None]:
+        return [reference.push_c_path(q, costs) for q in queries]
+
+
+def get_backend(name: str) -> Backend:
+    """The backend called ``name`` (``jax`` or ``reference``)."""
+    if name == "reference":
+        return ReferenceBackend()
+    if name == "jax":
+        from .kernels import JaxBackend
+
+        return JaxBackend()
+    raise ValueError(f"unknown backend {name!r}: expected one of {', '.join(BACKENDS)}")

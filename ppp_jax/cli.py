@@ -1,0 +1,186 @@
+"""The ``ppp-jax`` command. Exit codes (a contract): 0 solved / valid, 1 no plan / invalid, 2 bad input."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+from .errors import InputError
+
+EXIT_OK, EXIT_NO, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def _load(args: argparse.Namespace):
+    from . import io
+
+    return io.load_problem(args.problem, level=args.level)
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    from . import render
+
+    problem = _load(args)
+    print(f"{problem.name}: {problem.shape[0]}x{problem.shape[1]}, {len(problem.movables)} movables")
+    print(render.ascii_art(problem))
+    if args.png:
+        render.problem_png(problem, args.png, title=problem.name)
+        print(f"wrote {args.png}")
+    if args.cost_map:
+        from .queries import PushQuery
+
+        movable = _single(problem, args.movable)
+        others = [i for i, m in enumerate(problem.movables) if m is not movable]
+        from .world import freeze
+
+        query = PushQuery(freeze(problem, problem.start, others), movable.shape, movable.start, movable.goal)
+        from .backends import get_backend
+
+        cmap = get_backend(args.backend).cost_maps([query])[0]
+        render.cost_map_png(query.obstacles, cmap, args.cost_map, title=f"{problem.name}: cost map of {movable.name}")
+        print(f"wrote {args.cost_map}")
+    return EXIT_OK
+
+
+def _single(problem, name: str | None):
+    if name is not None:
+        if name not in problem.names:
+            raise InputError(f"no movable named {name!r} (movables: {', '.join(problem.names)})", "--movable")
+        return problem.movables[problem.index(name)]
+    if len(problem.movables) != 1:
+        raise InputError(f"the problem has {len(problem.movables)} movables: choose one with --movable", "--movable")
+    return problem.movables[0]
+
+
+def cmd_convert(args: argparse.Namespace) -> int:
+    from . import io
+
+    problems = io.load_problems(args.input)
+    if args.level is not None:
+        if not 1 <= args.level <= len(problems):
+            raise InputError(f"--level {args.level} is out of range: the file has {len(problems)} levels", args.input)
+        problems = [problems[args.level - 1]]
+    if Path(args.output).suffix.lower() == ".xsb":
+        io.save_problems(problems, args.output)
+    else:
+        if len(problems) != 1:
+            raise InputError(f"the file has {len(problems)} levels: choose one with --level", args.input)
+        io.save_problem(problems[0], args.output)
+    print(f"wrote {args.output}")
+    return EXIT_OK
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from . import io
+    from .planners import plan_problem
+
+    problem = _load(args)
+    t0 = time.perf_counter()
+    result = plan_problem(problem, planner=args.planner, backend=args.backend, costs=_costs(args))
+    elapsed = time.perf_counter() - t0
+    plan = result.to_plan(problem)
+    plan["timings"]["total_s"] = round(elapsed, 6)
+    print(result.summary(problem))
+    if args.out:
+        io.save_plan(plan, args.out)
+        print(f"wrote {args.out}")
+    if args.gif and result.status == "solved":
+        from . import render
+
+        render.plan_gif(problem, result.moves, args.gif)
+        print(f"wrote {args.gif}")
+    return EXIT_OK if result.status == "solved" else EXIT_NO
+
+
+def cmd_validate(args: argparse.Namespace) -> int:
+    from . import io
+    from .simulate import replay
+
+    problem = _load(args)
+    plan = io.load_plan(args.plan)
+    if plan.get("problem_hash") not in (None, problem.digest):
+        print(f"warning: the plan was made for another problem (hash {plan['problem_hash'][:12]}...)", file=sys.stderr)
+    if plan["status"] != "solved":
+        print(f"invalid: the plan's status is {plan['status']!r}, not 'solved'")
+        return EXIT_NO
+    result = replay(problem, plan["moves"])
+    if result.ok:
+        print(f"valid: {len(plan['moves'])} moves ({result.pushes} pushes, {result.transits} transits) reach the goal")
+        return EXIT_OK
+    k = result.error_index
+    what = f"move {k + 1} ({plan['moves'][k]!r})" if k < len(plan["moves"]) else "the end of the plan"
+    print(f"invalid at {what}: {result.reason}")
+    return EXIT_NO
+
+
+def _costs(args: argparse.Namespace):
+    from .queries import Costs
+
+    try:
+        return Costs(transit=args.transit_cost, push=args.push_cost)
+    except ValueError as err:
+        raise InputError(str(err), "--transit-cost/--push-cost") from None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="ppp-jax", description=__doc__.split(". ")[0] + ".")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def add(name: str, func: Callable[[argparse.Namespace], int], help_: str) -> argparse.ArgumentParser:
+        p = sub.add_parser(name, help=help_, description=help_)
+        p.set_defaults(func=func)
+        return p
+
+    def problem_arg(p: argparse.ArgumentParser) -> None:
+        p.add_argument("problem", help="problem file: .json, .txt/.ppp (text) or .xsb (Sokoban)")
+        p.add_argument("--level", type=int, default=None, help="level of a multi-level .xsb file (1-based)")
+
+    def backend_arg(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--backend", choices=("jax", "reference"), default="reference",
+                       help="kernel backend (default: reference)")
+
+    p = add("show", cmd_show, "print a problem as ASCII; optionally draw it or a cost map as PNG")
+    problem_arg(p)
+    p.add_argument("--png", help="write a picture of the problem")
+    p.add_argument("--cost-map", help="write a PNG of one movable's backward cost map (others frozen)")
+    p.add_argument("--movable", help="the movable for --cost-map (default: the only one)")
+    backend_arg(p)
+
+    p = add("convert", cmd_convert, "convert between problem formats (chosen by the file extensions)")
+    p.add_argument("input")
+    p.add_argument("output")
+    p.add_argument("--level", type=int, default=None, help="level of a multi-level .xsb input (1-based)")
+
+    p = add("plan", cmd_plan, "plan a problem, print the outcome and write the plan")
+    problem_arg(p)
+    p.add_argument("--out", help="write the plan JSON here")
+    p.add_argument("--gif", help="write an animation of the plan")
+    p.add_argument("--planner", choices=("basic",), default="basic",
+                   help="basic: PPP's one-movable cost-map planner (problems with one movable)")
+    backend_arg(p)
+    p.add_argument("--transit-cost", type=int, default=1, help="cost of a transit step (default 1)")
+    p.add_argument("--push-cost", type=int, default=1, help="cost of a pushing step (default 1)")
+
+    p = add("validate", cmd_validate, "replay a plan in the simulator; exit 0 if it reaches the goal")
+    problem_arg(p)
+    p.add_argument("plan", help="plan JSON")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as err:
+        print(f"ppp-jax: error: {err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("ppp-jax: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,152 @@
+"""Host-side tables that turn a shape and a grid into fixed-size kernel inputs (NumPy only).
+
+The port-graph kernel rests on one planar fact, checked exhaustively against SciPy's labelling in
+the tests: for a movable whose footprint is a closed topological disk, two free cells that share an
+edge with the footprint at anchor ``a`` are connected in the free space minus the footprint iff no
+two obstacle cells that touch the footprint, and belong to one 8-connected obstacle component
+(computed once per grid, with the outside of the grid as one obstacle), lie on both sides of them in
+the cyclic order of the cells around the footprint's boundary. So the robot's connectivity between
+the pushing contacts of every anchor costs a few bit operations per anchor instead of a flood fill.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from ..world import DIR_LETTERS, Cell, Shape
+
+#: Grid sizes are padded up to a multiple of this, so a sweep compiles each kernel once per size.
+GRID_QUANTUM = 16
+#: Table sizes (footprint cells, boundary walk, ports) are padded up to one of these.
+TABLE_SIZES = (4, 8, 16, 32, 64)
+
+_CLOCKWISE = {(0, 1): (1, 0), (1, 0): (0, -1), (0, -1): (-1, 0), (-1, 0): (0, 1)}
+
+
+def boundary_walk(cells: tuple[Cell, ...]) -> tuple[Cell, ...] | None:
+    """The cells outside the footprint that touch its boundary, in clockwise order (offsets).
+
+    Walks the boundary edges of the union of the cells' squares; at every convex corner the
+    diagonal cell is included. Consecutive repeats are merged; a cell may still appear twice (it
+    touches the footprint at two places). None when the boundary is not one simple closed curve
+    (disconnected footprint, a hole, or two cells touching only at a corner).
+    """
+    inside = set(cells)
+    edges: dict[Cell, list[tuple[Cell, Cell, Cell]]] = {}
+    for r, c in cells:  # directed boundary edges, clockwise on screen (rows grow downwards)
+        if (r - 1, c) not in inside:
+            edges.setdefault((r, c), []).append(((r, c + 1), (0, 1), (r - 1, c)))
+        if (r, c + 1) not in inside:
+            edges.setdefault((r, c + 1), []).append(((r + 1, c + 1), (1, 0), (r, c + 1)))
+        if (r + 1, c) not in inside:
+            edges.setdefault((r + 1, c + 1), []).append(((r + 1, c), (0, -1), (r + 1, c)))
+        if (r, c - 1) not in inside:
+            edges.setdefault((r + 1, c), []).append(((r, c), (-1, 0), (r, c - 1)))
+    if any(len(v) != 1 for v in edges.values()):
+        return None
+    start = min(edges)
+    order: list[tuple[Cell, Cell]] = []
+    vertex = start
+    for _ in range(len(edges)):
+        end, direction, outside = edges[vertex][0]
+        order.append((direction, outside))
+        vertex = end
+        if vertex == start:
+            break
+    if vertex != start or len(order) != len(edges):
+        return None
+    walk: list[Cell] = []
+    for k, (direction, outside) in enumerate(order):
+        walk.append(outside)
+        if _CLOCKWISE[direction] == order[(k + 1) % len(order)][0]:  # convex corner
+            walk.append((outside[0] + direction[0], outside[1] + direction[1]))
+    merged: list[Cell] = []
+    for cell in walk:
+        if not merged or merged[-1] != cell:
+            merged.append(cell)
+    while len(merged) > 1 and merged[0] == merged[-1]:
+        merged.pop()
+    return tuple(merged)
+
+
+def padded(n: int) -> int:
+    """The smallest table size that holds ``n`` entries."""
+    for size in TABLE_SIZES:
+        if n <= size:
+            return size
+    raise ValueError(f"shape tables of {n} entries exceed the largest size {TABLE_SIZES[-1]}")
+
+
+def grid_bucket(h: int, w: int) -> tuple[int, int]:
+    """The padded grid size of an ``h x w`` grid."""
+    q = GRID_QUANTUM
+    return (-(-h // q) * q, -(-w // q) * q)
+
+
+@dataclass(frozen=True, eq=False)
+class ShapeTables:
+    """Fixed-size arrays describing one shape for the kernels (padding rows are masked off).
+
+    foot ``(K, 2)``, foot_mask ``(K,)``: footprint offsets.
+    walk ``(2M, 2)``: the boundary walk twice over (so cyclic ranges need no modulo), walk_len.
+    port_off ``(P, 2)``, port_dir ``(P,)`` in 0..3 (u d l r), port_mask ``(P,)``: pushing contacts.
+    pair_start, pair_len ``(P, P, 2)``: the two open walk ranges between ports p and q.
+    """
+
+    foot: np.ndarray
+    foot_mask: np.ndarray
+    walk: np.ndarray
+    walk_len: int
+    port_off: np.ndarray
+    port_dir: np.ndarray
+    port_mask: np.ndarray
+    pair_start: np.ndarray
+    pair_len: np.ndarray
+
+    @property
+    def sizes(self) -> tuple[int, int, int]:
+        return (len(self.foot), len(self.walk) // 2, len(self.port_off))
+
+
+def supports_ports(shape: Shape) -> bool:
+    """Whether the port-graph kernels apply (the footprint's boundary is one simple curve)."""
+    return boundary_walk(shape.cells) is not None
+
+
+@lru_cache(maxsize=256)
+def shape_tables(shape: Shape, sizes: tuple[int, int, int] | None = None) -> ShapeTables:
+    """Kernel tables of ``shape``, padded to ``sizes = (K, M, P)`` (default: the smallest fit)."""
+    walk = boundary_walk(shape.cells)
+    if walk is None:
+        raise ValueError("the port-graph kernels need a footprint whose boundary is one simple curve")
+    ports = shape.pusher_offsets
+    k, m, p = sizes or (padded(len(shape.cells)), padded(len(walk)), padded(len(ports)))
+    if len(shape.cells) > k or len(walk) > m or len(ports) > p:
+        raise ValueError("shape does not fit the requested table sizes")
+    foot = np.zeros((k, 2), np.int32)
+    foot[: len(shape.cells)] = shape.cells
+    foot_mask = np.arange(k) < len(shape.cells)
+    walk2 = np.zeros((2 * m, 2), np.int32)
+    walk2[: len(walk)] = walk
+    walk2[len(walk) : 2 * len(walk)] = walk
+    first = {cell: i for i, cell in reversed(list(enumerate(walk)))}
+    port_off = np.zeros((p, 2), np.int32)
+    port_dir = np.zeros(p, np.int32)
+    port_walk = np.zeros(p, np.int64)
+    for i, (letter, off) in enumerate(ports):
+        port_off[i] = off
+        port_dir[i] = DIR_LETTERS.index(letter)
+        port_walk[i] = first[off]
+    port_mask = np.arange(p) < len(ports)
+    n = len(walk)
+    i = port_walk[:, None]
+    j = port_walk[None, :]
+    lo, hi = np.minimum(i, j), np.maximum(i, j)
+    pair_start = np.stack([lo + 1, (hi + 1) % n], axis=-1).astype(np.int32)
+    inner = np.maximum(hi - lo - 1, 0)
+    outer = np.where(hi > lo, n - (hi - lo) - 1, 0)
+    pair_len = np.stack([inner, outer], axis=-1).astype(np.int32)
+    return ShapeTables(foot, foot_mask, walk2, n, port_off, port_dir, port_mask, pair_start, pair_len)

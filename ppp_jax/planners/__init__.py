@@ -1,0 +1,6 @@
+"""Planners: plain Python over a :class:`~ppp_jax.backends.Backend` (they never import jax)."""
+
+from .result import PlanResult, Segment
+from .run import PLANNERS, plan_problem
+
+__all__ = ["PLANNERS", "PlanResult", "Segment", "plan_problem"]

@@ -1,0 +1,99 @@
+"""One-movable sub-problems, the currency between planners and backends.
+
+A :class:`PushQuery` is PPP's ``(R, I, M, q_0, q_G)``: the obstacle grid ``I`` (walls plus frozen
+movables), one movable's shape, its start and goal anchors, and optionally where the robot starts
+and must end. Costs are integers so that every backend computes exactly the same numbers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .world import Cell, Shape
+
+#: Cost of an unreachable or invalid composite state in every cost map (int32-safe sum headroom).
+INF = 2**30
+
+
+@dataclass(frozen=True)
+class Costs:
+    """Integer edge costs of the composite graph: a transit step and a pushing step."""
+
+    transit: int = 1
+    push: int = 1
+
+    def __post_init__(self) -> None:
+        if self.transit < 1 or self.push < 1:
+            raise ValueError("costs must be positive integers")
+
+
+@dataclass(frozen=True, eq=False)
+class PushQuery:
+    """Push ``shape`` from anchor ``start`` to anchor ``goal`` amid ``obstacles``.
+
+    ``obstacles``: ``(H, W)`` bool, True where a wall or a frozen movable stands.
+    ``robot_start``: the robot's cell, or None for "anywhere" (IsPushable's reading).
+    ``robot_goal``: where the robot must end, or None for anywhere.
+    """
+
+    obstacles: np.ndarray
+    shape: Shape
+    start: Cell
+    goal: Cell
+    robot_start: Cell | None = None
+    robot_goal: Cell | None = None
+
+    def __post_init__(self) -> None:
+        grid = np.array(self.obstacles, dtype=bool)
+        grid.setflags(write=False)
+        object.__setattr__(self, "obstacles", grid)
+        object.__setattr__(self, "start", (int(self.start[0]), int(self.start[1])))
+        object.__setattr__(self, "goal", (int(self.goal[0]), int(self.goal[1])))
+        for name in ("robot_start", "robot_goal"):
+            cell = getattr(self, name)
+            if cell is not None:
+                object.__setattr__(self, name, (int(cell[0]), int(cell[1])))
+
+
+def contact_cells(shape: Shape, anchor: Cell) -> tuple[Cell, ...]:
+    """The robot cells in pushing contact with ``shape`` at ``anchor`` (PPP's All-Contacts).
+
+    In the order of :attr:`Shape.pusher_offsets` (direction u, d, l, r, then row-major), each cell
+    once. These are the configurations the robot can be in right after a push ends at ``anchor``.
+    """
+    seen: dict[Cell, None] = {}
+    for _, (dr, dc) in shape.pusher_offsets:
+        seen.setdefault((anchor[0] + dr, anchor[1] + dc), None)
+    return tuple(seen)
+
+
+@dataclass(frozen=True)
+class Step:
+    """One move of a C-path: the LURD letter and the composite state it leads to."""
+
+    letter: str
+    anchor: Cell
+    robot: Cell
+
+
+@dataclass(frozen=True)
+class CPath:
+    """A pushing C-path of one movable: the moves from ``(robot_start, start)`` and their cost."""
+
+    start: Cell
+    robot_start: Cell
+    steps: tuple[Step, ...]
+    cost: int
+
+    @property
+    def moves(self) -> str:
+        return "".join(s.letter for s in self.steps)
+
+    @property
+    def end(self) -> tuple[Cell, Cell]:
+        """``(anchor, robot)`` after the last move."""
+        if not self.steps:
+            return self.start, self.robot_start
+        return self.steps[-1].anchor, self.steps[-1].robot

@@ -1,0 +1,118 @@
+"""The judge of every plan: replays a LURD move string on a problem, move by move.
+
+``u d l r`` are transit steps of the robot, ``U D L R`` steps that push one movable (SP^1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .world import DIR_VECTORS, Config, Problem, at_goal, in_bounds, occupancy
+
+
+@dataclass(frozen=True)
+class Replay:
+    """Outcome of a replay.
+
+    ``configs[k]`` is the composite configuration after ``k`` valid moves (``configs[0]`` the start).
+    ``error_index`` is the index of the first invalid move (``len(moves)`` when every move was valid
+    but the goal is not reached), or None when the plan is valid and reaches the goal.
+    """
+
+    configs: tuple[Config, ...]
+    error_index: int | None
+    reason: str | None
+    pushes: int
+    transits: int
+
+    @property
+    def ok(self) -> bool:
+        return self.error_index is None
+
+    @property
+    def final(self) -> Config:
+        return self.configs[-1]
+
+
+class InvalidMove(Exception):
+    """A move the world does not allow; ``str()`` says why."""
+
+
+def apply_move(problem: Problem, config: Config, move: str, occ: np.ndarray | None = None) -> Config:
+    """The configuration after one LURD move, or raise InvalidMove with the reason."""
+    letter = move.lower()
+    if letter not in DIR_VECTORS or len(move) != 1:
+        raise InvalidMove(f"unknown move {move!r}: expected one of u d l r U D L R")
+    dr, dc = DIR_VECTORS[letter]
+    occ = occupancy(problem, config) if occ is None else occ
+    h, w = problem.shape
+    r, c = config.robot
+    tr, tc = r + dr, c + dc
+    if not (0 <= tr < h and 0 <= tc < w):
+        raise InvalidMove(f"step {move!r} leaves the grid")
+    target = occ[tr, tc]
+    if target == -1:
+        raise InvalidMove(f"step {move!r} runs into the wall at {[tr, tc]}")
+    if target == -2:
+        if move.isupper():
+            br, bc = r - dr, c - dc
+            if 0 <= br < h and 0 <= bc < w and occ[br, bc] >= 0:
+                name = problem.movables[occ[br, bc]].name
+                raise InvalidMove(f"push {move!r} would pull movable {name!r}: movables can only be pushed")
+            raise InvalidMove(f"push {move!r} touches no movable: a transit step is lowercase")
+        return Config((tr, tc), config.anchors)
+    index = int(target)
+    movable = problem.movables[index]
+    if move.islower():
+        raise InvalidMove(f"transit {move!r} runs into movable {movable.name!r}: a push is uppercase")
+    anchor = config.anchors[index]
+    local = (tr - anchor[0], tc - anchor[1])
+    if local not in movable.shape.contacts[letter]:
+        raise InvalidMove(
+            f"push {move!r} of movable {movable.name!r} from {[r, c]} is not an admissible contact "
+            f"(the pushing line misses its centre of friction)"
+        )
+    new_anchor = (anchor[0] + dr, anchor[1] + dc)
+    cells = movable.shape.footprint(new_anchor)
+    if not in_bounds(problem.shape, cells).all():
+        raise InvalidMove(f"push {move!r} moves movable {movable.name!r} out of the grid")
+    hit = occ[cells[:, 0], cells[:, 1]]
+    if (hit == -1).any():
+        raise InvalidMove(f"push {move!r} moves movable {movable.name!r} into a wall")
+    others = sorted({int(v) for v in hit if v >= 0 and v != index})
+    if others:
+        names = ", ".join(repr(problem.movables[o].name) for o in others)
+        raise InvalidMove(f"push {move!r} of {movable.name!r} would push {names} as well: one movable at a time")
+    anchors = list(config.anchors)
+    anchors[index] = new_anchor
+    return Config((tr, tc), tuple(anchors))
+
+
+def replay(problem: Problem, moves: str, start: Config | None = None, require_goal: bool = True) -> Replay:
+    """Replay ``moves`` from ``start`` (default: the problem's start) and judge the result."""
+    config = problem.start if start is None else start
+    configs = [config]
+    pushes = transits = 0
+    for k, move in enumerate(moves):
+        try:
+            config = apply_move(problem, config, move)
+        except InvalidMove as err:
+            return Replay(tuple(configs), k, str(err), pushes, transits)
+        pushes += move.isupper()
+        transits += move.islower()
+        configs.append(config)
+    if require_goal and not at_goal(problem, config):
+        return Replay(tuple(configs), len(moves), _goal_miss(problem, config), pushes, transits)
+    return Replay(tuple(configs), None, None, pushes, transits)
+
+
+def _goal_miss(problem: Problem, config: Config) -> str:
+    away = [m.name for m, a in zip(problem.movables, config.anchors, strict=False) if tuple(a) != tuple(m.goal)]
+    parts = []
+    if away:
+        parts.append("movables not at their goals: " + ", ".join(repr(n) for n in away))
+    if problem.robot_goal is not None and tuple(config.robot) != tuple(problem.robot_goal):
+        parts.append(f"robot at {list(config.robot)} instead of its goal {list(problem.robot_goal)}")
+    return "goal not reached: " + "; ".join(parts)

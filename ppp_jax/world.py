@@ -1,0 +1,294 @@
+"""World model: grid, movables, contact modes from the centre of friction, composite configurations.
+
+Coordinates are ``(row, col)`` with row 0 at the top. A movable is a rigid set of cells that only
+translates; its configuration is its *anchor*, the cell where its local offset ``(0, 0)`` lands.
+The robot is one cell. Everything here is plain NumPy and shared by every backend.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field, replace
+from functools import cached_property
+from typing import NamedTuple
+
+import numpy as np
+
+Cell = tuple[int, int]
+
+#: The four step directions in their canonical order. This order is the tie-break of every
+#: search and restoration in the package (both backends), and the LURD letters of the plan format.
+DIRECTIONS: tuple[tuple[str, Cell], ...] = (("u", (-1, 0)), ("d", (1, 0)), ("l", (0, -1)), ("r", (0, 1)))
+DIR_LETTERS = "udlr"
+DIR_VECTORS: dict[str, Cell] = dict(DIRECTIONS)
+
+#: Tolerance of the closed-interval test that decides contact modes from the COF.
+COF_TOLERANCE = 1e-9
+
+
+def add(a: Cell, b: Cell) -> Cell:
+    return (a[0] + b[0], a[1] + b[1])
+
+
+def sub(a: Cell, b: Cell) -> Cell:
+    return (a[0] - b[0], a[1] - b[1])
+
+
+@dataclass(frozen=True)
+class Shape:
+    """A rigid footprint with its centre of friction, in the movable's local coordinates.
+
+    ``cells`` are offsets from the anchor; local cell ``(r, c)`` spans ``[r, r+1] x [c, c+1]``.
+    ``cof`` is ``(y, x)`` in those continuous coordinates, or None for the mean of the cell centres.
+    """
+
+    cells: tuple[Cell, ...]
+    cof: tuple[float, float] | None = None
+
+    def __post_init__(self) -> None:
+        if not self.cells:
+            raise ValueError("a shape needs at least one cell")
+        if len(set(self.cells)) != len(self.cells):
+            raise ValueError("a shape lists a cell twice")
+
+    @cached_property
+    def offsets(self) -> np.ndarray:
+        """``(k, 2)`` int64 array of the footprint offsets."""
+        return np.asarray(self.cells, dtype=np.int64).reshape(-1, 2)
+
+    @cached_property
+    def effective_cof(self) -> tuple[float, float]:
+        if self.cof is not None:
+            return (float(self.cof[0]), float(self.cof[1]))
+        centre = self.offsets.mean(axis=0) + 0.5
+        return (float(centre[0]), float(centre[1]))
+
+    @cached_property
+    def contacts(self) -> dict[str, tuple[Cell, ...]]:
+        """For each direction letter, the footprint cells ``f`` the robot may step into to push.
+
+        ``f`` qualifies for direction ``d`` when ``f - d`` lies outside the footprint (the robot
+        comes from outside) and the line through the COF parallel to ``d`` meets the face between
+        ``f - d`` and ``f`` (closed interval). The robot then stands at ``anchor + f - d``.
+        """
+        cells = set(self.cells)
+        cy, cx = self.effective_cof
+        out: dict[str, tuple[Cell, ...]] = {}
+        for letter, (dr, dc) in DIRECTIONS:
+            chosen = []
+            for f in sorted(self.cells):
+                if (f[0] - dr, f[1] - dc) in cells:
+                    continue
+                lo = f[1] if dr else f[0]
+                coord = cx if dr else cy
+                if lo - COF_TOLERANCE <= coord <= lo + 1 + COF_TOLERANCE:
+                    chosen.append(f)
+            out[letter] = tuple(chosen)
+        return out
+
+    @cached_property
+    def pusher_offsets(self) -> tuple[tuple[str, Cell], ...]:
+        """``(direction letter, robot offset from anchor)`` of every pushing contact (the ports)."""
+        ports = []
+        for letter, (dr, dc) in DIRECTIONS:
+            for f in self.contacts[letter]:
+                ports.append((letter, (f[0] - dr, f[1] - dc)))
+        return tuple(ports)
+
+    @cached_property
+    def bbox(self) -> tuple[int, int, int, int]:
+        """``(min_row, min_col, max_row, max_col)`` of the offsets."""
+        lo = self.offsets.min(axis=0)
+        hi = self.offsets.max(axis=0)
+        return (int(lo[0]), int(lo[1]), int(hi[0]), int(hi[1]))
+
+    def footprint(self, anchor: Cell) -> np.ndarray:
+        """``(k, 2)`` cells covered at ``anchor``."""
+        return self.offsets + np.asarray(anchor, dtype=np.int64)
+
+
+@dataclass(frozen=True)
+class Movable:
+    """A named movable with its start and goal anchors."""
+
+    name: str
+    shape: Shape
+    start: Cell
+    goal: Cell
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A rearrangement problem ``(I, Q_0, Q_G)``: walls, robot and movables with start and goal.
+
+    ``walls`` is an ``(H, W)`` bool array, True where a wall stands; it is made read-only.
+    """
+
+    name: str
+    walls: np.ndarray
+    robot_start: Cell
+    robot_goal: Cell | None
+    movables: tuple[Movable, ...]
+    meta: dict = field(default_factory=dict, compare=False)
+
+    def __post_init__(self) -> None:
+        walls = np.array(self.walls, dtype=bool)
+        walls.setflags(write=False)
+        object.__setattr__(self, "walls", walls)
+        object.__setattr__(self, "movables", tuple(self.movables))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.walls.shape  # type: ignore[return-value]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(m.name for m in self.movables)
+
+    def index(self, name: str) -> int:
+        return self.names.index(name)
+
+    @property
+    def start(self) -> Config:
+        return Config(self.robot_start, tuple(m.start for m in self.movables))
+
+    @property
+    def goal_anchors(self) -> tuple[Cell, ...]:
+        return tuple(m.goal for m in self.movables)
+
+    def with_start(self, config: Config) -> Problem:
+        """The same problem from another composite start configuration."""
+        movables = tuple(replace(m, start=a) for m, a in zip(self.movables, config.anchors, strict=False))
+        return replace(self, robot_start=config.robot, movables=movables)
+
+    def to_dict(self) -> dict:
+        """The canonical JSON object (see README, "Problem JSON")."""
+        return {
+            "name": self.name,
+            "grid": ["".join("#" if w else " " for w in row) for row in self.walls],
+            "robot": {
+                "start": list(self.robot_start),
+                "goal": None if self.robot_goal is None else list(self.robot_goal),
+            },
+            "movables": [
+                {
+                    "name": m.name,
+                    "cells": [list(c) for c in m.shape.cells],
+                    "start": list(m.start),
+                    "goal": list(m.goal),
+                    "cof": None if m.shape.cof is None else [float(v) for v in m.shape.cof],
+                }
+                for m in self.movables
+            ],
+        }
+
+    @cached_property
+    def digest(self) -> str:
+        """sha256 of the canonical JSON, without the name: the identity of a problem's content."""
+        body = self.to_dict()
+        body.pop("name")
+        text = json.dumps(body, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+
+class Config(NamedTuple):
+    """Composite configuration ``Q = (q_R, q_M1, ..., q_Mn)``: robot cell and movable anchors."""
+
+    robot: Cell
+    anchors: tuple[Cell, ...]
+
+
+def in_bounds(shape: tuple[int, int], cells: np.ndarray) -> np.ndarray:
+    """Bool mask of the rows of a ``(k, 2)`` cell array that lie inside an ``(H, W)`` grid."""
+    h, w = shape
+    return (cells[:, 0] >= 0) & (cells[:, 0] < h) & (cells[:, 1] >= 0) & (cells[:, 1] < w)
+
+
+def fits(obstacles: np.ndarray, shape: Shape, anchor: Cell) -> bool:
+    """Whether ``shape`` at ``anchor`` lies inside the grid on cells free of ``obstacles``."""
+    cells = shape.footprint(anchor)
+    if not in_bounds(obstacles.shape, cells).all():
+        return False
+    return not obstacles[cells[:, 0], cells[:, 1]].any()
+
+
+def paint(grid: np.ndarray, shape: Shape, anchor: Cell, value: bool = True) -> np.ndarray:
+    """A copy of ``grid`` with the footprint of ``shape`` at ``anchor`` set to ``value`` (FREEZE)."""
+    out = np.array(grid, dtype=bool, copy=True)
+    cells = shape.footprint(anchor)
+    cells = cells[in_bounds(out.shape, cells)]
+    out[cells[:, 0], cells[:, 1]] = value
+    return out
+
+
+def freeze(problem: Problem, config: Config, indices) -> np.ndarray:
+    """FREEZE: walls plus the movables ``indices`` as obstacles at their anchors in ``config``."""
+    grid = np.array(problem.walls, copy=True)
+    for i in indices:
+        grid = paint(grid, problem.movables[i].shape, config.anchors[i])
+    return grid
+
+
+def occupancy(problem: Problem, config: Config) -> np.ndarray:
+    """``(H, W)`` int array: -1 wall, -2 free, else the index of the movable covering the cell."""
+    occ = np.full(problem.shape, -2, dtype=np.int64)
+    occ[problem.walls] = -1
+    for i, (m, a) in enumerate(zip(problem.movables, config.anchors, strict=False)):
+        cells = m.shape.footprint(a)
+        cells = cells[in_bounds(problem.shape, cells)]
+        occ[cells[:, 0], cells[:, 1]] = i
+    return occ
+
+
+def config_errors(problem: Problem, config: Config, what: str = "start") -> list[str]:
+    """Why ``config`` is not a valid composite configuration (empty when it is)."""
+    errors = []
+    h, w = problem.shape
+    seen = np.array(problem.walls, dtype=np.int64) * -1  # -1 wall, 0 free, i+1 movable i
+    for i, (m, a) in enumerate(zip(problem.movables, config.anchors, strict=False)):
+        cells = m.shape.footprint(a)
+        inside = in_bounds(problem.shape, cells)
+        if not inside.all():
+            errors.append(f"movable {m.name!r} at its {what} {list(a)} leaves the {h}x{w} grid")
+            cells = cells[inside]
+        for r, c in cells:
+            if seen[r, c] == -1:
+                errors.append(f"movable {m.name!r} at its {what} covers wall cell {[int(r), int(c)]}")
+            elif seen[r, c] > 0:
+                other = problem.movables[seen[r, c] - 1].name
+                errors.append(f"movables {other!r} and {m.name!r} overlap at {[int(r), int(c)]} in the {what}")
+            seen[r, c] = i + 1
+    r, c = config.robot
+    if not (0 <= r < h and 0 <= c < w):
+        errors.append(f"robot {what} {[r, c]} is outside the {h}x{w} grid")
+    elif seen[r, c] == -1:
+        errors.append(f"robot {what} {[r, c]} is on a wall")
+    elif seen[r, c] > 0:
+        errors.append(f"robot {what} {[r, c]} is inside movable {problem.movables[seen[r, c] - 1].name!r}")
+    return errors
+
+
+def problem_errors(problem: Problem) -> list[str]:
+    """Every reason why ``problem`` is not a well-formed rearrangement problem."""
+    errors = []
+    if len(set(problem.names)) != len(problem.names):
+        errors.append("two movables share a name")
+    errors += config_errors(problem, problem.start, "start")
+    goal_robot = problem.robot_goal if problem.robot_goal is not None else None
+    goal = Config(goal_robot if goal_robot is not None else (-1, -1), problem.goal_anchors)
+    goal_errors = config_errors(problem, goal, "goal")
+    if goal_robot is None:
+        goal_errors = [e for e in goal_errors if not e.startswith("robot goal")]
+    return errors + goal_errors
+
+
+def at_goal(problem: Problem, config: Config) -> bool:
+    """Whether ``config`` is the goal: every movable at its goal and the robot at its (if given)."""
+    if tuple(config.anchors) != problem.goal_anchors:
+        return False
+    return problem.robot_goal is None or tuple(config.robot) == tuple(problem.robot_goal)
+
+
+def manhattan(a: Cell, b: Cell) -> int:
+    return abs(a[0] - b[0]) + abs(a[1] - b[1])
