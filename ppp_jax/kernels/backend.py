@@ -1,0 +1,83 @@
+"""The ``jax`` backend: the Backend protocol answered by the batched kernels."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from .. import reference
+from ..queries import Costs, CPath, PushQuery, contact_cells
+from ..world import Cell
+from . import ports
+from .batch import run_batched
+from .tables import supports_ports
+
+
+class JaxBackend:
+    """Answers whole batches with jitted, vmapped kernels; returns NumPy."""
+
+    name = "jax"
+
+    def __init__(self) -> None:
+        self._compiled: dict = {}
+
+    def _split(self, queries: Sequence[PushQuery]) -> tuple[list[int], list[int]]:
+        """Indices the port kernels handle, and the rest (footprints that are not simple disks)."""
+        fast = [i for i, q in enumerate(queries) if supports_ports(q.shape)]
+        slow = [i for i, q in enumerate(queries) if not supports_ports(q.shape)]
+        return fast, slow
+
+    def is_pushable(self, queries: Sequence[PushQuery]) -> np.ndarray:
+        out = np.zeros(len(queries), dtype=bool)
+        fast, slow = self._split(queries)
+        if fast:
+            res = run_batched("is_pushable", ports.is_pushable, ("start", "goal"),
+                              [queries[i] for i in fast], self._compiled)
+            out[fast] = np.asarray(res, dtype=bool)
+        for i in slow:  # documented fallback: footprints with holes or corner-only joints
+            out[i] = reference.is_pushable(queries[i])
+        return out
+
+    def reachable_contacts(self, queries: Sequence[PushQuery]) -> list[tuple[Cell, ...]]:
+        out: list[tuple[Cell, ...]] = [()] * len(queries)
+        fast, slow = self._split(queries)
+        if fast:
+            res = run_batched("goal_contacts", ports.goal_contacts,
+                              ("start", "goal", "robot", "robot_goal", "goal_known"),
+                              [queries[i] for i in fast], self._compiled)
+            for i, (at_goal, robot_ok) in zip(fast, res, strict=True):
+                out[i] = _contacts(queries[i], at_goal, bool(robot_ok))
+        for i in slow:
+            out[i] = reference.reachable_contacts(queries[i])
+        return out
+
+    def cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
+        from .costmap import cost_maps
+
+        return cost_maps(queries, costs, backward=True, cached=self._compiled)
+
+    def forward_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
+        from .costmap import cost_maps
+
+        return cost_maps(queries, costs, backward=False, cached=self._compiled)
+
+    def neighbourhoods(self, queries: Sequence[PushQuery], eps: float, costs: Costs = Costs()) -> list[dict[Cell, int]]:
+        maps = self.forward_maps(queries, costs)
+        return [reference.neighbourhood_from_forward(q, m, eps) for q, m in zip(queries, maps, strict=True)]
+
+    def push_c_paths(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[CPath | None]:
+        for q in queries:
+            if q.robot_start is None:
+                raise ValueError("push_c_path needs the robot's start cell")
+        maps = self.cost_maps(queries, costs)
+        return [reference.restore(q, m, costs) for q, m in zip(queries, maps, strict=True)]
+
+
+def _contacts(query: PushQuery, at_goal: np.ndarray, robot_ok: bool) -> tuple[Cell, ...]:
+    """Map the reached ports at the goal to contact cells (the reference's order)."""
+    if query.robot_goal is not None:
+        return (query.robot_goal,) if robot_ok else ()
+    reached = {(query.goal[0] + o[0], query.goal[1] + o[1])
+               for (_, o), hit in zip(query.shape.pusher_offsets, at_goal, strict=False) if hit}
+    return tuple(c for c in contact_cells(query.shape, query.goal) if c in reached)

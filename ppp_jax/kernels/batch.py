@@ -1,0 +1,122 @@
+"""The one jit/vmap boundary: pack queries into padded buckets, run a kernel per chunk, unpack.
+
+Grids are padded with walls up to multiples of :data:`~.tables.GRID_QUANTUM`, shape tables to
+fixed minimum sizes, and batches to chunks of :data:`CHUNK` (a single query runs alone), so a sweep
+compiles each kernel once per grid size and chunk size. Results return to NumPy once per chunk.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..queries import PushQuery
+from .tables import grid_bucket, shape_tables
+
+#: Queries per vmapped call; a batch is cut into chunks of this size (the last one padded).
+CHUNK = 32
+#: Smallest table sizes (footprint cells, boundary walk, ports): 1x1 to 2x2 shapes, bars and
+#: small L/T shapes all share one compiled kernel.
+MIN_SIZES = (8, 16, 8)
+
+#: How many times each kernel was traced (compiled), by name and input shapes; tests read it.
+TRACES: dict[str, int] = defaultdict(int)
+
+
+@dataclass(frozen=True)
+class Bucket:
+    """Padded grid size and table sizes shared by every query of one compiled call."""
+
+    height: int
+    width: int
+    sizes: tuple[int, int, int]
+
+
+def bucket_of(query: PushQuery) -> Bucket:
+    h, w = grid_bucket(*query.obstacles.shape)
+    t = shape_tables(query.shape)
+    sizes = tuple(max(a, b) for a, b in zip(t.sizes, MIN_SIZES, strict=True))
+    return Bucket(h, w, sizes)
+
+
+def group(queries: Sequence[PushQuery]) -> dict[Bucket, list[int]]:
+    """Query indices by bucket, in order."""
+    out: dict[Bucket, list[int]] = defaultdict(list)
+    for i, q in enumerate(queries):
+        out[bucket_of(q)].append(i)
+    return dict(out)
+
+
+def _cell(cell, default=(0, 0)) -> tuple[int, int]:
+    return default if cell is None else (int(cell[0]), int(cell[1]))
+
+
+def pack(queries: Sequence[PushQuery], bucket: Bucket, size: int) -> dict[str, np.ndarray]:
+    """Stack ``queries`` (padded to ``size`` with copies of the first) into kernel inputs."""
+    rows = list(queries) + [queries[0]] * (size - len(queries))
+    obst = np.ones((size, bucket.height, bucket.width), dtype=bool)
+    tables = [shape_tables(q.shape, bucket.sizes) for q in rows]
+    for i, q in enumerate(rows):
+        h, w = q.obstacles.shape
+        obst[i, :h, :w] = q.obstacles
+    stack = lambda name: np.stack([getattr(t, name) for t in tables])  # noqa: E731
+    return {
+        "obst": obst,
+        "foot": stack("foot"), "foot_mask": stack("foot_mask"), "walk": stack("walk"),
+        "walk_len": np.array([t.walk_len for t in tables], np.int32),
+        "port_off": stack("port_off"), "port_dir": stack("port_dir"), "port_mask": stack("port_mask"),
+        "pair_start": stack("pair_start"), "pair_len": stack("pair_len"),
+        "start": np.array([q.start for q in rows], np.int32),
+        "goal": np.array([q.goal for q in rows], np.int32),
+        "robot": np.array([_cell(q.robot_start, (-1, -1)) for q in rows], np.int32),
+        "robot_goal": np.array([_cell(q.robot_goal, (-1, -1)) for q in rows], np.int32),
+        "goal_known": np.array([q.robot_goal is not None for q in rows], bool),
+    }
+
+
+TABLE_KEYS = ("obst", "foot", "foot_mask", "walk", "walk_len", "port_off", "port_dir", "port_mask",
+              "pair_start", "pair_len")
+
+
+def run_batched(name: str, kernel: Callable, keys: Sequence[str], queries: Sequence[PushQuery],
+                cached: dict) -> list:
+    """Apply ``kernel`` (one query's function of ``tables, *keys``) to every query, batched.
+
+    Returns one result (a tuple of NumPy arrays, or one array) per query, in order.
+    """
+    results: list = [None] * len(queries)
+    for bucket, idx in group(queries).items():
+        size = 1 if len(idx) == 1 else CHUNK
+        fn = _compiled(name, kernel, keys, size, cached)
+        for lo in range(0, len(idx), size):
+            part = idx[lo : lo + size]
+            packed = pack([queries[i] for i in part], bucket, size)
+            out = jax.device_get(fn(*(packed[k] for k in TABLE_KEYS), *(packed[k] for k in keys)))
+            for j, i in enumerate(part):
+                results[i] = tuple(o[j] for o in out) if isinstance(out, tuple) else out[j]
+    return results
+
+
+def _compiled(name: str, kernel: Callable, keys: Sequence[str], size: int, cached: dict) -> Callable:
+    key = (name, size)
+    if key not in cached:
+        def one(*args):
+            TRACES[f"{name}"] += 1
+            tables, rest = args[: len(TABLE_KEYS)], args[len(TABLE_KEYS) :]
+            return kernel(tables, *rest)
+
+        n_args = len(TABLE_KEYS) + len(keys)
+        if size == 1:
+            def single(*args):
+                out = one(*(a[0] for a in args))
+                return jax.tree_util.tree_map(lambda x: jnp.expand_dims(x, 0), out)
+
+            cached[key] = jax.jit(single)
+        else:
+            cached[key] = jax.jit(jax.vmap(one, in_axes=(0,) * n_args))
+    return cached[key]

@@ -1,0 +1,141 @@
+"""The JAX kernels agree exactly with the reference backend (randomized), and compile once."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from scipy import ndimage
+
+from ppp_jax import reference as ref
+from ppp_jax.backends import get_backend
+from ppp_jax.queries import Costs, PushQuery
+from ppp_jax.world import Shape
+
+from .brute import SHAPES, random_walls
+from .test_reference import random_query
+
+jax_backend = pytest.importorskip("ppp_jax.kernels").JaxBackend
+
+EXTRA_SHAPES = {
+    "T": Shape(((0, 0), (0, 1), (0, 2), (1, 1))),
+    "U": Shape(((0, 0), (0, 1), (0, 2), (1, 0), (1, 2))),
+    "S": Shape(((0, 0), (0, 1), (1, 1), (1, 2))),
+    "2x3-cof": Shape(((0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (1, 2)), cof=(1.0, 0.7)),
+}
+ALL_SHAPES = {**SHAPES, **EXTRA_SHAPES}
+
+
+@pytest.fixture(scope="module")
+def backend():
+    return jax_backend()
+
+
+def query_from(seed: int, shape_name: str) -> PushQuery:
+    """A random query on maps of 5..20 cells a side (three grid buckets), random robot cells."""
+    rng = np.random.default_rng(seed)
+    h, w = int(rng.integers(5, 21)), int(rng.integers(5, 21))
+    walls = random_walls(rng, h, w, float(rng.uniform(0.05, 0.35)))
+    shape = ALL_SHAPES[shape_name]
+    ok = np.argwhere(ref.valid_anchors(walls, shape))
+    while len(ok) < 2:
+        walls[1:-1, 1:-1] &= rng.random((h - 2, w - 2)) < 0.5
+        ok = np.argwhere(ref.valid_anchors(walls, shape))
+    i, j = rng.choice(len(ok), 2, replace=False) if rng.random() < 0.9 else (0, 0)
+    start, goal = tuple(int(v) for v in ok[i]), tuple(int(v) for v in ok[j])
+    free = np.argwhere(~walls)
+    robot = tuple(int(v) for v in free[rng.integers(len(free))])
+    robot_goal = tuple(int(v) for v in free[rng.integers(len(free))]) if rng.random() < 0.4 else None
+    return PushQuery(walls, shape, start, goal, robot, robot_goal)
+
+
+def test_port_connectivity_equals_connected_components_of_the_free_space(backend):
+    """The planar rule of kernels.tables against SciPy's labelling, for every anchor and port pair."""
+    import jax
+
+    from ppp_jax.kernels import bits, ports
+    from ppp_jax.kernels.batch import TABLE_KEYS, bucket_of, pack
+
+    rng = np.random.default_rng(7)
+    checked = 0
+    for trial in range(24):
+        shape = list(ALL_SHAPES.values())[trial % len(ALL_SHAPES)]
+        h, w = int(rng.integers(6, 15)), int(rng.integers(6, 15))
+        walls = rng.random((h, w)) < rng.uniform(0.1, 0.45)
+        q = PushQuery(walls, shape, (0, 0), (0, 0))
+        packed = pack([q], bucket_of(q), 1)
+        graph = jax.jit(lambda *t: ports.PortGraph(*t).conn)(*(packed[k][0] for k in TABLE_KEYS))
+        conn = np.asarray(bits.unpack(graph, packed["obst"].shape[2]))
+        offsets = [o for _, o in shape.pusher_offsets]
+        for ar, ac in np.argwhere(ref.valid_anchors(walls, shape)):
+            free = ~walls.copy()
+            free[ar + shape.offsets[:, 0], ac + shape.offsets[:, 1]] = False
+            labels, _ = ndimage.label(free)
+            lab = [labels[ar + o[0], ac + o[1]] if 0 <= ar + o[0] < h and 0 <= ac + o[1] < w else 0 for o in offsets]
+            for p in range(len(offsets)):
+                for q_ in range(len(offsets)):
+                    expected = lab[p] > 0 and lab[p] == lab[q_]
+                    assert conn[p, q_, ar, ac] == expected, (shape, (ar, ac), offsets[p], offsets[q_])
+                    checked += 1
+    assert checked > 10_000
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(seeds=st.lists(st.integers(0, 10**6), min_size=1, max_size=40),
+       names=st.lists(st.sampled_from(sorted(ALL_SHAPES)), min_size=1, max_size=40))
+def test_is_pushable_and_contacts_equal_the_reference_on_random_batches(backend, seeds, names):
+    queries = [query_from(s, names[i % len(names)]) for i, s in enumerate(seeds)]
+    assert backend.is_pushable(queries).tolist() == [ref.is_pushable(q) for q in queries]
+    assert backend.reachable_contacts(queries) == [ref.reachable_contacts(q) for q in queries]
+
+
+@pytest.mark.parametrize("costs", [Costs(), Costs(1, 3), Costs(2, 1)])
+def test_cost_maps_equal_the_reference_on_every_state(backend, costs):
+    queries = [query_from(s, name) for s, name in zip(range(14), sorted(ALL_SHAPES) * 2, strict=False)]
+    for got, want in zip(backend.cost_maps(queries, costs), (ref.cost_map(q, costs) for q in queries), strict=True):
+        assert np.array_equal(got, want)
+    for got, want in zip(backend.forward_maps(queries, costs), (ref.forward_map(q, costs) for q in queries),
+                         strict=True):
+        assert np.array_equal(got, want)
+
+
+def test_paths_and_neighbourhoods_equal_the_reference(backend):
+    queries = [random_query(seed, name) for seed in range(3) for name in SHAPES]
+    assert backend.push_c_paths(queries, Costs(1, 2)) == [ref.push_c_path(q, Costs(1, 2)) for q in queries]
+    assert backend.neighbourhoods(queries, 2.5) == [ref.neighbourhood(q, 2.5) for q in queries]
+
+
+def test_footprints_that_are_not_disks_fall_back_to_the_reference(backend):
+    diagonal = Shape(((0, 0), (1, 1)))
+    ring = Shape(((0, 0), (0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1), (2, 2)))
+    rng = np.random.default_rng(3)
+    walls = random_walls(rng, 9, 9, 0.05)
+    for shape in (diagonal, ring):
+        ok = np.argwhere(ref.valid_anchors(walls, shape))
+        q = PushQuery(walls, shape, tuple(ok[0]), tuple(ok[-1]), robot_start=(4, 4) if not walls[4, 4] else None)
+        assert backend.is_pushable([q])[0] == ref.is_pushable(q)
+
+
+def test_each_kernel_compiles_once_per_grid_size_across_a_batch_run(backend):
+    from ppp_jax.kernels.batch import TRACES
+
+    fresh = jax_backend()
+    first = [query_from(s, "2x2") for s in range(100, 140)]
+    first = [q for q in first if q.obstacles.shape[0] <= 16 and q.obstacles.shape[1] <= 16]
+    fresh.is_pushable(first)
+    fresh.reachable_contacts(first)
+    before = dict(TRACES)
+    for seed in (200, 300, 400):  # more batches on the same grid bucket: no new compile
+        more = [query_from(s, "1x1") for s in range(seed, seed + 60)]
+        more = [q for q in more if q.obstacles.shape[0] <= 16 and q.obstacles.shape[1] <= 16]
+        fresh.is_pushable(more)
+        fresh.reachable_contacts(more)
+    assert TRACES["is_pushable"] == before["is_pushable"]
+    assert TRACES["goal_contacts"] == before["goal_contacts"]
+
+
+def test_backend_switch_names_both_backends():
+    assert get_backend("jax").name == "jax" and get_backend("reference").name == "reference"
+    with pytest.raises(ValueError, match="unknown backend"):
+        get_backend("gpu")
