@@ -48,11 +48,15 @@ class CompositeGraph:
     obstacles: np.ndarray
     shape: Shape
     costs: Costs
+    within: tuple[Cell, float] | None = None  # keep only anchors within this (centre, radius)
 
     @cached_property
     def anchors(self) -> np.ndarray:
         """``(Na, 2)`` valid anchors in row-major order."""
-        return np.argwhere(valid_anchors(self.obstacles, self.shape))
+        ok = valid_anchors(self.obstacles, self.shape)
+        if self.within is not None:
+            ok &= within_radius(ok.shape, *self.within)
+        return np.argwhere(ok)
 
     @cached_property
     def anchor_index(self) -> np.ndarray:
@@ -147,6 +151,12 @@ class CompositeGraph:
         return csgraph.dijkstra(graph, directed=True, indices=sources, min_only=True)
 
 
+def within_radius(shape: tuple[int, int], centre: Cell, radius: float) -> np.ndarray:
+    """``(H, W)`` bool: cells within Euclidean ``radius`` of ``centre`` (the epsilon-neighbourhood)."""
+    rows, cols = np.indices(shape)
+    return (rows - centre[0]) ** 2 + (cols - centre[1]) ** 2 <= radius * radius + 1e-9
+
+
 def _shift(n: int, d: int) -> tuple[slice, slice]:
     """Source and destination slices of a length-``n`` axis shifted by ``d``."""
     return slice(max(0, -d), n - max(0, d)), slice(max(0, d), n + min(0, d))
@@ -214,17 +224,20 @@ def contacts_from_forward(query: PushQuery, dist: np.ndarray) -> dict[Cell, int]
 
 
 def neighbourhood(query: PushQuery, eps: float, costs: Costs = Costs()) -> dict[Cell, int]:
-    """Anchors within Euclidean distance ``eps`` of ``start`` reachable by pushing, with the least cost
-    of reaching each (the robot ending anywhere); sorted by cost, then row-major."""
-    return neighbourhood_from_forward(query, forward_map(query, costs), eps)
+    """Perturb()'s candidates: the anchors within Euclidean distance ``eps`` of ``start`` that
+    pushing reaches without the movable ever leaving that ball (the paper's forward wave stops
+    beyond eps), with the least cost of reaching each (the robot ending anywhere); sorted by
+    cost, then row-major."""
+    graph = CompositeGraph(query.obstacles, query.shape, costs, within=(query.start, eps))
+    dist = graph.to_dense(graph.search(graph.states_at(query.start, query.robot_start), backward=False))
+    return neighbourhood_from_forward(query, dist, eps)
 
 
 def neighbourhood_from_forward(query: PushQuery, dist: np.ndarray, eps: float) -> dict[Cell, int]:
     """The epsilon-neighbourhood read off a forward cost map (shared by every backend)."""
     best = dist.min(axis=(2, 3))
-    rows, cols = np.nonzero(best < INF)
-    near = (rows - query.start[0]) ** 2 + (cols - query.start[1]) ** 2 <= eps * eps + 1e-9
-    items = sorted((int(best[r, c]), int(r), int(c)) for r, c in zip(rows[near], cols[near], strict=False))
+    near = within_radius(best.shape, query.start, eps) & (best < INF)
+    items = sorted((int(best[r, c]), int(r), int(c)) for r, c in np.argwhere(near))
     return {(r, c): cost for cost, r, c in items}
 
 

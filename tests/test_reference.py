@@ -89,3 +89,22 @@ def test_anchor_distances_is_the_least_forward_cost_per_anchor():
     walls = grid("#######\n#     #\n#     #\n#######")
     d = ref.anchor_distances(walls, SHAPES["1x1"], (1, 2))
     assert d[1, 2] == 0 and d[1, 4] == 2 and d[2, 2] >= INF  # can never be pushed down off row 1
+
+
+@pytest.mark.parametrize(("seed", "shape_name"), CASES[:12])
+def test_neighbourhood_keeps_the_movable_inside_the_epsilon_ball(seed, shape_name):
+    from .brute import dijkstra, edges
+
+    q = random_query(seed, shape_name)
+    eps = 2.0
+    near = lambda a: (a[0] - q.start[0]) ** 2 + (a[1] - q.start[1]) ** 2 <= eps * eps  # noqa: E731
+    adj: dict = {}
+    for s, t, w in edges(q.obstacles, q.shape, Costs()):
+        if near(s[0]) and near(t[0]):
+            adj.setdefault(s, []).append((t, w))
+    dist = dijkstra(adj, [(q.start, q.robot_start)])
+    best: dict = {}
+    for (a, _), d in dist.items():
+        best[a] = min(best.get(a, INF), d)
+    expected = dict(sorted(((a, d) for a, d in best.items()), key=lambda kv: (kv[1], kv[0])))
+    assert ref.neighbourhood(q, eps) == expected

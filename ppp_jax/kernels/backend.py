@@ -63,7 +63,9 @@ class JaxBackend:
         return cost_maps(queries, costs, backward=False, cached=self._compiled)
 
     def neighbourhoods(self, queries: Sequence[PushQuery], eps: float, costs: Costs = Costs()) -> list[dict[Cell, int]]:
-        maps = self.forward_maps(queries, costs)
+        from .costmap import cost_maps
+
+        maps = cost_maps(queries, costs, backward=False, cached=self._compiled, eps=eps)
         return [reference.neighbourhood_from_forward(q, m, eps) for q, m in zip(queries, maps, strict=True)]
 
     def push_c_paths(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[CPath | None]:

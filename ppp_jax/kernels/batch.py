@@ -7,6 +7,7 @@ compiles each kernel once per grid size and chunk size. Results return to NumPy 
 
 from __future__ import annotations
 
+import os
 from collections import defaultdict
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -18,8 +19,10 @@ import numpy as np
 from ..queries import PushQuery
 from .tables import grid_bucket, shape_tables
 
-#: Queries per vmapped call; a batch is cut into chunks of this size (the last one padded).
-CHUNK = 32
+#: Queries per vmapped call; a batch is cut into chunks of this size (the last one padded). On a
+#: CPU a vmapped ``while_loop`` waits for its slowest member, so small chunks are fastest (measured
+#: in benchmarks/kernels.py); on a GPU raise it (environment variable ``PPP_JAX_CHUNK``).
+CHUNK = int(os.environ.get("PPP_JAX_CHUNK", "4"))
 #: Smallest table sizes (footprint cells, boundary walk, ports): 1x1 to 2x2 shapes, bars and
 #: small L/T shapes all share one compiled kernel.
 MIN_SIZES = (8, 16, 8)
@@ -91,6 +94,8 @@ def run_batched(name: str, kernel: Callable, keys: Sequence[str], queries: Seque
     """
     results: list = [None] * len(queries)
     for bucket, idx in group(queries).items():
+        # similar queries side by side: a vmapped while_loop runs as long as its slowest member
+        idx = sorted(idx, key=lambda i: _difficulty(queries[i]))
         size = 1 if len(idx) == 1 else CHUNK
         fn = _compiled(name, kernel, keys, size, cached)
         for lo in range(0, len(idx), size):
@@ -100,6 +105,11 @@ def run_batched(name: str, kernel: Callable, keys: Sequence[str], queries: Seque
             for j, i in enumerate(part):
                 results[i] = tuple(o[j] for o in out) if isinstance(out, tuple) else out[j]
     return results
+
+
+def _difficulty(query: PushQuery) -> int:
+    """A cheap proxy of how many search rounds a query needs: the start-goal distance."""
+    return abs(query.start[0] - query.goal[0]) + abs(query.start[1] - query.goal[1])
 
 
 def _compiled(name: str, kernel: Callable, keys: Sequence[str], size: int, cached: dict) -> Callable:

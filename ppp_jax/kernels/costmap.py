@@ -20,6 +20,7 @@ import numpy as np
 
 from ..queries import INF, Costs, PushQuery
 from ..reference import valid_anchors as np_valid_anchors
+from ..reference import within_radius
 from ..world import DIRECTIONS
 from . import bits
 from .batch import TRACES, bucket_of
@@ -31,9 +32,12 @@ PLANES = 16
 ANCHOR_CAPS = tuple(64 * k for k in (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64))
 
 
-def _anchor_tables(query: PushQuery, height: int, width: int) -> dict[str, np.ndarray]:
-    """Host-side compaction: valid anchors (padded to a power of two) and their neighbours."""
+def _anchor_tables(query: PushQuery, height: int, width: int, within=None) -> dict[str, np.ndarray]:
+    """Host-side compaction: valid anchors (optionally only those within ``(centre, radius)``),
+    padded to one of :data:`ANCHOR_CAPS`, and their neighbours."""
     valid = np_valid_anchors(query.obstacles, query.shape)
+    if within is not None:
+        valid &= within_radius(valid.shape, *within)
     anchors = np.argwhere(valid).astype(np.int32)
     n = len(anchors)
     cap = next(c for c in ANCHOR_CAPS if c >= n) if n <= ANCHOR_CAPS[-1] else -(-n // 1024) * 1024
@@ -135,13 +139,15 @@ def cost_map_kernel(obst, foot, foot_mask, port_off, port_dir, port_mask, anchor
     return jnp.where(bits.unpack(visited, w), cost, INF), levels
 
 
-def cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, cached: dict) -> list[np.ndarray]:
-    """Dense ``(H, W, H, W)`` cost maps of ``queries`` (see :mod:`ppp_jax.reference`)."""
+def cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, cached: dict,
+              eps: float | None = None) -> list[np.ndarray]:
+    """Dense ``(H, W, H, W)`` cost maps of ``queries`` (see :mod:`ppp_jax.reference`); with ``eps``,
+    the movable is kept within that distance of its start (Perturb()'s forward wave)."""
     out = []
     for q in queries:
         bucket = bucket_of(q)
         t = shape_tables(q.shape, bucket.sizes)
-        at = _anchor_tables(q, bucket.height, bucket.width)
+        at = _anchor_tables(q, bucket.height, bucket.width, None if eps is None else (q.start, eps))
         key = ("cost_map", costs.transit, costs.push, backward)
         if key not in cached:
             cached[key] = jax.jit(partial(cost_map_kernel, transit=costs.transit, push=costs.push,
