@@ -74,11 +74,17 @@ def cmd_convert(args: argparse.Namespace) -> int:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     from . import io
+    from .backends import get_backend
     from .planners import plan_problem
 
     problem = _load(args)
+    try:
+        backend = get_backend(args.backend)
+    except ImportError as err:
+        raise InputError(f"the {args.backend} backend is not available: {err}", "--backend") from None
     t0 = time.perf_counter()
-    result = plan_problem(problem, planner=args.planner, backend=args.backend, costs=_costs(args))
+    result = plan_problem(problem, planner=args.planner, backend=backend, costs=_costs(args), limit=args.limit,
+                          null_graph=args.null_graph, eps=args.eps, state_budget=args.state_budget)
     elapsed = time.perf_counter() - t0
     plan = result.to_plan(problem)
     plan["timings"]["total_s"] = round(elapsed, 6)
@@ -157,9 +163,19 @@ def build_parser() -> argparse.ArgumentParser:
     problem_arg(p)
     p.add_argument("--out", help="write the plan JSON here")
     p.add_argument("--gif", help="write an animation of the plan")
-    p.add_argument("--planner", choices=("basic",), default="basic",
-                   help="basic: PPP's one-movable cost-map planner (problems with one movable)")
+    p.add_argument("--planner", choices=("elplan", "lplan", "flat", "exact", "basic"), default="elplan",
+                   help="elplan (default): perturb if the precedence graph has a cycle, then LPLAN; "
+                        "lplan: precedence-guided search of push orders; flat: one fixed order; "
+                        "exact: optimal search of the full composite space (tiny problems); "
+                        "basic: PPP's one-movable planner")
     backend_arg(p)
+    p.add_argument("--limit", type=int, default=None, help="Plan() call limit (default n**3)")
+    p.add_argument("--null-graph", action="store_true",
+                   help="search without the precedence graph (every movable allowed at every level)")
+    p.add_argument("--eps", type=float, default=3.0,
+                   help="ELPLAN's perturbation radius in cells, Euclidean on anchors (default 3.0)")
+    p.add_argument("--state-budget", type=int, default=2_000_000,
+                   help="the exact planner refuses problems with more estimated states (default 2000000)")
     p.add_argument("--transit-cost", type=int, default=1, help="cost of a transit step (default 1)")
     p.add_argument("--push-cost", type=int, default=1, help="cost of a pushing step (default 1)")
 

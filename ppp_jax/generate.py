@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass, replace
+
 import numpy as np
+
+from .queries import PushQuery
+from .world import Movable, Problem, Shape, paint
 
 
 def rooms_and_corridors(
@@ -73,3 +78,164 @@ def _corridor(walls: np.ndarray, a: tuple[int, int], b: tuple[int, int], width: 
     walls[r0 : r0 + width, lo : hi + width] = False
     lo, hi = min(r0, r1), max(r0, r1)
     walls[lo : hi + width, c1 : c1 + width] = False
+
+
+#: Footprints the generator draws from, in the text format's cell order.
+SHAPES: dict[str, tuple[tuple[int, int], ...]] = {
+    "1x1": ((0, 0),),
+    "2x2": ((0, 0), (0, 1), (1, 0), (1, 1)),
+    "1x2": ((0, 0), (0, 1)),
+    "2x1": ((0, 0), (1, 0)),
+    "1x3": ((0, 0), (0, 1), (0, 2)),
+    "3x1": ((0, 0), (1, 0), (2, 0)),
+}
+NAMES = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789"
+
+
+class GenerationError(Exception):
+    """No problem satisfying the filters was found within the attempt budget."""
+
+
+@dataclass(frozen=True)
+class GeneratorConfig:
+    """Everything a random problem depends on besides its seed (see :func:`random_problem`)."""
+
+    height: int = 24
+    width: int = 24
+    rooms: tuple[int, int] = (3, 3)
+    room_size: tuple[int, int] = (4, 7)
+    corridor_width: int = 2
+    extra_doors: float = 0.25
+    movables: int = 3
+    shapes: tuple[tuple[str, float], ...] = (("1x1", 0.5), ("2x2", 0.3), ("1x2", 0.1), ("2x1", 0.1))
+    narrow_bias: float = 4.0
+    robot_goal_probability: float = 0.5
+    require_pushable_alone: bool = True
+    nontrivial: bool = True
+    max_attempts: int = 200
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "rooms", tuple(self.rooms))
+        object.__setattr__(self, "room_size", tuple(self.room_size))
+        object.__setattr__(self, "shapes", tuple((str(k), float(v)) for k, v in self.shapes))
+        unknown = [k for k, _ in self.shapes if k not in SHAPES]
+        if unknown:
+            raise ValueError(f"unknown shapes {unknown}: expected some of {', '.join(SHAPES)}")
+        if not 1 <= self.movables <= len(NAMES):
+            raise ValueError(f"movables must be 1..{len(NAMES)}, got {self.movables}")
+
+
+def narrow_cells(walls: np.ndarray, width: int) -> np.ndarray:
+    """``(H, W)`` bool: free cells whose free run across a row or a column is at most ``width``
+    (corridors and doors: the paper's problematic areas)."""
+    free = ~walls
+
+    def runs(grid: np.ndarray) -> np.ndarray:
+        out = np.zeros(grid.shape, dtype=np.int64)
+        for i, row in enumerate(grid):
+            j = 0
+            while j < len(row):
+                if not row[j]:
+                    j += 1
+                    continue
+                k = j
+                while k < len(row) and row[k]:
+                    k += 1
+                out[i, j:k] = k - j
+                j = k
+        return out
+
+    return free & ((runs(free) <= width) | (width >= runs(free.T).T))
+
+
+def random_problem(cfg: GeneratorConfig, seed: int, backend="reference", name: str | None = None) -> Problem:
+    """A random rearrangement problem, a function of ``(cfg, seed)`` only.
+
+    Draws a rooms-and-corridors map, then the movables' shapes, disjoint random starts and disjoint
+    random goals (anchors covering narrow cells are ``narrow_bias`` times likelier), the robot's
+    start and, with ``robot_goal_probability``, its goal. Attempts are seeded ``(seed, attempt)``; an
+    attempt is kept when every movable can be pushed to its goal alone (``require_pushable_alone``)
+    and the flat planner fails (``nontrivial``). Raises GenerationError after ``max_attempts``.
+    """
+    from .backends import get_backend
+
+    be = get_backend(backend) if isinstance(backend, str) else backend
+    for attempt in range(cfg.max_attempts):
+        rng = np.random.default_rng([seed, attempt])
+        problem = _draw(cfg, rng, name or f"n{cfg.movables}-s{seed}")
+        if problem is None:
+            continue
+        if cfg.require_pushable_alone and not _pushable_alone(problem, be):
+            continue
+        if cfg.nontrivial and _flat_solves(problem, be):
+            continue
+        return replace(problem, meta={"seed": seed, "attempt": attempt})
+    raise GenerationError(f"no problem with {cfg.movables} movables passed the filters in "
+                          f"{cfg.max_attempts} attempts (seed {seed})")
+
+
+def _draw(cfg: GeneratorConfig, rng: np.random.Generator, name: str) -> Problem | None:
+    walls = rooms_and_corridors(rng, cfg.height, cfg.width, cfg.rooms, cfg.room_size, cfg.corridor_width,
+                                cfg.extra_doors)
+    names, weights = zip(*cfg.shapes, strict=True)
+    p = np.asarray(weights, dtype=float) / sum(weights)
+    shapes = [Shape(SHAPES[names[int(rng.choice(len(names), p=p))]]) for _ in range(cfg.movables)]
+    narrow = narrow_cells(walls, cfg.corridor_width)
+    starts = _place(rng, walls, shapes, narrow, cfg.narrow_bias)
+    goals = _place(rng, walls, shapes, narrow, cfg.narrow_bias)
+    if starts is None or goals is None:
+        return None
+    start_cover = _cover(walls.shape, shapes, starts)
+    goal_cover = _cover(walls.shape, shapes, goals)
+    robot = _pick_cell(rng, ~walls & ~start_cover)
+    robot_goal = _pick_cell(rng, ~walls & ~goal_cover) if rng.random() < cfg.robot_goal_probability else None
+    if robot is None:
+        return None
+    order = sorted(range(cfg.movables), key=lambda i: starts[i])  # text-format order: row-major anchors
+    movables = tuple(Movable(NAMES[k], shapes[i], starts[i], goals[i]) for k, i in enumerate(order))
+    return Problem(name, walls, robot, robot_goal, movables)
+
+
+def _place(rng, walls, shapes, narrow, bias) -> list[tuple[int, int]] | None:
+    from .reference import valid_anchors
+
+    taken = np.array(walls, copy=True)
+    out = []
+    for shape in shapes:
+        ok = valid_anchors(taken, shape)
+        anchors = np.argwhere(ok)
+        if len(anchors) == 0:
+            return None
+        cells = anchors[:, None, :] + shape.offsets[None]
+        weight = 1.0 + bias * narrow[cells[..., 0], cells[..., 1]].mean(axis=1)
+        pick = anchors[int(rng.choice(len(anchors), p=weight / weight.sum()))]
+        anchor = (int(pick[0]), int(pick[1]))
+        out.append(anchor)
+        taken = paint(taken, shape, anchor)
+    return out
+
+
+def _cover(shape_hw, shapes, anchors) -> np.ndarray:
+    grid = np.zeros(shape_hw, dtype=bool)
+    for s, a in zip(shapes, anchors, strict=True):
+        grid = paint(grid, s, a)
+    return grid
+
+
+def _pick_cell(rng, mask: np.ndarray) -> tuple[int, int] | None:
+    cells = np.argwhere(mask)
+    if len(cells) == 0:
+        return None
+    r, c = cells[int(rng.integers(len(cells)))]
+    return (int(r), int(c))
+
+
+def _pushable_alone(problem: Problem, backend) -> bool:
+    queries = [PushQuery(problem.walls, m.shape, m.start, m.goal) for m in problem.movables]
+    return bool(backend.is_pushable(queries).all())
+
+
+def _flat_solves(problem: Problem, backend) -> bool:
+    from .planners import plan_problem
+
+    return plan_problem(problem, planner="flat", backend=backend).status == "solved"

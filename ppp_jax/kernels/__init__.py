@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import logging
 import os
 from pathlib import Path
 
 import jax
+
+# "Unable to initialize backend tpu" is noise on machines without one
+logging.getLogger("jax._src.xla_bridge").setLevel(logging.WARNING)
 
 # Persistent compilation cache: a sweep's later processes reuse the compiled kernels.
 jax.config.update("jax_compilation_cache_dir",

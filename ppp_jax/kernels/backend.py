@@ -72,7 +72,9 @@ class JaxBackend:
         for q in queries:
             if q.robot_start is None:
                 raise ValueError("push_c_path needs the robot's start cell")
-        maps = self.cost_maps(queries, costs)
+        from .costmap import cost_maps
+
+        maps = cost_maps(queries, costs, backward=True, cached=self._compiled, stop_at_start=True)
         return [reference.restore(q, m, costs) for q, m in zip(queries, maps, strict=True)]
 
 

@@ -67,11 +67,12 @@ def _gather_rows(x, index):
 
 
 def cost_map_kernel(obst, foot, foot_mask, port_off, port_dir, port_mask, anchors, amask, nbr, source,
-                    robot, robot_known, *, transit: int, push: int, backward: bool):
+                    robot, robot_known, stop, stop_cell, *, transit: int, push: int, backward: bool):
     """``(A, H, W) int32`` costs of the compacted states (INF where unreached) and the layer count.
 
     Backward: costs to reach the ``source`` anchor (robot at ``robot`` if known) from every state;
-    forward: costs from it.
+    forward: costs from it. With ``stop >= 0`` the search ends once the state (anchor ``stop``, robot
+    ``stop_cell``) is reached: every cost below its cost is then final (enough for a restoration).
     """
     TRACES["cost_map"] += 1
     h, w = obst.shape
@@ -130,9 +131,13 @@ def cost_map_kernel(obst, foot, foot_mask, port_off, port_dir, port_mask, anchor
             planes = planes.at[b].set(planes[b] | jnp.where(on, fresh, 0))
         return visited, ring, planes, level + BLOCK, jnp.any(ring != 0)
 
+    def going(carry):
+        visited, _, _, level, alive = carry
+        reached = (stop >= 0) & bits.test_bit(visited[jnp.maximum(stop, 0)], stop_cell[0], stop_cell[1])
+        return alive & ~reached & (level < (1 << PLANES) - BLOCK)
+
     init = (source_state, ring0, planes0, jnp.int32(0), jnp.bool_(True))
-    visited, _, planes, levels, _ = jax.lax.while_loop(
-        lambda c: c[4] & (c[3] < (1 << PLANES) - BLOCK), block, init)
+    visited, _, planes, levels, _ = jax.lax.while_loop(going, block, init)
     cost = jnp.zeros((anchors.shape[0], h, w), jnp.int32)
     for b in range(PLANES):
         cost = cost | (bits.unpack(planes[b], w).astype(jnp.int32) << b)
@@ -140,9 +145,10 @@ def cost_map_kernel(obst, foot, foot_mask, port_off, port_dir, port_mask, anchor
 
 
 def cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, cached: dict,
-              eps: float | None = None) -> list[np.ndarray]:
+              eps: float | None = None, stop_at_start: bool = False) -> list[np.ndarray]:
     """Dense ``(H, W, H, W)`` cost maps of ``queries`` (see :mod:`ppp_jax.reference`); with ``eps``,
-    the movable is kept within that distance of its start (Perturb()'s forward wave)."""
+    the movable is kept within that distance of its start (Perturb()'s forward wave); with
+    ``stop_at_start`` a backward map is only final below the start's cost (for restorations)."""
     out = []
     for q in queries:
         bucket = bucket_of(q)
@@ -157,15 +163,23 @@ def cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, cached
         obst[:h, :w] = q.obstacles
         anchor = q.goal if backward else q.start
         cell = q.robot_goal if backward else q.robot_start
-        hits = np.nonzero((at["anchors"][:, 0] == anchor[0]) & (at["anchors"][:, 1] == anchor[1]) & at["amask"])[0]
+        hits = _index_of(at, anchor)
         full = np.full((h, w, h, w), INF, np.int32)
+        stop = _index_of(at, q.start) if stop_at_start and q.robot_start is not None else np.zeros(0, np.int64)
         if len(hits):
             cmap, _ = cached[key](obst, t.foot, t.foot_mask, t.port_off, t.port_dir, t.port_mask,
                                   at["anchors"], at["amask"], at["nbr"], np.int32(hits[0]),
                                   np.array(cell if cell is not None else (0, 0), np.int32),
-                                  np.bool_(cell is not None))
+                                  np.bool_(cell is not None), np.int32(stop[0] if len(stop) else -1),
+                                  np.array(q.robot_start if len(stop) else (0, 0), np.int32))
             n = int(at["count"])
             a = at["anchors"][:n]
             full[a[:, 0], a[:, 1]] = np.asarray(cmap)[:n, :h, :w]
         out.append(full)
     return out
+
+
+def _index_of(at: dict[str, np.ndarray], anchor) -> np.ndarray:
+    """Index of ``anchor`` in the compacted anchor table (empty if it is not a valid anchor)."""
+    a = at["anchors"]
+    return np.nonzero((a[:, 0] == anchor[0]) & (a[:, 1] == anchor[1]) & at["amask"])[0]

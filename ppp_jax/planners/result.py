@@ -2,12 +2,56 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import asdict, dataclass, field
 
 from ..world import Problem
 
 STATUSES = ("solved", "unsolvable", "limit", "error")
+#: ``flat`` (flat planner only), ``linear`` (cycle-free MPG and LPLAN solved), ``eps-linear``
+#: (solved after perturbing), ``sequential`` (exact planner: solvable, but by no linear plan),
+#: ``unsolved`` (no plan; ``reason`` says why).
+CLASSES = ("flat", "linear", "eps-linear", "sequential", "unsolved")
 PLAN_FORMAT = "ppp-jax-plan/1"
+#: The time split of Table IV that LPLAN, ELPLAN and the flat planner always report (0 when unused).
+TIMINGS = ("precedence_s", "perturb_s", "search_s", "paths_s")
+
+
+@dataclass
+class Counters:
+    """The experiments' counters (Section VIII), accumulated while one problem is planned.
+
+    ``push_c_path_calls`` counts the contacts LPLAN tries (the paper's count); ``contact_queries``
+    the ``reachable_contacts`` queries actually sent after memoization.
+    """
+
+    plan_calls: int = 0
+    backtracks: int = 0
+    push_c_path_calls: int = 0
+    contact_queries: int = 0
+    is_pushable_calls: int = 0
+    perturbed_movables: int = 0
+    perturbation_pushes: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return asdict(self)
+
+
+def zero_timings() -> dict[str, float]:
+    """Every :data:`TIMINGS` key at zero."""
+    return dict.fromkeys(TIMINGS, 0.0)
+
+
+@contextmanager
+def timed(timings: dict[str, float], key: str) -> Iterator[None]:
+    """Add the wall time of the ``with`` body to ``timings[key]``."""
+    t0 = time.perf_counter()
+    try:
+        yield
+    finally:
+        timings[key] = timings.get(key, 0.0) + time.perf_counter() - t0
 
 
 @dataclass(frozen=True)
@@ -33,10 +77,15 @@ class PlanResult:
     reason: str | None = None
     counters: dict[str, int] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
+    #: Yes/no findings for the experiments' tables, e.g. ``graph_acyclic``: the start's maximal
+    #: precedence graph is cycle-free (set whenever the planner built it).
+    facts: dict[str, bool] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
             raise ValueError(f"status {self.status!r} is not one of {STATUSES}")
+        if self.problem_class not in (None, *CLASSES):
+            raise ValueError(f"class {self.problem_class!r} is not one of {CLASSES}")
 
     def to_plan(self, problem: Problem) -> dict:
         """The plan JSON object."""

@@ -2,39 +2,53 @@
 
 from __future__ import annotations
 
-import time
-
 from ..backends import Backend, get_backend
 from ..errors import InputError
-from ..queries import Costs, PushQuery
-from ..world import Problem
-from .result import PlanResult, Segment
+from ..queries import Costs
+from ..world import Problem, problem_errors
+from .basic import plan_basic
+from .elplan import DEFAULT_EPS, plan_elplan
+from .exact import DEFAULT_STATE_BUDGET, plan_exact
+from .flat import plan_flat
+from .lplan import plan_lplan
+from .result import PlanResult
 
-PLANNERS = ("basic",)
-
-
-def plan_basic(problem: Problem, backend: Backend, costs: Costs) -> PlanResult:
-    """PPP's basic planner (Section IV) on a problem with exactly one movable."""
-    if len(problem.movables) != 1:
-        raise InputError(f"the basic planner handles one movable; this problem has {len(problem.movables)}",
-                         problem.name)
-    m = problem.movables[0]
-    query = PushQuery(problem.walls, m.shape, m.start, m.goal, problem.robot_start, problem.robot_goal)
-    t0 = time.perf_counter()
-    path = backend.push_c_paths([query], costs)[0]
-    timings = {"push_c_path_s": time.perf_counter() - t0}
-    if path is None:
-        return PlanResult("unsolvable", "basic", backend.name, problem_class="unsolvable",
-                          reason="no pushing C-path", counters={"push_c_path_calls": 1}, timings=timings)
-    return PlanResult("solved", "basic", backend.name, moves=path.moves,
-                      segments=[Segment(m.name, 0, len(path.moves))], problem_class="flat",
-                      counters={"push_c_path_calls": 1, "cost": path.cost}, timings=timings)
+PLANNERS = ("elplan", "lplan", "flat", "exact", "basic")
 
 
-def plan_problem(problem: Problem, planner: str = "basic", backend: str | Backend = "reference",
-                 costs: Costs = Costs()) -> PlanResult:
-    """Plan ``problem`` with ``planner`` on ``backend``; see :data:`PLANNERS`."""
+def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backend = "reference",
+                 costs: Costs = Costs(), limit: int | None = None, null_graph: bool = False,
+                 eps: float = DEFAULT_EPS, state_budget: int = DEFAULT_STATE_BUDGET) -> PlanResult:
+    """Plan ``problem`` with ``planner`` (one of :data:`PLANNERS`) on ``backend``.
+
+    ``limit`` caps Plan() calls (default n**3), ``null_graph`` searches without precedence, ``eps``
+    is ELPLAN's neighbourhood and ``state_budget`` the exact planner's. Bad input (a malformed
+    problem, no movables, a bad argument, an exact instance above its budget) raises InputError;
+    any other exception inside a planner becomes status ``error`` with the message in ``reason``.
+    """
+    if planner not in PLANNERS:
+        raise ValueError(f"unknown planner {planner!r}: expected one of {', '.join(PLANNERS)}")
+    errors = problem_errors(problem)
+    if errors:
+        raise InputError(errors[0], problem.name)
+    if not problem.movables:
+        raise InputError("nothing to rearrange: the problem has no movables", problem.name)
+    if limit is not None and limit < 1:
+        raise InputError(f"the Plan() call limit must be at least 1, got {limit}", "--limit")
+    if not eps >= 0:
+        raise InputError(f"eps must be a non-negative number, got {eps}", "--eps")
     be = get_backend(backend) if isinstance(backend, str) else backend
-    if planner == "basic":
+    try:
+        if planner == "elplan":
+            return plan_elplan(problem, be, costs, limit, null_graph, eps)
+        if planner == "lplan":
+            return plan_lplan(problem, be, costs, limit, null_graph)
+        if planner == "flat":
+            return plan_flat(problem, be, costs)
+        if planner == "exact":
+            return plan_exact(problem, be, costs, state_budget)
         return plan_basic(problem, be, costs)
-    raise ValueError(f"unknown planner {planner!r}: expected one of {', '.join(PLANNERS)}")
+    except InputError:
+        raise
+    except Exception as err:
+        return PlanResult("error", planner, be.name, problem_class="unsolved", reason=f"{type(err).__name__}: {err}")

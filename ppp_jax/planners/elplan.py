@@ -1,0 +1,171 @@
+"""ELPLAN (Section VII): Perturb-Configuration, then LPLAN from the perturbed configuration.
+
+While the maximal precedence graph has a cycle, the reachable unhandled movable that blocks most
+others (largest beta, the IPG out-degree) is pushed to a nearby anchor that unblocks everything
+(Perturb()). Conventions where the paper is silent: Select() breaks beta ties by the Manhattan
+distance from the robot to the movable's nearest cell, then by problem order; the epsilon-
+neighbourhood is Euclidean on anchors (eps in cells; the robot's diameter is one cell).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..backends import Backend
+from ..queries import Costs, PushQuery
+from ..world import Cell, Config, Problem, freeze
+from .assemble import Leg, Push, checked, join, realize
+from .geometry import by_distance, others, reachable_movables
+from .lplan import LinearSearch, call_limit, not_linear, pushes
+from .precedence import (
+    Precedence,
+    alone_query,
+    blocking_tests,
+    build,
+    describe_cycle,
+    empty_graph,
+    find_cycle,
+    moving_tests,
+    two_cycle_with,
+)
+from .result import Counters, PlanResult, timed, zero_timings
+
+#: The experiments' epsilon: three robot diameters, in cells.
+DEFAULT_EPS = 3.0
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """The state of Perturb-Configuration: the configuration, its graphs, the movables handled so far
+    and the legs (kind ``perturb``) that moved them there from the problem's start."""
+
+    config: Config
+    prec: Precedence
+    handled: tuple[str, ...] = ()
+    legs: tuple[Leg, ...] = ()
+
+
+def moved(config: Config, index: int, anchor: Cell) -> Config:
+    """``config`` with movable ``index`` at ``anchor``."""
+    anchors = list(config.anchors)
+    anchors[index] = anchor
+    return Config(config.robot, tuple(anchors))
+
+
+def select(problem: Problem, state: Perturbation) -> int | None:
+    """Select(): the reachable unhandled movable of largest beta, ties by robot distance then problem order.
+
+    None when no reachable unhandled movable blocks another (D = 0 in the paper).
+    """
+    names = problem.names
+    pool = [i for i in reachable_movables(problem, state.config) if names[i] not in state.handled]
+    best = max((state.prec.beta(names[i]) for i in pool), default=0)
+    if best == 0:
+        return None
+    return by_distance(problem, state.config, [i for i in pool if state.prec.beta(names[i]) == best])[0]
+
+
+def perturb(problem: Problem, backend: Backend, costs: Costs, state: Perturbation, index: int, eps: float,
+            counters: Counters) -> Perturbation | None:
+    """Perturb(): push movable ``index`` to the first admissible anchor of its epsilon-neighbourhood.
+
+    Candidates come in cost order from the forward wave (so each is realizable); conditions (1)+(2)
+    and (4) are checked for all of them in ONE IsPushable batch, then the edges of ``index`` are
+    updated for each survivor in turn until one makes no 2-cycle with a handled movable. None if
+    none is admissible.
+    """
+    m, config = problem.movables[index], state.config
+    anchor = config.anchors[index]
+    grid = freeze(problem, config, others(problem, index))
+    hood = backend.neighbourhoods([PushQuery(grid, m.shape, anchor, anchor, config.robot)], eps, costs)[0]
+    candidates = [c for c in hood if c != anchor]
+    checks = [condition_queries(problem, moved(config, index, c), index) for c in candidates]
+    flat = [q for qs in checks for q in qs]
+    counters.is_pushable_calls += len(flat)
+    answers = [bool(a) for a in backend.is_pushable(flat)] if flat else []
+    admissible, k = [], 0
+    for c, qs in zip(candidates, checks, strict=True):
+        if all(answers[k : k + len(qs)]):
+            admissible.append(c)
+        k += len(qs)
+    for c in admissible:
+        tests = moving_tests(problem, moved(config, index, c), index)
+        counters.is_pushable_calls += len(tests)
+        answers = [bool(a) for a in backend.is_pushable([t.query for t in tests])] if tests else []
+        prec = state.prec.with_moved(m.name, tests, answers)
+        if two_cycle_with(prec.mpg, m.name, state.handled) is not None:
+            continue
+        push = Push(m.name, PushQuery(grid, m.shape, anchor, c, config.robot), "perturb")
+        path = checked(backend.push_c_paths([push.query], costs)[0], push)
+        after = Config(path.end[1], moved(config, index, c).anchors)
+        return Perturbation(after, prec, (*state.handled, m.name), (*state.legs, Leg(m.name, path.moves, "perturb")))
+    return None
+
+
+def condition_queries(problem: Problem, config: Config, index: int) -> list[PushQuery]:
+    """Perturb()'s conditions for movable ``index`` at its anchor in ``config``, all must be pushable.
+
+    (1)+(2): every other movable reaches its goal with ``index`` frozen there (beta becomes 0);
+    (4): ``index`` reaches its goal alone from there (not a trap point), unless it is its goal.
+    """
+    queries = [t.query for t in blocking_tests(problem, config, index)]
+    if config.anchors[index] != problem.movables[index].goal:
+        queries.append(alone_query(problem, config, index))
+    return queries
+
+
+def perturb_configuration(problem: Problem, backend: Backend, costs: Costs, prec: Precedence, eps: float,
+                          counters: Counters) -> tuple[Perturbation, str | None]:
+    """Perturb-Configuration: perturb until the union graph is acyclic; the final state and None, or the
+    state reached and why it failed (ELPLAN never backtracks)."""
+    state = Perturbation(problem.start, prec)
+    while (cycle := find_cycle(state.prec.mpg)) is not None:
+        index = select(problem, state)
+        if index is None:
+            return state, (f"the precedence graph keeps the cycle {describe_cycle(cycle)} and no reachable "
+                           f"unhandled movable blocks another")
+        after = perturb(problem, backend, costs, state, index, eps, counters)
+        if after is None:
+            return state, f"no admissible perturbation of {problem.names[index]!r} within eps={eps:g}"
+        state = after
+    return state, None
+
+
+def plan_elplan(problem: Problem, backend: Backend, costs: Costs = Costs(), limit: int | None = None,
+                null_graph: bool = False, eps: float = DEFAULT_EPS) -> PlanResult:
+    """ELPLAN: the graphs, Perturb-Configuration (only if the MPG has a cycle), then LPLAN on the updated graph.
+
+    ``null_graph`` keeps the perturbation phase but lets the final search ignore the graph. No plan:
+    ``unsolvable`` when a movable is stuck even alone, the perturbation fails or LPLAN fails;
+    ``limit`` when the Plan() call limit is reached.
+    """
+    counters, timings = Counters(), zero_timings()
+    with timed(timings, "precedence_s"):
+        prec, calls = build(problem, problem.start, backend)
+    counters.is_pushable_calls += calls
+    facts = {"graph_acyclic": find_cycle(prec.mpg) is None}
+
+    def unsolved(status: str, reason: str | None) -> PlanResult:
+        return PlanResult(status, "elplan", backend.name, problem_class="unsolved", reason=reason,
+                          counters=counters.as_dict(), timings=timings, facts=facts)
+
+    if prec.stuck:
+        return unsolved("unsolvable", not_linear(prec.stuck, None))
+    with timed(timings, "perturb_s"):
+        state, why = perturb_configuration(problem, backend, costs, prec, eps, counters)
+    counters.perturbed_movables = len(state.handled)
+    counters.perturbation_pushes = sum(ch.isupper() for leg in state.legs for ch in leg.moves)
+    if why:
+        return unsolved("unsolvable", f"perturbation failed: {why}")
+    graph = empty_graph(problem.names) if null_graph else state.prec.mpg
+    search = LinearSearch(problem, backend, graph, call_limit(problem, limit), counters)
+    with timed(timings, "search_s"):
+        outcome = search.run(state.config)
+    if outcome.status != "solved":
+        after = f" after perturbing {', '.join(state.handled)}" if state.handled else " (cycle-free graph)"
+        return unsolved(outcome.status, f"{outcome.reason}{after}")
+    with timed(timings, "paths_s"):
+        legs = realize(pushes(problem, outcome.choices), backend, costs)
+    moves, segments = join([*state.legs, *legs])
+    return PlanResult("solved", "elplan", backend.name, moves, segments, "eps-linear" if state.handled else "linear",
+                      counters=counters.as_dict(), timings=timings, facts=facts)

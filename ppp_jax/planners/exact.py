@@ -1,0 +1,123 @@
+"""The exact planner: optimal Dijkstra over the full composite space, the ground truth for tiny problems.
+
+A state is the robot's cell and every anchor; a move is one LURD step with the simulator's
+semantics (:func:`~ppp_jax.simulate.apply_move`, SP^1). It labels the true class: solvable or not,
+and linear or not (an exhaustive LPLAN with the null graph and no call limit).
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+from collections.abc import Iterator
+
+from ..backends import Backend
+from ..errors import InputError
+from ..queries import Costs
+from ..simulate import InvalidMove, apply_move, replay
+from ..world import DIR_LETTERS, Config, Problem, Shape, at_goal, fits, occupancy
+from .lplan import LinearSearch
+from .precedence import empty_graph
+from .result import Counters, PlanResult, Segment, timed
+
+#: The largest state-count estimate the exact planner accepts by default.
+DEFAULT_STATE_BUDGET = 2_000_000
+
+
+def anchor_count(walls, shape: Shape) -> int:
+    """How many anchors put ``shape`` on free in-grid cells of ``walls``."""
+    h, w = walls.shape
+    return sum(fits(walls, shape, (r, c)) for r in range(h) for c in range(w))
+
+
+def state_estimate(problem: Problem) -> int:
+    """An upper bound on the composite states: robot free cells times the valid anchors of each movable."""
+    return int((~problem.walls).sum()) * math.prod(anchor_count(problem.walls, m.shape) for m in problem.movables)
+
+
+def successors(problem: Problem, config: Config) -> Iterator[tuple[str, Config]]:
+    """Every legal move from ``config`` (a transit or a push per direction) and the state it leads to."""
+    occ = occupancy(problem, config)
+    for letter in DIR_LETTERS:
+        for move in (letter, letter.upper()):
+            try:
+                yield move, apply_move(problem, config, move, occ)
+                break
+            except InvalidMove:
+                continue
+
+
+def shortest_plan(problem: Problem, costs: Costs) -> tuple[str | None, int]:
+    """An optimal plan from the start to the goal (None if there is none) and the number of states settled."""
+    start = problem.start
+    dist = {start: 0}
+    parent: dict[Config, tuple[Config, str]] = {}
+    tie = itertools.count()
+    heap = [(0, next(tie), start)]
+    settled = 0
+    while heap:
+        cost, _, config = heapq.heappop(heap)
+        if cost > dist[config]:
+            continue
+        settled += 1
+        if at_goal(problem, config):
+            moves = []
+            while config != start:
+                config, move = parent[config]
+                moves.append(move)
+            return "".join(reversed(moves)), settled
+        for move, nxt in successors(problem, config):
+            new = cost + (costs.push if move.isupper() else costs.transit)
+            if new < dist.get(nxt, math.inf):
+                dist[nxt] = new
+                parent[nxt] = (config, move)
+                heapq.heappush(heap, (new, next(tie), nxt))
+    return None, settled
+
+
+def segments_of(problem: Problem, moves: str) -> list[Segment]:
+    """Segments of a plan: maximal runs pushing one movable, each with the transits before it; trailing
+    transits join the last segment."""
+    configs = replay(problem, moves, require_goal=False).configs
+    segments: list[Segment] = []
+    begin = 0
+    for k, move in enumerate(moves):
+        if not move.isupper():
+            continue
+        before, after = configs[k].anchors, configs[k + 1].anchors
+        name = next(m.name for m, a, b in zip(problem.movables, before, after, strict=True) if a != b)
+        if segments and segments[-1].movable == name:
+            segments[-1] = Segment(name, segments[-1].begin, k + 1)
+        else:
+            segments.append(Segment(name, begin, k + 1))
+        begin = k + 1
+    if segments and begin < len(moves):
+        segments[-1] = Segment(segments[-1].movable, segments[-1].begin, len(moves))
+    return segments
+
+
+def plan_exact(problem: Problem, backend: Backend, costs: Costs = Costs(),
+               budget: int = DEFAULT_STATE_BUDGET) -> PlanResult:
+    """An optimal SP^1 plan and the true class (``linear`` or ``sequential``), or ``unsolvable``.
+
+    Raises InputError when :func:`state_estimate` exceeds ``budget``. The counters are those of
+    the exhaustive linear check, plus ``states`` settled and ``state_estimate``.
+    """
+    estimate = state_estimate(problem)
+    if estimate > budget:
+        raise InputError(f"the exact planner would search up to {estimate:,} states, above its budget of "
+                         f"{budget:,}: use a smaller problem or another planner", problem.name)
+    counters, timings = Counters(), {}
+    with timed(timings, "search_s"):
+        moves, settled = shortest_plan(problem, costs)
+    extra = {"states": settled, "state_estimate": estimate}
+    if moves is None:
+        return PlanResult("unsolvable", "exact", backend.name, problem_class="unsolved",
+                          reason=f"no SP^1 plan exists (exhaustive search of {settled:,} states)",
+                          counters={**counters.as_dict(), **extra}, timings=timings)
+    with timed(timings, "linear_check_s"):
+        linear = LinearSearch(problem, backend, empty_graph(problem.names), math.inf, counters).run(problem.start)
+    cls = "linear" if linear.status == "solved" else "sequential"
+    return PlanResult("solved", "exact", backend.name, moves, segments_of(problem, moves), cls,
+                      counters={**counters.as_dict(), **extra}, timings=timings)

@@ -1,0 +1,50 @@
+"""Grid facts the planners read without a backend: distances from the robot, its free space, contacts.
+
+These are cheap NumPy/SciPy computations on one composite configuration; every one-movable search
+question goes to the backend instead.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+from ..queries import contact_cells
+from ..world import Cell, Config, Problem, Shape, freeze
+
+
+def others(problem: Problem, index: int) -> list[int]:
+    """The indices of every movable but ``index``."""
+    return [j for j in range(len(problem.movables)) if j != index]
+
+
+def robot_distance(problem: Problem, config: Config, index: int) -> int:
+    """Manhattan distance from the robot's cell to the nearest footprint cell of movable ``index``."""
+    cells = problem.movables[index].shape.footprint(config.anchors[index])
+    return int(np.abs(cells - np.asarray(config.robot)).sum(axis=1).min())
+
+
+def by_distance(problem: Problem, config: Config, indices) -> list[int]:
+    """``indices`` sorted by :func:`robot_distance`, closest first, ties by problem order."""
+    return sorted(indices, key=lambda i: (robot_distance(problem, config, i), i))
+
+
+def free_contacts(obstacles: np.ndarray, shape: Shape, anchor: Cell) -> tuple[Cell, ...]:
+    """The contact cells of ``shape`` at ``anchor`` that lie in the grid on cells free of ``obstacles``."""
+    h, w = obstacles.shape
+    return tuple((r, c) for r, c in contact_cells(shape, anchor) if 0 <= r < h and 0 <= c < w and not obstacles[r, c])
+
+
+def reachable_movables(problem: Problem, config: Config) -> list[int]:
+    """PPP's Reachable(): the movables with a contact cell in the robot's free-space component.
+
+    The free space is the grid minus the walls and every movable at ``config`` (4-connected).
+    """
+    obstacles = freeze(problem, config, range(len(problem.movables)))
+    labels, _ = ndimage.label(~obstacles)
+    own = labels[config.robot]
+    out = []
+    for i, m in enumerate(problem.movables):
+        if any(labels[cell] == own for cell in free_contacts(obstacles, m.shape, config.anchors[i])):
+            out.append(i)
+    return out

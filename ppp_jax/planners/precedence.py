@@ -1,0 +1,141 @@
+"""PPP's precedence graphs (Section VI-B): initial (IPG), goal (GPG) and maximal (MPG = IPG u GPG).
+
+Nodes are movable names. IPG: M_j -> M_i when M_i cannot be pushed from its current anchor to its
+goal with only M_j frozen at its current anchor. GPG: M_i -> M_j when M_i cannot be pushed to its
+goal with only M_j frozen at its goal. "Current" is any composite configuration, so ELPLAN can
+rebuild edges from a perturbed start.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import networkx as nx
+
+from ..backends import Backend
+from ..queries import PushQuery
+from ..world import Config, Problem, paint
+from .geometry import others
+
+IPG, GPG = "ipg", "gpg"
+
+
+@dataclass(frozen=True)
+class EdgeTest:
+    """An IsPushable query whose negative answer puts ``edge`` into graph ``graph`` (IPG or GPG)."""
+
+    graph: str
+    edge: tuple[str, str]
+    query: PushQuery
+
+
+@dataclass(frozen=True)
+class Precedence:
+    """The IPG and GPG of one configuration, and the movables that cannot reach their goals even alone.
+
+    The graphs are never mutated after construction; :meth:`with_moved` returns a new value.
+    """
+
+    ipg: nx.DiGraph
+    gpg: nx.DiGraph
+    stuck: tuple[str, ...] = ()
+
+    @property
+    def mpg(self) -> nx.DiGraph:
+        """The maximal precedence graph, the union of the IPG and the GPG."""
+        return nx.compose(self.ipg, self.gpg)
+
+    def beta(self, name: str) -> int:
+        """beta(M): the out-degree of M in the IPG, the number of movables M blocks at its anchor."""
+        return int(self.ipg.out_degree(name))
+
+    def with_moved(self, name: str, tests: Sequence[EdgeTest], answers: Sequence[bool]) -> Precedence:
+        """The graphs after movable ``name`` moved: its anchor-dependent edges replaced by ``tests``' results.
+
+        Those edges are every IPG edge touching ``name`` and its GPG out-edges; the GPG in-edges
+        (another movable moving while ``name`` sits at its goal) do not depend on its anchor.
+        """
+        ipg, gpg = self.ipg.copy(), self.gpg.copy()
+        ipg.remove_edges_from(list(ipg.in_edges(name)) + list(ipg.out_edges(name)))
+        gpg.remove_edges_from(list(gpg.out_edges(name)))
+        graphs = {IPG: ipg, GPG: gpg}
+        for test, ok in zip(tests, answers, strict=True):
+            if not ok:
+                graphs[test.graph].add_edge(*test.edge)
+        return Precedence(ipg, gpg, self.stuck)
+
+
+def alone_query(problem: Problem, config: Config, index: int) -> PushQuery:
+    """IsPushable of movable ``index`` from its anchor in ``config`` to its goal, no other movable present."""
+    m = problem.movables[index]
+    return PushQuery(problem.walls, m.shape, config.anchors[index], m.goal)
+
+
+def ipg_test(problem: Problem, config: Config, moving: int, frozen: int) -> EdgeTest:
+    """``moving`` to its goal with only ``frozen`` frozen at its anchor in ``config``; fails: frozen -> moving."""
+    fm, mm = problem.movables[frozen], problem.movables[moving]
+    grid = paint(problem.walls, fm.shape, config.anchors[frozen])
+    return EdgeTest(IPG, (fm.name, mm.name), PushQuery(grid, mm.shape, config.anchors[moving], mm.goal))
+
+
+def gpg_test(problem: Problem, config: Config, moving: int, frozen: int) -> EdgeTest:
+    """``moving`` to its goal with only ``frozen`` frozen at its goal; fails: moving -> frozen."""
+    fm, mm = problem.movables[frozen], problem.movables[moving]
+    grid = paint(problem.walls, fm.shape, fm.goal)
+    return EdgeTest(GPG, (mm.name, fm.name), PushQuery(grid, mm.shape, config.anchors[moving], mm.goal))
+
+
+def moving_tests(problem: Problem, config: Config, index: int) -> list[EdgeTest]:
+    """The tests with movable ``index`` moving from its anchor in ``config``: IPG in-edges, GPG out-edges."""
+    return [t for j in others(problem, index)
+            for t in (ipg_test(problem, config, index, j), gpg_test(problem, config, index, j))]
+
+
+def blocking_tests(problem: Problem, config: Config, index: int) -> list[EdgeTest]:
+    """The tests with movable ``index`` frozen at its anchor in ``config``: its IPG out-edges (its beta)."""
+    return [ipg_test(problem, config, j, index) for j in others(problem, index)]
+
+
+def build(problem: Problem, config: Config, backend: Backend) -> tuple[Precedence, int]:
+    """The IPG and GPG at ``config`` from ONE batched IsPushable call; also returns the query count.
+
+    The batch holds the n "alone" checks and the 2·n·(n-1) pair checks (Section VI-B).
+    """
+    n = len(problem.movables)
+    tests = [t for i in range(n) for t in moving_tests(problem, config, i)]
+    queries = [alone_query(problem, config, i) for i in range(n)] + [t.query for t in tests]
+    answers = [bool(a) for a in backend.is_pushable(queries)] if queries else []
+    stuck = tuple(m.name for m, ok in zip(problem.movables, answers[:n], strict=True) if not ok)
+    ipg, gpg = empty_graph(problem.names), empty_graph(problem.names)
+    graphs = {IPG: ipg, GPG: gpg}
+    for test, ok in zip(tests, answers[n:], strict=True):
+        if not ok:
+            graphs[test.graph].add_edge(*test.edge)
+    return Precedence(ipg, gpg, stuck), len(queries)
+
+
+def empty_graph(names: Iterable[str]) -> nx.DiGraph:
+    """A precedence graph with the nodes ``names`` and no edge (the null graph)."""
+    graph = nx.DiGraph()
+    graph.add_nodes_from(names)
+    return graph
+
+
+def find_cycle(graph: nx.DiGraph) -> list[str] | None:
+    """The nodes of one directed cycle of ``graph`` in order, or None when it is acyclic."""
+    try:
+        edges = nx.find_cycle(graph)
+    except nx.NetworkXNoCycle:
+        return None
+    return [u for u, _ in edges]
+
+
+def two_cycle_with(graph: nx.DiGraph, name: str, among: Iterable[str]) -> str | None:
+    """The first node of ``among`` that forms a 2-cycle with ``name`` in ``graph``, or None."""
+    return next((h for h in among if graph.has_edge(name, h) and graph.has_edge(h, name)), None)
+
+
+def describe_cycle(cycle: Sequence[str]) -> str:
+    """A cycle as ``A -> B -> A``."""
+    return " -> ".join([*cycle, cycle[0]])
