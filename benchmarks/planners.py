@@ -3,10 +3,10 @@
     python benchmarks/planners.py [--backend reference] [--size 24] [--per-n 3] [--n 3 10]
                                   [--planner elplan] [--nontrivial] [--no-big] [--seed 0]
 
-Each random problem has a rooms-and-corridors map (``ppp_jax.generate.rooms_and_corridors``) and
-n movables, 1x1 or 2x2 (a quarter of them), at random valid non-overlapping starts and goals, each
-movable pushable to its goal alone; the robot starts on a random free cell and has no goal. ``--nontrivial`` keeps only problems that the
-flat planner fails (as the paper did). Per n the table shows the outcome classes (lin counts flat
+Each random problem comes from the sweeps' generator (``ppp_jax.generate.random_problem`` with
+``GeneratorConfig(height=size, width=size, movables=n)``): a rooms-and-corridors map, movables of a
+few shapes at random starts and goals, each pushable to its goal alone. ``--nontrivial`` keeps only
+problems that the flat planner fails (as the paper did). Per n the table shows the outcome classes (lin counts flat
 and linear, uns every unsolved problem, lim those of them that hit the Plan() limit), the mean time
 per problem and its split (Table IV), and the mean counters (Table III). The big problem is a
 14x26 open room with 32 1x1 movables on a lattice, each one cell from its goal: a linear problem.
@@ -23,42 +23,15 @@ import time
 import numpy as np
 
 from ppp_jax.backends import get_backend
-from ppp_jax.generate import rooms_and_corridors
+from ppp_jax.generate import GeneratorConfig, random_problem
 from ppp_jax.planners import plan_problem
-from ppp_jax.queries import PushQuery
 from ppp_jax.simulate import replay
-from ppp_jax.world import DIR_VECTORS, Movable, Problem, Shape, fits, paint
+from ppp_jax.world import DIR_VECTORS, Movable, Problem, Shape
 
 ONE = Shape(((0, 0),))
-BLOCK = Shape(((0, 0), (0, 1), (1, 0), (1, 1)))
 SPLIT = ("precedence_s", "perturb_s", "search_s", "paths_s")
 COUNTERS = {"plan_calls": "plan", "backtracks": "backtr", "push_c_path_calls": "pushcp",
             "is_pushable_calls": "ispush", "perturbed_movables": "perturb"}
-
-
-def random_problem(rng: np.random.Generator, n: int, size: int, name: str, backend) -> Problem:
-    """A rooms-and-corridors problem with ``n`` movables, each pushable to its goal alone (PPP's quick
-    necessary test); starts and goals are drawn one movable at a time, retrying a movable that fails."""
-    walls = rooms_and_corridors(rng, size, size)
-    starts_grid, goals_grid, movables = walls.copy(), walls.copy(), []
-    while len(movables) < n:
-        shape = BLOCK if rng.random() < 0.25 else ONE
-        start, goal = anchor(rng, starts_grid, shape), anchor(rng, goals_grid, shape)
-        if start is None or goal is None:  # no room left: start the map again
-            return random_problem(rng, n, size, name, backend)
-        if not backend.is_pushable([PushQuery(walls, shape, start, goal)])[0]:
-            continue
-        movables.append(Movable(f"M{len(movables)}", shape, start, goal))
-        starts_grid, goals_grid = paint(starts_grid, shape, start), paint(goals_grid, shape, goal)
-    free = np.argwhere(~starts_grid)
-    robot = tuple(int(v) for v in free[int(rng.integers(len(free)))])
-    return Problem(name, walls, robot, None, tuple(movables))
-
-
-def anchor(rng: np.random.Generator, grid: np.ndarray, shape: Shape) -> tuple[int, int] | None:
-    """A random anchor where ``shape`` fits on the free cells of ``grid``, or None."""
-    ok = [(int(r), int(c)) for r, c in np.argwhere(~grid) if fits(grid, shape, (int(r), int(c)))]
-    return ok[int(rng.integers(len(ok)))] if ok else None
 
 
 def big_problem(rng: np.random.Generator) -> Problem:
@@ -108,12 +81,9 @@ def main() -> None:
             + " ".join(f"{k[:-2]:>10}" for k in SPLIT) + " " + " ".join(f"{v:>7}" for v in COUNTERS.values()))
     print(head)
     for n in range(args.n[0], args.n[1] + 1):
-        results = []
-        while len(results) < args.per_n:
-            problem = random_problem(rng, n, args.size, f"n{n}-{len(results)}", backend)
-            if args.nontrivial and plan_problem(problem, "flat", backend).status == "solved":
-                continue
-            results.append(run(problem, args.planner, backend))
+        cfg = GeneratorConfig(height=args.size, width=args.size, movables=n, nontrivial=args.nontrivial)
+        results = [run(random_problem(cfg, args.seed + k, backend, name=f"n{n}-{k}"), args.planner, backend)
+                   for k in range(args.per_n)]
         classes = [r.problem_class for r, _ in results]
         total = mean(t for _, t in results)
         split = [mean(r.timings.get(k, 0.0) for r, _ in results) for k in SPLIT]

@@ -72,6 +72,41 @@ class ReferenceBackend:
         return [reference.push_c_path(q, costs) for q in queries]
 
 
+class MemoBackend:
+    """A backend that remembers IsPushable answers, so a job can ask for many problems' precedence
+    graphs in ONE batch (:meth:`prefetch`) and the planners then read them one problem at a time.
+    Every other question goes straight to the wrapped backend."""
+
+    def __init__(self, inner: Backend) -> None:
+        self.inner = inner
+        self.name = inner.name
+        self.answers: dict[tuple, bool] = {}
+
+    @staticmethod
+    def key(query: PushQuery) -> tuple:
+        grid = np.packbits(query.obstacles).tobytes()
+        return (query.obstacles.shape, grid, query.shape, query.start, query.goal)
+
+    def prefetch(self, queries: Sequence[PushQuery]) -> int:
+        """Answer ``queries`` in one batch (those not known yet); returns how many were asked."""
+        todo: dict[tuple, PushQuery] = {}
+        for q in queries:
+            k = self.key(q)
+            if k not in self.answers:
+                todo.setdefault(k, q)
+        if todo:
+            for k, ok in zip(todo, self.inner.is_pushable(list(todo.values())), strict=True):
+                self.answers[k] = bool(ok)
+        return len(todo)
+
+    def is_pushable(self, queries: Sequence[PushQuery]) -> np.ndarray:
+        self.prefetch(queries)
+        return np.array([self.answers[self.key(q)] for q in queries], dtype=bool)
+
+    def __getattr__(self, name: str):
+        return getattr(self.inner, name)
+
+
 def get_backend(name: str) -> Backend:
     """The backend called ``name`` (``jax`` or ``reference``)."""
     if name == "reference":

@@ -182,6 +182,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("validate", cmd_validate, "replay a plan in the simulator; exit 0 if it reaches the goal")
     problem_arg(p)
     p.add_argument("plan", help="plan JSON")
+
+    from .tables import add_tables_parser
+
+    add_tables_parser(sub)
     return parser
 
 

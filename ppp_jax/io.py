@@ -36,14 +36,11 @@ Writing XSB keeps the squares but not the box names nor their pairing with goals
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
 import re
-import stat
 import string
-import tempfile
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -52,6 +49,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from .errors import InputError
+from .files import atomic_write_bytes
 from .queries import INF
 from .reference import anchor_distances
 from .world import Cell, Movable, Problem, Shape, problem_errors
@@ -164,28 +162,16 @@ def _read(path: PathLike) -> str:
 
 
 def _write_atomic(path: PathLike, text: str) -> None:
-    """Write ``text`` to a temporary file beside ``path``, then rename it over ``path``."""
-    source, target = str(path), Path(path)
+    """Write ``text`` atomically to ``path``; an encoding or OS failure is an InputError."""
+    source = str(path)
     try:
         data = text.encode("utf-8")
     except UnicodeEncodeError as err:
         raise InputError(f"cannot be written as UTF-8 ({err.reason})", source) from None
     try:
-        mode = stat.S_IMODE(target.stat().st_mode) if target.exists() else 0o644
-        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
+        atomic_write_bytes(path, data)
     except OSError as err:
         raise InputError(f"cannot write the file: {err.strerror or err}", source) from None
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
-        os.chmod(tmp, mode)
-        os.replace(tmp, target)
-    except BaseException as err:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        if isinstance(err, OSError):
-            raise InputError(f"cannot write the file: {err.strerror or err}", source) from None
-        raise
 
 
 def _plain(value: Any) -> Any:

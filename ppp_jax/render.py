@@ -12,12 +12,10 @@ file in the target's directory, then ``os.replace``; on error nothing is left be
 
 from __future__ import annotations
 
-import contextlib
 import os
 import sys
-import tempfile
 import textwrap
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import matplotlib
@@ -36,6 +34,7 @@ from matplotlib.path import Path as MplPath
 from matplotlib.transforms import Affine2D
 from PIL import Image
 
+from .files import atomic_write
 from .simulate import Replay, replay
 from .world import Cell, Config, Problem, Shape, in_bounds
 
@@ -208,7 +207,7 @@ def problem_png(problem: Problem, path: str | os.PathLike, config: Config | None
     title_lines = 0 if not title else len(title.splitlines())
     scene = Scene(problem, title_lines=title_lines).show(config, title=title)
     try:
-        return _atomic_write(path, scene.save)
+        return atomic_write(path, scene.save)
     finally:
         scene.close()
 
@@ -274,7 +273,7 @@ def cost_map_png(obstacles: np.ndarray, cost_map: np.ndarray, path: str | os.Pat
         bar = fig.colorbar(image, ax=ax, shrink=0.9, ticks=ticks)
         bar.set_label("cost to goal")
         ax.set_title(title or label, fontsize=_TITLE_FONT)
-        return _atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=DPI))
+        return atomic_write(path, lambda tmp: fig.savefig(tmp, format="png", dpi=DPI))
     finally:
         fig.clear()
 
@@ -328,7 +327,7 @@ def plan_gif(problem: Problem, moves: str, path: str | os.PathLike, fps: float =
         images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=durations,
                        loop=0, disposal=1, optimize=False)
 
-    _atomic_write(path, write)
+    atomic_write(path, write)
     return result
 
 
@@ -369,24 +368,6 @@ def _quantize(frames: list[np.ndarray]) -> list[Image.Image]:
 
 
 # -------------------------------------------------------------------------------------- helpers
-
-def _atomic_write(path: str | os.PathLike, write: Callable[[str], object]) -> Path:
-    """Call ``write(tmp)`` on a temporary file beside ``path``, then move it onto ``path``."""
-    target = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
-    os.close(fd)
-    try:
-        write(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    return target
-
 
 def _check_config(problem: Problem, config: Config) -> None:
     if len(config.anchors) != len(problem.movables):

@@ -97,14 +97,25 @@ def blocking_tests(problem: Problem, config: Config, index: int) -> list[EdgeTes
     return [ipg_test(problem, config, j, index) for j in others(problem, index)]
 
 
+def pair_tests(problem: Problem, config: Config) -> list[EdgeTest]:
+    """The 2·n·(n-1) IPG and GPG tests at ``config``."""
+    return [t for i in range(len(problem.movables)) for t in moving_tests(problem, config, i)]
+
+
+def graph_queries(problem: Problem, config: Config) -> list[PushQuery]:
+    """Every IsPushable query of the graphs at ``config``: the n alone checks, then the pair tests."""
+    alone = [alone_query(problem, config, i) for i in range(len(problem.movables))]
+    return alone + [t.query for t in pair_tests(problem, config)]
+
+
 def build(problem: Problem, config: Config, backend: Backend) -> tuple[Precedence, int]:
     """The IPG and GPG at ``config`` from ONE batched IsPushable call; also returns the query count.
 
     The batch holds the n "alone" checks and the 2·n·(n-1) pair checks (Section VI-B).
     """
     n = len(problem.movables)
-    tests = [t for i in range(n) for t in moving_tests(problem, config, i)]
-    queries = [alone_query(problem, config, i) for i in range(n)] + [t.query for t in tests]
+    tests = pair_tests(problem, config)
+    queries = graph_queries(problem, config)
     answers = [bool(a) for a in backend.is_pushable(queries)] if queries else []
     stuck = tuple(m.name for m, ok in zip(problem.movables, answers[:n], strict=True) if not ok)
     ipg, gpg = empty_graph(problem.names), empty_graph(problem.names)

@@ -1,0 +1,2 @@
+# The JAX kernels (jitted, vmapped).
+name: jax

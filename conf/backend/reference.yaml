@@ -1,0 +1,2 @@
+# NumPy/SciPy, the ground truth.
+name: reference

@@ -1,0 +1,4 @@
+defaults:
+  - elplan
+  - _self_
+name: lplan

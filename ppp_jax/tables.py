@@ -1,0 +1,490 @@
+"""Tables II-IV of the paper (and one beyond it) from experiment records, beside the paper's numbers.
+
+``build_tables(records)`` gives one DataFrame per table, indexed by ``(row, quantity)`` with
+quantity in :data:`QUANTITIES` (``ours``, ``paper``, ``ci_low``, ``ci_high``) and with columns n
+and ``"Avg."``; ``render`` turns one into text cells ``71% (paper 71%) [64, 78]``; ``write_tables``
+writes Markdown, CSV (the raw numbers) and LaTeX; ``markdown_report`` is every table in one string;
+``cmd_tables`` is ``ppp-jax tables``. No Hydra: records in, tables out.
+
+Conventions where the paper is silent:
+
+- A cell is a statistic over the problems of one n: one record per (problem, mode); Tables II and
+  IV and the beyond table read mode ``graph``, Table III both modes.
+- Every statistic is a ratio of sums of per-problem values (a share, a mean, a share of a subset,
+  a time share), or built from such ratios (the normalized success), so the bootstrap resamples the
+  problems of each n (multinomial weights, ``bootstrap`` replicates, a NumPy Generator seeded
+  ``(seed, mode, n)``) and the interval is the 2.5th to 97.5th percentile of the replicates where
+  the statistic is defined. ``Avg.`` is the mean over the n columns where ours is defined, its
+  interval from the means of the per-n replicates (a stratified bootstrap). The paper's ``Avg.`` is
+  its printed "Total Avg." (Table II over n = 3..10), else the mean of its shown columns.
+- Table II: *linear* = class ``linear`` (cycle-free maximal precedence graph and LPLAN solved);
+  *sequential* = all others; *linearly treated sequential* = cycle-free graph but not solved (handed
+  to LPLAN unperturbed and failed), as a share of all problems; *success on sequential* = solved
+  among the problems whose graph has a cycle (those that went through perturbation): the paper's
+  figures fit this denominator within a point at n = 3, 7, 8, 9, 10, and with "all non-linear" the
+  normalized success ``%linear + %sequential x %success`` would equal the total success. With no
+  sequential problems the normalized success is %linear. A record without ``graph_acyclic`` (an
+  ``error`` row) counts as cyclic.
+- Table III: backtracks = ``plan_calls - n`` clipped at 0, for every run: a run that stops before
+  Plan() (a movable stuck alone, a failed perturbation) has zero backtracks, one at the resource
+  limit more than n^2. Bins: 0, 1..n, n+1..n^2, above n^2. Normalized PushCPath() calls add every
+  IsPushable call of the run (graph building and perturbation), graph mode only.
+- Table IV: the split is of precedence_s + perturb_s + search_s + paths_s; the Plan() search row
+  holds search_s + paths_s (our search answers PushCPath() from memoized contact queries and
+  realizes the chosen pushes afterwards: the paper's Plan() did both). A status ``error`` counts
+  as not solved everywhere.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import records as rec
+from .errors import InputError
+from .io import _write_atomic as write_text
+
+#: The paper's columns (numbers of movables) and the name of the average column.
+PAPER_NS = tuple(range(3, 11))
+AVG = "Avg."
+QUANTITIES = ("ours", "paper", "ci_low", "ci_high")
+FORMATS = ("md", "csv", "tex")
+PERCENT, CALLS, SECONDS, COUNT = "%", "calls", "s", "count"
+#: The records' columns the tables read.
+REQUIRED = ("experiment", "n", "index", "mode", "status", "problem_class", "graph_acyclic", "plan_calls",
+            "push_c_path_calls", "is_pushable_calls", "precedence_s", "perturb_s", "search_s", "paths_s",
+            "total_s", "exact_solvable", "exact_linear")
+KEY = ["experiment", "n", "index", "mode"]
+
+#: The paper's numbers for n = 3..10, read off the OCR text; a 9th value is the printed "Total Avg."
+#: (Table II only). OCR repairs: Table II's average "1%" is 71% (its row's mean is 70.75); Table III
+#: with graphs, zero backtracks at n=10 "7%" is 77% (the four bins then sum to 100%), Plan() calls at
+#: n=3 "29" is 2.9; without graphs, Plan() calls at n=5 "207" is 20.7 and PushCPath() calls at n=4
+#: "21" is 21.0. Kept as printed though inconsistent: without graphs the bins sum to 104% (n=9) and
+#: 98% (n=10); Table IV's shares at n=8 sum to 70%.
+PAPER: dict[str, dict[str, tuple[float, ...]]] = {
+    "table2": {
+        "Percent of linear problems": (80, 76, 66, 82, 56, 62, 74, 70, 71),
+        "Percent of sequential problems": (20, 24, 34, 18, 44, 38, 26, 30, 29),
+        "Planning success rate - total": (94, 88, 84, 92, 72, 80, 90, 82, 85),
+        "Linearly treated sequential problems": (4, 6, 6, 6, 22, 14, 6, 8, 9),
+        "Planning success rate - sequential problems": (88, 77, 71, 80, 73, 75, 80, 54, 75),
+        "Planning success rate - normalized total": (98, 94, 90, 96, 88, 91, 95, 86, 92),
+    },
+    "table3_graph": {
+        "Zero Plan() backtracks": (97, 93, 93, 91, 89, 81, 85, 77),
+        "1-n Plan() backtracks": (2, 4, 4, 4, 7, 7, 5, 4),
+        "n-n^2 Plan() backtracks": (1, 0, 0, 4, 0, 5, 3, 4),
+        "More than n^2 Plan() backtracks": (0, 3, 3, 1, 4, 7, 7, 15),
+        "Average number of Plan() calls": (2.9, 5.5, 7.3, 10.8, 7.1, 47.0, 72.9, 172.8),
+        "Average number of PushCPath() calls": (3.0, 7.3, 9.9, 20.2, 9.6, 142.7, 361.0, 823.0),
+        "Normalized number of PushCPath() calls": (9.0, 19.3, 29.9, 50.2, 51.6, 198.7, 433.0, 913.0),
+        "Problems that reached resource limit": (0, 2, 2, 2, 0, 6, 6, 14),
+    },
+    "table3_null": {
+        "Zero Plan() backtracks": (92, 80, 76, 70, 46, 46, 50, 50),
+        "1-n Plan() backtracks": (0, 10, 6, 8, 12, 8, 8, 6),
+        "n-n^2 Plan() backtracks": (4, 0, 4, 4, 16, 6, 6, 2),
+        "More than n^2 Plan() backtracks": (4, 10, 14, 18, 26, 40, 40, 40),
+        "Average number of Plan() calls": (3.8, 7.2, 20.7, 46.1, 97.2, 184.3, 168.6, 373.8),
+        "Average number of PushCPath() calls": (9.0, 21.0, 76.5, 244.7, 532.1, 1318.7, 1684.4, 3234.5),
+        "Problems that reached resource limit": (4, 2, 10, 16, 22, 28, 20, 32),
+    },
+    "table4": {
+        "Total planning time (seconds)": (20.2, 35.2, 61.2, 74.8, 112, 204, 178, 289),
+        "For the precedence graph calculation": (53, 55, 60, 72, 70, 47, 67, 55),
+        "For the PerturbConfiguration() routine": (24, 22, 17, 14, 17, 12, 12, 25),
+        "For the Plan() search routine": (23, 23, 23, 14, 13, 11, 21, 20),
+    },
+}
+
+Totals = Mapping[str, np.ndarray]
+
+
+@dataclass(frozen=True)
+class Row:
+    """One table row: its label (the paper's wording), unit, and statistic of per-problem sums."""
+
+    label: str
+    unit: str
+    stat: Callable[[Totals], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One table: the mode its records come from (only those with exact labels if ``labelled``), its
+    title, a note and its rows."""
+
+    mode: str
+    title: str
+    note: str
+    rows: tuple[Row, ...]
+    labelled: bool = False
+
+
+def percent(label: str, num: str, den: str = "one") -> Row:
+    """The share of the ``den`` problems that are ``num`` problems, in percent."""
+    return Row(label, PERCENT, lambda t: 100 * t[num] / t[den])
+
+
+def mean(label: str, num: str, unit: str) -> Row:
+    """The mean of ``num`` over the problems."""
+    return Row(label, unit, lambda t: t[num] / t["one"])
+
+
+def count(label: str, num: str) -> Row:
+    """How many problems are ``num`` problems (no interval)."""
+    return Row(label, COUNT, lambda t: t[num])
+
+
+def normalized_success(t: Totals) -> np.ndarray:
+    """%linear + %sequential x success on sequential (the problems with a cyclic graph)."""
+    linear, sequential = t["linear"] / t["one"], t["nonlinear"] / t["one"]
+    return 100 * np.where(t["nonlinear"] == 0, linear, linear + sequential * t["cyclic_solved"] / t["cyclic"])
+
+
+PROBLEMS = count("Problems", "one")
+BACKTRACKS = (percent("Zero Plan() backtracks", "bt_zero"), percent("1-n Plan() backtracks", "bt_n"),
+              percent("n-n^2 Plan() backtracks", "bt_n2"), percent("More than n^2 Plan() backtracks", "bt_more"))
+PLAN_CALLS = mean("Average number of Plan() calls", "plan_calls", CALLS)
+PUSH_CALLS = mean("Average number of PushCPath() calls", "push_c_path_calls", CALLS)
+AT_LIMIT = percent("Problems that reached resource limit", "limit")
+CELLS = (("cycle-free", "acyclic"), ("cyclic", "cyclic"))
+TRUTH = (("truly linear", "linear"), ("truly non-linear", "nonlinear"))
+
+SPECS: dict[str, Spec] = {
+    "table2": Spec("graph", "Table II: execution characteristics (ELPLAN, maximal precedence graph)",
+                   "Linear: cycle-free maximal precedence graph and LPLAN solved; sequential: all others. "
+                   "Success on sequential problems: solved among those whose graph has a cycle.", (
+        PROBLEMS,
+        percent("Percent of linear problems", "linear"),
+        percent("Percent of sequential problems", "nonlinear"),
+        percent("Planning success rate - total", "solved"),
+        percent("Linearly treated sequential problems", "misclassified"),
+        percent("Planning success rate - sequential problems", "cyclic_solved", "cyclic"),
+        Row("Planning success rate - normalized total", PERCENT, normalized_success),
+    )),
+    "table3_graph": Spec("graph", "Table III: performance with precedence graphs",
+                         "Backtracks: Plan() calls minus n, at least 0. Normalized PushCPath() calls add "
+                         "every IsPushable call.", (
+        PROBLEMS, *BACKTRACKS, PLAN_CALLS, PUSH_CALLS,
+        mean("Normalized number of PushCPath() calls", "normalized_calls", CALLS), AT_LIMIT,
+    )),
+    "table3_null": Spec("null", "Table III: performance without precedence graphs (null graph)",
+                        "Backtracks: Plan() calls minus n, at least 0.", (
+        PROBLEMS, *BACKTRACKS, PLAN_CALLS, PUSH_CALLS, AT_LIMIT,
+    )),
+    "table4": Spec("graph", "Table IV: time performance",
+                   "The paper's seconds are on a 50 MHz SuperSPARC; the shares split precedence + "
+                   "perturbation + search (with path realization) time.", (
+        PROBLEMS,
+        mean("Total planning time (seconds)", "total_s", SECONDS),
+        percent("For the precedence graph calculation", "precedence_s", "split_s"),
+        percent("For the PerturbConfiguration() routine", "perturb_s", "split_s"),
+        percent("For the Plan() search routine", "search_paths_s", "split_s"),
+    )),
+    "beyond": Spec("graph", "Beyond the paper: the cycle-free precedence graph against exact labels",
+                   "Problems with exact labels (exact planner): how often a cycle-free maximal precedence "
+                   "graph means a truly linear problem, and how often ELPLAN solves truly solvable "
+                   "non-linear problems.", (
+        count("Problems with exact labels", "labelled"),
+        *(count(f"MPG {g}, {tl}", f"{gk}_{tk}") for g, gk in CELLS for tl, tk in TRUTH),
+        *(percent(f"MPG {g}, {tl} (share)", f"{gk}_{tk}", "labelled") for g, gk in CELLS for tl, tk in TRUTH),
+        Row("Cycle-free MPG agrees with true linearity", PERCENT,
+            lambda t: 100 * (t["acyclic_linear"] + t["cyclic_nonlinear"]) / t["labelled"]),
+        count("Truly solvable non-linear problems", "solvable_nonlinear"),
+        percent("ELPLAN solves truly solvable non-linear problems", "solvable_nonlinear_solved",
+                "solvable_nonlinear"),
+    ), labelled=True),
+}
+UNITS: dict[str, str] = {row.label: row.unit for spec in SPECS.values() for row in spec.rows}
+LEGEND = ("Cells: ours (paper) [95% bootstrap interval over the problems of that n]; Avg.: the average "
+          "over the n columns.")
+
+
+# ------------------------------------------------------------------------------------- building
+
+def _flag(series: pd.Series) -> np.ndarray:
+    """A boolean series as a NumPy bool array, NA as False."""
+    return series.astype("boolean").fillna(False).to_numpy(dtype=bool)
+
+
+def labelled(records: pd.DataFrame) -> pd.Series:
+    """Which records carry both exact labels."""
+    return records["exact_solvable"].notna() & records["exact_linear"].notna()
+
+
+def features(group: pd.DataFrame, n: int) -> dict[str, np.ndarray]:
+    """The per-problem series of one mode's records of one n that every statistic sums."""
+    status = group["status"]
+    solved, at_limit = _flag(status == "solved"), _flag(status == "limit")
+    linear, acyclic = _flag(group["problem_class"] == "linear"), _flag(group["graph_acyclic"])
+    calls = group["plan_calls"].to_numpy(float)
+    back = np.clip(calls - n, 0, None)
+    known = labelled(group).to_numpy(dtype=bool)
+    true_linear = known & _flag(group["exact_linear"])
+    true_nonlinear = known & ~true_linear
+    solvable_nonlinear = true_nonlinear & _flag(group["exact_solvable"])
+    precedence, perturb = group["precedence_s"].to_numpy(float), group["perturb_s"].to_numpy(float)
+    search = group["search_s"].to_numpy(float) + group["paths_s"].to_numpy(float)
+    pushes = group["push_c_path_calls"].to_numpy(float)
+    return {
+        "one": np.ones(len(group)), "solved": solved, "linear": linear, "nonlinear": ~linear,
+        "misclassified": acyclic & ~solved, "cyclic": ~acyclic, "cyclic_solved": ~acyclic & solved,
+        "bt_zero": back == 0, "bt_n": (back >= 1) & (back <= n), "bt_n2": (back > n) & (back <= n * n),
+        "bt_more": back > n * n, "limit": at_limit, "plan_calls": calls, "push_c_path_calls": pushes,
+        "normalized_calls": pushes + group["is_pushable_calls"].to_numpy(float),
+        "total_s": group["total_s"].to_numpy(float), "precedence_s": precedence, "perturb_s": perturb,
+        "search_paths_s": search, "split_s": precedence + perturb + search,
+        "labelled": known, "acyclic_linear": acyclic & true_linear, "acyclic_nonlinear": acyclic & true_nonlinear,
+        "cyclic_linear": ~acyclic & true_linear, "cyclic_nonlinear": ~acyclic & true_nonlinear,
+        "solvable_nonlinear": solvable_nonlinear, "solvable_nonlinear_solved": solvable_nonlinear & solved,
+    }
+
+
+@dataclass(frozen=True)
+class Sums:
+    """The feature sums of one group: over all its problems, and per bootstrap replicate."""
+
+    full: dict[str, np.ndarray]
+    replicates: dict[str, np.ndarray]
+
+
+def sums(group: pd.DataFrame, n: int, mode: str, bootstrap: int, seed: int) -> Sums:
+    """Feature sums of ``group``, with ``bootstrap`` multinomial resamplings of its problems."""
+    f = features(group, n)
+    x = np.column_stack([v.astype(float) for v in f.values()])
+    m = len(group)
+    weights = np.random.default_rng([seed, rec.MODES.index(mode), n]).multinomial(m, np.full(m, 1 / m), bootstrap)
+    return Sums(dict(zip(f, x.sum(axis=0), strict=True)), dict(zip(f, (weights @ x).T, strict=True)))
+
+
+def _mean_defined(values: Sequence[float]) -> float:
+    finite = [v for v in values if np.isfinite(v)]
+    return float(np.mean(finite)) if finite else np.nan
+
+
+def _interval(replicates: np.ndarray | None) -> tuple[float, float]:
+    """The 95% percentile interval of the replicates where the statistic is defined."""
+    finite = replicates[np.isfinite(replicates)] if replicates is not None else np.empty(0)
+    if not finite.size:
+        return np.nan, np.nan
+    low, high = np.percentile(finite, [2.5, 97.5])
+    return float(low), float(high)
+
+
+def paper_row(values: tuple[float, ...] | None, ns: Sequence[int]) -> list[float]:
+    """The paper's values for the columns ``ns`` and its average (NaN where it has none)."""
+    by_n = dict(zip(PAPER_NS, values or (), strict=False))
+    cells = [float(by_n.get(n, np.nan)) for n in ns]
+    printed = values is not None and len(values) > len(PAPER_NS) and set(ns) == set(PAPER_NS)
+    return [*cells, float(values[-1]) if printed else _mean_defined(cells)]
+
+
+def table_row(row: Row, groups: Mapping[int, Sums], ns: Sequence[int]) -> dict[str, list[float]]:
+    """Our estimate and interval of ``row`` per n and on average: quantity -> values by column."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ours = {n: float(row.stat(groups[n].full)) for n in groups}
+        reps = {n: np.asarray(row.stat(groups[n].replicates), float) for n in groups} if row.unit != COUNT else {}
+    defined = [n for n in ns if np.isfinite(ours.get(n, np.nan))]
+    avg_reps = np.mean([reps[n] for n in defined], axis=0) if defined and reps else None
+    intervals = [_interval(reps.get(n)) for n in ns] + [_interval(avg_reps)]
+    return {"ours": [ours.get(n, np.nan) for n in ns] + [_mean_defined([ours[n] for n in defined])],
+            "ci_low": [lo for lo, _ in intervals], "ci_high": [hi for _, hi in intervals]}
+
+
+def check_records(records: pd.DataFrame, source: str = "records") -> None:
+    """Raise InputError unless ``records`` has the columns, modes, outcomes and keys the tables need."""
+    missing = [c for c in REQUIRED if c not in records.columns]
+    if missing:
+        raise InputError(f"the records lack the columns {', '.join(missing)}", source)
+    for column, allowed in (("mode", rec.MODES), ("status", rec.OUTCOMES)):
+        unknown = sorted(set(records[column].dropna()) - set(allowed))
+        if unknown:
+            raise InputError(f"unknown {column} {', '.join(map(repr, unknown))} (expected one of "
+                             f"{', '.join(allowed)})", source)
+    dup = records[records.duplicated(KEY, keep=False)]
+    if len(dup):
+        first = dup.iloc[0]
+        raise InputError(f"{len(dup)} records share (experiment, n, index, mode), e.g. ({first['experiment']}, "
+                         f"{first['n']}, {first['index']}, {first['mode']}): give each run's records once", source)
+
+
+def build_table(spec: Spec, key: str, records: pd.DataFrame, ns: Sequence[int], bootstrap: int,
+                seed: int) -> pd.DataFrame:
+    """One table: index (row, quantity), columns ``ns`` and ``Avg.``."""
+    mode = records[(records["mode"] == spec.mode) & (labelled(records) if spec.labelled else True)]
+    groups = {n: sums(g, n, spec.mode, bootstrap, seed) for n, g in mode.groupby("n", sort=True) if n in ns}
+    data: dict[tuple[str, str], list[float]] = {}
+    for row in spec.rows:
+        values = table_row(row, groups, ns)
+        values["paper"] = paper_row(PAPER.get(key, {}).get(row.label), ns)
+        data.update({(row.label, q): values[q] for q in QUANTITIES})
+    index = pd.MultiIndex.from_tuples(list(data), names=["row", "quantity"])
+    return pd.DataFrame(list(data.values()), index=index, columns=pd.Index([*ns, AVG], dtype=object, name="n"))
+
+
+def build_tables(records: pd.DataFrame, n_values: Iterable[int] = range(3, 11), bootstrap: int = 1000,
+                 seed: int = 0) -> dict[str, pd.DataFrame]:
+    """Tables II (``table2``), III (``table3_graph``, ``table3_null``) and IV (``table4``), and ``beyond``
+    when some graph-mode records have exact labels. The records' row order does not matter."""
+    check_records(records)
+    if bootstrap < 0 or seed < 0:
+        raise ValueError(f"bootstrap and seed must be >= 0, got {bootstrap} and {seed}")
+    ns = sorted(set(n_values))
+    records = records.sort_values(KEY, kind="stable").reset_index(drop=True)
+    has_labels = (labelled(records) & (records["mode"] == "graph") & records["n"].isin(ns)).any()
+    return {key: build_table(spec, key, records, ns, bootstrap, seed) for key, spec in SPECS.items()
+            if not spec.labelled or has_labels}
+
+
+# ------------------------------------------------------------------------------------- rendering
+
+def _number(x: float, unit: str) -> str:
+    if unit == PERCENT:
+        return f"{x:.0f}"
+    if unit == CALLS:
+        return f"{x:.1f}"
+    if unit == SECONDS:
+        return f"{x:.3g}"
+    return f"{x:.0f}" if x == round(x) else f"{x:.1f}"
+
+
+def cell(values: Mapping[str, float], unit: str) -> str:
+    """``71% (paper 71%) [64, 78]``, leaving out what is NaN (``n/a`` when ours is)."""
+    suffix = {PERCENT: "%", SECONDS: " s"}.get(unit, "")
+    text = f"{_number(values['ours'], unit)}{suffix}" if np.isfinite(values["ours"]) else "n/a"
+    if np.isfinite(values["paper"]):
+        text += f" (paper {_number(values['paper'], unit)}{suffix})"
+    if np.isfinite(values["ci_low"]) and np.isfinite(values["ci_high"]):
+        text += f" [{_number(values['ci_low'], unit)}, {_number(values['ci_high'], unit)}]"
+    return text
+
+
+def render(table: pd.DataFrame) -> pd.DataFrame:
+    """The table as text cells, one row per table row."""
+    labels = list(dict.fromkeys(table.index.get_level_values("row")))
+    cells = [[cell(table.loc[label][column], UNITS.get(label, "")) for column in table.columns] for label in labels]
+    return pd.DataFrame(cells, index=pd.Index(labels, name="Number of movables"), columns=table.columns)
+
+
+def table_markdown(key: str, table: pd.DataFrame) -> str:
+    """One table as a Markdown section: title, note, table."""
+    spec = SPECS[key]
+    return f"## {spec.title}\n\n{spec.note}\n\n{render(table).to_markdown()}\n"
+
+
+def table_latex(key: str, table: pd.DataFrame) -> str:
+    """One table as a LaTeX tabular with caption."""
+    styler = render(table).rename_axis(index=None, columns="Number of movables").style
+    styler = styler.format(escape="latex").format_index(escape="latex", axis=0)
+    styler = styler.format_index(escape="latex", axis=1)
+    return styler.to_latex(caption=SPECS[key].title, label=f"tab:{key}", hrules=True,
+                           column_format="l" + "r" * len(table.columns))
+
+
+def markdown_report(tables: Mapping[str, pd.DataFrame]) -> str:
+    """Every table in one Markdown string."""
+    return "\n".join(["# PPP experiments: Tables II-IV\n", f"{LEGEND}\n",
+                      *(table_markdown(key, table) for key, table in tables.items())])
+
+
+def make_dir(path: str | os.PathLike) -> Path:
+    """``path`` as a directory, created if need be (InputError if it cannot be)."""
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise InputError(f"cannot create the directory: {err.strerror or err}", str(out)) from None
+    return out
+
+
+def write_tables(tables: Mapping[str, pd.DataFrame], out_dir: str | os.PathLike,
+                 formats: Sequence[str] = FORMATS) -> list[Path]:
+    """Write ``KEY.md`` / ``KEY.csv`` (raw numbers) / ``KEY.tex`` per table into ``out_dir``."""
+    writers: dict[str, Callable[[str, pd.DataFrame], str]] = {
+        "md": table_markdown, "csv": lambda _key, table: table.to_csv(lineterminator="\n"), "tex": table_latex}
+    out = make_dir(out_dir)
+    written = []
+    for key, table in tables.items():
+        for fmt in formats:
+            write_text(out / f"{key}.{fmt}", writers[fmt](key, table))
+            written.append(out / f"{key}.{fmt}")
+    return written
+
+
+# ------------------------------------------------------------------------------------- command
+
+def load_records(paths: Sequence[str]) -> pd.DataFrame:
+    """The records under ``paths`` (Parquet files or directories), each checked; InputError if bad or none."""
+    import pyarrow
+
+    frames = []
+    for path in paths:
+        if not Path(path).exists():
+            raise InputError("no such file or directory", path)
+        try:
+            frame = rec.read([path])
+        except KeyError as err:  # records.read sorts by the key columns
+            raise InputError(f"the records lack the column {err.args[0]}", path) from None
+        except (OSError, ValueError, TypeError, pyarrow.ArrowException) as err:
+            raise InputError(f"cannot read the records: {err}", path) from None
+        check_records(frame, path)
+        frames.append(frame)
+    records = pd.concat(frames, ignore_index=True) if frames else rec.empty()
+    if records.empty:
+        raise InputError("no records found", ", ".join(paths) or "RECORDS")
+    return records
+
+
+def _formats(text: str) -> list[str]:
+    formats = [f.strip() for f in text.split(",") if f.strip()]
+    bad = [f for f in formats if f not in FORMATS]
+    if bad or not formats:
+        raise InputError(f"unknown format {', '.join(bad) or repr(text)} (expected a comma list of "
+                         f"{', '.join(FORMATS)})", "--format")
+    return list(dict.fromkeys(formats))
+
+
+def cmd_tables(args: argparse.Namespace) -> int:
+    """``ppp-jax tables``: print the Markdown report; with ``--out`` write the tables (and plots)."""
+    formats = _formats(args.format)
+    for name, value in (("--bootstrap", args.bootstrap), ("--seed", args.seed)):
+        if value < 0:
+            raise InputError(f"must be >= 0, got {value}", name)
+    if args.plots and not args.out:
+        raise InputError("needs --out DIR", "--plots")
+    records = load_records(args.records)
+    out = make_dir(args.out) if args.out else None
+    tables = build_tables(records, bootstrap=args.bootstrap, seed=args.seed)
+    print(markdown_report(tables), end="")
+    if out:
+        written = write_tables(tables, out, formats)
+        if args.plots:
+            from .plots import write_plots
+
+            written += write_plots(records, out, tables=tables)
+        for path in written:
+            print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
+def add_tables_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register ``tables`` on the ``ppp-jax`` sub-command parsers."""
+    help_ = "Tables II-IV of the paper from experiment records, beside the paper's numbers"
+    p = subparsers.add_parser("tables", help=help_, description=help_)
+    p.set_defaults(func=cmd_tables)
+    p.add_argument("records", nargs="+", metavar="RECORDS", help="records: Parquet files or directories")
+    p.add_argument("--out", help="write the tables into this directory")
+    p.add_argument("--format", default=",".join(FORMATS), help="formats written with --out (default md,csv,tex)")
+    p.add_argument("--plots", action="store_true", help="also write the plots (PNG) into --out")
+    p.add_argument("--bootstrap", type=int, default=1000, help="bootstrap replicates per cell (default 1000; 0: none)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (default 0)")
+    return p

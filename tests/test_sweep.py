@@ -1,0 +1,80 @@
+"""The Hydra sweep end to end on tiny problems: records, failures as rows, resume, launchers."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from ppp_jax import records
+from ppp_jax.io import parse_json
+from ppp_jax.simulate import replay
+
+ROOT = Path(__file__).resolve().parent.parent
+TINY = ["generator=tiny", "experiment.problems_per_n=2", "backend=reference", "progress=false"]
+
+
+def sweep(tmp_path: Path, *overrides: str, check: bool = True) -> subprocess.CompletedProcess:
+    flags = [o for o in overrides if o.startswith("-")]
+    overrides = tuple(o for o in overrides if not o.startswith("-"))
+    cmd = [sys.executable, str(ROOT / "experiments" / "sweep.py"), *flags, f"out_dir={tmp_path / 'rec'}",
+           f"hydra.sweep.dir={tmp_path / 'multirun'}", f"hydra.run.dir={tmp_path / 'run'}", *TINY, *overrides]
+    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    if check:
+        assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc
+
+
+def test_multirun_writes_one_record_file_per_job_and_every_plan_replays(tmp_path):
+    proc = sweep(tmp_path, "-m", "n=2,3", "chunk=0", "tables.bootstrap=50")
+    files = sorted((tmp_path / "rec").rglob("*.parquet"))
+    assert [f.relative_to(tmp_path / "rec").as_posix() for f in files] == ["n2/chunk0.parquet", "n3/chunk0.parquet"]
+    df = records.read([tmp_path / "rec"])
+    assert len(df) == 2 * 2 * 2  # n values x problems x modes
+    assert set(df["status"]) <= set(records.OUTCOMES)
+    assert df["config_hash"].nunique() == 1 and df["git_revision"].notna().all()
+    solved = df[df["status"] == "solved"]
+    assert len(solved) > 0 and solved["plan_valid"].all()
+    for _, row in solved.iterrows():
+        assert replay(parse_json(row["problem_json"], "records"), row["moves"]).ok
+    assert proc.stdout.count("[job]") == 2
+    # the multirun ends with Tables II-IV, printed and written beside the records
+    assert "## Table II" in proc.stdout and "## Table IV" in proc.stdout
+    written = {p.name for p in (tmp_path / "rec" / "tables").iterdir()}
+    assert {"table2.md", "table2.csv", "table2.tex"} <= written
+
+
+def test_a_failing_problem_becomes_an_error_row_and_the_rest_survive(tmp_path):
+    sweep(tmp_path, "experiment.n_values=[2]", "experiment.fail_index=1", "tables.print=false")
+    df = records.read([tmp_path / "rec"])
+    assert len(df) == 4
+    bad = df[df["index"] == 1]
+    assert (bad["status"] == "error").all() and bad["reason"].str.contains("injected failure").all()
+    assert (df[df["index"] == 0]["status"] != "error").all()
+
+
+def test_a_rerun_skips_finished_work_and_refuses_a_changed_config(tmp_path):
+    sweep(tmp_path, "experiment.n_values=[2]", "tables.print=false")
+    before = records.read([tmp_path / "rec"])
+    again = sweep(tmp_path, "experiment.n_values=[2]", "tables.print=false")
+    assert "2 problems planned" not in again.stdout and "0 problems planned" in again.stdout
+    after = records.read([tmp_path / "rec"])
+    assert after.drop(columns=["total_s"]).equals(before.drop(columns=["total_s"]))
+    changed = sweep(tmp_path, "experiment.n_values=[2]", "planner.eps=2.0", "tables.print=false", check=False)
+    assert changed.returncode == 2 and "another configuration" in changed.stderr
+    assert "Traceback" not in changed.stderr
+
+
+def test_joblib_launcher_runs_jobs_in_parallel_processes(tmp_path):
+    pytest.importorskip("hydra_plugins.hydra_joblib_launcher")
+    sweep(tmp_path, "-m", "n=2,3", "chunk=0", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", "tables.print=false")
+    assert len(records.read([tmp_path / "rec"])) == 8
+
+
+@pytest.mark.slow
+def test_submitit_local_launcher_runs_the_sweep(tmp_path):
+    pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
+    sweep(tmp_path, "-m", "n=2", "chunk=0", "hydra/launcher=submitit_local", "tables.print=false")
+    assert len(records.read([tmp_path / "rec"])) == 4
