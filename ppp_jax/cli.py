@@ -186,6 +186,10 @@ def build_parser() -> argparse.ArgumentParser:
     from .tables import add_tables_parser
 
     add_tables_parser(sub)
+
+    from .tabletop.cli import add_retrieve_parser
+
+    add_retrieve_parser(sub)
     return parser
 
 

@@ -69,7 +69,8 @@ def _dilate(mask: Array) -> Array:
 
 
 def _distances(floor: Array, base: Array) -> Array:
-    """Breadth-first floor distances from ``base``: one dilation of the frontier per step."""
+    """``(H, W)`` int32 breadth-first distances on the ``(H, W)`` bool ``floor`` from the ``(2,)``
+    ``base``: one dilation of the frontier per step, ``INF`` where the base cannot go."""
     h, w = floor.shape
     seed = (jnp.arange(h)[:, None] == base[0]) & (jnp.arange(w)[None, :] == base[1]) & floor
     start = (seed, jnp.where(seed, 0, INF).astype(jnp.int32), jnp.int32(0))
@@ -85,6 +86,9 @@ def _distances(floor: Array, base: Array) -> Array:
 
 @partial(jax.jit, static_argnames=("reach", "n"))
 def _tables(kinds: Array, occupant: Array, base: Array, reach: int, n: int):
+    """Motion tables of ``(H, W)`` int8 kinds, ``(H, W)`` int32 occupants and the ``(2,)`` base:
+    distance ``(H, W)``, valid ``(4, R, H, W)``, obstructs ``(4, R, H, W, N)``, placeable ``(H, W)``,
+    ngr ``(N, H, W)``. Traced once per padded shape, ``reach`` and ``n`` (counted in :data:`TRACES`)."""
     h, w = kinds.shape
     TRACES[(h, w, reach, n)] += 1
     table = kinds == TABLE

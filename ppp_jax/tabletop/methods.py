@@ -1,0 +1,75 @@
+"""Where an obstacle goes down: the paper's clearance locations, or Srivastava et al.'s any placement.
+
+A method is a name, whether it reasons about obstacles (``obstacle(o)`` and
+``isClearanceLocation`` facts, ``PutDownForClearance``) and a placement rule. Both rules choose among
+the same candidates: empty table cells that a free reach from a reachable base ends at.
+
+- ``clearance`` (Lee & Kim): never inside the target's negative goal region; among the rest, the
+  cell that the fewest still-needed reaches sweep (the target's and the known obstacles'), then
+  the fewest reaches of any other object, then the nearest base, then row-major.
+- ``srivastava`` (ICRA 2014 baseline): the general put-down, at a seeded pseudo-random candidate,
+  which may lie in the way of the target again.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .motion import MotionTables
+from .world import Cell, Reach
+
+
+@dataclass(frozen=True)
+class Placement:
+    """A put-down candidate: the cell and the free reach (nearest base first) that ends there."""
+
+    cell: Cell
+    reach: Reach
+
+
+@dataclass(frozen=True)
+class Needs:
+    """What a placement should keep clear: the target, the objects still to grasp, all objects on tables."""
+
+    target: int
+    needed: tuple[int, ...]
+    others: tuple[int, ...]
+
+
+Rule = Callable[[Sequence[Placement], MotionTables, Needs, np.random.Generator], Placement]
+
+
+@dataclass(frozen=True)
+class Method:
+    name: str
+    clearance: bool
+    rule: Rule
+
+
+def clearance_rule(candidates: Sequence[Placement], tables: MotionTables, needs: Needs,
+                   rng: np.random.Generator) -> Placement:
+    """The paper's clearance location (see the module docstring); raises LookupError when none."""
+    outside = [p for p in candidates if not tables.ngr[needs.target][p.cell]]
+    if not outside:
+        raise LookupError("every placement lies in the target's negative goal region")
+    needed = tables.ngr[list(needs.needed)].sum(axis=0) if needs.needed else np.zeros(tables.shape, int)
+    others = tables.ngr[list(needs.others)].sum(axis=0) if needs.others else np.zeros(tables.shape, int)
+    return min(outside, key=lambda p: (int(needed[p.cell]), int(others[p.cell]),
+                                       int(tables.distance[p.reach.base]), p.cell))
+
+
+def srivastava_rule(candidates: Sequence[Placement], tables: MotionTables, needs: Needs,
+                    rng: np.random.Generator) -> Placement:
+    """A pseudo-random valid placement (candidates in row-major order, ``rng`` seeded by the run)."""
+    if not candidates:
+        raise LookupError("no empty table cell can be reached")
+    return candidates[int(rng.integers(len(candidates)))]
+
+
+METHODS: dict[str, Method] = {
+    "clearance": Method("clearance", True, clearance_rule),
+    "srivastava": Method("srivastava", False, srivastava_rule),
+}
