@@ -22,6 +22,9 @@ tables:
 hydra:
   job:
     chdir: false
+  job_logging:
+    root:
+      level: WARNING   # the task planners log every search at INFO
   callbacks:
     tables:
       _target_: ppp_jax.sweep.TablesCallback

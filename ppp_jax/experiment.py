@@ -68,31 +68,28 @@ def run(cfg: dict) -> pd.DataFrame:
     frames = []
     for n, chunk in job_slices(cfg):
         frames.append(run_slice(cfg, n, chunk, out_dir / f"n{n}" / f"chunk{chunk}.parquet", backend))
-    return pd.concat(frames, ignore_index=True) if frames else records.empty()
+    return pd.concat(frames, ignore_index=True) if frames else records.empty()  # one kind per experiment
 
 
 def run_slice(cfg: dict, n: int, chunk: int, path: Path, backend: Backend) -> pd.DataFrame:
-    """Plan the problems of one ``(n, chunk)``, resuming from ``path`` and rewriting it as it goes."""
+    """Run the problems of one ``(n, chunk)``, resuming from ``path`` and rewriting it as it goes."""
+    kind = cfg["experiment"].get("kind", "ppp")
+    columns = records.SCHEMAS[kind]
     body = {k: v for k, v in cfg.items() if k not in SLICE_KEYS}
     digest = records.config_hash(body)
-    done = _resume(path, digest)
+    done = _resume(path, digest, columns)
     modes = list(cfg["experiment"]["modes"])
     rows = done.to_dict("records")
     finished = {(int(r["index"]), r["mode"]) for r in rows}
     todo = [i for i in chunk_indices(cfg, chunk) if any((i, m) not in finished for m in modes)]
     t0 = time.perf_counter()
     label = f"n={n} chunk={chunk}"
-    memo = MemoBackend(backend)
-    problems = {i: make_problem(cfg, n, i, memo) for i in todo}
-    if cfg["experiment"].get("batch_across_problems", True):  # every precedence graph in one batch
-        memo.prefetch([q for p in problems.values() if isinstance(p, Problem)
-                       for q in graph_queries(p, p.start)])
+    run_index = _ppp_runner(cfg, n, chunk, digest, backend, todo) if kind == "ppp" else \
+        _tabletop_runner(cfg, n, chunk, digest)
     for index in tqdm(todo, desc=label, unit="problem", leave=False, disable=not cfg.get("progress", True)):
-        for row in plan_one(cfg, n, chunk, index, digest, memo, problems[index]):
-            if (index, row["mode"]) not in finished:
-                rows.append(row)
-        records.write(records.frame(rows), path)
-    df = records.frame(rows) if rows else records.empty()
+        rows += [row for row in run_index(index) if (index, row["mode"]) not in finished]
+        records.write(records.frame(rows, columns), path)
+    df = records.frame(rows, columns) if rows else records.empty(columns)
     if not path.exists():
         records.write(df, path)
     solved = int((df["status"] == "solved").sum()) if len(df) else 0
@@ -102,9 +99,57 @@ def run_slice(cfg: dict, n: int, chunk: int, path: Path, backend: Backend) -> pd
     return df
 
 
-def _resume(path: Path, digest: str) -> pd.DataFrame:
+def _ppp_runner(cfg: dict, n: int, chunk: int, digest: str, backend: Backend, todo: list[int]):
+    """Rows of PPP problem ``index`` (every mode); the chunk's precedence graphs come in one batch."""
+    memo = MemoBackend(backend)
+    problems = {i: make_problem(cfg, n, i, memo) for i in todo}
+    if cfg["experiment"].get("batch_across_problems", True):
+        memo.prefetch([q for p in problems.values() if isinstance(p, Problem) for q in graph_queries(p, p.start)])
+    return lambda index: plan_one(cfg, n, chunk, index, digest, memo, problems[index])
+
+
+def _tabletop_runner(cfg: dict, n: int, chunk: int, digest: str):
+    """Rows of Lee & Kim scene ``index`` with ``n`` objects (one per method), every plan replayed."""
+    from .tabletop.generate import object_scene
+    from .tabletop.simulate import replay as replay_scene
+    from .tabletop.tamp import retrieve
+
+    exp = cfg["experiment"]
+
+    def rows(index: int) -> list[dict]:
+        seed = int(exp["seed"]) + index
+        base = _base_row(cfg, n, chunk, index, seed, digest, records.TABLETOP_COLUMNS)
+        base["planner"] = exp.get("task_planner", "pyperplan")
+        try:
+            scene = object_scene(n, seed)
+        except Exception as err:  # noqa: BLE001 - a failing scene becomes error rows
+            return [{**base, "mode": m, "status": "error", "reason": f"{type(err).__name__}: {err}"}
+                    for m in exp["modes"]]
+        out = []
+        for method in exp["modes"]:
+            row = {**base, "mode": method, "problem": scene.name, "problem_hash": scene.digest,
+                   "problem_json": json.dumps(scene.to_dict())}
+            t0 = time.perf_counter()
+            try:
+                result = retrieve(scene, method, base["planner"], cfg["backend"]["name"], seed=seed)
+            except Exception as err:  # noqa: BLE001
+                out.append({**row, "status": "error", "reason": f"{type(err).__name__}: {err}",
+                            "total_s": time.perf_counter() - t0})
+                continue
+            status = "solved" if result.status == "solved" else ("limit" if result.status == "limit" else "unsolvable")
+            check = replay_scene(scene, result.steps, require_goal=status == "solved")
+            out.append({**row, "status": status, "reason": result.reason,
+                        "clearances": result.clearances, "duplicated": result.duplicated,
+                        "rounds": len(result.rounds), "steps": len(result.steps),
+                        "total_s": time.perf_counter() - t0, "plan_valid": check.ok})
+        return out
+
+    return rows
+
+
+def _resume(path: Path, digest: str, columns: dict[str, str]) -> pd.DataFrame:
     if not path.exists():
-        return records.empty()
+        return records.empty(columns)
     df = records.read([path])
     stale = set(df["config_hash"]) - {digest}
     if stale:
@@ -137,18 +182,21 @@ def plan_one(cfg: dict, n: int, chunk: int, index: int, digest: str, backend: Ba
     return [{**base, **labels, **_plan_row(problem, mode, cfg, backend)} for mode in exp["modes"]]
 
 
-def _base_row(cfg: dict, n: int, chunk: int, index: int, seed: int, digest: str) -> dict:
-    row: dict = {k: None for k in records.COLUMNS}
+def _base_row(cfg: dict, n: int, chunk: int, index: int, seed: int, digest: str,
+              columns: dict[str, str] = records.COLUMNS) -> dict:
+    row: dict = {k: None for k in columns}
     row.update(
         experiment=cfg["experiment"]["name"], config_hash=digest, n=n, chunk=chunk, index=index, seed=seed,
         planner=cfg["planner"]["name"], backend=cfg["backend"]["name"], moves="",
         config=json.dumps({k: v for k, v in cfg.items() if k not in SLICE_KEYS}, sort_keys=True, default=str),
         versions=records.versions(), git_revision=records.git_revision(),
-        **{k: 0 for k in ("plan_calls", "backtracks", "push_c_path_calls", "contact_queries",
-                          "is_pushable_calls", "perturbed_movables", "perturbation_pushes", "limit", "attempt")},
-        **{k: 0.0 for k in ("precedence_s", "perturb_s", "search_s", "paths_s", "total_s")},
     )
-    return row
+    zeros = ("plan_calls", "backtracks", "push_c_path_calls", "contact_queries", "is_pushable_calls",
+             "perturbed_movables", "perturbation_pushes", "limit", "attempt", "clearances", "duplicated",
+             "rounds", "steps")
+    row.update({k: 0 for k in zeros if k in columns})
+    row.update({k: 0.0 for k in ("precedence_s", "perturb_s", "search_s", "paths_s", "total_s") if k in columns})
+    return {k: v for k, v in row.items() if k in columns}
 
 
 def _plan_row(problem: Problem, mode: str, cfg: dict, backend: Backend) -> dict:

@@ -20,7 +20,10 @@ import pandas as pd
 from .files import atomic_write
 
 OUTCOMES = ("solved", "unsolvable", "limit", "error")
-MODES = ("graph", "null")
+#: PPP's modes (maximal / null precedence graph), then the grasping side's methods (Lee & Kim).
+PPP_MODES = ("graph", "null")
+TABLETOP_MODES = ("srivastava", "clearance")
+MODES = PPP_MODES + TABLETOP_MODES
 
 #: Column name -> pandas dtype. Counters are the paper's (Section VIII); times are seconds.
 COLUMNS: dict[str, str] = {
@@ -64,17 +67,31 @@ COLUMNS: dict[str, str] = {
 }
 
 
-def empty() -> pd.DataFrame:
-    return pd.DataFrame({k: pd.Series(dtype=v) for k, v in COLUMNS.items()})
+#: The grasping side's records (Table 1 of Lee & Kim): one row per (scene, method); ``n`` is the
+#: number of objects, ``mode`` the method, ``problem``/``problem_hash``/``problem_json`` the scene.
+TABLETOP_COLUMNS: dict[str, str] = {
+    **{k: COLUMNS[k] for k in ("experiment", "config_hash", "n", "chunk", "index", "seed", "problem",
+                               "problem_hash", "mode", "planner", "backend", "status", "reason")},
+    "clearances": "int64",         # put-downs of obstacles
+    "duplicated": "int64",         # put-downs of an object already put down once
+    "rounds": "int64",             # task-planning rounds (re-plans + 1)
+    "steps": "int64",              # executed actions
+    **{k: COLUMNS[k] for k in ("total_s", "plan_valid", "problem_json", "config", "versions", "git_revision")},
+}
+SCHEMAS = {"ppp": COLUMNS, "tabletop": TABLETOP_COLUMNS}
 
 
-def frame(rows: Sequence[dict]) -> pd.DataFrame:
+def empty(columns: dict[str, str] = COLUMNS) -> pd.DataFrame:
+    return pd.DataFrame({k: pd.Series(dtype=v) for k, v in columns.items()})
+
+
+def frame(rows: Sequence[dict], columns: dict[str, str] = COLUMNS) -> pd.DataFrame:
     """Rows (dicts with every column) as a typed DataFrame in column order."""
-    missing = {k for row in rows for k in COLUMNS if k not in row}
+    missing = {k for row in rows for k in columns if k not in row}
     if missing:
         raise ValueError(f"record rows lack columns {sorted(missing)}")
-    df = pd.DataFrame([{k: row[k] for k in COLUMNS} for row in rows], columns=list(COLUMNS))
-    return df.astype(COLUMNS) if len(df) else empty()
+    df = pd.DataFrame([{k: row[k] for k in columns} for row in rows], columns=list(columns))
+    return df.astype(columns) if len(df) else empty(columns)
 
 
 def write(df: pd.DataFrame, path: str | os.PathLike) -> Path:
@@ -94,7 +111,8 @@ def read(paths: Iterable[str | os.PathLike]) -> pd.DataFrame:
     if not files:
         return empty()
     df = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
-    df = df.astype({k: v for k, v in COLUMNS.items() if k in df.columns})
+    types = {**TABLETOP_COLUMNS, **COLUMNS}
+    df = df.astype({k: v for k, v in types.items() if k in df.columns})
     return df.sort_values(["experiment", "n", "index", "mode"], kind="stable").reset_index(drop=True)
 
 

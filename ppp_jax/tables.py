@@ -120,13 +120,17 @@ class Row:
 @dataclass(frozen=True)
 class Spec:
     """One table: the mode its records come from (only those with exact labels if ``labelled``), its
-    title, a note and its rows."""
+    title, a note and its rows; ``features`` gives the per-problem series its rows sum, ``paper_ns``
+    the columns of the paper's values and ``axis`` the name of the columns."""
 
     mode: str
     title: str
     note: str
     rows: tuple[Row, ...]
     labelled: bool = False
+    features: Callable[[pd.DataFrame, int], dict[str, np.ndarray]] | None = None
+    paper_ns: tuple[int, ...] = tuple(range(3, 11))
+    axis: str = "Number of movables"
 
 
 def percent(label: str, num: str, den: str = "one") -> Row:
@@ -204,7 +208,39 @@ SPECS: dict[str, Spec] = {
                 "solvable_nonlinear"),
     ), labelled=True),
 }
-UNITS: dict[str, str] = {row.label: row.unit for spec in SPECS.values() for row in spec.rows}
+#: Lee & Kim's Table 1 as far as the OCR can be read, per method, for 15, 20, ..., 40 objects.
+TABLE1_SIZES = (15, 20, 25, 30, 35, 40)
+PAPER.update({
+    "table1_srivastava": {"Average clearances": (3.4, 6.6, 7.5, 8.2, 10.7, 11.2),
+                          "Average duplicated clearances": (0.3, 0.7, 1.2, 1.6, 2.3, 3.0)},
+    "table1_clearance": {"Average clearances": (3, 5, 5, 6, 6, 6),
+                         "Average duplicated clearances": (0, 0, 0, 0, 0, 0)},
+})
+
+
+def tabletop_features(group: pd.DataFrame, n: int) -> dict[str, np.ndarray]:
+    """Per-scene series of one method's records: clearances and duplicates count over solved runs."""
+    solved = _flag(group["status"] == "solved")
+    return {"one": np.ones(len(group)), "solved": solved,
+            "clearances": np.where(solved, group["clearances"].to_numpy(float), 0.0),
+            "duplicated": np.where(solved, group["duplicated"].to_numpy(float), 0.0)}
+
+
+def _table1_spec(method: str, label: str) -> Spec:
+    return Spec(method, f"Table 1 (Lee & Kim): {label}",
+                "Means over the solved runs of each scene size (scenes Object-15 ... Object-40); a "
+                "duplicated clearance is a put-down of an object already moved once.", (
+        count("Scenes", "one"),
+        percent("Solved", "solved"),
+        Row("Average clearances", CALLS, lambda t: t["clearances"] / t["solved"]),
+        Row("Average duplicated clearances", CALLS, lambda t: t["duplicated"] / t["solved"]),
+    ), features=tabletop_features, paper_ns=TABLE1_SIZES, axis="Objects on the tables")
+
+
+TABLE1_SPECS: dict[str, Spec] = {"table1_srivastava": _table1_spec("srivastava", "Srivastava et al. baseline"),
+                                 "table1_clearance": _table1_spec("clearance", "clearance locations (ours)")}
+ALL_SPECS: dict[str, Spec] = {**SPECS, **TABLE1_SPECS}
+UNITS: dict[str, str] = {row.label: row.unit for spec in ALL_SPECS.values() for row in spec.rows}
 LEGEND = ("Cells: ours (paper) [95% bootstrap interval over the problems of that n]; Avg.: the average "
           "over the n columns.")
 
@@ -257,9 +293,10 @@ class Sums:
     replicates: dict[str, np.ndarray]
 
 
-def sums(group: pd.DataFrame, n: int, mode: str, bootstrap: int, seed: int) -> Sums:
+def sums(group: pd.DataFrame, n: int, mode: str, bootstrap: int, seed: int,
+         featurize: Callable[[pd.DataFrame, int], dict[str, np.ndarray]] | None = None) -> Sums:
     """Feature sums of ``group``, with ``bootstrap`` multinomial resamplings of its problems."""
-    f = features(group, n)
+    f = (featurize or features)(group, n)
     x = np.column_stack([v.astype(float) for v in f.values()])
     m = len(group)
     weights = np.random.default_rng([seed, rec.MODES.index(mode), n]).multinomial(m, np.full(m, 1 / m), bootstrap)
@@ -280,11 +317,11 @@ def _interval(replicates: np.ndarray | None) -> tuple[float, float]:
     return float(low), float(high)
 
 
-def paper_row(values: tuple[float, ...] | None, ns: Sequence[int]) -> list[float]:
+def paper_row(values: tuple[float, ...] | None, ns: Sequence[int], paper_ns: Sequence[int] = PAPER_NS) -> list[float]:
     """The paper's values for the columns ``ns`` and its average (NaN where it has none)."""
-    by_n = dict(zip(PAPER_NS, values or (), strict=False))
+    by_n = dict(zip(paper_ns, values or (), strict=False))
     cells = [float(by_n.get(n, np.nan)) for n in ns]
-    printed = values is not None and len(values) > len(PAPER_NS) and set(ns) == set(PAPER_NS)
+    printed = values is not None and len(values) > len(paper_ns) and set(ns) == set(paper_ns)
     return [*cells, float(values[-1]) if printed else _mean_defined(cells)]
 
 
@@ -321,11 +358,12 @@ def build_table(spec: Spec, key: str, records: pd.DataFrame, ns: Sequence[int], 
                 seed: int) -> pd.DataFrame:
     """One table: index (row, quantity), columns ``ns`` and ``Avg.``."""
     mode = records[(records["mode"] == spec.mode) & (labelled(records) if spec.labelled else True)]
-    groups = {n: sums(g, n, spec.mode, bootstrap, seed) for n, g in mode.groupby("n", sort=True) if n in ns}
+    groups = {n: sums(g, n, spec.mode, bootstrap, seed, spec.features) for n, g in mode.groupby("n", sort=True)
+              if n in ns}
     data: dict[tuple[str, str], list[float]] = {}
     for row in spec.rows:
         values = table_row(row, groups, ns)
-        values["paper"] = paper_row(PAPER.get(key, {}).get(row.label), ns)
+        values["paper"] = paper_row(PAPER.get(key, {}).get(row.label), ns, spec.paper_ns)
         data.update({(row.label, q): values[q] for q in QUANTITIES})
     index = pd.MultiIndex.from_tuples(list(data), names=["row", "quantity"])
     return pd.DataFrame(list(data.values()), index=index, columns=pd.Index([*ns, AVG], dtype=object, name="n"))
@@ -335,6 +373,8 @@ def build_tables(records: pd.DataFrame, n_values: Iterable[int] = range(3, 11), 
                  seed: int = 0) -> dict[str, pd.DataFrame]:
     """Tables II (``table2``), III (``table3_graph``, ``table3_null``) and IV (``table4``), and ``beyond``
     when some graph-mode records have exact labels. The records' row order does not matter."""
+    if len(records) and set(records["mode"].dropna()) <= set(rec.TABLETOP_MODES):
+        return build_table1(records, bootstrap, seed)
     check_records(records)
     if bootstrap < 0 or seed < 0:
         raise ValueError(f"bootstrap and seed must be >= 0, got {bootstrap} and {seed}")
@@ -368,31 +408,32 @@ def cell(values: Mapping[str, float], unit: str) -> str:
     return text
 
 
-def render(table: pd.DataFrame) -> pd.DataFrame:
-    """The table as text cells, one row per table row."""
+def render(table: pd.DataFrame, axis: str = "Number of movables") -> pd.DataFrame:
+    """The table as text cells, one row per table row; ``axis`` names the columns."""
     labels = list(dict.fromkeys(table.index.get_level_values("row")))
     cells = [[cell(table.loc[label][column], UNITS.get(label, "")) for column in table.columns] for label in labels]
-    return pd.DataFrame(cells, index=pd.Index(labels, name="Number of movables"), columns=table.columns)
+    return pd.DataFrame(cells, index=pd.Index(labels, name=axis), columns=table.columns)
 
 
 def table_markdown(key: str, table: pd.DataFrame) -> str:
     """One table as a Markdown section: title, note, table."""
-    spec = SPECS[key]
-    return f"## {spec.title}\n\n{spec.note}\n\n{render(table).to_markdown()}\n"
+    spec = ALL_SPECS[key]
+    return f"## {spec.title}\n\n{spec.note}\n\n{render(table, spec.axis).to_markdown()}\n"
 
 
 def table_latex(key: str, table: pd.DataFrame) -> str:
     """One table as a LaTeX tabular with caption."""
-    styler = render(table).rename_axis(index=None, columns="Number of movables").style
+    styler = render(table, ALL_SPECS[key].axis).rename_axis(index=None, columns=ALL_SPECS[key].axis).style
     styler = styler.format(escape="latex").format_index(escape="latex", axis=0)
     styler = styler.format_index(escape="latex", axis=1)
-    return styler.to_latex(caption=SPECS[key].title, label=f"tab:{key}", hrules=True,
+    return styler.to_latex(caption=ALL_SPECS[key].title, label=f"tab:{key}", hrules=True,
                            column_format="l" + "r" * len(table.columns))
 
 
 def markdown_report(tables: Mapping[str, pd.DataFrame]) -> str:
     """Every table in one Markdown string."""
-    return "\n".join(["# PPP experiments: Tables II-IV\n", f"{LEGEND}\n",
+    title = "# Lee & Kim: Table 1" if set(tables) <= set(TABLE1_SPECS) else "# PPP experiments: Tables II-IV"
+    return "\n".join([f"{title}\n", f"{LEGEND}\n",
                       *(table_markdown(key, table) for key, table in tables.items())])
 
 
@@ -488,3 +529,15 @@ def add_tables_parser(subparsers: argparse._SubParsersAction) -> argparse.Argume
     p.add_argument("--bootstrap", type=int, default=1000, help="bootstrap replicates per cell (default 1000; 0: none)")
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (default 0)")
     return p
+
+
+def build_table1(records: pd.DataFrame, bootstrap: int = 1000, seed: int = 0) -> dict[str, pd.DataFrame]:
+    """Lee & Kim's Table 1 from grasping-side records: per method, clearances and duplicated
+    clearances per scene size, beside the paper's values, with bootstrap intervals."""
+    missing = [c for c in ("n", "index", "mode", "status", "clearances", "duplicated") if c not in records.columns]
+    if missing:
+        raise InputError(f"the records lack the columns {', '.join(missing)}", "records")
+    records = records.sort_values(KEY, kind="stable").reset_index(drop=True)
+    ns = sorted(set(records["n"].astype(int)))
+    return {key: build_table(spec, key, records, ns, bootstrap, seed) for key, spec in TABLE1_SPECS.items()
+            if (records["mode"] == spec.mode).any()}

@@ -78,3 +78,13 @@ def test_submitit_local_launcher_runs_the_sweep(tmp_path):
     pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
     sweep(tmp_path, "-m", "n=2", "chunk=0", "hydra/launcher=submitit_local", "tables.print=false")
     assert len(records.read([tmp_path / "rec"])) == 4
+
+
+def test_lee_kim_table1_experiment_records_every_method_and_prints_table1(tmp_path):
+    proc = sweep(tmp_path, "experiment=lee_kim_table1", "experiment.n_values=[15]", "tables.bootstrap=50")
+    df = records.read([tmp_path / "rec"])
+    assert sorted(df["mode"].unique()) == ["clearance", "srivastava"] and len(df) == 4
+    assert (df["status"] == "solved").all() and df["plan_valid"].all()
+    assert (df[df["mode"] == "clearance"]["duplicated"] == 0).all()
+    assert "Table 1 (Lee & Kim)" in proc.stdout and "(paper 3.4)" in proc.stdout
+    assert "Goal reached" not in proc.stdout + proc.stderr  # planner logging stays quiet
