@@ -100,12 +100,31 @@ def run_slice(cfg: dict, n: int, chunk: int, path: Path, backend: Backend) -> pd
 
 
 def _ppp_runner(cfg: dict, n: int, chunk: int, digest: str, backend: Backend, todo: list[int]):
-    """Rows of PPP problem ``index`` (every mode); the chunk's precedence graphs come in one batch."""
+    """Rows of PPP problem ``index`` (every mode); the chunk's precedence graphs come in one batch.
+
+    The batch's time is split among the problems by their number of graph queries and added to the
+    precedence (and total) time of every run that used the graphs, so Table IV stays comparable.
+    """
     memo = MemoBackend(backend)
     problems = {i: make_problem(cfg, n, i, memo) for i in todo}
+    share: dict[int, float] = {}
     if cfg["experiment"].get("batch_across_problems", True):
-        memo.prefetch([q for p in problems.values() if isinstance(p, Problem) for q in graph_queries(p, p.start)])
-    return lambda index: plan_one(cfg, n, chunk, index, digest, memo, problems[index])
+        queries = {i: graph_queries(p, p.start) for i, p in problems.items() if isinstance(p, Problem)}
+        t0 = time.perf_counter()
+        memo.prefetch([q for qs in queries.values() for q in qs])
+        spent = time.perf_counter() - t0
+        total = sum(len(qs) for qs in queries.values()) or 1
+        share = {i: spent * len(qs) / total for i, qs in queries.items()}
+
+    def rows(index: int) -> list[dict]:
+        out = plan_one(cfg, n, chunk, index, digest, memo, problems[index])
+        for row in out:
+            if row.get("is_pushable_calls", 0) and index in share:
+                row["precedence_s"] += share[index]
+                row["total_s"] += share[index]
+        return out
+
+    return rows
 
 
 def _tabletop_runner(cfg: dict, n: int, chunk: int, digest: str):

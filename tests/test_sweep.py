@@ -88,3 +88,11 @@ def test_lee_kim_table1_experiment_records_every_method_and_prints_table1(tmp_pa
     assert (df[df["mode"] == "clearance"]["duplicated"] == 0).all()
     assert "Table 1 (Lee & Kim)" in proc.stdout and "(paper 3.4)" in proc.stdout
     assert "Goal reached" not in proc.stdout + proc.stderr  # planner logging stays quiet
+
+
+@pytest.mark.slow
+def test_ray_launcher_in_local_mode_runs_the_sweep(tmp_path):
+    pytest.importorskip("hydra_plugins.hydra_ray_launcher")
+    sweep(tmp_path, "-m", "n=2", "chunk=0", "hydra/launcher=ray", "+hydra.launcher.ray.init.num_cpus=1",
+          "tables.print=false")
+    assert len(records.read([tmp_path / "rec"])) == 4
