@@ -33,7 +33,7 @@ def config(out_dir: str, n: int, problems: int, batched: bool, backend: str) -> 
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         cfg = compose("config", overrides=[f"out_dir={out_dir}", f"n={n}", "chunk=0", "progress=false",
                                            f"experiment.problems_per_n={problems}", f"backend={backend}",
-                                           f"+experiment.batch_across_problems={str(batched).lower()}"])
+                                           f"experiment.batch_across_problems={str(batched).lower()}"])
     plain = OmegaConf.to_container(cfg, resolve=False)
     plain.pop("hydra", None)
     return OmegaConf.to_container(OmegaConf.create(plain), resolve=True)

@@ -139,13 +139,15 @@ def versions() -> str:
 
 @lru_cache(maxsize=1)
 def git_revision() -> str:
-    """The source tree's git revision (``+dirty`` with uncommitted changes), or "unknown"."""
-    here = Path(__file__).resolve().parent
-    try:
-        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True,
-                             timeout=5, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
-                               capture_output=True, text=True, timeout=5).stdout.strip()
-        return rev + ("+dirty" if dirty else "")
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
+    """The git revision of the source tree (the package's, else the working directory's), with
+    ``+dirty`` for uncommitted changes; "unknown" outside a checkout."""
+    for here in (Path(__file__).resolve().parent, Path.cwd()):
+        try:
+            rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True,
+                                 timeout=5, check=True).stdout.strip()
+            dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
+                                   capture_output=True, text=True, timeout=5).stdout.strip()
+            return rev + ("+dirty" if dirty else "")
+        except (OSError, subprocess.SubprocessError):
+            continue
+    return "unknown"
