@@ -132,7 +132,10 @@ def _costs(args: argparse.Namespace):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="ppp-jax", description=__doc__.split(". ")[0] + ".")
+    parser = argparse.ArgumentParser(
+        prog="ppp-jax", description="PPP, the Practical Pushing Planner: plan, check, convert and draw "
+        "pushing rearrangements; build the paper's tables from sweep records.",
+        epilog="exit codes: 0 solved / valid, 1 no plan / invalid, 2 bad input")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     def add(name: str, func: Callable[[argparse.Namespace], int], help_: str) -> argparse.ArgumentParser:
