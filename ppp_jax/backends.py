@@ -87,21 +87,20 @@ class MemoBackend:
         grid = np.packbits(query.obstacles).tobytes()
         return (query.obstacles.shape, grid, query.shape, query.start, query.goal)
 
-    def prefetch(self, queries: Sequence[PushQuery]) -> int:
-        """Answer ``queries`` in one batch (those not known yet); returns how many were asked."""
+    def prefetch(self, queries: Sequence[PushQuery]) -> list[tuple]:
+        """Answer ``queries`` in one batch (those not known yet); returns their keys."""
+        keys = [self.key(q) for q in queries]
         todo: dict[tuple, PushQuery] = {}
-        for q in queries:
-            k = self.key(q)
+        for k, q in zip(keys, queries, strict=True):
             if k not in self.answers:
                 todo.setdefault(k, q)
         if todo:
             for k, ok in zip(todo, self.inner.is_pushable(list(todo.values())), strict=True):
                 self.answers[k] = bool(ok)
-        return len(todo)
+        return keys
 
     def is_pushable(self, queries: Sequence[PushQuery]) -> np.ndarray:
-        self.prefetch(queries)
-        return np.array([self.answers[self.key(q)] for q in queries], dtype=bool)
+        return np.array([self.answers[k] for k in self.prefetch(queries)], dtype=bool)
 
     def __getattr__(self, name: str):
         return getattr(self.inner, name)

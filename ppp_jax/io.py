@@ -120,7 +120,7 @@ def save_problems(problems: Sequence[Problem], path: PathLike) -> None:
         text = format_json(problems[0], source)
     else:
         text = format_text(problems[0], source)
-    _write_atomic(path, text)
+    write_text_atomic(path, text)
 
 
 def load_plan(path: PathLike) -> dict:
@@ -136,7 +136,7 @@ def save_plan(plan: dict, path: PathLike) -> None:
         text = json.dumps(plan, indent=2, default=_plain) + "\n"
     except (TypeError, ValueError) as err:
         raise InputError(f"the plan cannot be written as JSON: {err}", source) from None
-    _write_atomic(path, text)
+    write_text_atomic(path, text)
 
 
 def _kind(path: PathLike) -> str:
@@ -161,7 +161,7 @@ def _read(path: PathLike) -> str:
         raise InputError(f"not UTF-8 text ({err.reason})", source, line, col) from None
 
 
-def _write_atomic(path: PathLike, text: str) -> None:
+def write_text_atomic(path: PathLike, text: str) -> None:
     """Write ``text`` atomically to ``path``; an encoding or OS failure is an InputError."""
     source = str(path)
     try:

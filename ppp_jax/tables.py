@@ -49,7 +49,7 @@ import pandas as pd
 
 from . import records as rec
 from .errors import InputError
-from .io import _write_atomic as write_text
+from .io import write_text_atomic as write_text
 
 #: The paper's columns (numbers of movables) and the name of the average column.
 PAPER_NS = tuple(range(3, 11))

@@ -275,7 +275,7 @@ def problem_errors(problem: Problem) -> list[str]:
     if len(set(problem.names)) != len(problem.names):
         errors.append("two movables share a name")
     errors += config_errors(problem, problem.start, "start")
-    goal_robot = problem.robot_goal if problem.robot_goal is not None else None
+    goal_robot = problem.robot_goal
     goal = Config(goal_robot if goal_robot is not None else (-1, -1), problem.goal_anchors)
     goal_errors = config_errors(problem, goal, "goal")
     if goal_robot is None:

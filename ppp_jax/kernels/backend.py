@@ -24,9 +24,8 @@ class JaxBackend:
 
     def _split(self, queries: Sequence[PushQuery]) -> tuple[list[int], list[int]]:
         """Indices the port kernels handle, and the rest (footprints that are not simple disks)."""
-        fast = [i for i, q in enumerate(queries) if supports_ports(q.shape)]
-        slow = [i for i, q in enumerate(queries) if not supports_ports(q.shape)]
-        return fast, slow
+        ok = [supports_ports(q.shape) for q in queries]
+        return [i for i, f in enumerate(ok) if f], [i for i, f in enumerate(ok) if not f]
 
     def is_pushable(self, queries: Sequence[PushQuery]) -> np.ndarray:
         out = np.zeros(len(queries), dtype=bool)

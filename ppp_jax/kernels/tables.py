@@ -111,6 +111,7 @@ class ShapeTables:
         return (len(self.foot), len(self.walk) // 2, len(self.port_off))
 
 
+@lru_cache(maxsize=256)
 def supports_ports(shape: Shape) -> bool:
     """Whether the port-graph kernels apply (the footprint's boundary is one simple curve)."""
     return boundary_walk(shape.cells) is not None

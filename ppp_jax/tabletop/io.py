@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import InputError
-from ..io import _cell, _decode, _int, _lines, _member, _object, _plain, _read, _string, _write_atomic
+from ..io import _cell, _decode, _int, _lines, _member, _object, _plain, _read, _string, write_text_atomic
 from .pddl import TaskAction
 from .tamp import STATUSES, Retrieval, Step
 from .world import (
@@ -74,7 +74,7 @@ def save_scene(scene: Scene, path: PathLike) -> None:
     """Write ``scene`` to ``path`` atomically, in the format of its extension."""
     source = str(path)
     text = format_scene_json(scene, source) if _kind(path) == "json" else format_scene_text(scene, source)
-    _write_atomic(path, text)
+    write_text_atomic(path, text)
 
 
 def _kind(path: PathLike) -> str:
@@ -292,7 +292,7 @@ def save_plan(plan: dict, path: PathLike) -> None:
     """Check ``plan`` and write it to ``path`` atomically as indented JSON."""
     plan_steps(plan, str(path))
     text = json.dumps(plan, indent=2, default=_plain)
-    _write_atomic(path, _FLAT_LIST.sub(_one_line, text) + "\n")
+    write_text_atomic(path, _FLAT_LIST.sub(_one_line, text) + "\n")
 
 
 def _one_line(match: re.Match) -> str:
