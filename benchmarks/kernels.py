@@ -7,13 +7,17 @@ as in a precedence graph's queries), times IsPushable and backward cost maps on 
 each batch size: per-query time (median of ``--repeats`` runs), queries per second, compile time
 (first call minus a warm call), and the peak resident memory of the run (VmHWM after resetting it).
 The reference answers one query at a time, so its per-query time is measured on at most
-``--ref-sample`` queries of the batch. The last line is the kernels issue's headline:
+``--ref-sample`` queries of the batch. Both backends stream their cost maps (``iter_cost_maps``)
+and drop each one: 1000 dense 48x48 maps would need 21 GB whichever backend made them. The JAX
+backend runs on every local device (on a CPU one device per core; ``PPP_JAX_DEVICES=1`` for one).
+The last line is the kernels issue's headline:
 ``is_pushable speedup_vs_reference=<x> cost_map speedup_vs_reference=<y>`` (32x32, 2x2, batch 180).
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
 import contextlib
 import os
 import platform
@@ -21,9 +25,11 @@ import statistics
 import time
 from pathlib import Path
 
+import jax
 from common import SHAPES, maze, pair_queries
 
 from ppp_jax import reference
+from ppp_jax.backends import ReferenceBackend
 from ppp_jax.kernels import JaxBackend
 
 
@@ -53,6 +59,11 @@ def run_timed(fn, repeats: int) -> tuple[float, float, float]:
     return first, statistics.median(warm), peak_mib()
 
 
+def drain(maps) -> None:
+    """Consume a stream of maps, keeping none."""
+    collections.deque(maps, maxlen=0)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", type=int, nargs="+", default=[32, 48])
@@ -61,8 +72,9 @@ def main() -> None:
     ap.add_argument("--ref-sample", type=int, default=40)
     ap.add_argument("--kernels", nargs="+", default=["is_pushable", "cost_map"])
     args = ap.parse_args()
-    print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores; "
-          f"median of {args.repeats} warm runs; {time.strftime('%Y-%m-%d %H:%M')}")
+    print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, JAX on "
+          f"{len(jax.local_devices())} {jax.default_backend()} device(s); median of {args.repeats} warm runs; "
+          f"{time.strftime('%Y-%m-%d %H:%M')}")
     print(f"{'kernel':12} {'grid':6} {'shape':5} {'batch':>5} | {'jax ms/q':>9} {'jax q/s':>9} "
           f"{'compile s':>9} {'peak MiB':>9} | {'ref ms/q':>9} {'ref q/s':>8} {'ref MiB':>8} | {'speedup':>7}")
     headline = {}
@@ -79,8 +91,8 @@ def main() -> None:
                         jax_fn = lambda qs=qs, be=be: be.is_pushable(qs)  # noqa: E731
                         ref_fn = lambda s=sample: [reference.is_pushable(q) for q in s]  # noqa: E731
                     else:
-                        jax_fn = lambda qs=qs, be=be: be.cost_maps(qs)  # noqa: E731
-                        ref_fn = lambda s=sample: [reference.cost_map(q) for q in s]  # noqa: E731
+                        jax_fn = lambda qs=qs, be=be: drain(be.iter_cost_maps(qs))  # noqa: E731
+                        ref_fn = lambda s=sample: drain(ReferenceBackend().iter_cost_maps(s))  # noqa: E731
                     first, warm, peak = run_timed(jax_fn, args.repeats)
                     _, ref_warm, ref_peak = run_timed(ref_fn, args.repeats)
                     jq = warm / batch

@@ -7,7 +7,7 @@ per search node, and any result can be recomputed on the reference.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Protocol
 
 import numpy as np
@@ -27,7 +27,13 @@ class Backend(Protocol):
         ...
 
     def cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
-        """Backward cost maps, each ``(H, W, H, W)`` int32 (see :mod:`ppp_jax.reference`)."""
+        """Backward cost maps, each ``(H, W, H, W)`` int32 (see :mod:`ppp_jax.reference`); treat
+        them as read-only (the ``jax`` backend's are views of the kernel's output)."""
+        ...
+
+    def iter_cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> Iterator[np.ndarray]:
+        """The maps of :meth:`cost_maps`, one at a time, in order: a long batch need not hold them
+        all (a dense map is 4 MiB at 32x32, 21 MiB at 48x48)."""
         ...
 
     def forward_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
@@ -57,7 +63,10 @@ class ReferenceBackend:
         return np.array([reference.is_pushable(q) for q in queries], dtype=bool)
 
     def cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
-        return [reference.cost_map(q, costs) for q in queries]
+        return list(self.iter_cost_maps(queries, costs))
+
+    def iter_cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> Iterator[np.ndarray]:
+        return (reference.cost_map(q, costs) for q in queries)
 
     def forward_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
         return [reference.forward_map(q, costs) for q in queries]

@@ -106,6 +106,32 @@ def test_paths_and_neighbourhoods_equal_the_reference(backend):
     assert backend.neighbourhoods(queries, 2.5) == [ref.neighbourhood(q, 2.5) for q in queries]
 
 
+def test_cost_maps_of_footprints_that_are_not_disks_equal_the_reference(backend):
+    """The cost-map kernel needs no boundary walk: holes and corner-only joints run in JAX too."""
+    diagonal = Shape(((0, 0), (1, 1)))
+    ring = Shape(((0, 0), (0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1), (2, 2)))
+    rng = np.random.default_rng(5)
+    queries = []
+    for shape in (diagonal, ring, diagonal):
+        walls = random_walls(rng, 11, 11, 0.05)
+        ok = np.argwhere(ref.valid_anchors(walls, shape))
+        queries.append(PushQuery(walls, shape, tuple(ok[0]), tuple(ok[-1]), robot_start=None))
+    for got, want in zip(backend.cost_maps(queries), (ref.cost_map(q) for q in queries), strict=True):
+        assert np.array_equal(got, want)
+    for got, want in zip(backend.forward_maps(queries), (ref.forward_map(q) for q in queries), strict=True):
+        assert np.array_equal(got, want)
+
+
+def test_streamed_cost_maps_come_in_query_order_on_both_backends(backend):
+    """A batch over several grid buckets and every local device streams back in order."""
+    queries = [query_from(s, name) for s, name in zip(range(40, 52), sorted(ALL_SHAPES) * 2, strict=False)]
+    want = [ref.cost_map(q) for q in queries]
+    for be in (backend, get_backend("reference")):
+        got = list(be.iter_cost_maps(queries))
+        assert len(got) == len(want)
+        assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))
+
+
 def test_footprints_that_are_not_disks_fall_back_to_the_reference(backend):
     diagonal = Shape(((0, 0), (1, 1)))
     ring = Shape(((0, 0), (0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1), (2, 2)))
@@ -133,6 +159,25 @@ def test_each_kernel_compiles_once_per_grid_size_across_a_batch_run(backend):
         fresh.reachable_contacts(more)
     assert TRACES["is_pushable"] == before["is_pushable"]
     assert TRACES["goal_contacts"] == before["goal_contacts"]
+
+
+def test_cost_maps_compile_once_per_grid_size_and_anchor_cap(backend):
+    """Cost maps compile per (grid bucket, padded anchor count): a second run of batches on the same
+    buckets and caps compiles nothing new, and the compiles never exceed the distinct pairs."""
+    from ppp_jax.kernels.batch import TRACES
+    from ppp_jax.kernels.costmap import _anchors
+    from ppp_jax.kernels.tables import grid_bucket
+
+    fresh = jax_backend()
+    queries = [query_from(s, "2x2") for s in range(500, 530)]
+    before = TRACES["cost_map"]
+    fresh.cost_maps(queries)
+    keys = {(grid_bucket(*q.obstacles.shape), _anchors(q, *grid_bucket(*q.obstacles.shape)).cap) for q in queries}
+    assert 0 < TRACES["cost_map"] - before <= len(keys)
+    compiled = TRACES["cost_map"]
+    fresh.cost_maps(queries[::-1])
+    fresh.forward_maps(queries)  # the direction is data, not a new kernel
+    assert TRACES["cost_map"] == compiled
 
 
 def test_backend_switch_names_both_backends():

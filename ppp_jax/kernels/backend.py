@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 
@@ -52,9 +52,12 @@ class JaxBackend:
         return out
 
     def cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
-        from .costmap import cost_maps
+        return list(self.iter_cost_maps(queries, costs))
 
-        return cost_maps(queries, costs, backward=True, cached=self._compiled)
+    def iter_cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> Iterator[np.ndarray]:
+        from .costmap import iter_cost_maps
+
+        return iter_cost_maps(queries, costs, backward=True, cached=self._compiled)
 
     def forward_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
         from .costmap import cost_maps

@@ -8,9 +8,10 @@ compiles each kernel once per grid size and chunk size. Results return to NumPy 
 from __future__ import annotations
 
 import os
-from collections import defaultdict
-from collections.abc import Callable, Sequence
+from collections import defaultdict, deque
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
+from typing import TypeVar
 
 import jax
 import jax.numpy as jnp
@@ -26,6 +27,10 @@ CHUNK = int(os.environ.get("PPP_JAX_CHUNK", "4"))
 #: Smallest table sizes (footprint cells, boundary walk, ports): 1x1 to 2x2 shapes, bars and
 #: small L/T shapes all share one compiled kernel.
 MIN_SIZES = (8, 16, 8)
+
+#: Kernel calls in flight per device: the host prepares and unpacks neighbours while they run.
+DEPTH = 2
+T = TypeVar("T")
 
 #: How many times each kernel was traced (compiled), by name and input shapes; tests read it.
 TRACES: dict[str, int] = defaultdict(int)
@@ -86,6 +91,26 @@ TABLE_KEYS = ("obst", "foot", "foot_mask", "walk", "walk_len", "port_off", "port
               "pair_start", "pair_len")
 
 
+def pipelined(items: Iterable[T], launch: Callable[[T, jax.Device], object]) -> Iterator[tuple[T, object]]:
+    """``(item, launch(item, device))`` in order, round-robin over the local devices.
+
+    JAX dispatch is asynchronous, so up to :data:`DEPTH` calls per device are in flight while the
+    host packs the next inputs; results are fetched to NumPy (one transfer per call) in order.
+    On a CPU each device is one core (see ``PPP_JAX_DEVICES``), so independent queries run side by
+    side without a vmapped ``while_loop`` making them wait for each other.
+    """
+    devices = jax.local_devices()
+    pending: deque = deque()
+    for k, item in enumerate(items):
+        pending.append((item, launch(item, devices[k % len(devices)])))
+        if len(pending) > DEPTH * len(devices):
+            done, out = pending.popleft()
+            yield done, jax.device_get(out)
+    while pending:
+        done, out = pending.popleft()
+        yield done, jax.device_get(out)
+
+
 def run_batched(name: str, kernel: Callable, keys: Sequence[str], queries: Sequence[PushQuery],
                 cached: dict) -> list:
     """Apply ``kernel`` (one query's function of ``tables, *keys``) to every query, batched.
@@ -93,17 +118,22 @@ def run_batched(name: str, kernel: Callable, keys: Sequence[str], queries: Seque
     Returns one result (a tuple of NumPy arrays, or one array) per query, in order.
     """
     results: list = [None] * len(queries)
+    chunks = []
     for bucket, idx in group(queries).items():
         # similar queries side by side: a vmapped while_loop runs as long as its slowest member
         idx = sorted(idx, key=lambda i: _difficulty(queries[i]))
         size = 1 if len(idx) == 1 else CHUNK
-        fn = _compiled(name, kernel, keys, size, cached)
-        for lo in range(0, len(idx), size):
-            part = idx[lo : lo + size]
-            packed = pack([queries[i] for i in part], bucket, size)
-            out = jax.device_get(fn(*(packed[k] for k in TABLE_KEYS), *(packed[k] for k in keys)))
-            for j, i in enumerate(part):
-                results[i] = tuple(o[j] for o in out) if isinstance(out, tuple) else out[j]
+        chunks += [(bucket, size, idx[lo : lo + size]) for lo in range(0, len(idx), size)]
+
+    def launch(chunk, device):
+        bucket, size, part = chunk
+        packed = jax.device_put(pack([queries[i] for i in part], bucket, size), device)
+        return _compiled(name, kernel, keys, size, cached)(*(packed[k] for k in TABLE_KEYS),
+                                                           *(packed[k] for k in keys))
+
+    for (_, _, part), out in pipelined(chunks, launch):
+        for j, i in enumerate(part):
+            results[i] = tuple(o[j] for o in out) if isinstance(out, tuple) else out[j]
     return results
 
 

@@ -1,18 +1,26 @@
 """Dense cost maps of ``CS_R x CS_M``: a layered (Dial) BFS over bit-packed robot planes.
 
 The state of one query is ``(A, H, NW)`` uint32: for each of the ``A`` valid anchors (compacted,
-padded to a power of two), the robot cells as packed rows. Layer ``L`` holds the states first
-reached at cost ``L``. A transit step shifts the robot plane; a push in direction ``d`` shifts the
-robot plane and moves the port bits to the neighbouring anchor (a row gather). Costs are written
-as 16 bit planes (the low 4 from the frontiers of a block of 16 layers, the high 12 from the block's
-visited-set difference) and decoded once at the end. Queries run one jitted call each: a dense map
-is large, and ``vmap`` of a ``while_loop`` would make every query wait for the slowest.
+padded to one of :data:`ANCHOR_CAPS`), the robot cells as packed rows. Layer ``L`` holds the states
+first reached at cost ``L``. A transit step shifts the robot plane. A push can only start or end on
+a pushing contact (a *port*) and keeps the robot at the same offset from the anchor, so pushes are
+computed on the port bits alone: gather the ``A x Q`` port-cell bits, move them to the neighbouring
+anchor (a gather on that small table) and scatter them back into the planes. That keeps a layer at
+a few passes over the planes (whole-plane pushes with row gathers cost 4x more).
+
+Costs are written as 16 bit planes (the low 4 from the layer number, the high 12 from the block's
+visited-set difference) and decoded once at the end. Queries run one jitted call each, dispatched
+asynchronously so the host builds the next query's tables while one runs: a dense map is large,
+and ``vmap`` of a ``while_loop`` would make every query wait for the slowest.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import functools
+import operator
+from collections.abc import Iterator, Sequence
 from functools import partial
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -21,165 +29,231 @@ import numpy as np
 from ..queries import INF, Costs, PushQuery
 from ..reference import valid_anchors as np_valid_anchors
 from ..reference import within_radius
-from ..world import DIRECTIONS
+from ..world import DIR_LETTERS, DIRECTIONS
 from . import bits
-from .batch import TRACES, bucket_of
-from .tables import shape_tables
+from .batch import TRACES, pipelined
+from .tables import grid_bucket, padded
 
-BLOCK = 16
+#: Layers per block; the low LOW bits of a cost come from the layer within its block.
+LOW = 4
+BLOCK = 1 << LOW
 PLANES = 16
 #: Compacted anchor counts are padded to one of these (few compiles, at most 1.5x padding).
 ANCHOR_CAPS = tuple(64 * k for k in (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64))
+#: Directions per port cell are padded to one of these (a cell of a concave shape can touch the
+#: footprint on several sides; convex shapes need one).
+DIRS_PER_CELL = (1, 2, 4)
+_OPPOSITE = (1, 0, 3, 2)
 
 
-def _anchor_tables(query: PushQuery, height: int, width: int, within=None) -> dict[str, np.ndarray]:
-    """Host-side compaction: valid anchors (optionally only those within ``(centre, radius)``),
-    padded to one of :data:`ANCHOR_CAPS`, and their neighbours."""
+class CostMapInputs(NamedTuple):
+    """Host-built kernel inputs of one query (``A`` compacted anchors, ``Q`` port cells)."""
+
+    free: np.ndarray       # (A, H, NW) uint32: robot cells free of walls and the movable at each anchor
+    cell_word: np.ndarray  # (A, Q) int32: flat word index of each port cell (A*H*NW: none)
+    cell_bit: np.ndarray   # (A, Q) uint32: its bit in that word
+    push_word: np.ndarray  # (R, A, Q) int32: word of the port cell whose bit a push brings here
+    push_bit: np.ndarray   # (R, A, Q) uint32: its bit
+    source: np.int32       # index of the source anchor
+    robot: np.ndarray      # (2,) the source's robot cell, if robot_known
+    robot_known: np.bool_
+    stop: np.int32         # anchor index of the stop state, or -1
+    stop_cell: np.ndarray  # (2,) its robot cell
+    cell_anchor: np.ndarray  # (H*W,) int32: the compacted anchor at each grid cell (the dump if none)
+
+
+def cost_map_kernel(inputs: CostMapInputs, *, transit: int, push: int) -> tuple[jax.Array, jax.Array]:
+    """``(A, H, W) int32`` costs of the compacted states (INF where unreached) and the layer count.
+
+    The direction (backward to the source, or forward from it) lives in ``push_word``/``push_bit``.
+    With ``stop >= 0`` the search ends once the state (anchor ``stop``, robot ``stop_cell``) is
+    reached: every cost below its cost is then final (enough for a restoration).
+    """
+    TRACES["cost_map"] += 1
+    free, cell_word, cell_bit = inputs.free, inputs.cell_word, inputs.cell_bit
+    n_anchors, h, nw = free.shape
+    width = nw * bits.WORD
+
+    def transits(state):
+        out = bits.shift(state, 0)
+        for d in range(1, 4):
+            out = out | bits.shift(state, d)
+        return out
+
+    def step(prev_transit, prev_push):
+        """States one transit or one push away from the given frontiers (before masking)."""
+        flat = prev_push.reshape(-1)
+        moved = (flat[inputs.push_word[0]] >> inputs.push_bit[0]) & 1  # (A, Q): bits pushed onto each port
+        for r in range(1, inputs.push_word.shape[0]):
+            moved = moved | ((flat[inputs.push_word[r]] >> inputs.push_bit[r]) & 1)
+        # adding into zeros is OR-ing: distinct cells of one anchor have distinct bits
+        pushed = jnp.zeros_like(flat).at[cell_word].add(moved << cell_bit, mode="promise_in_bounds")
+        return transits(prev_transit) | pushed.reshape(free.shape)
+
+    row = jnp.arange(h)[:, None]
+    col = jnp.arange(nw)[None, :]
+    one = jnp.where((row == inputs.robot[0]) & (col == inputs.robot[1] // bits.WORD),
+                    jnp.uint32(1) << (inputs.robot[1] % bits.WORD).astype(jnp.uint32), jnp.uint32(0))
+    robot_plane = jnp.where(inputs.robot_known, one, jnp.uint32(0xFFFFFFFF))
+    source_state = jnp.where((jnp.arange(n_anchors) == inputs.source)[:, None, None], robot_plane[None], 0) & free
+    zero = jnp.zeros_like(free)
+    depth = max(transit, push)
+
+    # Carries are tuples of planes, never a stacked array: XLA copies a whole carried stack to
+    # update one slice of it, which costs more than the layer itself.
+    def layer(level, carry):
+        unseen, ring, low = carry  # unseen: free states not reached yet
+        new = step(ring[transit - 1], ring[push - 1]) & unseen
+        low = tuple(p | jnp.where(((level >> b) & 1) == 1, new, 0) for b, p in enumerate(low))
+        return unseen & ~new, (new,) + ring[:-1], low
+
+    def block(carry):
+        unseen, ring, planes, level, _ = carry
+        before = unseen
+        # level 0 is the source itself
+        unseen, ring, low = jax.lax.fori_loop(
+            jnp.maximum(level, 1), level + BLOCK, layer, (unseen, ring, planes[:LOW]))
+        fresh = before & ~unseen
+        number = level // BLOCK  # high bits: the block's number
+        # a high plane changes only in blocks whose number has its bit set (rarely the top ones)
+        high = tuple(jax.lax.cond(((number >> b) & 1) == 1, operator.or_, lambda p, f: p, p, fresh)
+                     for b, p in enumerate(planes[LOW:]))
+        alive = functools.reduce(operator.or_, [jnp.any(r != 0) for r in ring])  # later layers need these
+        return unseen, ring, low + high, level + BLOCK, alive
+
+    def going(carry):
+        unseen, _, _, level, alive = carry
+        stop = inputs.stop
+        at = jnp.maximum(stop, 0)
+        reached = (stop >= 0) & bits.test_bit(free[at] & ~unseen[at], *inputs.stop_cell)
+        return alive & ~reached & (level < (1 << PLANES) - BLOCK)
+
+    init = (free & ~source_state, (source_state,) + (zero,) * (depth - 1), (zero,) * PLANES,
+            jnp.int32(0), jnp.bool_(True))
+    unseen, _, planes, levels, _ = jax.lax.while_loop(going, block, init)
+    visited = free & ~unseen
+    shifts = jnp.arange(bits.WORD, dtype=jnp.uint32)
+
+    def decode(n: int) -> jax.Array:  # one fused pass: bit planes -> int32, INF where unreached
+        cost = jnp.zeros(free.shape + (bits.WORD,), jnp.uint32)
+        for b in range(n):
+            cost = cost | (((planes[b][..., None] >> shifts) & 1) << b)
+        reached = ((visited[..., None] >> shifts) & 1) == 1
+        return jnp.where(reached, cost.astype(jnp.int32), INF).reshape(n_anchors, h, width)
+
+    cost = jax.lax.cond(levels <= 256, lambda: decode(8), lambda: decode(PLANES))
+    return cost[inputs.cell_anchor], levels
+
+
+class _Anchors(NamedTuple):
+    anchors: np.ndarray  # (n, 2) the valid anchors, row-major
+    cap: int             # padded count
+    index: np.ndarray    # (H+2, W+2) anchor index of each cell (offset by one), cap where invalid
+
+
+def _anchors(query: PushQuery, height: int, width: int, within=None) -> _Anchors:
+    """Valid anchors (optionally only those within ``(centre, radius)``), padded to a cap."""
     valid = np_valid_anchors(query.obstacles, query.shape)
     if within is not None:
         valid &= within_radius(valid.shape, *within)
     anchors = np.argwhere(valid).astype(np.int32)
     n = len(anchors)
-    cap = next(c for c in ANCHOR_CAPS if c >= n) if n <= ANCHOR_CAPS[-1] else -(-n // 1024) * 1024
-    index = np.full((height + 2, width + 2), cap, np.int32)  # sink row ``cap`` for missing anchors
+    # at least one spare anchor: kernels use the last one as a dump that is never free
+    cap = next(c for c in ANCHOR_CAPS if c > n) if n < ANCHOR_CAPS[-1] else -(-(n + 1) // 1024) * 1024
+    index = np.full((height + 2, width + 2), cap, np.int32)
     index[anchors[:, 0] + 1, anchors[:, 1] + 1] = np.arange(n)
-    padded = np.full((cap, 2), -(10**4), np.int32)
-    padded[:n] = anchors
-    nbr = np.full((4, cap), cap, np.int32)
-    for d, (_, (dr, dc)) in enumerate(DIRECTIONS):
-        nbr[d, :n] = index[anchors[:, 0] + dr + 1, anchors[:, 1] + dc + 1]
-    return {"anchors": padded, "amask": np.arange(cap) < n, "nbr": nbr, "count": np.int32(n)}
+    return _Anchors(anchors, cap, index)
 
 
-def _cells(anchors, off, h: int, w: int):
-    """Packed ``(A, H, NW)`` plane with cell ``anchor + off`` set for each anchor (if inside)."""
-    a = anchors.shape[0]
-    rr, cc = anchors[:, 0] + off[0], anchors[:, 1] + off[1]
-    inside = (rr >= 0) & (rr < h) & (cc >= 0) & (cc < w)
-    plane = jnp.zeros((a, h, w), bool).at[jnp.arange(a), jnp.where(inside, rr, h), jnp.where(inside, cc, w)].set(
-        True, mode="drop")
-    return bits.pack(plane)
+def _packed_free(obstacles: np.ndarray, height: int, nw: int) -> np.ndarray:
+    """``(height, nw)`` uint32: the free cells of the padded grid, bit ``c % 32`` of word ``c // 32``."""
+    free = np.zeros((height, nw * bits.WORD), bool)
+    h, w = obstacles.shape
+    free[:h, :w] = ~obstacles
+    return np.packbits(free, axis=1, bitorder="little").view("<u4").astype(np.uint32)
 
 
-def _gather_rows(x, index):
-    """``out[k] = x[index[k]]``, with index ``len(x)`` meaning an all-zero row."""
-    return jnp.take(x, index, axis=0, mode="fill", fill_value=0)
+def inputs_of(query: PushQuery, height: int, width: int, backward: bool, within=None,
+              stop_at_start: bool = False) -> tuple[CostMapInputs, _Anchors] | None:
+    """The kernel inputs of one query in a ``height x width`` bucket; None when the source state is
+    not a valid anchor (the map is then all INF)."""
+    at = _anchors(query, height, width, within)
+    n, cap = len(at.anchors), at.cap
+    nw = bits.n_words(width)
+    anchor, cell = (query.goal, query.robot_goal) if backward else (query.start, query.robot_start)
+    source = at.index[anchor[0] + 1, anchor[1] + 1] if _inside(anchor, query) else cap
+    if source >= n:
+        return None
+    rows = np.arange(n)
+    free = np.zeros((cap, height, nw), np.uint32)  # anchors n..cap-1 stay empty: the last is the dump
+    free[:n] = _packed_free(query.obstacles, height, nw)
+    for dr, dc in query.shape.cells:  # the movable's own cells are not free for the robot
+        r, c = at.anchors[:, 0] + dr, at.anchors[:, 1] + dc
+        free[rows, r, c // bits.WORD] &= ~(np.uint32(1) << (c % bits.WORD).astype(np.uint32))
+    ports = [(off, DIR_LETTERS.index(letter)) for letter, off in query.shape.pusher_offsets]
+    cells = list(dict.fromkeys(off for off, _ in ports))
+    q_size = padded(len(cells))
+    dirs = [[d for off, d in ports if off == c] for c in cells]
+    r_size = next(k for k in DIRS_PER_CELL if k >= max(map(len, dirs), default=1))
+    dump = (cap - 1) * height * nw  # a word of the last (never valid) anchor: always masked off
+    cell_word = np.full((cap + 1, q_size), dump, np.int32)  # row cap: "no anchor"
+    cell_bit = np.zeros((cap + 1, q_size), np.uint32)
+    push_word = np.full((r_size, cap, q_size), dump, np.int32)
+    push_bit = np.zeros((r_size, cap, q_size), np.uint32)
+    for k, ((dr, dc), ds) in enumerate(zip(cells, dirs, strict=True)):
+        r, c = at.anchors[:, 0] + dr, at.anchors[:, 1] + dc
+        ok = (r >= 0) & (r < height) & (c >= 0) & (c < width)
+        cell_word[:n, k] = np.where(ok, (rows * height + r) * nw + c // bits.WORD, dump)
+        cell_bit[:n, k] = np.where(ok, c % bits.WORD, 0)
+        for j, d in enumerate(ds):  # backward: a push from here lands on the neighbour's same port
+            dr2, dc2 = DIRECTIONS[d if backward else _OPPOSITE[d]][1]
+            nbr = at.index[at.anchors[:, 0] + dr2 + 1, at.anchors[:, 1] + dc2 + 1]
+            push_word[j, :n, k] = cell_word[nbr, k]
+            push_bit[j, :n, k] = cell_bit[nbr, k]
+    cell_word, cell_bit = cell_word[:cap], cell_bit[:cap]
+    stop = -1
+    if stop_at_start and query.robot_start is not None and _inside(query.start, query):
+        stop = int(at.index[query.start[0] + 1, query.start[1] + 1])
+        stop = stop if stop < n else -1
+    return CostMapInputs(free, cell_word, cell_bit, push_word, push_bit, np.int32(source),
+                         np.array(cell if cell is not None else (0, 0), np.int32), np.bool_(cell is not None),
+                         np.int32(stop), np.array(query.robot_start if stop >= 0 else (0, 0), np.int32),
+                         np.minimum(at.index[1:-1, 1:-1], cap - 1).reshape(-1)), at
 
 
-def cost_map_kernel(obst, foot, foot_mask, port_off, port_dir, port_mask, anchors, amask, nbr, source,
-                    robot, robot_known, stop, stop_cell, *, transit: int, push: int, backward: bool):
-    """``(A, H, W) int32`` costs of the compacted states (INF where unreached) and the layer count.
+def _inside(cell, query: PushQuery) -> bool:
+    h, w = query.obstacles.shape
+    return 0 <= cell[0] < h and 0 <= cell[1] < w
 
-    Backward: costs to reach the ``source`` anchor (robot at ``robot`` if known) from every state;
-    forward: costs from it. With ``stop >= 0`` the search ends once the state (anchor ``stop``, robot
-    ``stop_cell``) is reached: every cost below its cost is then final (enough for a restoration).
-    """
-    TRACES["cost_map"] += 1
-    h, w = obst.shape
-    cover = jnp.zeros((anchors.shape[0],) + bits.pack(obst).shape, jnp.uint32)
-    for k in range(foot.shape[0]):
-        cover = cover | jnp.where(foot_mask[k], _cells(anchors, foot[k], h, w), 0)
-    free = jnp.where(amask[:, None, None], bits.pack(~obst)[None] & ~cover, jnp.uint32(0))
-    masks = []  # per direction: the port bits of every anchor that may push that way
-    for d in range(4):
-        m = jnp.zeros_like(free)
-        for p in range(port_off.shape[0]):
-            m = m | jnp.where(port_mask[p] & (port_dir[p] == d), _cells(anchors, port_off[p], h, w), 0)
-        masks.append(m & free)
-    opposite = (1, 0, 3, 2)
 
-    def pushes(state):
-        out = jnp.zeros_like(state)
-        for d in range(4):
-            moved = bits.shift(state & masks[d], opposite[d] if backward else d)
-            out = out | (masks[d] & _gather_rows(moved, nbr[d] if backward else nbr[opposite[d]]))
-        return out
+def iter_cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, cached: dict,
+                   eps: float | None = None, stop_at_start: bool = False) -> Iterator[np.ndarray]:
+    """Dense ``(H, W, H, W)`` cost maps of ``queries`` in order (see :mod:`ppp_jax.reference`),
+    one at a time, so a long batch need not hold every map; with ``eps`` the movable is kept
+    within that distance of its start (Perturb()'s forward wave); with ``stop_at_start`` a backward
+    map is only final below the start's cost (for restorations)."""
+    key = ("cost_map", costs.transit, costs.push)
+    if key not in cached:
+        cached[key] = jax.jit(partial(cost_map_kernel, transit=costs.transit, push=costs.push))
+    fn = cached[key]
 
-    def transits(state):
-        out = jnp.zeros_like(state)
-        for d in range(4):
-            out = out | bits.shift(state, d)
-        return out
+    def launch(query: PushQuery, device):
+        within = None if eps is None else (query.start, eps)
+        built = inputs_of(query, *grid_bucket(*query.obstacles.shape), backward, within, stop_at_start)
+        if built is None:
+            return None
+        return built[1], fn(jax.device_put(built[0], device))[0]
 
-    one = _cells(jnp.zeros((1, 2), jnp.int32), robot, h, w)[0]
-    robot_plane = jnp.where(robot_known, one, jnp.uint32(0xFFFFFFFF))
-    source_state = jnp.where((jnp.arange(anchors.shape[0]) == source)[:, None, None], robot_plane[None], 0) & free
-    ring_size = max(transit, push)
-    ring0 = jnp.zeros((ring_size,) + free.shape, jnp.uint32).at[0].set(source_state)
-    planes0 = jnp.zeros((PLANES,) + free.shape, jnp.uint32)
-
-    def layer(level, carry):
-        visited, ring, frontiers = carry
-        new = jnp.where(level >= transit, transits(ring[(level - transit) % ring_size]), 0)
-        new = new | jnp.where(level >= push, pushes(ring[(level - push) % ring_size]), 0)
-        new = jnp.where(level == 0, source_state, new & free & ~visited)  # layer 0: the source
-        return visited | new, ring.at[level % ring_size].set(new), frontiers.at[level % BLOCK].set(new)
-
-    def block(carry):
-        visited, ring, planes, level, _ = carry
-        before = visited
-        frontiers = jnp.zeros((BLOCK,) + visited.shape, jnp.uint32)
-        visited, ring, frontiers = jax.lax.fori_loop(
-            0, BLOCK, lambda i, c: layer(level + i, c), (visited, ring, frontiers))
-        for b in range(4):  # low bits: the layer within the block
-            sel = ((jnp.arange(BLOCK) >> b) & 1) == 1
-            planes = planes.at[b].set(planes[b] | jnp.bitwise_or.reduce(
-                jnp.where(sel[:, None, None, None], frontiers, 0), axis=0))
-        fresh = visited & ~before
-        for b in range(4, PLANES):  # high bits: the block's number
-            on = (((level // BLOCK) >> (b - 4)) & 1) == 1
-            planes = planes.at[b].set(planes[b] | jnp.where(on, fresh, 0))
-        return visited, ring, planes, level + BLOCK, jnp.any(ring != 0)
-
-    def going(carry):
-        visited, _, _, level, alive = carry
-        reached = (stop >= 0) & bits.test_bit(visited[jnp.maximum(stop, 0)], stop_cell[0], stop_cell[1])
-        return alive & ~reached & (level < (1 << PLANES) - BLOCK)
-
-    init = (source_state, ring0, planes0, jnp.int32(0), jnp.bool_(True))
-    visited, _, planes, levels, _ = jax.lax.while_loop(going, block, init)
-    cost = jnp.zeros((anchors.shape[0], h, w), jnp.int32)
-    for b in range(PLANES):
-        cost = cost | (bits.unpack(planes[b], w).astype(jnp.int32) << b)
-    return jnp.where(bits.unpack(visited, w), cost, INF), levels
+    for q, out in pipelined(queries, launch):
+        h, w = q.obstacles.shape
+        if out is None:
+            yield np.full((h, w, h, w), INF, np.int32)
+        else:
+            height, width = grid_bucket(h, w)
+            yield out[1].reshape(height, width, height, -1)[:h, :w, :h, :w]
 
 
 def cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, cached: dict,
               eps: float | None = None, stop_at_start: bool = False) -> list[np.ndarray]:
-    """Dense ``(H, W, H, W)`` cost maps of ``queries`` (see :mod:`ppp_jax.reference`); with ``eps``,
-    the movable is kept within that distance of its start (Perturb()'s forward wave); with
-    ``stop_at_start`` a backward map is only final below the start's cost (for restorations)."""
-    out = []
-    for q in queries:
-        bucket = bucket_of(q)
-        t = shape_tables(q.shape, bucket.sizes)
-        at = _anchor_tables(q, bucket.height, bucket.width, None if eps is None else (q.start, eps))
-        key = ("cost_map", costs.transit, costs.push, backward)
-        if key not in cached:
-            cached[key] = jax.jit(partial(cost_map_kernel, transit=costs.transit, push=costs.push,
-                                          backward=backward))
-        obst = np.ones((bucket.height, bucket.width), bool)
-        h, w = q.obstacles.shape
-        obst[:h, :w] = q.obstacles
-        anchor = q.goal if backward else q.start
-        cell = q.robot_goal if backward else q.robot_start
-        hits = _index_of(at, anchor)
-        full = np.full((h, w, h, w), INF, np.int32)
-        stop = _index_of(at, q.start) if stop_at_start and q.robot_start is not None else np.zeros(0, np.int64)
-        if len(hits):
-            cmap, _ = cached[key](obst, t.foot, t.foot_mask, t.port_off, t.port_dir, t.port_mask,
-                                  at["anchors"], at["amask"], at["nbr"], np.int32(hits[0]),
-                                  np.array(cell if cell is not None else (0, 0), np.int32),
-                                  np.bool_(cell is not None), np.int32(stop[0] if len(stop) else -1),
-                                  np.array(q.robot_start if len(stop) else (0, 0), np.int32))
-            n = int(at["count"])
-            a = at["anchors"][:n]
-            full[a[:, 0], a[:, 1]] = np.asarray(cmap)[:n, :h, :w]
-        out.append(full)
-    return out
-
-
-def _index_of(at: dict[str, np.ndarray], anchor) -> np.ndarray:
-    """Index of ``anchor`` in the compacted anchor table (empty if it is not a valid anchor)."""
-    a = at["anchors"]
-    return np.nonzero((a[:, 0] == anchor[0]) & (a[:, 1] == anchor[1]) & at["amask"])[0]
+    """All of :func:`iter_cost_maps` as a list."""
+    return list(iter_cost_maps(queries, costs, backward, cached, eps, stop_at_start))
