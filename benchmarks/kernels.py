@@ -8,7 +8,8 @@ each batch size: per-query time (median of ``--repeats`` runs), queries per seco
 (first call minus a warm call), and the peak resident memory of the run (VmHWM after resetting it).
 The reference answers one query at a time, so its per-query time is measured on at most
 ``--ref-sample`` queries of the batch. Both backends stream their cost maps (``iter_cost_maps``)
-and drop each one: 1000 dense 48x48 maps would need 21 GB whichever backend made them. The JAX
+and drop each one: 1000 dense 48x48 maps would need 21 GB whichever backend made them (``--hold``
+keeps each batch's maps in a list instead, paying for fresh pages of memory). The JAX
 backend runs on every local device (on a CPU one device per core; ``PPP_JAX_DEVICES=1`` for one).
 The last line is the kernels issue's headline:
 ``is_pushable speedup_vs_reference=<x> cost_map speedup_vs_reference=<y>`` (32x32, 2x2, batch 180).
@@ -71,6 +72,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--ref-sample", type=int, default=40)
     ap.add_argument("--kernels", nargs="+", default=["is_pushable", "cost_map"])
+    ap.add_argument("--hold", action="store_true",
+                    help="keep a batch's cost maps in a list (cost_maps) instead of streaming them")
     args = ap.parse_args()
     print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, JAX on "
           f"{len(jax.local_devices())} {jax.default_backend()} device(s); median of {args.repeats} warm runs; "
@@ -91,8 +94,10 @@ def main() -> None:
                         jax_fn = lambda qs=qs, be=be: be.is_pushable(qs)  # noqa: E731
                         ref_fn = lambda s=sample: [reference.is_pushable(q) for q in s]  # noqa: E731
                     else:
-                        jax_fn = lambda qs=qs, be=be: drain(be.iter_cost_maps(qs))  # noqa: E731
-                        ref_fn = lambda s=sample: drain(ReferenceBackend().iter_cost_maps(s))  # noqa: E731
+                        ref_be = ReferenceBackend()
+                        method = "cost_maps" if args.hold else "iter_cost_maps"
+                        jax_fn = lambda qs=qs, be=be, m=method: drain(getattr(be, m)(qs))  # noqa: E731
+                        ref_fn = lambda s=sample, be=ref_be, m=method: drain(getattr(be, m)(s))  # noqa: E731
                     first, warm, peak = run_timed(jax_fn, args.repeats)
                     _, ref_warm, ref_peak = run_timed(ref_fn, args.repeats)
                     jq = warm / batch

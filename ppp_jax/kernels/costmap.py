@@ -4,14 +4,16 @@ The state of one query is ``(A, H, NW)`` uint32: for each of the ``A`` valid anc
 padded to one of :data:`ANCHOR_CAPS`), the robot cells as packed rows. Layer ``L`` holds the states
 first reached at cost ``L``. A transit step shifts the robot plane. A push can only start or end on
 a pushing contact (a *port*) and keeps the robot at the same offset from the anchor, so pushes are
-computed on the port bits alone: gather the ``A x Q`` port-cell bits, move them to the neighbouring
-anchor (a gather on that small table) and scatter them back into the planes. That keeps a layer at
-a few passes over the planes (whole-plane pushes with row gathers cost 4x more).
+computed on the port bits alone: one gather of the ``A x Q`` bits that pushes bring onto each port
+cell (their sources are known on the host) and one scatter back into a plane. A layer is then a few
+passes over the planes; whole-plane pushes with row gathers cost 4x more on a CPU.
 
-Costs are written as 16 bit planes (the low 4 from the layer number, the high 12 from the block's
-visited-set difference) and decoded once at the end. Queries run one jitted call each, dispatched
-asynchronously so the host builds the next query's tables while one runs: a dense map is large,
-and ``vmap`` of a ``while_loop`` would make every query wait for the slowest.
+Costs are written as 16 bit planes (the low 4 from the layer within a block of 16, the high 12 from
+the block's newly reached set) and decoded, with the dense ``(H*W, H, W)`` scatter of the anchors,
+in one fused pass at the end. Loop carries are tuples of planes: XLA copies a carried stack to
+update one slice of it. Queries run one jitted call each, dispatched asynchronously round-robin over
+the local devices (:func:`~.batch.pipelined`): a dense map is large, and ``vmap`` of a
+``while_loop`` would make every query wait for the slowest.
 """
 
 from __future__ import annotations
@@ -50,7 +52,7 @@ class CostMapInputs(NamedTuple):
     """Host-built kernel inputs of one query (``A`` compacted anchors, ``Q`` port cells)."""
 
     free: np.ndarray       # (A, H, NW) uint32: robot cells free of walls and the movable at each anchor
-    cell_word: np.ndarray  # (A, Q) int32: flat word index of each port cell (A*H*NW: none)
+    cell_word: np.ndarray  # (A, Q) int32: flat word index of each port cell (a dump word if none)
     cell_bit: np.ndarray   # (A, Q) uint32: its bit in that word
     push_word: np.ndarray  # (R, A, Q) int32: word of the port cell whose bit a push brings here
     push_bit: np.ndarray   # (R, A, Q) uint32: its bit
@@ -63,7 +65,8 @@ class CostMapInputs(NamedTuple):
 
 
 def cost_map_kernel(inputs: CostMapInputs, *, transit: int, push: int) -> tuple[jax.Array, jax.Array]:
-    """``(A, H, W) int32`` costs of the compacted states (INF where unreached) and the layer count.
+    """``(H*W, H, W) int32`` costs, indexed by anchor cell then robot cell (INF where unreached or
+    invalid), and the number of layers run.
 
     The direction (backward to the source, or forward from it) lives in ``push_word``/``push_bit``.
     With ``stop >= 0`` the search ends once the state (anchor ``stop``, robot ``stop_cell``) is
@@ -99,8 +102,7 @@ def cost_map_kernel(inputs: CostMapInputs, *, transit: int, push: int) -> tuple[
     zero = jnp.zeros_like(free)
     depth = max(transit, push)
 
-    # Carries are tuples of planes, never a stacked array: XLA copies a whole carried stack to
-    # update one slice of it, which costs more than the layer itself.
+    # carries are tuples of planes, never a stacked array (XLA would copy the stack every layer)
     def layer(level, carry):
         unseen, ring, low = carry  # unseen: free states not reached yet
         new = step(ring[transit - 1], ring[push - 1]) & unseen
