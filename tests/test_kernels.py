@@ -184,3 +184,16 @@ def test_backend_switch_names_both_backends():
     assert get_backend("jax").name == "jax" and get_backend("reference").name == "reference"
     with pytest.raises(ValueError, match="unknown backend"):
         get_backend("gpu")
+
+
+def test_kernel_settings_from_the_environment_name_the_variable_when_bad(monkeypatch):
+    from ppp_jax.kernels.batch import env_int
+
+    monkeypatch.setenv("PPP_JAX_CHUNK", "8")
+    assert env_int("PPP_JAX_CHUNK", 4) == 8
+    monkeypatch.delenv("PPP_JAX_CHUNK")
+    assert env_int("PPP_JAX_CHUNK", 4) == 4
+    for bad in ("zero", "0", "-2"):
+        monkeypatch.setenv("PPP_JAX_DEVICES", bad)
+        with pytest.raises(ValueError, match=f"PPP_JAX_DEVICES='{bad}'"):
+            env_int("PPP_JAX_DEVICES", 2)

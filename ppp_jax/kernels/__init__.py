@@ -9,16 +9,13 @@ from pathlib import Path
 
 import jax
 
+from .batch import env_int
 
-def _host_devices() -> int:
-    """CPU devices to expose: one per core (a batch's queries run side by side on them)."""
-    wanted = os.environ.get("PPP_JAX_DEVICES")
-    return max(1, int(wanted)) if wanted else max(1, min(len(os.sched_getaffinity(0)), 8))
-
-
-# must precede any JAX computation; a caller that already ran one keeps its devices
-with contextlib.suppress(RuntimeError):
-    jax.config.update("jax_num_cpu_devices", _host_devices())
+# CPU devices: one per core, so a batch's independent queries run side by side. This must precede
+# any JAX computation; a caller that already ran one (or an older JAX without the option) keeps its
+# devices.
+with contextlib.suppress(RuntimeError, AttributeError):
+    jax.config.update("jax_num_cpu_devices", env_int("PPP_JAX_DEVICES", min(len(os.sched_getaffinity(0)), 8)))
 
 # "Unable to initialize backend tpu" is noise on machines without one
 logging.getLogger("jax._src.xla_bridge").setLevel(logging.WARNING)

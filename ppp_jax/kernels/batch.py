@@ -20,10 +20,25 @@ import numpy as np
 from ..queries import PushQuery
 from .tables import grid_bucket, shape_tables
 
+
+def env_int(name: str, default: int) -> int:
+    """A positive integer setting from the environment, with an error that names the variable."""
+    text = os.environ.get(name)
+    if text is None or not text.strip():
+        return default
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise ValueError(f"environment variable {name}={text!r}: expected a positive integer")
+    return value
+
+
 #: Queries per vmapped call; a batch is cut into chunks of this size (the last one padded). On a
 #: CPU a vmapped ``while_loop`` waits for its slowest member, so small chunks are fastest (measured
 #: in benchmarks/kernels.py); on a GPU raise it (environment variable ``PPP_JAX_CHUNK``).
-CHUNK = int(os.environ.get("PPP_JAX_CHUNK", "4"))
+CHUNK = env_int("PPP_JAX_CHUNK", 4)
 #: Smallest table sizes (footprint cells, boundary walk, ports): 1x1 to 2x2 shapes, bars and
 #: small L/T shapes all share one compiled kernel.
 MIN_SIZES = (8, 16, 8)
