@@ -132,6 +132,22 @@ def test_streamed_cost_maps_come_in_query_order_on_both_backends(backend):
         assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))
 
 
+def test_vmapped_cost_map_chunks_equal_one_query_per_call():
+    """The GPU-style mode (``PPP_JAX_MAP_CHUNK`` > 1): chunks of queries with the same input shapes
+    share one vmapped call, partial chunks are padded, results keep the query order."""
+    from ppp_jax.kernels.costmap import iter_cost_maps
+
+    queries = [query_from(s, name) for s, name in zip(range(60, 71), ["2x2", "1x1", "L", "2x2"] * 3, strict=False)]
+    queries.append(PushQuery(queries[0].obstacles, queries[0].shape, (0, 0), (0, 0)))  # goal on a wall: all INF
+    for backward, eps, stop in ((True, None, False), (False, None, False), (False, 2.5, False), (True, None, True)):
+        single = list(iter_cost_maps(queries, Costs(1, 2), backward, {}, eps, stop, chunk=1))
+        chunked = list(iter_cost_maps(queries, Costs(1, 2), backward, {}, eps, stop, chunk=3))
+        assert all(np.array_equal(a, b) for a, b in zip(single, chunked, strict=True))
+    want = [ref.cost_map(q, Costs(1, 2)) for q in queries]
+    got = iter_cost_maps(queries, Costs(1, 2), True, {}, chunk=3)
+    assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))
+
+
 def test_footprints_that_are_not_disks_fall_back_to_the_reference(backend):
     diagonal = Shape(((0, 0), (1, 1)))
     ring = Shape(((0, 0), (0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1), (2, 2)))

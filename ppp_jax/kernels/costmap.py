@@ -33,7 +33,7 @@ from ..reference import valid_anchors as np_valid_anchors
 from ..reference import within_radius
 from ..world import DIR_LETTERS, DIRECTIONS
 from . import bits
-from .batch import TRACES, pipelined
+from .batch import DEPTH, TRACES, env_int, pipelined
 from .tables import grid_bucket, padded
 
 #: Layers per block; the low LOW bits of a cost come from the layer within its block.
@@ -45,6 +45,11 @@ ANCHOR_CAPS = tuple(64 * k for k in (1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64))
 #: Directions per port cell are padded to one of these (a cell of a concave shape can touch the
 #: footprint on several sides; convex shapes need one).
 DIRS_PER_CELL = (1, 2, 4)
+#: Cost-map queries per vmapped call (``PPP_JAX_MAP_CHUNK``). 1 on a CPU: a vmapped ``while_loop``
+#: runs as long as its slowest query and a vmapped ``cond`` runs both branches (measured at 32x32,
+#: 2x2, one device: 4.5 ms a query alone, 7.3 / 8.7 / 9.8 ms in chunks of 2 / 4 / 8). On a GPU one
+#: query per call leaves the device idle: raise it there.
+MAP_CHUNK = env_int("PPP_JAX_MAP_CHUNK", 1)
 _OPPOSITE = (1, 0, 3, 2)
 
 
@@ -229,30 +234,61 @@ def _inside(cell, query: PushQuery) -> bool:
 
 
 def iter_cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, cached: dict,
-                   eps: float | None = None, stop_at_start: bool = False) -> Iterator[np.ndarray]:
+                   eps: float | None = None, stop_at_start: bool = False,
+                   chunk: int | None = None) -> Iterator[np.ndarray]:
     """Dense ``(H, W, H, W)`` cost maps of ``queries`` in order (see :mod:`ppp_jax.reference`),
-    one at a time, so a long batch need not hold every map; with ``eps`` the movable is kept
-    within that distance of its start (Perturb()'s forward wave); with ``stop_at_start`` a backward
-    map is only final below the start's cost (for restorations)."""
-    key = ("cost_map", costs.transit, costs.push)
+    streamed, so a long batch need not hold every map; with ``eps`` the movable is kept within that
+    distance of its start (Perturb()'s forward wave); with ``stop_at_start`` a backward map is only
+    final below the start's cost (for restorations). ``chunk`` (default :data:`MAP_CHUNK`) queries
+    of one shape share a vmapped call."""
+    chunk = chunk or MAP_CHUNK
+    key = ("cost_map", costs.transit, costs.push, chunk)
     if key not in cached:
-        cached[key] = jax.jit(partial(cost_map_kernel, transit=costs.transit, push=costs.push))
+        one = partial(cost_map_kernel, transit=costs.transit, push=costs.push)
+        cached[key] = jax.jit(one if chunk == 1 else jax.vmap(one))
     fn = cached[key]
 
-    def launch(query: PushQuery, device):
+    def build(query: PushQuery):
         within = None if eps is None else (query.start, eps)
-        built = inputs_of(query, *grid_bucket(*query.obstacles.shape), backward, within, stop_at_start)
-        if built is None:
-            return None
-        return built[1], fn(jax.device_put(built[0], device))[0]
+        return inputs_of(query, *grid_bucket(*query.obstacles.shape), backward, within, stop_at_start)
 
-    for q, out in pipelined(queries, launch):
-        h, w = q.obstacles.shape
-        if out is None:
-            yield np.full((h, w, h, w), INF, np.int32)
-        else:
-            height, width = grid_bucket(h, w)
-            yield out[1].reshape(height, width, height, -1)[:h, :w, :h, :w]
+    if chunk == 1:  # build each query's inputs while the previous ones run
+        def launch(query: PushQuery, device):
+            built = build(query)
+            return None if built is None else fn(jax.device_put(built[0], device))[0]
+
+        for q, cost in pipelined(queries, launch):
+            yield _dense(q, cost)
+        return
+
+    def launch_chunk(call: tuple[list[int], list[CostMapInputs]], device):
+        rows = call[1] + [call[1][0]] * (chunk - len(call[1]))  # padded with copies of the first
+        return fn(jax.device_put(jax.tree_util.tree_map(lambda *xs: np.stack(xs), *rows), device))[0]
+
+    window = chunk * DEPTH * len(jax.local_devices())
+    for lo in range(0, len(queries), window):
+        part = list(queries[lo : lo + window])
+        built = [build(q) for q in part]
+        groups: dict[tuple, list[int]] = {}  # queries whose inputs have the same shapes
+        for i, b in enumerate(built):
+            if b is not None:
+                groups.setdefault(tuple(np.shape(x) for x in b[0]), []).append(i)
+        calls = [(idx[k : k + chunk], [built[i][0] for i in idx[k : k + chunk]])
+                 for idx in groups.values() for k in range(0, len(idx), chunk)]
+        costs_of: dict[int, np.ndarray] = {}
+        for (idx, _), cost in pipelined(calls, launch_chunk):
+            costs_of.update({i: cost[j] for j, i in enumerate(idx)})
+        for i, q in enumerate(part):
+            yield _dense(q, costs_of.get(i))
+
+
+def _dense(query: PushQuery, cost: np.ndarray | None) -> np.ndarray:
+    """The ``(H, W, H, W)`` map of one query from the kernel's bucket-sized output (None: all INF)."""
+    h, w = query.obstacles.shape
+    if cost is None:
+        return np.full((h, w, h, w), INF, np.int32)
+    height, width = grid_bucket(h, w)
+    return cost.reshape(height, width, height, -1)[:h, :w, :h, :w]
 
 
 def cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, cached: dict,
