@@ -41,8 +41,6 @@ def shift_cols(x: jax.Array, k: int) -> jax.Array:
     """Move every bit ``k`` columns right (``k > 0``, towards higher columns) or left (``k < 0``)."""
     q, r = divmod(abs(k), WORD)
     nw = x.shape[-1]
-    if nw == 1:  # one word per row: a plain shift (no carries between words)
-        return jnp.zeros_like(x) if q else (x << r if k > 0 else x >> r)
     zeros = jnp.zeros_like(x[..., :1])
     if k > 0:
         if q:

@@ -50,7 +50,6 @@ DIRS_PER_CELL = (1, 2, 4)
 #: 2x2, one device: 4.5 ms a query alone, 7.3 / 8.7 / 9.8 ms in chunks of 2 / 4 / 8). On a GPU one
 #: query per call leaves the device idle: raise it there.
 MAP_CHUNK = env_int("PPP_JAX_MAP_CHUNK", 1)
-_OPPOSITE = (1, 0, 3, 2)
 
 
 class CostMapInputs(NamedTuple):
@@ -181,14 +180,14 @@ def _packed_free(obstacles: np.ndarray, height: int, nw: int) -> np.ndarray:
 
 
 def inputs_of(query: PushQuery, height: int, width: int, backward: bool, within=None,
-              stop_at_start: bool = False) -> tuple[CostMapInputs, _Anchors] | None:
+              stop_at_start: bool = False) -> CostMapInputs | None:
     """The kernel inputs of one query in a ``height x width`` bucket; None when the source state is
     not a valid anchor (the map is then all INF)."""
     at = _anchors(query, height, width, within)
     n, cap = len(at.anchors), at.cap
     nw = bits.n_words(width)
     anchor, cell = (query.goal, query.robot_goal) if backward else (query.start, query.robot_start)
-    source = at.index[anchor[0] + 1, anchor[1] + 1] if _inside(anchor, query) else cap
+    source = _index(at, anchor, query)
     if source >= n:
         return None
     rows = np.arange(n)
@@ -213,24 +212,24 @@ def inputs_of(query: PushQuery, height: int, width: int, backward: bool, within=
         cell_word[:n, k] = np.where(ok, (rows * height + r) * nw + c // bits.WORD, dump)
         cell_bit[:n, k] = np.where(ok, c % bits.WORD, 0)
         for j, d in enumerate(ds):  # backward: a push from here lands on the neighbour's same port
-            dr2, dc2 = DIRECTIONS[d if backward else _OPPOSITE[d]][1]
+            sign = 1 if backward else -1  # forward: the push came from the opposite neighbour
+            dr2, dc2 = (sign * v for v in DIRECTIONS[d][1])
             nbr = at.index[at.anchors[:, 0] + dr2 + 1, at.anchors[:, 1] + dc2 + 1]
             push_word[j, :n, k] = cell_word[nbr, k]
             push_bit[j, :n, k] = cell_bit[nbr, k]
     cell_word, cell_bit = cell_word[:cap], cell_bit[:cap]
-    stop = -1
-    if stop_at_start and query.robot_start is not None and _inside(query.start, query):
-        stop = int(at.index[query.start[0] + 1, query.start[1] + 1])
-        stop = stop if stop < n else -1
+    stop = _index(at, query.start, query) if stop_at_start and query.robot_start is not None else cap
+    stop = stop if stop < n else -1
     return CostMapInputs(free, cell_word, cell_bit, push_word, push_bit, np.int32(source),
                          np.array(cell if cell is not None else (0, 0), np.int32), np.bool_(cell is not None),
                          np.int32(stop), np.array(query.robot_start if stop >= 0 else (0, 0), np.int32),
-                         np.minimum(at.index[1:-1, 1:-1], cap - 1).reshape(-1)), at
+                         np.minimum(at.index[1:-1, 1:-1], cap - 1).reshape(-1))
 
 
-def _inside(cell, query: PushQuery) -> bool:
+def _index(at: _Anchors, cell, query: PushQuery) -> int:
+    """The compacted index of anchor ``cell``, or ``at.cap`` when it is not a valid anchor."""
     h, w = query.obstacles.shape
-    return 0 <= cell[0] < h and 0 <= cell[1] < w
+    return int(at.index[cell[0] + 1, cell[1] + 1]) if 0 <= cell[0] < h and 0 <= cell[1] < w else at.cap
 
 
 def iter_cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, cached: dict,
@@ -255,7 +254,7 @@ def iter_cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, c
     if chunk == 1:  # build each query's inputs while the previous ones run
         def launch(query: PushQuery, device):
             built = build(query)
-            return None if built is None else fn(jax.device_put(built[0], device))[0]
+            return None if built is None else fn(jax.device_put(built, device))[0]
 
         for q, cost in pipelined(queries, launch):
             yield _dense(q, cost)
@@ -272,8 +271,8 @@ def iter_cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, c
         groups: dict[tuple, list[int]] = {}  # queries whose inputs have the same shapes
         for i, b in enumerate(built):
             if b is not None:
-                groups.setdefault(tuple(np.shape(x) for x in b[0]), []).append(i)
-        calls = [(idx[k : k + chunk], [built[i][0] for i in idx[k : k + chunk]])
+                groups.setdefault(tuple(np.shape(x) for x in b), []).append(i)
+        calls = [(idx[k : k + chunk], [built[i] for i in idx[k : k + chunk]])
                  for idx in groups.values() for k in range(0, len(idx), chunk)]
         costs_of: dict[int, np.ndarray] = {}
         for (idx, _), cost in pipelined(calls, launch_chunk):
