@@ -50,8 +50,8 @@ from scipy.optimize import linear_sum_assignment
 
 from .errors import InputError
 from .files import atomic_write_bytes
-from .queries import INF
 from .reference import anchor_distances
+from .vocab import INF, MOVE_LETTERS, STATUSES
 from .world import Cell, Movable, Problem, Shape, problem_errors
 
 PathLike = str | os.PathLike
@@ -61,8 +61,8 @@ Locate = Callable[[int | None, str], dict]
 #: A text-format section: ``(header line, [(line number, text), ...])``.
 Section = tuple[int, list[tuple[int, str]]]
 
-PLAN_STATUSES = ("solved", "unsolvable", "limit", "error")
-MOVE_LETTERS = "udlrUDLR"
+#: The plan file's statuses, :data:`ppp_jax.vocab.STATUSES` (kept under its old name for readers).
+PLAN_STATUSES = STATUSES
 
 _FORMATS = {".json": "json", ".txt": "text", ".ppp": "text", ".xsb": "xsb"}
 _NAME_CHARS = string.ascii_letters + string.digits

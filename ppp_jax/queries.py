@@ -11,10 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .vocab import INF
 from .world import Cell, Shape
 
-#: Cost of an unreachable or invalid composite state in every cost map (int32-safe sum headroom).
-INF = 2**30
+__all__ = ["INF", "CPath", "Costs", "PushQuery", "Step", "contact_cells"]
 
 
 @dataclass(frozen=True)

@@ -18,8 +18,10 @@ from pathlib import Path
 import pandas as pd
 
 from .files import atomic_write
+from .vocab import STATUSES
 
-OUTCOMES = ("solved", "unsolvable", "limit", "error")
+#: The closed list of outcomes, :data:`ppp_jax.vocab.STATUSES` (kept under its old name for readers).
+OUTCOMES = STATUSES
 #: PPP's modes (maximal / null precedence graph), then the grasping side's methods (Lee & Kim).
 PPP_MODES = ("graph", "null")
 TABLETOP_MODES = ("srivastava", "clearance")

@@ -36,12 +36,8 @@ from PIL import Image
 
 from .files import atomic_write
 from .simulate import Replay, replay
+from .vocab import INF
 from .world import Cell, Config, Problem, Shape, in_bounds
-
-try:  # the sentinel of the cost maps, shared with the query module once it exists
-    from .queries import INF
-except ImportError:  # pragma: no cover - depends on which modules are present
-    INF = 2**30
 
 __all__ = ["INF", "Scene", "ascii_art", "cost_map_png", "figure_size", "movable_colour", "plan_gif",
            "problem_png"]

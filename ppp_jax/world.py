@@ -15,13 +15,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-Cell = tuple[int, int]
+from .vocab import DIR_LETTERS, DIR_VECTORS, DIRECTIONS, Cell
 
-#: The four step directions in their canonical order. This order is the tie-break of every
-#: search and restoration in the package (both backends), and the LURD letters of the plan format.
-DIRECTIONS: tuple[tuple[str, Cell], ...] = (("u", (-1, 0)), ("d", (1, 0)), ("l", (0, -1)), ("r", (0, 1)))
-DIR_LETTERS = "udlr"
-DIR_VECTORS: dict[str, Cell] = dict(DIRECTIONS)
+__all__ = ["DIRECTIONS", "DIR_LETTERS", "DIR_VECTORS", "Cell", "Config", "Movable", "Problem", "Shape"]
 
 #: Tolerance of the closed-interval test that decides contact modes from the COF.
 COF_TOLERANCE = 1e-9

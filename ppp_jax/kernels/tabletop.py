@@ -20,8 +20,8 @@ import numpy as np
 from jax import Array
 
 from ..tabletop.world import FLOOR, TABLE, VECTORS, WALL, Cell
+from ..vocab import INF
 
-INF = 2**30
 GRID_QUANTUM = 8
 OBJECT_SIZES = (8, 16, 32, 64, 128, 256)
 #: How often the kernel was traced, per ``(padded H, padded W, reach, padded N)``.

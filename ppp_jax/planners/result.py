@@ -7,13 +7,9 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 
+from ..vocab import CLASSES, STATUSES, ProblemClass, SegmentKind, Status
 from ..world import Problem
 
-STATUSES = ("solved", "unsolvable", "limit", "error")
-#: ``flat`` (flat planner only), ``linear`` (cycle-free MPG and LPLAN solved), ``eps-linear``
-#: (solved after perturbing), ``sequential`` (exact planner: solvable, but by no linear plan),
-#: ``unsolved`` (no plan; ``reason`` says why).
-CLASSES = ("flat", "linear", "eps-linear", "sequential", "unsolved")
 PLAN_FORMAT = "ppp-jax-plan/1"
 #: The time split of Table IV that LPLAN, ELPLAN and the flat planner always report (0 when unused).
 TIMINGS = ("precedence_s", "perturb_s", "search_s", "paths_s")
@@ -61,19 +57,19 @@ class Segment:
     movable: str
     begin: int
     end: int
-    kind: str = "push"
+    kind: SegmentKind = "push"
 
 
 @dataclass
 class PlanResult:
     """Outcome of planning one problem. ``moves`` is the whole LURD plan when solved."""
 
-    status: str
+    status: Status
     planner: str
     backend: str
     moves: str = ""
     segments: list[Segment] = field(default_factory=list)
-    problem_class: str | None = None
+    problem_class: ProblemClass | None = None
     reason: str | None = None
     counters: dict[str, int] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)

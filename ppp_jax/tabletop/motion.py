@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+#: Floor distance of a cell the base cannot reach.
+from ..vocab import INF
 from .world import FLOOR, TABLE, VECTORS, Cell, Reach, Scene, State, inside
 
-#: Floor distance of a cell the base cannot reach.
-INF = 2**30
 BACKENDS = ("reference", "jax")
 
 
