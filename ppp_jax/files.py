@@ -1,4 +1,5 @@
-"""Atomic file writes: a reader never sees half a file, and a failed write leaves nothing behind."""
+"""File helpers: atomic writes (a reader never sees half a file, a failed write leaves nothing behind)
+and UTF-8 text reads whose failures are one-line InputErrors naming the file and position."""
 
 from __future__ import annotations
 
@@ -8,6 +9,10 @@ import stat
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+
+from .errors import InputError
+
+PathLike = str | os.PathLike
 
 
 def atomic_write(path: str | os.PathLike, write: Callable[[str], object]) -> Path:
@@ -38,3 +43,36 @@ def atomic_write(path: str | os.PathLike, write: Callable[[str], object]) -> Pat
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     return atomic_write(path, lambda tmp: Path(tmp).write_bytes(data))
+
+
+def read_text(path: PathLike) -> str:
+    """The UTF-8 text of ``path`` (a leading BOM dropped)."""
+    source = str(path)
+    try:
+        data = Path(path).read_bytes()
+    except OSError as err:
+        raise InputError(f"cannot read the file: {err.strerror or err}", source) from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        line = data.count(b"\n", 0, err.start) + 1
+        col = err.start - data.rfind(b"\n", 0, err.start)
+        raise InputError(f"not UTF-8 text ({err.reason})", source, line, col) from None
+
+
+def write_text_atomic(path: PathLike, text: str) -> None:
+    """Write ``text`` atomically to ``path``; an encoding or OS failure is an InputError."""
+    source = str(path)
+    try:
+        data = text.encode("utf-8")
+    except UnicodeEncodeError as err:
+        raise InputError(f"cannot be written as UTF-8 ({err.reason})", source) from None
+    try:
+        atomic_write_bytes(path, data)
+    except OSError as err:
+        raise InputError(f"cannot write the file: {err.strerror or err}", source) from None
+
+
+def split_lines(text: str) -> list[str]:
+    """Lines of ``text`` split at ``\\n`` only (so numbers match editors), ``\\r`` endings dropped."""
+    return [line.removesuffix("\r") for line in text.split("\n")]

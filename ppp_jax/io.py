@@ -48,8 +48,9 @@ from typing import Any
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from . import jsonfields as jf
 from .errors import InputError
-from .files import atomic_write_bytes
+from .files import read_text, split_lines, write_text_atomic
 from .reference import anchor_distances
 from .vocab import INF, MOVE_LETTERS, STATUSES
 from .world import Cell, Movable, Problem, Shape, problem_errors
@@ -68,7 +69,6 @@ _FORMATS = {".json": "json", ".txt": "text", ".ppp": "text", ".xsb": "xsb"}
 _NAME_CHARS = string.ascii_letters + string.digits
 _BOX_NAMES = string.ascii_uppercase + string.ascii_lowercase + string.digits
 _XSB_CHARS = "#@+$*. -_"
-_INT_LIMIT = 2**31
 _HEADER = re.compile(r"\[(\w*)\]")
 _NAME_COMMENT = re.compile(r";\s*name:(.*)")
 #: A two-number list, and a list of such lists, that ``json.dumps(indent=2)`` spread over lines
@@ -83,7 +83,7 @@ _PAIRS = re.compile(r"\[\n\s*(\[[^\[\]\n]*\](?:,\n\s*\[[^\[\]\n]*\])*)\n\s*\]")
 def load_problems(path: PathLike) -> list[Problem]:
     """Every problem in ``path``: all levels of an XSB file, else a one-element list."""
     kind, source = _kind(path), str(path)
-    text = _read(path)
+    text = read_text(path)
     if kind == "xsb":
         return parse_xsb(text, source)
     return [parse_json(text, source) if kind == "json" else parse_text(text, source)]
@@ -125,7 +125,7 @@ def save_problems(problems: Sequence[Problem], path: PathLike) -> None:
 
 def load_plan(path: PathLike) -> dict:
     """The plan object in the JSON file ``path``."""
-    return parse_plan(_read(path), str(path))
+    return parse_plan(read_text(path), str(path))
 
 
 def save_plan(plan: dict, path: PathLike) -> None:
@@ -133,7 +133,7 @@ def save_plan(plan: dict, path: PathLike) -> None:
     source = str(path)
     _check_plan(plan, source)
     try:
-        text = json.dumps(plan, indent=2, default=_plain) + "\n"
+        text = json.dumps(plan, indent=2, default=jf.plain) + "\n"
     except (TypeError, ValueError) as err:
         raise InputError(f"the plan cannot be written as JSON: {err}", source) from None
     write_text_atomic(path, text)
@@ -144,41 +144,6 @@ def _kind(path: PathLike) -> str:
     if suffix not in _FORMATS:
         raise InputError(f"unknown file extension {suffix!r}: expected .json, .txt, .ppp or .xsb", str(path))
     return _FORMATS[suffix]
-
-
-def _read(path: PathLike) -> str:
-    """The UTF-8 text of ``path`` (a leading BOM dropped)."""
-    source = str(path)
-    try:
-        data = Path(path).read_bytes()
-    except OSError as err:
-        raise InputError(f"cannot read the file: {err.strerror or err}", source) from None
-    try:
-        return data.decode("utf-8-sig")
-    except UnicodeDecodeError as err:
-        line = data.count(b"\n", 0, err.start) + 1
-        col = err.start - data.rfind(b"\n", 0, err.start)
-        raise InputError(f"not UTF-8 text ({err.reason})", source, line, col) from None
-
-
-def write_text_atomic(path: PathLike, text: str) -> None:
-    """Write ``text`` atomically to ``path``; an encoding or OS failure is an InputError."""
-    source = str(path)
-    try:
-        data = text.encode("utf-8")
-    except UnicodeEncodeError as err:
-        raise InputError(f"cannot be written as UTF-8 ({err.reason})", source) from None
-    try:
-        atomic_write_bytes(path, data)
-    except OSError as err:
-        raise InputError(f"cannot write the file: {err.strerror or err}", source) from None
-
-
-def _plain(value: Any) -> Any:
-    """JSON form of NumPy scalars and arrays (``json.dumps`` default hook)."""
-    if isinstance(value, np.generic | np.ndarray):
-        return value.tolist()
-    raise TypeError(f"{type(value).__name__} is not JSON serializable")
 
 
 # ----------------------------------------------------------------------------- checks
@@ -240,14 +205,14 @@ def _refuse(errors: list[str], what: str, source: str) -> None:
 
 def parse_json(text: str, source: str = "<input>") -> Problem:
     """The problem in canonical JSON ``text``."""
-    obj = _decode(text, source, "a JSON object with name, grid, robot and movables")
-    name = _string(_member(obj, "name", "", source), "name", source)
-    walls = _grid(_member(obj, "grid", "", source), source)
-    robot = _object(_member(obj, "robot", "", source), "robot", source)
-    robot_start = _cell(_member(robot, "start", "robot.", source), "robot.start", source)
+    obj = jf.decode(text, source, "a JSON object with name, grid, robot and movables")
+    name = jf.string(jf.member(obj, "name", "", source), "name", source)
+    walls = _grid(jf.member(obj, "grid", "", source), source)
+    robot = jf.json_object(jf.member(obj, "robot", "", source), "robot", source)
+    robot_start = jf.cell(jf.member(robot, "start", "robot.", source), "robot.start", source)
     goal = robot.get("goal")
-    robot_goal = None if goal is None else _cell(goal, "robot.goal", source)
-    items = _member(obj, "movables", "", source)
+    robot_goal = None if goal is None else jf.cell(goal, "robot.goal", source)
+    items = jf.member(obj, "movables", "", source)
     if not isinstance(items, list):
         raise InputError("expected a list of movables", source, field="movables")
     movables = tuple(_movable(item, f"movables[{i}]", source) for i, item in enumerate(items))
@@ -267,64 +232,10 @@ def format_json(problem: Problem, source: str = "<output>") -> str:
     return _PAIRS.sub(lambda m: "[" + re.sub(r",\n\s*", ", ", m[1]) + "]", text) + "\n"
 
 
-def _decode(text: str, source: str, expected: str) -> dict:
-    """The JSON object in ``text``."""
-    try:
-        obj = json.loads(text)
-    except json.JSONDecodeError as err:
-        raise InputError(f"invalid JSON: {err.msg}", source, err.lineno, err.colno) from None
-    except (ValueError, RecursionError) as err:
-        raise InputError(f"invalid JSON: {err}", source) from None
-    if not isinstance(obj, dict):
-        raise InputError(f"expected {expected}", source)
-    return obj
-
-
-def _member(obj: dict, key: str, prefix: str, source: str) -> Any:
-    if key not in obj:
-        raise InputError("missing", source, field=prefix + key)
-    return obj[key]
-
-
-def _object(value: Any, field: str, source: str) -> dict:
-    if not isinstance(value, dict):
-        raise InputError("expected a JSON object", source, field=field)
-    return value
-
-
-def _string(value: Any, field: str, source: str, nonempty: bool = False) -> str:
-    if not isinstance(value, str) or (nonempty and not value):
-        raise InputError(f"expected a {'non-empty ' if nonempty else ''}string", source, field=field)
-    return value
-
-
-def _int(value: Any, field: str, source: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or not -_INT_LIMIT <= value < _INT_LIMIT:
-        raise InputError("expected an integer (31 bits at most)", source, field=field)
-    return value
-
-
-def _pair(value: Any, field: str, source: str, what: str) -> list:
-    if not isinstance(value, list) or len(value) != 2:
-        raise InputError(f"expected {what}", source, field=field)
-    return value
-
-
-def _cell(value: Any, field: str, source: str) -> Cell:
-    row, col = _pair(value, field, source, "a [row, col] pair of integers")
-    return (_int(row, f"{field}[0]", source), _int(col, f"{field}[1]", source))
-
-
-def _number(value: Any, field: str, source: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise InputError("expected a finite number", source, field=field)
-    return float(value)
-
-
 def _grid(value: Any, source: str) -> np.ndarray:
     if not isinstance(value, list) or not value:
         raise InputError("expected a non-empty list of row strings", source, field="grid")
-    rows = [_string(row, f"grid[{r}]", source) for r, row in enumerate(value)]
+    rows = [jf.string(row, f"grid[{r}]", source) for r, row in enumerate(value)]
     width = len(rows[0])
     if width == 0:
         raise InputError("expected a non-empty row string", source, field="grid[0]")
@@ -337,21 +248,21 @@ def _grid(value: Any, source: str) -> np.ndarray:
 
 
 def _movable(value: Any, field: str, source: str) -> Movable:
-    obj = _object(value, field, source)
-    name = _string(_member(obj, "name", f"{field}.", source), f"{field}.name", source, nonempty=True)
-    raw = _member(obj, "cells", f"{field}.", source)
+    obj = jf.json_object(value, field, source)
+    name = jf.string(jf.member(obj, "name", f"{field}.", source), f"{field}.name", source, nonempty=True)
+    raw = jf.member(obj, "cells", f"{field}.", source)
     if not isinstance(raw, list) or not raw:
         raise InputError("expected a non-empty list of [dr, dc] offsets", source, field=f"{field}.cells")
-    cells = tuple(_cell(c, f"{field}.cells[{k}]", source) for k, c in enumerate(raw))
+    cells = tuple(jf.cell(c, f"{field}.cells[{k}]", source) for k, c in enumerate(raw))
     for k, c in enumerate(cells):
         if c in cells[:k]:
             raise InputError(f"offset {list(c)} is listed twice", source, field=f"{field}.cells[{k}]")
-    start = _cell(_member(obj, "start", f"{field}.", source), f"{field}.start", source)
-    goal = _cell(_member(obj, "goal", f"{field}.", source), f"{field}.goal", source)
+    start = jf.cell(jf.member(obj, "start", f"{field}.", source), f"{field}.start", source)
+    goal = jf.cell(jf.member(obj, "goal", f"{field}.", source), f"{field}.goal", source)
     cof = obj.get("cof")
     if cof is not None:
-        y, x = _pair(cof, f"{field}.cof", source, "a [y, x] pair of numbers or null")
-        cof = (_number(y, f"{field}.cof[0]", source), _number(x, f"{field}.cof[1]", source))
+        y, x = jf.pair(cof, f"{field}.cof", source, "a [y, x] pair of numbers or null")
+        cof = (jf.number(y, f"{field}.cof[0]", source), jf.number(x, f"{field}.cof[1]", source))
     return Movable(name, Shape(cells, cof), start, goal)
 
 
@@ -360,7 +271,7 @@ def _movable(value: Any, field: str, source: str) -> Movable:
 
 def parse_text(text: str, source: str = "<input>") -> Problem:
     """The problem in text-format ``text`` (see the module docstring)."""
-    lines = _lines(text)
+    lines = split_lines(text)
     sections, name = _sections(lines, source)
     for key in ("start", "goal"):
         if key not in sections:
@@ -428,11 +339,6 @@ def _text_errors(problem: Problem) -> list[str]:
     if starts != sorted(starts):
         errors.append("movables are not listed in row-major order of their start anchors")
     return errors
-
-
-def _lines(text: str) -> list[str]:
-    """Lines of ``text`` split at ``\\n`` only (so numbers match editors), ``\\r`` endings dropped."""
-    return [line.removesuffix("\r") for line in text.split("\n")]
 
 
 def _sections(lines: list[str], source: str) -> tuple[dict[str, Section], str | None]:
@@ -598,7 +504,7 @@ def _render(chars: list[list[str]]) -> list[str]:
 
 def parse_xsb(text: str, source: str = "<input>") -> list[Problem]:
     """Every level of the Sokoban XSB ``text`` (see the module docstring for names and goals)."""
-    lines = _lines(text)
+    lines = split_lines(text)
     is_row = [bool(line.strip()) and not line.startswith(";") for line in lines]
     levels: list[tuple[int, int]] = []
     for i, row in enumerate(is_row):
@@ -737,7 +643,7 @@ def _assign_goals(walls: np.ndarray, boxes: list[Cell], goals: list[Cell]) -> li
 
 def parse_plan(text: str, source: str = "<input>") -> dict:
     """The plan object in JSON ``text``, checked and otherwise kept as given."""
-    plan = _decode(text, source, "a JSON plan object with status and moves")
+    plan = jf.decode(text, source, "a JSON plan object with status and moves")
     _check_plan(plan, source)
     return plan
 

@@ -39,7 +39,7 @@ from .simulate import Replay, replay
 from .vocab import INF
 from .world import Cell, Config, Problem, Shape, in_bounds
 
-__all__ = ["INF", "Scene", "ascii_art", "cost_map_png", "figure_size", "movable_colour", "plan_gif",
+__all__ = ["INF", "Scene", "ascii_art", "cost_map_png", "figure_size", "movable_colour", "plan_gif", "quantize",
            "problem_png"]
 
 WALL_COLOUR = "#404040"
@@ -314,7 +314,7 @@ def plan_gif(problem: Problem, moves: str, path: str | os.PathLike, fps: float =
     finally:
         scene.close()
 
-    images = _quantize(frames)
+    images = quantize(frames)
     step_ms = max(int(round(1000 / fps)), 20)
     durations = [step_ms] * len(images)
     durations[-1] = max(step_ms, 1500)  # hold the last frame
@@ -334,7 +334,7 @@ def subsample(count: int, max_frames: int) -> list[int]:
     return [int(i) for i in np.unique(np.round(np.linspace(0, count - 1, max_frames)).astype(int))]
 
 
-def _quantize(frames: list[np.ndarray]) -> list[Image.Image]:
+def quantize(frames: list[np.ndarray]) -> list[Image.Image]:
     """The frames as palette images sharing one palette (no flicker between frames).
 
     The palette holds the 256 most frequent exact colours of the first and the last frame, so the

@@ -33,8 +33,9 @@ from typing import Any
 
 import numpy as np
 
+from .. import jsonfields as jf
 from ..errors import InputError
-from ..io import _cell, _decode, _int, _lines, _member, _object, _plain, _read, _string, write_text_atomic
+from ..files import read_text, split_lines, write_text_atomic
 from .pddl import TaskAction
 from .tamp import STATUSES, Retrieval, Step
 from .world import (
@@ -66,7 +67,7 @@ _FLAT_LIST = re.compile(r"\[[^\[\]{}]*\]")
 
 def load_scene(path: PathLike) -> Scene:
     """The scene in ``path`` (format from the extension)."""
-    text, source = _read(path), str(path)
+    text, source = read_text(path), str(path)
     return parse_scene_json(text, source) if _kind(path) == "json" else parse_scene_text(text, source)
 
 
@@ -103,17 +104,17 @@ def _refuse(scene: Scene, what: str, source: str, extra: list[str]) -> None:
 
 def parse_scene_json(text: str, source: str = "<input>") -> Scene:
     """The scene in scene-JSON ``text``."""
-    obj = _decode(text, source, "a JSON object with name, grid, robot, objects and target")
-    name = _string(_member(obj, "name", "", source), "name", source)
-    kinds = _grid(_member(obj, "grid", "", source), source)
-    robot = _object(_member(obj, "robot", "", source), "robot", source)
-    start = _cell(_member(robot, "start", "robot.", source), "robot.start", source)
-    items = _member(obj, "objects", "", source)
+    obj = jf.decode(text, source, "a JSON object with name, grid, robot, objects and target")
+    name = jf.string(jf.member(obj, "name", "", source), "name", source)
+    kinds = _grid(jf.member(obj, "grid", "", source), source)
+    robot = jf.json_object(jf.member(obj, "robot", "", source), "robot", source)
+    start = jf.cell(jf.member(robot, "start", "robot.", source), "robot.start", source)
+    items = jf.member(obj, "objects", "", source)
     if not isinstance(items, list):
         raise InputError("expected a list of {name, cell} objects", source, field="objects")
     objects = tuple(_table_object(item, f"objects[{i}]", source) for i, item in enumerate(items))
-    target = _string(_member(obj, "target", "", source), "target", source)
-    reach = _int(obj["reach"], "reach", source) if obj.get("reach") is not None else DEFAULT_REACH
+    target = jf.string(jf.member(obj, "target", "", source), "target", source)
+    reach = jf.integer(obj["reach"], "reach", source) if obj.get("reach") is not None else DEFAULT_REACH
     fields = {"robot": "robot.start", "target": "target", "reach": "reach"}
 
     def locate(issue: Issue) -> dict:
@@ -142,7 +143,7 @@ def format_scene_json(scene: Scene, source: str = "<output>") -> str:
 def _grid(value: Any, source: str) -> np.ndarray:
     if not isinstance(value, list) or not value:
         raise InputError("expected a non-empty list of row strings", source, field="grid")
-    rows = [_string(row, f"grid[{r}]", source) for r, row in enumerate(value)]
+    rows = [jf.string(row, f"grid[{r}]", source) for r, row in enumerate(value)]
     if not rows[0]:
         raise InputError("expected a non-empty row string", source, field="grid[0]")
     for r, row in enumerate(rows):
@@ -153,9 +154,9 @@ def _grid(value: Any, source: str) -> np.ndarray:
 
 
 def _table_object(value: Any, field: str, source: str) -> TableObject:
-    obj = _object(value, field, source)
-    name = _string(_member(obj, "name", f"{field}.", source), f"{field}.name", source, nonempty=True)
-    return TableObject(name, _cell(_member(obj, "cell", f"{field}.", source), f"{field}.cell", source))
+    obj = jf.json_object(value, field, source)
+    name = jf.string(jf.member(obj, "name", f"{field}.", source), f"{field}.name", source, nonempty=True)
+    return TableObject(name, jf.cell(jf.member(obj, "cell", f"{field}.", source), f"{field}.cell", source))
 
 
 # ----------------------------------------------------------------------------- text
@@ -166,7 +167,7 @@ def parse_scene_text(text: str, source: str = "<input>") -> Scene:
     fields: dict[str, tuple[str, int, int]] = {}
     header = None
     rows: list[tuple[int, str]] = []
-    for number, line in enumerate(_lines(text), 1):
+    for number, line in enumerate(split_lines(text), 1):
         if line.startswith(";"):
             found = _FIELD.fullmatch(line)
             if found and found[1] not in fields:
@@ -291,7 +292,7 @@ def plan_dict(result: Retrieval, timings: dict[str, float] | None = None) -> dic
 def save_plan(plan: dict, path: PathLike) -> None:
     """Check ``plan`` and write it to ``path`` atomically as indented JSON."""
     plan_steps(plan, str(path))
-    text = json.dumps(plan, indent=2, default=_plain)
+    text = json.dumps(plan, indent=2, default=jf.plain)
     write_text_atomic(path, _FLAT_LIST.sub(_one_line, text) + "\n")
 
 
@@ -305,7 +306,7 @@ def _one_line(match: re.Match) -> str:
 def load_plan(path: PathLike) -> dict:
     """The plan object in the JSON file ``path``, checked."""
     source = str(path)
-    plan = _decode(_read(path), source, "a JSON plan object with status and steps")
+    plan = jf.decode(read_text(path), source, "a JSON plan object with status and steps")
     plan_steps(plan, source)
     return plan
 
@@ -340,26 +341,26 @@ def _value(value: object) -> object:
 
 
 def _step(value: Any, field: str, source: str) -> Step:
-    obj = _object(value, field, source)
-    name = _string(_member(obj, "action", f"{field}.", source), f"{field}.action", source)
-    args = _member(obj, "args", f"{field}.", source)
+    obj = jf.json_object(value, field, source)
+    name = jf.string(jf.member(obj, "action", f"{field}.", source), f"{field}.action", source)
+    args = jf.member(obj, "args", f"{field}.", source)
     if not isinstance(args, list) or not all(isinstance(a, str) for a in args):
         raise InputError("expected a list of reference names", source, field=f"{field}.args")
-    kind = _member(obj, "kind", f"{field}.", source)
+    kind = jf.member(obj, "kind", f"{field}.", source)
     if kind not in _KINDS:
         raise InputError(f"got {kind!r}, expected one of {', '.join(_KINDS)}", source, field=f"{field}.kind")
     action = TaskAction(name, tuple(args))
     if kind == "move":
-        path = _member(obj, "path", f"{field}.", source)
+        path = jf.member(obj, "path", f"{field}.", source)
         if not isinstance(path, list) or not path:
             raise InputError("expected a non-empty list of [row, col] cells", source, field=f"{field}.path")
-        return Step(action, kind, path=tuple(_cell(c, f"{field}.path[{i}]", source) for i, c in enumerate(path)))
-    name_ = _string(_member(obj, "object", f"{field}.", source), f"{field}.object", source, nonempty=True)
-    reach = _object(_member(obj, "reach", f"{field}.", source), f"{field}.reach", source)
-    letter = _member(reach, "direction", f"{field}.reach.", source)
+        return Step(action, kind, path=tuple(jf.cell(c, f"{field}.path[{i}]", source) for i, c in enumerate(path)))
+    name_ = jf.string(jf.member(obj, "object", f"{field}.", source), f"{field}.object", source, nonempty=True)
+    reach = jf.json_object(jf.member(obj, "reach", f"{field}.", source), f"{field}.reach", source)
+    letter = jf.member(reach, "direction", f"{field}.reach.", source)
     if letter not in LETTERS:
         raise InputError(f"got {letter!r}, expected one of {', '.join(LETTERS)}", source,
                          field=f"{field}.reach.direction")
-    base = _cell(_member(reach, "base", f"{field}.reach.", source), f"{field}.reach.base", source)
-    length = _int(_member(reach, "length", f"{field}.reach.", source), f"{field}.reach.length", source)
+    base = jf.cell(jf.member(reach, "base", f"{field}.reach.", source), f"{field}.reach.base", source)
+    length = jf.integer(jf.member(reach, "length", f"{field}.reach.", source), f"{field}.reach.length", source)
     return Step(action, kind, obj=name_, reach=Reach(base, LETTERS.index(letter), length))

@@ -58,7 +58,7 @@ def plan_gif(scene: Scene, steps: Sequence[Step], path: str | os.PathLike, fps: 
         frames.append((after, None, label))
     picture = _Picture(scene)
     chosen = base_render.subsample(len(frames), max_frames)
-    images = base_render._quantize([picture.draw(*frames[i]) for i in chosen])
+    images = base_render.quantize([picture.draw(*frames[i]) for i in chosen])
     step_ms = max(int(round(1000 / fps)), 20)
     durations = [step_ms] * len(images)
     durations[-1] = max(step_ms, 1500)
