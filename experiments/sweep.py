@@ -4,7 +4,7 @@
     python experiments/sweep.py experiment=paper_tables          # the paper's 1000 problems (multirun)
     python experiments/sweep.py -m n=3,4 chunk=0 hydra/launcher=joblib
 
-See README "Sweeps". The work is done by ppp_jax.sweep.job / ppp_jax.experiment.run.
+See docs/sweeps.md. The work is done by ppp_jax.sweep.job / ppp_jax.experiment.run.
 """
 
 import hydra

@@ -1,7 +1,7 @@
 """Experiment records: one row per (problem, mode), in Parquet, written atomically per job.
 
 The columns are a contract read by :mod:`ppp_jax.tables`, the notebooks and other tools
-(README, "Records"). Outcomes form a closed list: ``solved``, ``unsolvable``, ``limit``, ``error``.
+(docs/sweeps.md, "Records"). Outcomes form a closed list: ``solved``, ``unsolvable``, ``limit``, ``error``.
 """
 
 from __future__ import annotations

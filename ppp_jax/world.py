@@ -159,7 +159,7 @@ class Problem:
         return replace(self, robot_start=config.robot, movables=movables)
 
     def to_dict(self) -> dict:
-        """The canonical JSON object (see README, "Problem JSON")."""
+        """The canonical JSON object (see docs/formats.md, "Problem JSON")."""
         return {
             "name": self.name,
             "grid": ["".join("#" if w else " " for w in row) for row in self.walls],

@@ -1,5 +1,5 @@
 # The default workspaces: 32x32 rooms and corridors. Calibrated so that the share of linear and
-# solved problems is near the paper's Table II (see README "Generator"): 3-wide corridors, and
+# solved problems is near the paper's Table II (see docs/sweeps.md, "generator"): 3-wide corridors, and
 # narrow cells twice as likely (narrow_bias 1.0) to hold a movable as open ones.
 defaults:
   - maze24

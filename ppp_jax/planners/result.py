@@ -1,4 +1,4 @@
-"""What a planner returns, and its plan-JSON form (the file contract in the README)."""
+"""What a planner returns, and its plan-JSON form (the file contract in docs/formats.md)."""
 
 from __future__ import annotations
 
