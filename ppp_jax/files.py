@@ -76,3 +76,13 @@ def write_text_atomic(path: PathLike, text: str) -> None:
 def split_lines(text: str) -> list[str]:
     """Lines of ``text`` split at ``\\n`` only (so numbers match editors), ``\\r`` endings dropped."""
     return [line.removesuffix("\r") for line in text.split("\n")]
+
+
+def make_dir(path: PathLike) -> Path:
+    """``path`` as a directory, created if need be (InputError if it cannot be)."""
+    out = Path(path)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise InputError(f"cannot create the directory: {err.strerror or err}", str(out)) from None
+    return out

@@ -23,8 +23,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .files import atomic_write_bytes
-from .tables import build_tables, make_dir
+from .files import atomic_write_bytes, make_dir
 
 Tables = Mapping[str, pd.DataFrame]
 SPLIT = (("For the precedence graph calculation", "precedence graph"),
@@ -116,13 +115,12 @@ def png_bytes(fig: Figure) -> bytes:
     return buf.getvalue()
 
 
-def write_plots(records: pd.DataFrame, out_dir: str | os.PathLike, *, tables: Tables | None = None,
-                bootstrap: int = 1000, seed: int = 0) -> list[Path]:
-    """Write ``NAME.png`` per figure into ``out_dir`` (from ``tables`` when given, else built from ``records``)."""
-    tables = build_tables(records, bootstrap=bootstrap, seed=seed) if tables is None else tables
+def write_figures(figs: Mapping[str, Figure], out_dir: str | os.PathLike) -> list[Path]:
+    """Write ``NAME.png`` per figure into ``out_dir``, atomically."""
     out = make_dir(out_dir)
-    written = []
-    for name, fig in figures(tables).items():
-        data = png_bytes(fig)
-        written.append(atomic_write_bytes(out / f"{name}.png", data))
-    return written
+    return [atomic_write_bytes(out / f"{name}.png", png_bytes(fig)) for name, fig in figs.items()]
+
+
+def write_plots(tables: Tables, out_dir: str | os.PathLike) -> list[Path]:
+    """Write the figures of Tables II-IV (``tables`` from :func:`ppp_jax.tables.build_tables`) into ``out_dir``."""
+    return write_figures(figures(tables), out_dir)

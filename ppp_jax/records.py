@@ -11,84 +11,47 @@ import json
 import os
 import platform
 import subprocess
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from functools import lru_cache
 from pathlib import Path
 
 import pandas as pd
 
+from . import task as tasks
 from .files import atomic_write
 from .vocab import STATUSES
 
 #: The closed list of outcomes, :data:`ppp_jax.vocab.STATUSES` (kept under its old name for readers).
 OUTCOMES = STATUSES
-#: PPP's modes (maximal / null precedence graph), then the grasping side's methods (Lee & Kim).
-PPP_MODES = ("graph", "null")
-TABLETOP_MODES = ("srivastava", "clearance")
-MODES = PPP_MODES + TABLETOP_MODES
-
-#: Column name -> pandas dtype. Counters are the paper's (Section VIII); times are seconds.
-COLUMNS: dict[str, str] = {
-    "experiment": "string",        # experiment name
-    "config_hash": "string",       # sha256 of the job's resolved config (without chunk/n)
-    "n": "int64",                  # number of movables
-    "chunk": "int64",              # which chunk of the problems of this n
-    "index": "int64",              # problem index within its n (seed = base seed + index)
-    "seed": "int64",
-    "attempt": "int64",            # generator attempt that passed the filters
-    "problem": "string",           # problem name
-    "problem_hash": "string",      # Problem.digest
-    "mode": "string",              # graph (maximal precedence graph) | null (null graph)
-    "planner": "string",
-    "backend": "string",
-    "status": "string",            # one of OUTCOMES
-    "problem_class": "string",     # linear | eps-linear | unsolved | ... (planners.result.CLASSES)
-    "reason": "string",            # why not solved (or the error message)
-    "graph_acyclic": "boolean",    # the maximal precedence graph of the start is cycle-free
-    "plan_calls": "int64",
-    "backtracks": "int64",
-    "push_c_path_calls": "int64",
-    "contact_queries": "int64",
-    "is_pushable_calls": "int64",
-    "perturbed_movables": "int64",
-    "perturbation_pushes": "int64",
-    "limit": "int64",              # the Plan() call limit in force
-    "precedence_s": "float64",
-    "perturb_s": "float64",
-    "search_s": "float64",
-    "paths_s": "float64",
-    "total_s": "float64",
-    "exact_solvable": "boolean",   # the exact planner's label (NA unless the experiment asks for it)
-    "exact_linear": "boolean",     # some permutation of non-preemptive pushes solves it (exact label)
-    "moves": "string",             # the LURD plan ("" unless solved)
-    "plan_valid": "boolean",       # the simulator replayed the plan to the goal
-    "problem_json": "string",      # the problem's canonical JSON (records are self-contained)
-    "config": "string",            # the job's resolved config as JSON
-    "versions": "string",          # JSON: python, ppp_jax, jax, numpy, ...
-    "git_revision": "string",
+#: Each task's schema and modes live with the task (:mod:`ppp_jax.task`); these names are kept for
+#: readers of earlier versions: ``COLUMNS`` (the pushing world's), ``TABLETOP_COLUMNS``, ``SCHEMAS``
+#: (by kind), ``PPP_MODES``, ``TABLETOP_MODES`` and ``MODES`` (every task's).
+_ALIASES = {
+    "COLUMNS": lambda: dict(tasks.get("ppp").columns),
+    "TABLETOP_COLUMNS": lambda: dict(tasks.get("tabletop").columns),
+    "SCHEMAS": lambda: {kind: dict(t.columns) for kind, t in tasks.tasks().items()},
+    "PPP_MODES": lambda: tasks.get("ppp").modes,
+    "TABLETOP_MODES": lambda: tasks.get("tabletop").modes,
+    "MODES": lambda: tasks.all_modes(),
 }
 
 
-#: The grasping side's records (Table 1 of Lee & Kim): one row per (scene, method); ``n`` is the
-#: number of objects, ``mode`` the method, ``problem``/``problem_hash``/``problem_json`` the scene.
-TABLETOP_COLUMNS: dict[str, str] = {
-    **{k: COLUMNS[k] for k in ("experiment", "config_hash", "n", "chunk", "index", "seed", "problem",
-                               "problem_hash", "mode", "planner", "backend", "status", "reason")},
-    "clearances": "int64",         # put-downs of obstacles
-    "duplicated": "int64",         # put-downs of an object already put down once
-    "rounds": "int64",             # task-planning rounds (re-plans + 1)
-    "steps": "int64",              # executed actions
-    **{k: COLUMNS[k] for k in ("total_s", "plan_valid", "problem_json", "config", "versions", "git_revision")},
-}
-SCHEMAS = {"ppp": COLUMNS, "tabletop": TABLETOP_COLUMNS}
+def __getattr__(name: str):
+    if name in _ALIASES:
+        return _ALIASES[name]()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-def empty(columns: dict[str, str] = COLUMNS) -> pd.DataFrame:
+def empty(columns: Mapping[str, str] | None = None) -> pd.DataFrame:
+    """No records, with the columns ``columns`` (default: every task's columns)."""
+    columns = tasks.all_columns() if columns is None else columns
     return pd.DataFrame({k: pd.Series(dtype=v) for k, v in columns.items()})
 
 
-def frame(rows: Sequence[dict], columns: dict[str, str] = COLUMNS) -> pd.DataFrame:
-    """Rows (dicts with every column) as a typed DataFrame in column order."""
+def frame(rows: Sequence[dict], columns: Mapping[str, str] | None = None) -> pd.DataFrame:
+    """Rows (dicts with every column) as a typed DataFrame in column order (``columns``: the schema of
+    the rows' task; default the pushing world's, as in earlier versions)."""
+    columns = dict(tasks.get("ppp").columns) if columns is None else columns
     missing = {k for row in rows for k in columns if k not in row}
     if missing:
         raise ValueError(f"record rows lack columns {sorted(missing)}")
@@ -113,7 +76,7 @@ def read(paths: Iterable[str | os.PathLike]) -> pd.DataFrame:
     if not files:
         return empty()
     df = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
-    types = {**TABLETOP_COLUMNS, **COLUMNS}
+    types = tasks.all_columns()
     df = df.astype({k: v for k, v in types.items() if k in df.columns})
     return df.sort_values(["experiment", "n", "index", "mode"], kind="stable").reset_index(drop=True)
 

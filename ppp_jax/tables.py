@@ -48,8 +48,11 @@ import numpy as np
 import pandas as pd
 
 from . import records as rec
+from . import task as tasks
 from .errors import InputError
-from .io import write_text_atomic as write_text
+from .files import make_dir
+from .files import write_text_atomic as write_text
+from .vocab import STATUSES
 
 #: The paper's columns (numbers of movables) and the name of the average column.
 PAPER_NS = tuple(range(3, 11))
@@ -131,6 +134,8 @@ class Spec:
     features: Callable[[pd.DataFrame, int], dict[str, np.ndarray]] | None = None
     paper_ns: tuple[int, ...] = tuple(range(3, 11))
     axis: str = "Number of movables"
+    #: The paper's values by row label (None: :data:`PAPER` under the table's key).
+    paper: Mapping[str, tuple[float, ...]] | None = None
 
 
 def percent(label: str, num: str, den: str = "one") -> Row:
@@ -208,46 +213,13 @@ SPECS: dict[str, Spec] = {
                 "solvable_nonlinear"),
     ), labelled=True),
 }
-#: Lee & Kim's Table 1 as far as the OCR can be read, per method, for 15, 20, ..., 40 objects.
-TABLE1_SIZES = (15, 20, 25, 30, 35, 40)
-PAPER.update({
-    "table1_srivastava": {"Average clearances": (3.4, 6.6, 7.5, 8.2, 10.7, 11.2),
-                          "Average duplicated clearances": (0.3, 0.7, 1.2, 1.6, 2.3, 3.0)},
-    "table1_clearance": {"Average clearances": (3, 5, 5, 6, 6, 6),
-                         "Average duplicated clearances": (0, 0, 0, 0, 0, 0)},
-})
-
-
-def tabletop_features(group: pd.DataFrame, n: int) -> dict[str, np.ndarray]:
-    """Per-scene series of one method's records: clearances and duplicates count over solved runs."""
-    solved = _flag(group["status"] == "solved")
-    return {"one": np.ones(len(group)), "solved": solved,
-            "clearances": np.where(solved, group["clearances"].to_numpy(float), 0.0),
-            "duplicated": np.where(solved, group["duplicated"].to_numpy(float), 0.0)}
-
-
-def _table1_spec(method: str, label: str) -> Spec:
-    return Spec(method, f"Table 1 (Lee & Kim): {label}",
-                "Means over the solved runs of each scene size (scenes Object-15 ... Object-40); a "
-                "duplicated clearance is a put-down of an object already moved once.", (
-        count("Scenes", "one"),
-        percent("Solved", "solved"),
-        Row("Average clearances", CALLS, lambda t: t["clearances"] / t["solved"]),
-        Row("Average duplicated clearances", CALLS, lambda t: t["duplicated"] / t["solved"]),
-    ), features=tabletop_features, paper_ns=TABLE1_SIZES, axis="Objects on the tables")
-
-
-TABLE1_SPECS: dict[str, Spec] = {"table1_srivastava": _table1_spec("srivastava", "Srivastava et al. baseline"),
-                                 "table1_clearance": _table1_spec("clearance", "clearance locations (ours)")}
-ALL_SPECS: dict[str, Spec] = {**SPECS, **TABLE1_SPECS}
-UNITS: dict[str, str] = {row.label: row.unit for spec in ALL_SPECS.values() for row in spec.rows}
 LEGEND = ("Cells: ours (paper) [95% bootstrap interval over the problems of that n]; Avg.: the average "
           "over the n columns.")
 
 
 # ------------------------------------------------------------------------------------- building
 
-def _flag(series: pd.Series) -> np.ndarray:
+def flag(series: pd.Series) -> np.ndarray:
     """A boolean series as a NumPy bool array, NA as False."""
     return series.astype("boolean").fillna(False).to_numpy(dtype=bool)
 
@@ -260,14 +232,14 @@ def labelled(records: pd.DataFrame) -> pd.Series:
 def features(group: pd.DataFrame, n: int) -> dict[str, np.ndarray]:
     """The per-problem series of one mode's records of one n that every statistic sums."""
     status = group["status"]
-    solved, at_limit = _flag(status == "solved"), _flag(status == "limit")
-    linear, acyclic = _flag(group["problem_class"] == "linear"), _flag(group["graph_acyclic"])
+    solved, at_limit = flag(status == "solved"), flag(status == "limit")
+    linear, acyclic = flag(group["problem_class"] == "linear"), flag(group["graph_acyclic"])
     calls = group["plan_calls"].to_numpy(float)
     back = np.clip(calls - n, 0, None)
     known = labelled(group).to_numpy(dtype=bool)
-    true_linear = known & _flag(group["exact_linear"])
+    true_linear = known & flag(group["exact_linear"])
     true_nonlinear = known & ~true_linear
-    solvable_nonlinear = true_nonlinear & _flag(group["exact_solvable"])
+    solvable_nonlinear = true_nonlinear & flag(group["exact_solvable"])
     precedence, perturb = group["precedence_s"].to_numpy(float), group["perturb_s"].to_numpy(float)
     search = group["search_s"].to_numpy(float) + group["paths_s"].to_numpy(float)
     pushes = group["push_c_path_calls"].to_numpy(float)
@@ -299,7 +271,7 @@ def sums(group: pd.DataFrame, n: int, mode: str, bootstrap: int, seed: int,
     f = (featurize or features)(group, n)
     x = np.column_stack([v.astype(float) for v in f.values()])
     m = len(group)
-    weights = np.random.default_rng([seed, rec.MODES.index(mode), n]).multinomial(m, np.full(m, 1 / m), bootstrap)
+    weights = np.random.default_rng([seed, tasks.all_modes().index(mode), n]).multinomial(m, np.full(m, 1 / m), bootstrap)
     return Sums(dict(zip(f, x.sum(axis=0), strict=True)), dict(zip(f, (weights @ x).T, strict=True)))
 
 
@@ -337,12 +309,13 @@ def table_row(row: Row, groups: Mapping[int, Sums], ns: Sequence[int]) -> dict[s
             "ci_low": [lo for lo, _ in intervals], "ci_high": [hi for _, hi in intervals]}
 
 
-def check_records(records: pd.DataFrame, source: str = "records") -> None:
-    """Raise InputError unless ``records`` has the columns, modes, outcomes and keys the tables need."""
-    missing = [c for c in REQUIRED if c not in records.columns]
+def check_records(records: pd.DataFrame, source: str = "records", required: Sequence[str] = REQUIRED) -> None:
+    """Raise InputError unless ``records`` has the ``required`` columns, known modes and outcomes, and
+    unique keys."""
+    missing = [c for c in required if c not in records.columns]
     if missing:
         raise InputError(f"the records lack the columns {', '.join(missing)}", source)
-    for column, allowed in (("mode", rec.MODES), ("status", rec.OUTCOMES)):
+    for column, allowed in (("mode", tasks.all_modes()), ("status", STATUSES)):
         unknown = sorted(set(records[column].dropna()) - set(allowed))
         if unknown:
             raise InputError(f"unknown {column} {', '.join(map(repr, unknown))} (expected one of "
@@ -363,18 +336,26 @@ def build_table(spec: Spec, key: str, records: pd.DataFrame, ns: Sequence[int], 
     data: dict[tuple[str, str], list[float]] = {}
     for row in spec.rows:
         values = table_row(row, groups, ns)
-        values["paper"] = paper_row(PAPER.get(key, {}).get(row.label), ns, spec.paper_ns)
+        paper = spec.paper if spec.paper is not None else PAPER.get(key, {})
+        values["paper"] = paper_row(paper.get(row.label), ns, spec.paper_ns)
         data.update({(row.label, q): values[q] for q in QUANTITIES})
     index = pd.MultiIndex.from_tuples(list(data), names=["row", "quantity"])
     return pd.DataFrame(list(data.values()), index=index, columns=pd.Index([*ns, AVG], dtype=object, name="n"))
 
 
-def build_tables(records: pd.DataFrame, n_values: Iterable[int] = range(3, 11), bootstrap: int = 1000,
+def build_tables(records: pd.DataFrame, n_values: Iterable[int] | None = None, bootstrap: int = 1000,
                  seed: int = 0) -> dict[str, pd.DataFrame]:
+    """The tables of the task whose modes the records have (:mod:`ppp_jax.task`): for the pushing
+    world Tables II-IV (:func:`build_paper_tables`), for the tabletop world Lee & Kim's Table 1.
+    The records' row order does not matter."""
+    task = tasks.of_modes(records["mode"].dropna()) if len(records) else tasks.get("ppp")
+    return task.tables(records, bootstrap, seed, n_values)
+
+
+def build_paper_tables(records: pd.DataFrame, n_values: Iterable[int] = range(3, 11), bootstrap: int = 1000,
+                       seed: int = 0) -> dict[str, pd.DataFrame]:
     """Tables II (``table2``), III (``table3_graph``, ``table3_null``) and IV (``table4``), and ``beyond``
-    when some graph-mode records have exact labels. The records' row order does not matter."""
-    if len(records) and set(records["mode"].dropna()) <= set(rec.TABLETOP_MODES):
-        return build_table1(records, bootstrap, seed)
+    when some graph-mode records have exact labels."""
     check_records(records)
     if bootstrap < 0 or seed < 0:
         raise ValueError(f"bootstrap and seed must be >= 0, got {bootstrap} and {seed}")
@@ -386,6 +367,16 @@ def build_tables(records: pd.DataFrame, n_values: Iterable[int] = range(3, 11), 
 
 
 # ------------------------------------------------------------------------------------- rendering
+
+def unit(label: str) -> str:
+    """The unit of the row ``label`` in whichever task's tables have it ("" if none)."""
+    for task in tasks.tasks().values():
+        for spec in task.specs.values():
+            for row in spec.rows:
+                if row.label == label:
+                    return row.unit
+    return ""
+
 
 def _number(x: float, unit: str) -> str:
     if unit == PERCENT:
@@ -411,40 +402,32 @@ def cell(values: Mapping[str, float], unit: str) -> str:
 def render(table: pd.DataFrame, axis: str = "Number of movables") -> pd.DataFrame:
     """The table as text cells, one row per table row; ``axis`` names the columns."""
     labels = list(dict.fromkeys(table.index.get_level_values("row")))
-    cells = [[cell(table.loc[label][column], UNITS.get(label, "")) for column in table.columns] for label in labels]
+    cells = [[cell(table.loc[label][column], unit(label)) for column in table.columns] for label in labels]
     return pd.DataFrame(cells, index=pd.Index(labels, name=axis), columns=table.columns)
 
 
 def table_markdown(key: str, table: pd.DataFrame) -> str:
     """One table as a Markdown section: title, note, table."""
-    spec = ALL_SPECS[key]
+    spec = tasks.spec(key)
     return f"## {spec.title}\n\n{spec.note}\n\n{render(table, spec.axis).to_markdown()}\n"
 
 
 def table_latex(key: str, table: pd.DataFrame) -> str:
     """One table as a LaTeX tabular with caption."""
-    styler = render(table, ALL_SPECS[key].axis).rename_axis(index=None, columns=ALL_SPECS[key].axis).style
+    spec = tasks.spec(key)
+    styler = render(table, spec.axis).rename_axis(index=None, columns=spec.axis).style
     styler = styler.format(escape="latex").format_index(escape="latex", axis=0)
     styler = styler.format_index(escape="latex", axis=1)
-    return styler.to_latex(caption=ALL_SPECS[key].title, label=f"tab:{key}", hrules=True,
+    return styler.to_latex(caption=spec.title, label=f"tab:{key}", hrules=True,
                            column_format="l" + "r" * len(table.columns))
 
 
 def markdown_report(tables: Mapping[str, pd.DataFrame]) -> str:
     """Every table in one Markdown string."""
-    title = "# Lee & Kim: Table 1" if set(tables) <= set(TABLE1_SPECS) else "# PPP experiments: Tables II-IV"
+    owners = [t for t in tasks.tasks().values() if set(tables) <= set(t.specs)]
+    title = owners[0].title if owners else "# Tables"
     return "\n".join([f"{title}\n", f"{LEGEND}\n",
                       *(table_markdown(key, table) for key, table in tables.items())])
-
-
-def make_dir(path: str | os.PathLike) -> Path:
-    """``path`` as a directory, created if need be (InputError if it cannot be)."""
-    out = Path(path)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise InputError(f"cannot create the directory: {err.strerror or err}", str(out)) from None
-    return out
 
 
 def write_tables(tables: Mapping[str, pd.DataFrame], out_dir: str | os.PathLike,
@@ -477,9 +460,9 @@ def load_records(paths: Sequence[str]) -> pd.DataFrame:
             raise InputError(f"the records lack the column {err.args[0]}", path) from None
         except (OSError, ValueError, TypeError, pyarrow.ArrowException) as err:
             raise InputError(f"cannot read the records: {err}", path) from None
-        check_records(frame, path)
+        check_records(frame, path, tasks.of_modes(frame["mode"].dropna(), path).required if len(frame) else ())
         frames.append(frame)
-    records = pd.concat(frames, ignore_index=True) if frames else rec.empty()
+    records = pd.concat(frames, ignore_index=True) if frames else rec.empty(tasks.all_columns())
     if records.empty:
         raise InputError("no records found", ", ".join(paths) or "RECORDS")
     return records
@@ -504,14 +487,15 @@ def cmd_tables(args: argparse.Namespace) -> int:
         raise InputError("needs --out DIR", "--plots")
     records = load_records(args.records)
     out = make_dir(args.out) if args.out else None
-    tables = build_tables(records, bootstrap=args.bootstrap, seed=args.seed)
+    task = tasks.of_modes(records["mode"].dropna())
+    tables = task.tables(records, args.bootstrap, args.seed)
     print(markdown_report(tables), end="")
     if out:
         written = write_tables(tables, out, formats)
         if args.plots:
-            from .plots import write_plots
+            from .plots import write_figures
 
-            written += write_plots(records, out, tables=tables)
+            written += write_figures(task.figures(tables), out)
         for path in written:
             print(f"wrote {path}", file=sys.stderr)
     return 0
@@ -529,15 +513,3 @@ def add_tables_parser(subparsers: argparse._SubParsersAction) -> argparse.Argume
     p.add_argument("--bootstrap", type=int, default=1000, help="bootstrap replicates per cell (default 1000; 0: none)")
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (default 0)")
     return p
-
-
-def build_table1(records: pd.DataFrame, bootstrap: int = 1000, seed: int = 0) -> dict[str, pd.DataFrame]:
-    """Lee & Kim's Table 1 from grasping-side records: per method, clearances and duplicated
-    clearances per scene size, beside the paper's values, with bootstrap intervals."""
-    missing = [c for c in ("n", "index", "mode", "status", "clearances", "duplicated") if c not in records.columns]
-    if missing:
-        raise InputError(f"the records lack the columns {', '.join(missing)}", "records")
-    records = records.sort_values(KEY, kind="stable").reset_index(drop=True)
-    ns = sorted(set(records["n"].astype(int)))
-    return {key: build_table(spec, key, records, ns, bootstrap, seed) for key, spec in TABLE1_SPECS.items()
-            if (records["mode"] == spec.mode).any()}

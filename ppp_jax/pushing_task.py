@@ -1,0 +1,211 @@
+"""The pushing world as a sweep task: random rearrangement problems planned by PPP in two modes.
+
+``experiment.kind: ppp``. A job generates the problems of its ``(n, chunk)`` slice, asks for all
+their precedence graphs in ONE kernel batch, plans each with the maximal precedence graph (mode
+``graph``) and with the null graph (mode ``null``), replays every plan in the simulator, and writes
+one record per (problem, mode) with the columns :data:`COLUMNS` (a contract, docs/sweeps.md). Its
+tables are the paper's Tables II-IV (:mod:`ppp_jax.tables`), its figures :mod:`ppp_jax.plots`.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import fields
+
+import pandas as pd
+
+from . import task as tasks
+from .backends import Backend, MemoBackend
+from .errors import InputError
+from .experiment import base_row
+from .generate import GenerationError, GeneratorConfig, random_problem
+from .planners.precedence import graph_queries
+from .queries import Costs
+from .simulate import replay
+from .task import Rows
+from .world import Problem
+
+MODES = ("graph", "null")
+
+#: The records' columns: column name -> pandas dtype. Counters are the paper's (Section VIII); times are seconds.
+COLUMNS: dict[str, str] = {
+    "experiment": "string",        # experiment name
+    "config_hash": "string",       # sha256 of the job's resolved config (without chunk/n)
+    "n": "int64",                  # number of movables
+    "chunk": "int64",              # which chunk of the problems of this n
+    "index": "int64",              # problem index within its n (seed = base seed + index)
+    "seed": "int64",
+    "attempt": "int64",            # generator attempt that passed the filters
+    "problem": "string",           # problem name
+    "problem_hash": "string",      # Problem.digest
+    "mode": "string",              # graph (maximal precedence graph) | null (null graph)
+    "planner": "string",
+    "backend": "string",
+    "status": "string",            # one of OUTCOMES
+    "problem_class": "string",     # linear | eps-linear | unsolved | ... (planners.result.CLASSES)
+    "reason": "string",            # why not solved (or the error message)
+    "graph_acyclic": "boolean",    # the maximal precedence graph of the start is cycle-free
+    "plan_calls": "int64",
+    "backtracks": "int64",
+    "push_c_path_calls": "int64",
+    "contact_queries": "int64",
+    "is_pushable_calls": "int64",
+    "perturbed_movables": "int64",
+    "perturbation_pushes": "int64",
+    "limit": "int64",              # the Plan() call limit in force
+    "precedence_s": "float64",
+    "perturb_s": "float64",
+    "search_s": "float64",
+    "paths_s": "float64",
+    "total_s": "float64",
+    "exact_solvable": "boolean",   # the exact planner's label (NA unless the experiment asks for it)
+    "exact_linear": "boolean",     # some permutation of non-preemptive pushes solves it (exact label)
+    "moves": "string",             # the LURD plan ("" unless solved)
+    "plan_valid": "boolean",       # the simulator replayed the plan to the goal
+    "problem_json": "string",      # the problem's canonical JSON (records are self-contained)
+    "config": "string",            # the job's resolved config as JSON
+    "versions": "string",          # JSON: python, ppp_jax, jax, numpy, ...
+    "git_revision": "string",
+}
+
+
+def generator_config(cfg: dict, n: int) -> GeneratorConfig:
+    known = {f.name for f in fields(GeneratorConfig)}
+    values = {k: v for k, v in cfg["generator"].items() if k in known}
+    unknown = sorted(set(cfg["generator"]) - known - {"name"})
+    if unknown:
+        raise InputError(f"unknown generator settings {unknown}", "generator")
+    values["shapes"] = tuple((k, float(v)) for k, v in dict(values.get("shapes", {})).items()) or \
+        GeneratorConfig.shapes
+    return GeneratorConfig(**{**values, "movables": n})
+
+
+def runner(cfg: dict, n: int, chunk: int, digest: str, backend: Backend, todo: Sequence[int]) -> Rows:
+    """Rows of PPP problem ``index`` (every mode); the chunk's precedence graphs come in one batch.
+
+    The batch's time is split among the problems by their number of graph queries and added to the
+    precedence (and total) time of every run that used the graphs, so Table IV stays comparable.
+    """
+    memo = MemoBackend(backend)
+    problems = {i: make_problem(cfg, n, i, memo) for i in todo}
+    share: dict[int, float] = {}
+    if cfg["experiment"].get("batch_across_problems", True):
+        queries = {i: graph_queries(p, p.start) for i, p in problems.items() if isinstance(p, Problem)}
+        t0 = time.perf_counter()
+        memo.prefetch([q for qs in queries.values() for q in qs])
+        spent = time.perf_counter() - t0
+        total = sum(len(qs) for qs in queries.values()) or 1
+        share = {i: spent * len(qs) / total for i, qs in queries.items()}
+
+    def rows(index: int) -> list[dict]:
+        out = plan_one(cfg, n, chunk, index, digest, memo, problems[index])
+        for row in out:
+            if row.get("is_pushable_calls", 0) and index in share:
+                row["precedence_s"] += share[index]
+                row["total_s"] += share[index]
+        return out
+
+    return rows
+
+
+def make_problem(cfg: dict, n: int, index: int, backend: Backend) -> Problem | str:
+    """Problem ``index`` of ``n`` movables, or why it could not be made (an error row's reason)."""
+    exp = cfg["experiment"]
+    try:
+        if exp.get("fail_index") is not None and int(exp["fail_index"]) == index:
+            raise RuntimeError(f"injected failure at problem {index}")
+        return random_problem(generator_config(cfg, n), int(exp["seed"]) + index, backend=backend,
+                              name=f"n{n}-{index:04d}")
+    except (GenerationError, InputError, RuntimeError, ValueError) as err:
+        return f"{type(err).__name__}: {err}"
+
+
+def plan_one(cfg: dict, n: int, chunk: int, index: int, digest: str, backend: Backend,
+             problem: Problem | str) -> list[dict]:
+    """The records of one problem, one per mode; failures become rows, never exceptions."""
+    exp = cfg["experiment"]
+    base = base_row(cfg, COLUMNS, n, chunk, index, int(exp["seed"]) + index, digest)
+    if isinstance(problem, str):
+        return [{**base, "mode": mode, "status": "error", "reason": problem} for mode in exp["modes"]]
+    labels = _exact_labels(problem, backend, cfg) if exp.get("exact_labels") else {}
+    return [{**base, **labels, **_plan_row(problem, mode, cfg, backend)} for mode in exp["modes"]]
+
+
+def _plan_row(problem: Problem, mode: str, cfg: dict, backend: Backend) -> dict:
+    from .planners import plan_problem
+
+    planner = cfg["planner"]
+    n = len(problem.movables)
+    limit = planner.get("limit") or n**3
+    costs = Costs(int(planner.get("transit_cost", 1)), int(planner.get("push_cost", 1)))
+    row = {"mode": mode, "problem": problem.name, "problem_hash": problem.digest, "limit": limit,
+           "attempt": int(problem.meta.get("attempt", 0)), "problem_json": json.dumps(problem.to_dict())}
+    t0 = time.perf_counter()
+    try:
+        result = plan_problem(problem, planner=planner["name"], backend=backend, costs=costs, limit=limit,
+                              null_graph=(mode == "null"), eps=float(planner.get("eps", 3.0)))
+    except Exception as err:  # noqa: BLE001 - a failing problem becomes an error row
+        return {**row, "status": "error", "reason": f"{type(err).__name__}: {err}",
+                "total_s": time.perf_counter() - t0, "problem_class": "unsolved"}
+    total = time.perf_counter() - t0
+    row.update(status=result.status, problem_class=result.problem_class, reason=result.reason,
+               moves=result.moves if result.status == "solved" else "", total_s=total,
+               graph_acyclic=result.facts.get("graph_acyclic"))
+    row.update({k: int(v) for k, v in result.counters.items() if k in COLUMNS})
+    row.update({k: float(v) for k, v in result.timings.items() if k in COLUMNS and k != "total_s"})
+    if result.status == "solved":
+        row["plan_valid"] = replay(problem, result.moves).ok
+    return row
+
+
+def _exact_labels(problem: Problem, backend: Backend, cfg: dict) -> dict:
+    """The exact planner's true class of a tiny problem (NA when it is too big to label)."""
+    from .planners import plan_problem
+
+    try:
+        result = plan_problem(problem, planner="exact", backend=backend,
+                              state_budget=int(cfg["experiment"].get("exact_budget", 2_000_000)))
+    except InputError:
+        return {}
+    solvable = result.status == "solved"
+    return {"exact_solvable": solvable, "exact_linear": result.problem_class in ("linear", "flat")}
+
+
+class PushingTask:
+    """The pushing world's :class:`~ppp_jax.task.Task`."""
+
+    kind = "ppp"
+    modes = MODES
+    columns = COLUMNS
+    title = "# PPP experiments: Tables II-IV"
+
+    @property
+    def required(self) -> tuple[str, ...]:
+        from .tables import REQUIRED
+
+        return REQUIRED
+
+    @property
+    def specs(self) -> Mapping:
+        from .tables import SPECS
+
+        return SPECS
+
+    def runner(self, cfg: dict, n: int, chunk: int, digest: str, backend: Backend, todo: Sequence[int]) -> Rows:
+        return runner(cfg, n, chunk, digest, backend, todo)
+
+    def tables(self, records: pd.DataFrame, bootstrap: int, seed: int,
+               n_values: Iterable[int] | None = None) -> dict[str, pd.DataFrame]:
+        from .tables import build_paper_tables
+
+        return build_paper_tables(records, range(3, 11) if n_values is None else n_values, bootstrap, seed)
+
+    def figures(self, tables: Mapping[str, pd.DataFrame]) -> dict:
+        from .plots import figures
+
+        return figures(tables)
+
+
+TASK = tasks.register(PushingTask())

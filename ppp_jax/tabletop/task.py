@@ -1,0 +1,149 @@
+"""The tabletop world as a sweep task: Lee & Kim's retrieval runs and their Table 1.
+
+``experiment.kind: tabletop``. Problem ``index`` of size ``n`` is a generated scene of ``n`` objects
+(:func:`~ppp_jax.tabletop.generate.object_scene`, seed = experiment seed + index), run once per
+method (the modes ``srivastava`` and ``clearance``) by Algorithm 1; every executed plan is replayed
+in the tabletop simulator. Records have the columns :data:`COLUMNS` (a contract, docs/sweeps.md);
+the table is Lee & Kim's Table 1 beside the paper's values, with bootstrap intervals.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Iterable, Mapping, Sequence
+
+import numpy as np
+import pandas as pd
+
+from .. import task as tasks
+from ..errors import InputError
+from ..experiment import base_row
+from ..pushing_task import COLUMNS as PUSHING_COLUMNS
+from ..tables import CALLS, KEY, Row, Spec, build_table, count, flag, percent
+from ..task import Rows
+
+MODES = ("srivastava", "clearance")
+
+#: The grasping side's records (Table 1 of Lee & Kim): one row per (scene, method); ``n`` is the
+#: number of objects, ``mode`` the method, ``problem``/``problem_hash``/``problem_json`` the scene.
+COLUMNS: dict[str, str] = {
+    **{k: PUSHING_COLUMNS[k] for k in ("experiment", "config_hash", "n", "chunk", "index", "seed", "problem",
+                                       "problem_hash", "mode", "planner", "backend", "status", "reason")},
+    "clearances": "int64",         # put-downs of obstacles
+    "duplicated": "int64",         # put-downs of an object already put down once
+    "rounds": "int64",             # task-planning rounds (re-plans + 1)
+    "steps": "int64",              # executed actions
+    **{k: PUSHING_COLUMNS[k] for k in ("total_s", "plan_valid", "problem_json", "config", "versions",
+                                       "git_revision")},
+}
+REQUIRED = ("n", "index", "mode", "status", "clearances", "duplicated")
+
+
+def runner(cfg: dict, n: int, chunk: int, digest: str) -> Rows:
+    """Rows of Lee & Kim scene ``index`` with ``n`` objects (one per method), every plan replayed."""
+    from .generate import object_scene
+    from .simulate import replay as replay_scene
+    from .tamp import retrieve
+
+    exp = cfg["experiment"]
+
+    def rows(index: int) -> list[dict]:
+        seed = int(exp["seed"]) + index
+        base = base_row(cfg, COLUMNS, n, chunk, index, seed, digest)
+        base["planner"] = exp.get("task_planner", "pyperplan")
+        try:
+            scene = object_scene(n, seed)
+        except Exception as err:  # noqa: BLE001 - a failing scene becomes error rows
+            return [{**base, "mode": m, "status": "error", "reason": f"{type(err).__name__}: {err}"}
+                    for m in exp["modes"]]
+        out = []
+        for method in exp["modes"]:
+            row = {**base, "mode": method, "problem": scene.name, "problem_hash": scene.digest,
+                   "problem_json": json.dumps(scene.to_dict())}
+            t0 = time.perf_counter()
+            try:
+                result = retrieve(scene, method, base["planner"], cfg["backend"]["name"], seed=seed)
+            except Exception as err:  # noqa: BLE001
+                out.append({**row, "status": "error", "reason": f"{type(err).__name__}: {err}",
+                            "total_s": time.perf_counter() - t0})
+                continue
+            status = "solved" if result.status == "solved" else ("limit" if result.status == "limit" else "unsolvable")
+            check = replay_scene(scene, result.steps, require_goal=status == "solved")
+            out.append({**row, "status": status, "reason": result.reason,
+                        "clearances": result.clearances, "duplicated": result.duplicated,
+                        "rounds": len(result.rounds), "steps": len(result.steps),
+                        "total_s": time.perf_counter() - t0, "plan_valid": check.ok})
+        return out
+
+    return rows
+
+
+#: Lee & Kim's Table 1 as far as the OCR can be read, per method, for 15, 20, ..., 40 objects.
+TABLE1_SIZES = (15, 20, 25, 30, 35, 40)
+PAPER: dict[str, dict[str, tuple[float, ...]]] = {
+    "table1_srivastava": {"Average clearances": (3.4, 6.6, 7.5, 8.2, 10.7, 11.2),
+                          "Average duplicated clearances": (0.3, 0.7, 1.2, 1.6, 2.3, 3.0)},
+    "table1_clearance": {"Average clearances": (3, 5, 5, 6, 6, 6),
+                         "Average duplicated clearances": (0, 0, 0, 0, 0, 0)},
+}
+
+
+def tabletop_features(group: pd.DataFrame, n: int) -> dict[str, np.ndarray]:
+    """Per-scene series of one method's records: clearances and duplicates count over solved runs."""
+    solved = flag(group["status"] == "solved")
+    return {"one": np.ones(len(group)), "solved": solved,
+            "clearances": np.where(solved, group["clearances"].to_numpy(float), 0.0),
+            "duplicated": np.where(solved, group["duplicated"].to_numpy(float), 0.0)}
+
+
+def _table1_spec(method: str, label: str) -> Spec:
+    return Spec(method, f"Table 1 (Lee & Kim): {label}",
+                "Means over the solved runs of each scene size (scenes Object-15 ... Object-40); a "
+                "duplicated clearance is a put-down of an object already moved once.", (
+        count("Scenes", "one"),
+        percent("Solved", "solved"),
+        Row("Average clearances", CALLS, lambda t: t["clearances"] / t["solved"]),
+        Row("Average duplicated clearances", CALLS, lambda t: t["duplicated"] / t["solved"]),
+    ), features=tabletop_features, paper_ns=TABLE1_SIZES, axis="Objects on the tables",
+        paper=PAPER[f"table1_{method}"])
+
+
+TABLE1_SPECS: dict[str, Spec] = {"table1_srivastava": _table1_spec("srivastava", "Srivastava et al. baseline"),
+                                 "table1_clearance": _table1_spec("clearance", "clearance locations (ours)")}
+
+
+def build_table1(records: pd.DataFrame, bootstrap: int = 1000, seed: int = 0) -> dict[str, pd.DataFrame]:
+    """Lee & Kim's Table 1 from grasping-side records: per method, clearances and duplicated
+    clearances per scene size, beside the paper's values, with bootstrap intervals."""
+    missing = [c for c in ("n", "index", "mode", "status", "clearances", "duplicated") if c not in records.columns]
+    if missing:
+        raise InputError(f"the records lack the columns {', '.join(missing)}", "records")
+    records = records.sort_values(KEY, kind="stable").reset_index(drop=True)
+    ns = sorted(set(records["n"].astype(int)))
+    return {key: build_table(spec, key, records, ns, bootstrap, seed) for key, spec in TABLE1_SPECS.items()
+            if (records["mode"] == spec.mode).any()}
+
+
+class TabletopTask:
+    """The tabletop world's :class:`~ppp_jax.task.Task`."""
+
+    kind = "tabletop"
+    modes = MODES
+    columns = COLUMNS
+    required = REQUIRED
+    title = "# Lee & Kim: Table 1"
+    specs = TABLE1_SPECS
+
+    def runner(self, cfg: dict, n: int, chunk: int, digest: str, backend: object, todo: Sequence[int]) -> Rows:
+        return runner(cfg, n, chunk, digest)
+
+    def tables(self, records: pd.DataFrame, bootstrap: int, seed: int,
+               n_values: Iterable[int] | None = None) -> dict[str, pd.DataFrame]:
+        return build_table1(records, bootstrap, seed)
+
+    def figures(self, tables: Mapping[str, pd.DataFrame]) -> dict:
+        return {}
+
+
+TASK = tasks.register(TabletopTask())
