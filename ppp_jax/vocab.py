@@ -36,3 +36,27 @@ DIR_LETTERS = "udlr"
 DIR_VECTORS: dict[str, Cell] = dict(DIRECTIONS)
 #: The letters of a LURD plan: lowercase a transit step, uppercase a step that pushes a movable.
 MOVE_LETTERS = "udlrUDLR"
+
+#: How Plan() treats the reachable goal contacts of a pushed movable (planner option ``contacts``):
+#: ``components`` recurses once per connected component of the robot's free space in the next
+#: level's environment (its first contact in contact order stands for it); ``all`` recurses into
+#: every reachable contact; ``literal`` is the paper's pseudo-code as written (``I_tmp`` is
+#: refrozen inside the contact loop, so the contacts after the first recursion are asked in
+#: FREEZE(I, M_c, goal)).
+ContactsMode = Literal["components", "all", "literal"]
+CONTACTS_MODES: tuple[ContactsMode, ...] = get_args(ContactsMode)
+
+#: Why LPLAN or ELPLAN found no plan (plan JSON ``failure``, records ``failure``):
+#: ``stuck alone``: a movable cannot be pushed to its goal even with no other movable present;
+#: ``cyclic graph``: LPLAN only, the maximal precedence graph has a cycle (not linear);
+#: ``goal-goal cycle``: Perturb-Configuration stopped at D = 0 while the goal precedence graph
+#: itself has a cycle (no perturbation of a start can break it);
+#: ``no reachable blocker``: D = 0 with no such goal cycle (every blocker unreachable or handled);
+#: ``selected movable immovable``: the selected movable cannot be pushed at all from where it stands;
+#: ``no admissible perturbation within eps``: it can be pushed, but no anchor within eps is admissible;
+#: ``acyclic but LPLAN failed``: the graph is (or was made) cycle-free and Plan() exhausted the search;
+#: ``limit``: Plan() reached its call limit.
+Failure = Literal["stuck alone", "cyclic graph", "goal-goal cycle", "no reachable blocker",
+                  "selected movable immovable", "no admissible perturbation within eps",
+                  "acyclic but LPLAN failed", "limit"]
+FAILURES: tuple[Failure, ...] = get_args(Failure)

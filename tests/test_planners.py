@@ -107,7 +107,8 @@ def test_eps_linear_counters_and_perturb_segments(backend):
         perturbs = [s for s in result.segments if s.kind == "perturb"]
         assert len(perturbs) == k and all(s.movable in ("A", "C") for s in perturbs)
         assert result.segments[0].kind == "perturb" and result.segments[0].begin == 0
-        assert set(result.timings) == {"precedence_s", "perturb_s", "search_s", "paths_s"}
+        assert set(result.timings) == {"precedence_s", "perturb_s", "search_s", "paths_s", "kernel_s"}
+        assert 0 < result.timings["kernel_s"] <= sum(result.timings.values()) - result.timings["kernel_s"]
         assert result.facts == {"graph_acyclic": False}
 
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from ppp_jax.io import parse_text
 from ppp_jax.planners.elplan import plan_elplan
-from ppp_jax.planners.lplan import plan_lplan
+from ppp_jax.planners.lplan import PAPER_SEARCH, plan_lplan
 from ppp_jax.queries import Costs, CPath, PushQuery, Step, contact_cells
 from ppp_jax.world import Cell, Problem
 
@@ -189,7 +189,7 @@ def test_a_dead_end_backtracks_once_and_counts_every_contact_tried():
     # From C's first goal contact nothing else can be reached: Plan() at level 2 fails, level 1 tries
     # C's second contact.
     toy = Toy(problem, dead=lambda m, robot, c: robot == first and m != "C")
-    result = plan_lplan(problem, toy)
+    result = plan_lplan(problem, toy, options=PAPER_SEARCH)  # the toy's dead end ignores components
     c = result.counters
     assert result.status == "solved"
     assert c["plan_calls"] == 4 and c["backtracks"] == c["plan_calls"] - 3 == 1
@@ -204,14 +204,24 @@ def shared_dead(m: str, robot: Cell, contact: Cell) -> bool:
 def test_repeated_questions_are_memoized_and_exhaustion_is_unsolvable():
     problem = toy_problem(SHARED)
     toy = Toy(problem, dead=shared_dead)
-    result = plan_lplan(problem, toy, null_graph=True)
+    result = plan_lplan(problem, toy, null_graph=True, options=PAPER_SEARCH)
     assert result.status == "unsolvable" and result.problem_class == "unsolved"
+    assert result.failure == "acyclic but LPLAN failed"
     c = result.counters
     # A then B and B then A both leave the robot at (5,6) with C left: that Plan() call asks again.
     assert c["plan_calls"] == 5 and c["backtracks"] == 5
     log = toy.log["reachable_contacts"]
     assert len(log) == len(set(log)) == c["contact_queries"]
     assert c["is_pushable_calls"] == 0 and toy.log["is_pushable"] == []
+
+
+def test_the_dead_end_memo_skips_a_failed_node_reached_again():
+    problem = toy_problem(SHARED)
+    result = plan_lplan(problem, Toy(problem, dead=shared_dead), null_graph=True)
+    c = result.counters
+    # B then A reaches the node {C left, robot at (5,6)} that failed after A then B: skipped.
+    assert result.status == "unsolvable" and c["dead_end_skips"] == 1
+    assert c["plan_calls"] == 4 and c["branches"] == 3
 
 
 def test_the_call_limit_stops_the_search():

@@ -13,10 +13,11 @@ from dataclasses import dataclass
 
 from ..backends import Backend
 from ..queries import Costs, PushQuery
+from ..vocab import Failure
 from ..world import Cell, Config, Problem, freeze
 from .assemble import Leg, Push, checked, join, realize
 from .geometry import by_distance, others, reachable_movables
-from .lplan import LinearSearch, call_limit, not_linear, pushes
+from .lplan import DEFAULT_SEARCH, LinearSearch, SearchOptions, call_limit, not_linear, pushes, search_failure
 from .precedence import (
     Precedence,
     alone_query,
@@ -66,19 +67,22 @@ def select(problem: Problem, state: Perturbation) -> int | None:
 
 
 def perturb(problem: Problem, backend: Backend, costs: Costs, state: Perturbation, index: int, eps: float,
-            counters: Counters) -> Perturbation | None:
+            counters: Counters) -> Perturbation | Failure:
     """Perturb(): push movable ``index`` to the first admissible anchor of its epsilon-neighbourhood.
 
     Candidates come in cost order from the forward wave (so each is realizable); conditions (1)+(2)
     and (4) are checked for all of them in ONE IsPushable batch, then the edges of ``index`` are
-    updated for each survivor in turn until one makes no 2-cycle with a handled movable. None if
-    none is admissible.
+    updated for each survivor in turn until one makes no 2-cycle with a handled movable. The failure
+    when none is admissible: ``selected movable immovable`` when no push moves it at all (no other
+    anchor within eps >= 1), else ``no admissible perturbation within eps``.
     """
     m, config = problem.movables[index], state.config
     anchor = config.anchors[index]
     grid = freeze(problem, config, others(problem, index))
     hood = backend.neighbourhoods([PushQuery(grid, m.shape, anchor, anchor, config.robot)], eps, costs)[0]
     candidates = [c for c in hood if c != anchor]
+    if not candidates and eps >= 1:  # a single push moves the anchor by 1
+        return "selected movable immovable"
     checks = [condition_queries(problem, moved(config, index, c), index) for c in candidates]
     flat = [q for qs in checks for q in qs]
     counters.is_pushable_calls += len(flat)
@@ -99,7 +103,7 @@ def perturb(problem: Problem, backend: Backend, costs: Costs, state: Perturbatio
         path = checked(backend.push_c_paths([push.query], costs)[0], push)
         after = Config(path.end[1], moved(config, index, c).anchors)
         return Perturbation(after, prec, (*state.handled, m.name), (*state.legs, Leg(m.name, path.moves, "perturb")))
-    return None
+    return "no admissible perturbation within eps"
 
 
 def condition_queries(problem: Problem, config: Config, index: int) -> list[PushQuery]:
@@ -115,29 +119,40 @@ def condition_queries(problem: Problem, config: Config, index: int) -> list[Push
 
 
 def perturb_configuration(problem: Problem, backend: Backend, costs: Costs, prec: Precedence, eps: float,
-                          counters: Counters) -> tuple[Perturbation, str | None]:
-    """Perturb-Configuration: perturb until the union graph is acyclic; the final state and None, or the
-    state reached and why it failed (ELPLAN never backtracks)."""
+                          counters: Counters) -> tuple[Perturbation, str | None, Failure | None]:
+    """Perturb-Configuration: perturb until the union graph is acyclic; the final state and None twice, or
+    the state reached, why it failed and its :data:`~ppp_jax.vocab.FAILURES` value (ELPLAN never
+    backtracks). At D = 0 the failure is ``goal-goal cycle`` when the goal precedence graph alone has
+    a cycle, else ``no reachable blocker``."""
     state = Perturbation(problem.start, prec)
     while (cycle := find_cycle(state.prec.mpg)) is not None:
         index = select(problem, state)
         if index is None:
+            goal_cycle = find_cycle(state.prec.gpg)
+            if goal_cycle is not None:
+                return state, (f"the goal precedence graph has the cycle {describe_cycle(goal_cycle)} and no "
+                               f"reachable unhandled movable blocks another"), "goal-goal cycle"
             return state, (f"the precedence graph keeps the cycle {describe_cycle(cycle)} and no reachable "
-                           f"unhandled movable blocks another")
+                           f"unhandled movable blocks another"), "no reachable blocker"
         after = perturb(problem, backend, costs, state, index, eps, counters)
-        if after is None:
-            return state, f"no admissible perturbation of {problem.names[index]!r} within eps={eps:g}"
+        if isinstance(after, str):
+            name = problem.names[index]
+            why = (f"{name!r} cannot be pushed at all from where it stands" if after == "selected movable immovable"
+                   else f"no admissible perturbation of {name!r} within eps={eps:g}")
+            return state, why, after
         state = after
-    return state, None
+    return state, None, None
 
 
 def plan_elplan(problem: Problem, backend: Backend, costs: Costs = Costs(), limit: int | None = None,
-                null_graph: bool = False, eps: float = DEFAULT_EPS) -> PlanResult:
+                null_graph: bool = False, eps: float = DEFAULT_EPS,
+                options: SearchOptions = DEFAULT_SEARCH) -> PlanResult:
     """ELPLAN: the graphs, Perturb-Configuration (only if the MPG has a cycle), then LPLAN on the updated graph.
 
-    ``null_graph`` keeps the perturbation phase but lets the final search ignore the graph. No plan:
-    ``unsolvable`` when a movable is stuck even alone, the perturbation fails or LPLAN fails;
-    ``limit`` when the Plan() call limit is reached.
+    ``null_graph`` keeps the perturbation phase but lets the final search ignore the graph; ``options``
+    say how Plan() branches. No plan: ``unsolvable`` when a movable is stuck even alone, the
+    perturbation fails or LPLAN fails; ``limit`` when the Plan() call limit is reached; the result's
+    ``failure`` says which (:data:`~ppp_jax.vocab.FAILURES`).
     """
     counters, timings = Counters(), zero_timings()
     with timed(timings, "precedence_s"):
@@ -145,25 +160,25 @@ def plan_elplan(problem: Problem, backend: Backend, costs: Costs = Costs(), limi
     counters.is_pushable_calls += calls
     facts = {"graph_acyclic": find_cycle(prec.mpg) is None}
 
-    def unsolved(status: str, reason: str | None) -> PlanResult:
-        return PlanResult(status, "elplan", backend.name, problem_class="unsolved", reason=reason,
+    def unsolved(status: str, reason: str | None, failure: Failure) -> PlanResult:
+        return PlanResult(status, "elplan", backend.name, problem_class="unsolved", reason=reason, failure=failure,
                           counters=counters.as_dict(), timings=timings, facts=facts)
 
     if prec.stuck:
-        return unsolved("unsolvable", not_linear(prec.stuck, None))
+        return unsolved("unsolvable", not_linear(prec.stuck, None), "stuck alone")
     with timed(timings, "perturb_s"):
-        state, why = perturb_configuration(problem, backend, costs, prec, eps, counters)
+        state, why, failure = perturb_configuration(problem, backend, costs, prec, eps, counters)
     counters.perturbed_movables = len(state.handled)
     counters.perturbation_pushes = sum(ch.isupper() for leg in state.legs for ch in leg.moves)
-    if why:
-        return unsolved("unsolvable", f"perturbation failed: {why}")
+    if why and failure:
+        return unsolved("unsolvable", f"perturbation failed: {why}", failure)
     graph = empty_graph(problem.names) if null_graph else state.prec.mpg
-    search = LinearSearch(problem, backend, graph, call_limit(problem, limit), counters)
+    search = LinearSearch(problem, backend, graph, call_limit(problem, limit), counters, options)
     with timed(timings, "search_s"):
         outcome = search.run(state.config)
     if outcome.status != "solved":
         after = f" after perturbing {', '.join(state.handled)}" if state.handled else " (cycle-free graph)"
-        return unsolved(outcome.status, f"{outcome.reason}{after}")
+        return unsolved(outcome.status, f"{outcome.reason}{after}", search_failure(outcome))
     with timed(timings, "paths_s"):
         legs = realize(pushes(problem, outcome.choices), backend, costs)
     moves, segments = join([*state.legs, *legs])

@@ -17,7 +17,7 @@ from ..errors import InputError
 from ..queries import Costs
 from ..simulate import InvalidMove, apply_move, replay
 from ..world import DIR_LETTERS, Config, Problem, Shape, at_goal, fits, occupancy
-from .lplan import LinearSearch
+from .lplan import DEFAULT_SEARCH, LinearSearch, SearchOptions
 from .precedence import empty_graph
 from .result import Counters, PlanResult, Segment, timed
 
@@ -98,11 +98,14 @@ def segments_of(problem: Problem, moves: str) -> list[Segment]:
 
 
 def plan_exact(problem: Problem, backend: Backend, costs: Costs = Costs(),
-               budget: int = DEFAULT_STATE_BUDGET) -> PlanResult:
+               budget: int = DEFAULT_STATE_BUDGET, options: SearchOptions = DEFAULT_SEARCH) -> PlanResult:
     """An optimal SP^1 plan and the true class (``linear`` or ``sequential``), or ``unsolvable``.
 
     Raises InputError when :func:`state_estimate` exceeds ``budget``. The counters are those of
-    the exhaustive linear check, plus ``states`` settled and ``state_estimate``.
+    the exhaustive linear check (Plan() with the null graph, no call limit, branching as ``options``
+    say: every mode is complete), plus ``states`` settled and ``state_estimate``. Linear follows the
+    paper's definition: some permutation of non-preemptive manipulations solves it, a manipulation
+    may pass through its goal (a movable at its goal may loop away and back).
     """
     estimate = state_estimate(problem)
     if estimate > budget:
@@ -117,7 +120,8 @@ def plan_exact(problem: Problem, backend: Backend, costs: Costs = Costs(),
                           reason=f"no SP^1 plan exists (exhaustive search of {settled:,} states)",
                           counters={**counters.as_dict(), **extra}, timings=timings)
     with timed(timings, "linear_check_s"):
-        linear = LinearSearch(problem, backend, empty_graph(problem.names), math.inf, counters).run(problem.start)
+        linear = LinearSearch(problem, backend, empty_graph(problem.names), math.inf, counters,
+                              options).run(problem.start)
     cls = "linear" if linear.status == "solved" else "sequential"
     return PlanResult("solved", "exact", backend.name, moves, segments_of(problem, moves), cls,
                       counters={**counters.as_dict(), **extra}, timings=timings)

@@ -2,25 +2,70 @@
 
 Each level pushes one movable non-preemptively to its goal. The candidates of a level are the
 movables with zero in-degree among those left, closest to the robot first (Manhattan distance from
-the robot's cell to the nearest footprint cell, ties by problem order); for each, every contact the
-robot may end in is tried in :func:`~ppp_jax.queries.contact_cells` order. Conventions where the
-paper is silent: a movable already at its goal is "pushed" by the empty path (the robot stays; on
-the last level it goes to its goal), and a cyclic graph is reported as not linear without a search.
+the robot's cell to the nearest footprint cell, ties by problem order); for each, the contacts the
+robot may end in are examined in :func:`~ppp_jax.queries.contact_cells` order, and the option
+``contacts`` (:data:`~ppp_jax.vocab.CONTACTS_MODES`) says which of them Plan() recurses into:
+
+- ``all``: every reachable contact;
+- ``components``: one per connected component (4-connected) of the robot's free space in the next
+  level's environment (walls, the pushed movable at its goal, the others where they are), its first
+  reachable contact standing for it: the robot walks between the others, so their subtrees are the
+  same; the plan's leg ends at that representative;
+- ``literal``: the paper's pseudo-code as written: once a contact has been recursed into, ``I_tmp``
+  is FREEZE(I, M_c, goal) (the other movables no longer frozen, M_c's own goal frozen) and the
+  remaining contacts are asked in that environment.
+
+A movable already at its goal is a candidate like any other: first the "stay" option (the empty leg,
+the robot stays; one PushCPath() call), then its reachable goal contacts outside the robot's
+component: a loop push takes it away from its goal and back while nothing else moves, one
+non-preemptive manipulation. On the last level the robot must end at its goal (anywhere if it has
+none). A cyclic graph is reported as not linear without a search.
+
+Beyond the paper, ``dead_ends`` memoizes failed subtrees: a Plan() node is determined by the movables
+left (the others sit at their goals, those left where the search found them) and the robot's free-
+space component (the robot walks anywhere in it), so a node whose whole subtree failed fails again.
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
 
 import networkx as nx
+import numpy as np
+from scipy import ndimage
 
 from ..backends import Backend
 from ..queries import Costs, PushQuery
+from ..vocab import CONTACTS_MODES, ContactsMode, Failure
 from ..world import Cell, Config, Problem, freeze
 from .assemble import Push, join, realize, stays
 from .geometry import by_distance, free_contacts, others
 from .precedence import build, describe_cycle, empty_graph, find_cycle
 from .result import Counters, PlanResult, timed, zero_timings
+
+#: The default of option ``contacts``, and of the dead-end memo (both beyond the paper's counts).
+DEFAULT_CONTACTS: ContactsMode = "components"
+DEFAULT_DEAD_ENDS = True
+
+
+@dataclass(frozen=True)
+class SearchOptions:
+    """How Plan() branches: ``contacts`` (one of :data:`~ppp_jax.vocab.CONTACTS_MODES`) and whether
+    failed subtrees are memoized (``dead_ends``)."""
+
+    contacts: ContactsMode = DEFAULT_CONTACTS
+    dead_ends: bool = DEFAULT_DEAD_ENDS
+
+    def __post_init__(self) -> None:
+        if self.contacts not in CONTACTS_MODES:
+            raise ValueError(f"contacts {self.contacts!r} is not one of {', '.join(CONTACTS_MODES)}")
+
+
+#: The default search: one recursion per component, failed subtrees memoized.
+DEFAULT_SEARCH = SearchOptions()
+#: The paper's search (every contact, no memo of failed subtrees).
+PAPER_SEARCH = SearchOptions("all", False)
 
 
 @dataclass(frozen=True)
@@ -46,21 +91,36 @@ class LimitReached(Exception):
     """Plan() was about to exceed its call limit."""
 
 
+#: A Plan() node up to the robot's place in its component: the movables left and the component's
+#: first cell (row-major).
+Node = tuple[tuple[int, ...], Cell]
+
+
+def component_ids(obstacles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The 4-connected components of the free cells of ``obstacles`` ``(H, W)``: their ``(H, W)``
+    labels (0 on obstacles) and, per label, the flat index of its first cell (row-major)."""
+    labels, _ = ndimage.label(~obstacles)
+    _, first = np.unique(labels.ravel(), return_index=True)
+    return labels, first
+
+
 class LinearSearch:
     """PPP's Plan() over ``graph`` with at most ``max_calls`` Plan() calls, counting into ``counters``.
 
-    Reachable contacts are memoized by (movable, configuration, robot cell), since backtracking
-    asks the same questions again; the memo does not change the paper's counts.
+    Reachable contacts are memoized by (movable, configuration, robot cell, environment), since
+    backtracking asks the same questions again; the memo does not change the paper's counts.
     """
 
     def __init__(self, problem: Problem, backend: Backend, graph: nx.DiGraph, max_calls: float,
-                 counters: Counters) -> None:
+                 counters: Counters, options: SearchOptions = DEFAULT_SEARCH) -> None:
         self.problem = problem
         self.backend = backend
         self.graph = graph
         self.max_calls = max_calls
         self.counters = counters
+        self.options = options
         self.memo: dict[tuple, tuple[Cell, ...]] = {}
+        self.dead: set[Node] = set()
 
     def run(self, config: Config) -> Outcome:
         """Plan every movable from ``config``; ``solved`` with the choices, or why not."""
@@ -83,45 +143,70 @@ class LinearSearch:
         current = [i for i in remaining if not any(p in left for p in self.graph.predecessors(names[i]))]
         for index in by_distance(self.problem, config, current):
             rest = tuple(i for i in remaining if i != index)
-            targets, query = self.targets(config, index, last=not rest)
-            reachable = self.reachable(config, index, query) if targets else ()
-            for contact in targets:
-                self.counters.push_c_path_calls += 1
-                if contact not in reachable:
+            for choice, node in self.choices(config, index, rest):
+                if not rest:
+                    return [choice]
+                if node in self.dead:
+                    self.counters.dead_end_skips += 1
                     continue
-                if not rest:  # the last leg: the robot ends at its goal, or anywhere if it has none
-                    return [Choice(index, contact, query)]
-                choice = Choice(index, contact, replace(query, robot_goal=contact))
+                self.counters.branches += 1
                 anchors = list(config.anchors)
                 anchors[index] = self.problem.movables[index].goal
-                tail = self.plan(Config(contact, tuple(anchors)), rest)
+                tail = self.plan(Config(choice.contact, tuple(anchors)), rest)
                 if tail is not None:
                     return [choice, *tail]
+                if self.options.dead_ends:
+                    self.dead.add(node)
         self.counters.backtracks += 1
         return None
 
-    def targets(self, config: Config, index: int, last: bool) -> tuple[tuple[Cell, ...], PushQuery]:
-        """CONTACTS of movable ``index`` at this level, and the query whose reachable contacts answer them.
+    def choices(self, config: Config, index: int, rest: tuple[int, ...]) -> Iterator[tuple[Choice, Node]]:
+        """The pushes of movable ``index`` that Plan() recurses into, in order, each with the node it
+        leads to; every contact examined counts as one PushCPath() call."""
+        p, m = self.problem, self.problem.movables[index]
+        anchor, counters = config.anchors[index], self.counters
+        grid = freeze(p, config, others(p, index))  # I_tmp: every other movable where it stands
+        if not rest and p.robot_goal is not None:  # the last leg ends at the robot's goal
+            query = PushQuery(grid, m.shape, anchor, m.goal, config.robot, p.robot_goal)
+            counters.push_c_path_calls += 1
+            if self.reachable(config, index, rest, query, False):
+                yield Choice(index, p.robot_goal, query), ((), p.robot_goal)
+            return
+        after = list(config.anchors)
+        after[index] = m.goal
+        labels, first = component_ids(freeze(p, Config(config.robot, tuple(after)), range(len(p.movables))))
 
-        The free goal contacts; on the last level the robot's goal (all contacts if it has none);
-        the robot's own cell if the movable is already at its goal.
-        """
-        m = self.problem.movables[index]
-        grid = freeze(self.problem, config, others(self.problem, index))
-        anchor = config.anchors[index]
-        if last and self.problem.robot_goal is not None:
-            cells: tuple[Cell, ...] = (self.problem.robot_goal,)
-        elif anchor == m.goal:
-            cells = (config.robot,)
-        else:
-            return free_contacts(grid, m.shape, m.goal), PushQuery(grid, m.shape, anchor, m.goal, config.robot)
-        return cells, PushQuery(grid, m.shape, anchor, m.goal, config.robot, cells[0])
+        def node(cell: Cell) -> Node:
+            return rest, divmod(int(first[labels[cell]]), labels.shape[1])
 
-    def reachable(self, config: Config, index: int, query: PushQuery) -> tuple[Cell, ...]:
-        """``backend.reachable_contacts`` of ``query``, memoized (the robot's own cell when nothing moves)."""
+        own = labels[config.robot] if anchor == m.goal else -1
+        if anchor == m.goal:  # stay: the robot may walk anywhere in its component at the next level
+            counters.push_c_path_calls += 1
+            yield Choice(index, config.robot, PushQuery(grid, m.shape, anchor, anchor, config.robot,
+                                                        config.robot)), node(config.robot)
+        query = PushQuery(grid, m.shape, anchor, m.goal, config.robot)
+        literal, seen = False, {own}
+        for contact in free_contacts(grid, m.shape, m.goal):
+            counters.push_c_path_calls += 1
+            if contact not in self.reachable(config, index, rest, query, literal):
+                continue
+            if labels[contact] == own or (self.options.contacts == "components" and labels[contact] in seen):
+                continue
+            seen.add(labels[contact])
+            yield Choice(index, contact, replace(query, robot_goal=contact) if rest else query), node(contact)
+            if self.options.contacts == "literal" and not literal:
+                literal = True
+                done = [j for j in range(len(p.movables)) if j != index and j not in rest]
+                lit = freeze(p, Config(config.robot, tuple(after)), [*done, index])
+                query = PushQuery(lit, m.shape, anchor, m.goal, config.robot)
+
+    def reachable(self, config: Config, index: int, rest: tuple[int, ...], query: PushQuery,
+                  literal: bool) -> tuple[Cell, ...]:
+        """``backend.reachable_contacts`` of ``query``, memoized (the robot's own cell when nothing moves);
+        ``literal``: ``query`` is asked in the refrozen environment of the literal mode."""
         if stays(query):
             return (config.robot,)
-        key = (index, config.anchors, config.robot, query.robot_goal)
+        key = (index, rest if literal else (), config.anchors, config.robot, query.robot_goal, literal)
         if key not in self.memo:
             self.counters.contact_queries += 1
             self.memo[key] = tuple(self.backend.reachable_contacts([query])[0])
@@ -134,17 +219,18 @@ def call_limit(problem: Problem, limit: int | None) -> int:
 
 
 def plan_lplan(problem: Problem, backend: Backend, costs: Costs = Costs(), limit: int | None = None,
-               null_graph: bool = False) -> PlanResult:
+               null_graph: bool = False, options: SearchOptions = DEFAULT_SEARCH) -> PlanResult:
     """LPLAN: the maximal precedence graph (or the null graph), then Plan(), then the paths in one batch.
 
-    No plan: ``unsolvable`` when a movable cannot reach its goal even alone, when the graph has a
-    cycle (not linear) or when the search fails; ``limit`` when the Plan() call limit is reached.
+    No plan: ``unsolvable`` when a movable cannot reach its goal even alone (failure ``stuck
+    alone``), when the graph has a cycle (``cyclic graph``) or when the search fails (``acyclic but
+    LPLAN failed``); ``limit`` when the Plan() call limit is reached.
     """
     counters, timings, facts = Counters(), zero_timings(), {}
     graph = empty_graph(problem.names)
 
-    def unsolved(status: str, reason: str | None) -> PlanResult:
-        return PlanResult(status, "lplan", backend.name, problem_class="unsolved", reason=reason,
+    def unsolved(status: str, reason: str | None, failure: Failure) -> PlanResult:
+        return PlanResult(status, "lplan", backend.name, problem_class="unsolved", reason=reason, failure=failure,
                           counters=counters.as_dict(), timings=timings, facts=facts)
 
     if not null_graph:
@@ -155,18 +241,23 @@ def plan_lplan(problem: Problem, backend: Backend, costs: Costs = Costs(), limit
         facts["graph_acyclic"] = cycle is None
         why = not_linear(prec.stuck, cycle)
         if why:
-            return unsolved("unsolvable", why)
+            return unsolved("unsolvable", why, "stuck alone" if prec.stuck else "cyclic graph")
         graph = prec.mpg
-    search = LinearSearch(problem, backend, graph, call_limit(problem, limit), counters)
+    search = LinearSearch(problem, backend, graph, call_limit(problem, limit), counters, options)
     with timed(timings, "search_s"):
         outcome = search.run(problem.start)
     if outcome.status != "solved":
-        return unsolved(outcome.status, outcome.reason)
+        return unsolved(outcome.status, outcome.reason, search_failure(outcome))
     with timed(timings, "paths_s"):
         legs = realize(pushes(problem, outcome.choices), backend, costs)
     moves, segments = join(legs)
     return PlanResult("solved", "lplan", backend.name, moves, segments, "linear", counters=counters.as_dict(),
                       timings=timings, facts=facts)
+
+
+def search_failure(outcome: Outcome) -> Failure:
+    """The failure of a Plan() search that did not solve: ``limit`` or ``acyclic but LPLAN failed``."""
+    return "limit" if outcome.status == "limit" else "acyclic but LPLAN failed"
 
 
 def pushes(problem: Problem, choices: tuple[Choice, ...]) -> list[Push]:

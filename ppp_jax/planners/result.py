@@ -7,7 +7,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 
-from ..vocab import CLASSES, STATUSES, ProblemClass, SegmentKind, Status
+from ..vocab import CLASSES, FAILURES, STATUSES, Failure, ProblemClass, SegmentKind, Status
 from ..world import Problem
 
 PLAN_FORMAT = "ppp-jax-plan/1"
@@ -19,13 +19,17 @@ TIMINGS = ("precedence_s", "perturb_s", "search_s", "paths_s")
 class Counters:
     """The experiments' counters (Section VIII), accumulated while one problem is planned.
 
-    ``push_c_path_calls`` counts the contacts LPLAN tries (the paper's count); ``contact_queries``
-    the ``reachable_contacts`` queries actually sent after memoization.
+    ``push_c_path_calls`` counts the contacts LPLAN examines, in contact order, as the paper counts
+    PushCPath() calls (a movable already at its goal: its "stay" option counts one); ``branches``
+    the recursions Plan() actually made; ``dead_end_skips`` the recursions the dead-end memo saved;
+    ``contact_queries`` the ``reachable_contacts`` queries actually sent after memoization.
     """
 
     plan_calls: int = 0
     backtracks: int = 0
     push_c_path_calls: int = 0
+    branches: int = 0
+    dead_end_skips: int = 0
     contact_queries: int = 0
     is_pushable_calls: int = 0
     perturbed_movables: int = 0
@@ -71,6 +75,9 @@ class PlanResult:
     segments: list[Segment] = field(default_factory=list)
     problem_class: ProblemClass | None = None
     reason: str | None = None
+    #: Why LPLAN/ELPLAN found no plan, one of :data:`~ppp_jax.vocab.FAILURES` (None when solved,
+    #: on an error and for the other planners).
+    failure: Failure | None = None
     counters: dict[str, int] = field(default_factory=dict)
     timings: dict[str, float] = field(default_factory=dict)
     #: Yes/no findings for the experiments' tables, e.g. ``graph_acyclic``: the start's maximal
@@ -82,6 +89,8 @@ class PlanResult:
             raise ValueError(f"status {self.status!r} is not one of {STATUSES}")
         if self.problem_class not in (None, *CLASSES):
             raise ValueError(f"class {self.problem_class!r} is not one of {CLASSES}")
+        if self.failure not in (None, *FAILURES):
+            raise ValueError(f"failure {self.failure!r} is not one of {FAILURES}")
 
     def to_plan(self, problem: Problem) -> dict:
         """The plan JSON object."""
@@ -94,6 +103,7 @@ class PlanResult:
             "status": self.status,
             "class": self.problem_class,
             "reason": self.reason,
+            "failure": self.failure,
             "moves": self.moves,
             "segments": [
                 {"movable": s.movable, "begin": s.begin, "end": s.end, "kind": s.kind} for s in self.segments
@@ -105,6 +115,8 @@ class PlanResult:
     def summary(self, problem: Problem) -> str:
         """A few human lines: status, class, counters and the time split."""
         lines = [f"{problem.name}: {self.status}" + (f" ({self.reason})" if self.reason else "")]
+        if self.failure:
+            lines.append(f"failure: {self.failure}")
         if self.problem_class:
             lines.append(f"class: {self.problem_class}")
         if self.moves:

@@ -5,24 +5,30 @@ from __future__ import annotations
 from ..backends import Backend, get_backend
 from ..errors import InputError
 from ..queries import Costs
+from ..vocab import CONTACTS_MODES, ContactsMode
 from ..world import Problem, problem_errors
 from .basic import plan_basic
 from .elplan import DEFAULT_EPS, plan_elplan
 from .exact import DEFAULT_STATE_BUDGET, plan_exact
 from .flat import plan_flat
-from .lplan import plan_lplan
+from .lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS, SearchOptions, plan_lplan
 from .result import PlanResult
+from .timing import TimedBackend
 
 PLANNERS = ("elplan", "lplan", "flat", "exact", "basic")
 
 
 def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backend = "reference",
                  costs: Costs = Costs(), limit: int | None = None, null_graph: bool = False,
-                 eps: float = DEFAULT_EPS, state_budget: int = DEFAULT_STATE_BUDGET) -> PlanResult:
+                 eps: float = DEFAULT_EPS, state_budget: int = DEFAULT_STATE_BUDGET,
+                 contacts: ContactsMode = DEFAULT_CONTACTS, dead_ends: bool = DEFAULT_DEAD_ENDS) -> PlanResult:
     """Plan ``problem`` with ``planner`` (one of :data:`PLANNERS`) on ``backend``.
 
     ``limit`` caps Plan() calls (default n**3), ``null_graph`` searches without precedence, ``eps``
-    is ELPLAN's neighbourhood and ``state_budget`` the exact planner's. Bad input (a malformed
+    is ELPLAN's neighbourhood and ``state_budget`` the exact planner's; ``contacts`` and ``dead_ends``
+    say how Plan() branches (LPLAN, ELPLAN, and the exact planner's linear check; see
+    :mod:`~ppp_jax.planners.lplan`). The result's timings add ``kernel_s``, the time spent in
+    backend queries. Bad input (a malformed
     problem, no movables, a bad argument, an exact instance above its budget) raises InputError;
     any other exception inside a planner becomes status ``error`` with the message in ``reason``.
     """
@@ -37,18 +43,28 @@ def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backe
         raise InputError(f"the Plan() call limit must be at least 1, got {limit}", "--limit")
     if not eps >= 0:
         raise InputError(f"eps must be a non-negative number, got {eps}", "--eps")
-    be = get_backend(backend) if isinstance(backend, str) else backend
+    if contacts not in CONTACTS_MODES:
+        raise InputError(f"contacts must be one of {', '.join(CONTACTS_MODES)}, got {contacts!r}", "--contacts")
+    be = TimedBackend(get_backend(backend) if isinstance(backend, str) else backend)
+    options = SearchOptions(contacts, bool(dead_ends))
     try:
-        if planner == "elplan":
-            return plan_elplan(problem, be, costs, limit, null_graph, eps)
-        if planner == "lplan":
-            return plan_lplan(problem, be, costs, limit, null_graph)
-        if planner == "flat":
-            return plan_flat(problem, be, costs)
-        if planner == "exact":
-            return plan_exact(problem, be, costs, state_budget)
-        return plan_basic(problem, be, costs)
+        result = _dispatch(problem, planner, be, costs, limit, null_graph, eps, state_budget, options)
     except InputError:
         raise
     except Exception as err:
-        return PlanResult("error", planner, be.name, problem_class="unsolved", reason=f"{type(err).__name__}: {err}")
+        result = PlanResult("error", planner, be.name, problem_class="unsolved", reason=f"{type(err).__name__}: {err}")
+    result.timings["kernel_s"] = be.seconds
+    return result
+
+
+def _dispatch(problem: Problem, planner: str, be: Backend, costs: Costs, limit: int | None, null_graph: bool,
+              eps: float, state_budget: int, options: SearchOptions) -> PlanResult:
+    if planner == "elplan":
+        return plan_elplan(problem, be, costs, limit, null_graph, eps, options)
+    if planner == "lplan":
+        return plan_lplan(problem, be, costs, limit, null_graph, options)
+    if planner == "flat":
+        return plan_flat(problem, be, costs)
+    if planner == "exact":
+        return plan_exact(problem, be, costs, state_budget)  # its linear check is complete in its default mode
+    return plan_basic(problem, be, costs)
