@@ -85,7 +85,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
         raise InputError(f"the {args.backend} backend is not available: {err}", "--backend") from None
     t0 = time.perf_counter()
     result = plan_problem(problem, planner=args.planner, backend=backend, costs=_costs(args), limit=args.limit,
-                          null_graph=args.null_graph, eps=args.eps, state_budget=args.state_budget)
+                          null_graph=args.null_graph, eps=args.eps, state_budget=args.state_budget,
+                          contacts=args.contacts, dead_ends=args.dead_ends)
     elapsed = time.perf_counter() - t0
     plan = result.to_plan(problem)
     plan["timings"]["total_s"] = round(elapsed, 6)
@@ -182,6 +183,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the exact planner refuses problems with more estimated states (default 2000000)")
     p.add_argument("--transit-cost", type=int, default=1, help="cost of a transit step (default 1)")
     p.add_argument("--push-cost", type=int, default=1, help="cost of a pushing step (default 1)")
+    p.add_argument("--contacts", choices=("components", "all", "literal"), default="components",
+                   help="Plan()'s contacts: components (default): one recursion per free-space component; "
+                        "all: every reachable contact; literal: the paper's pseudo-code as written")
+    p.add_argument("--dead-ends", action=argparse.BooleanOptionalAction, default=True,
+                   help="memoize Plan() nodes whose subtree failed (default on; beyond the paper)")
 
     p = add("validate", cmd_validate, "replay a plan in the simulator; exit 0 if it reaches the goal")
     problem_arg(p)

@@ -212,9 +212,12 @@ def _base_row(cfg: dict, n: int, chunk: int, index: int, seed: int, digest: str,
     )
     zeros = ("plan_calls", "backtracks", "push_c_path_calls", "contact_queries", "is_pushable_calls",
              "perturbed_movables", "perturbation_pushes", "limit", "attempt", "clearances", "duplicated",
-             "rounds", "steps")
+             "rounds", "steps", "branches", "dead_end_skips")
     row.update({k: 0 for k in zeros if k in columns})
-    row.update({k: 0.0 for k in ("precedence_s", "perturb_s", "search_s", "paths_s", "total_s") if k in columns})
+    row.update({k: 0.0 for k in ("precedence_s", "perturb_s", "search_s", "paths_s", "total_s", "kernel_s")
+                if k in columns})
+    if "contacts" in columns and cfg["planner"].get("name") in ("lplan", "elplan"):
+        row.update(_search_options(cfg["planner"]))
     return {k: v for k, v in row.items() if k in columns}
 
 
@@ -230,12 +233,13 @@ def _plan_row(problem: Problem, mode: str, cfg: dict, backend: Backend) -> dict:
     t0 = time.perf_counter()
     try:
         result = plan_problem(problem, planner=planner["name"], backend=backend, costs=costs, limit=limit,
-                              null_graph=(mode == "null"), eps=float(planner.get("eps", 3.0)))
+                              null_graph=(mode == "null"), eps=float(planner.get("eps", 3.0)),
+                              **_search_options(planner))
     except Exception as err:  # noqa: BLE001 - a failing problem becomes an error row
         return {**row, "status": "error", "reason": f"{type(err).__name__}: {err}",
                 "total_s": time.perf_counter() - t0, "problem_class": "unsolved"}
     total = time.perf_counter() - t0
-    row.update(status=result.status, problem_class=result.problem_class, reason=result.reason,
+    row.update(status=result.status, problem_class=result.problem_class, reason=result.reason, failure=result.failure,
                moves=result.moves if result.status == "solved" else "", total_s=total,
                graph_acyclic=result.facts.get("graph_acyclic"))
     row.update({k: int(v) for k, v in result.counters.items() if k in records.COLUMNS})
@@ -243,6 +247,14 @@ def _plan_row(problem: Problem, mode: str, cfg: dict, backend: Backend) -> dict:
     if result.status == "solved":
         row["plan_valid"] = replay(problem, result.moves).ok
     return row
+
+
+def _search_options(planner: dict) -> dict:
+    """The planner config's Plan() branching options (``contacts``, ``dead_ends``), defaults filled in."""
+    from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS
+
+    return {"contacts": str(planner.get("contacts") or DEFAULT_CONTACTS),
+            "dead_ends": bool(planner.get("dead_ends", DEFAULT_DEAD_ENDS))}
 
 
 def _exact_labels(problem: Problem, backend: Backend, cfg: dict) -> dict:

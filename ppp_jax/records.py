@@ -66,6 +66,13 @@ COLUMNS: dict[str, str] = {
     "config": "string",            # the job's resolved config as JSON
     "versions": "string",          # JSON: python, ppp_jax, jax, numpy, ...
     "git_revision": "string",
+    # added by issue 10 (older records lack them; readers treat them as missing)
+    "contacts": "string",          # Plan()'s contact mode: components | all | literal (vocab.CONTACTS_MODES)
+    "dead_ends": "boolean",        # Plan() memoized failed subtrees (beyond the paper)
+    "failure": "string",           # why LPLAN/ELPLAN found no plan (vocab.FAILURES), NA when solved
+    "branches": "int64",           # recursions Plan() made (push_c_path_calls counts every contact examined)
+    "dead_end_skips": "int64",     # recursions the dead-end memo saved
+    "kernel_s": "float64",         # time in backend queries (a part of the four times above)
 }
 
 

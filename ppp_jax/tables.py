@@ -27,12 +27,22 @@ Conventions where the paper is silent:
   ``error`` row) counts as cyclic.
 - Table III: backtracks = ``plan_calls - n`` clipped at 0, for every run: a run that stops before
   Plan() (a movable stuck alone, a failed perturbation) has zero backtracks, one at the resource
-  limit more than n^2. Bins: 0, 1..n, n+1..n^2, above n^2. Normalized PushCPath() calls add every
-  IsPushable call of the run (graph building and perturbation), graph mode only.
+  limit more than n^2. Bins: 0, 1..n, n+1..n^2, above n^2. Normalized PushCPath() calls add
+  n(n-1), as the paper's do: its normalized minus raw counts are exactly 6, 12, 20, ..., 90 for
+  n = 3..10 in every column (9.0-3.0, 19.3-7.3, ..., 913-823), i.e. n(n-1) graph checks; graph mode
+  only. Our full count, every IsPushable call of the run (the n alone checks, the 2n(n-1) pair
+  checks and the perturbation's), is an extra row.
+- Table II's breakdown: the share of all problems that ELPLAN failed on, per failure reason
+  (:data:`ppp_jax.vocab.FAILURES`; records without a ``failure`` column count in none).
 - Table IV: the split is of precedence_s + perturb_s + search_s + paths_s; the Plan() search row
   holds search_s + paths_s (our search answers PushCPath() from memoized contact queries and
-  realizes the chosen pushes afterwards: the paper's Plan() did both). A status ``error`` counts
-  as not solved everywhere.
+  realizes the chosen pushes afterwards: the paper's Plan() did both). The shares are pooled (a
+  ratio of sums over the problems, as the paper's presumably are) and, beside them, the mean of
+  per-problem shares (problems with no time left out); the kernel rows are the time spent in
+  backend queries (``kernel_s``), a part of all four phases. A status ``error`` counts as not solved
+  everywhere.
+- Distance to the paper: per table, the mean absolute difference |ours - paper| over its cells
+  (the n columns, not Avg.) where both are defined, and the same per row.
 """
 
 from __future__ import annotations
@@ -50,6 +60,7 @@ import pandas as pd
 from . import records as rec
 from .errors import InputError
 from .io import write_text_atomic as write_text
+from .vocab import FAILURES
 
 #: The paper's columns (numbers of movables) and the name of the average column.
 PAPER_NS = tuple(range(3, 11))
@@ -161,6 +172,8 @@ PLAN_CALLS = mean("Average number of Plan() calls", "plan_calls", CALLS)
 PUSH_CALLS = mean("Average number of PushCPath() calls", "push_c_path_calls", CALLS)
 AT_LIMIT = percent("Problems that reached resource limit", "limit")
 CELLS = (("cycle-free", "acyclic"), ("cyclic", "cyclic"))
+SPLIT = (("For the precedence graph calculation", "precedence_s"), ("For the PerturbConfiguration() routine",
+         "perturb_s"), ("For the Plan() search routine", "search_paths_s"))
 TRUTH = (("truly linear", "linear"), ("truly non-linear", "nonlinear"))
 
 SPECS: dict[str, Spec] = {
@@ -174,25 +187,32 @@ SPECS: dict[str, Spec] = {
         percent("Linearly treated sequential problems", "misclassified"),
         percent("Planning success rate - sequential problems", "cyclic_solved", "cyclic"),
         Row("Planning success rate - normalized total", PERCENT, normalized_success),
+        *(percent(f"Failed: {reason}", f"fail_{reason}") for reason in FAILURES if reason != "cyclic graph"),
     )),
     "table3_graph": Spec("graph", "Table III: performance with precedence graphs",
                          "Backtracks: Plan() calls minus n, at least 0. Normalized PushCPath() calls add "
-                         "every IsPushable call.", (
+                         "n(n-1), as the paper's do; the full count adds every IsPushable call. Recursions: "
+                         "the Plan() calls below the root that were made (one per contact class tried).", (
         PROBLEMS, *BACKTRACKS, PLAN_CALLS, PUSH_CALLS,
         mean("Normalized number of PushCPath() calls", "normalized_calls", CALLS), AT_LIMIT,
+        mean("PushCPath() plus every IsPushable call", "full_calls", CALLS),
+        mean("Average number of Plan() recursions", "branches", CALLS),
     )),
     "table3_null": Spec("null", "Table III: performance without precedence graphs (null graph)",
                         "Backtracks: Plan() calls minus n, at least 0.", (
         PROBLEMS, *BACKTRACKS, PLAN_CALLS, PUSH_CALLS, AT_LIMIT,
+        mean("Average number of Plan() recursions", "branches", CALLS),
     )),
     "table4": Spec("graph", "Table IV: time performance",
                    "The paper's seconds are on a 50 MHz SuperSPARC; the shares split precedence + "
-                   "perturbation + search (with path realization) time.", (
+                   "perturbation + search (with path realization) time, pooled over the problems (a ratio "
+                   "of sums) and as the mean of per-problem shares; kernel: the time in backend queries.", (
         PROBLEMS,
         mean("Total planning time (seconds)", "total_s", SECONDS),
-        percent("For the precedence graph calculation", "precedence_s", "split_s"),
-        percent("For the PerturbConfiguration() routine", "perturb_s", "split_s"),
-        percent("For the Plan() search routine", "search_paths_s", "split_s"),
+        *(percent(label, key, "split_s") for label, key in SPLIT),
+        percent("In backend (kernel) queries", "kernel_s", "split_s"),
+        *(percent(f"{label} (mean of per-problem shares)", f"share_{key}", "timed") for label, key in SPLIT),
+        percent("In backend (kernel) queries (mean of per-problem shares)", "share_kernel_s", "timed"),
     )),
     "beyond": Spec("graph", "Beyond the paper: the cycle-free precedence graph against exact labels",
                    "Problems with exact labels (exact planner): how often a cycle-free maximal precedence "
@@ -252,6 +272,13 @@ def _flag(series: pd.Series) -> np.ndarray:
     return series.astype("boolean").fillna(False).to_numpy(dtype=bool)
 
 
+def _optional(group: pd.DataFrame, column: str, missing: float) -> np.ndarray:
+    """A numeric column added after the first records (issue 10) as floats; ``missing`` where absent or NA."""
+    if column not in group.columns:
+        return np.full(len(group), missing)
+    return pd.to_numeric(group[column], errors="coerce").astype(float).fillna(missing).to_numpy()
+
+
 def labelled(records: pd.DataFrame) -> pd.Series:
     """Which records carry both exact labels."""
     return records["exact_solvable"].notna() & records["exact_linear"].notna()
@@ -271,14 +298,23 @@ def features(group: pd.DataFrame, n: int) -> dict[str, np.ndarray]:
     precedence, perturb = group["precedence_s"].to_numpy(float), group["perturb_s"].to_numpy(float)
     search = group["search_s"].to_numpy(float) + group["paths_s"].to_numpy(float)
     pushes = group["push_c_path_calls"].to_numpy(float)
+    split = precedence + perturb + search
+    timed = split > 0
+    kernel = _optional(group, "kernel_s", np.nan)
+    failure = group["failure"] if "failure" in group.columns else pd.Series([pd.NA] * len(group), dtype="string")
+    shares = {f"share_{k}": np.divide(v, split, out=np.zeros(len(group)), where=timed)
+              for k, v in (("precedence_s", precedence), ("perturb_s", perturb), ("search_paths_s", search),
+                           ("kernel_s", kernel))}
     return {
         "one": np.ones(len(group)), "solved": solved, "linear": linear, "nonlinear": ~linear,
         "misclassified": acyclic & ~solved, "cyclic": ~acyclic, "cyclic_solved": ~acyclic & solved,
         "bt_zero": back == 0, "bt_n": (back >= 1) & (back <= n), "bt_n2": (back > n) & (back <= n * n),
         "bt_more": back > n * n, "limit": at_limit, "plan_calls": calls, "push_c_path_calls": pushes,
-        "normalized_calls": pushes + group["is_pushable_calls"].to_numpy(float),
+        "normalized_calls": pushes + n * (n - 1), "full_calls": pushes + group["is_pushable_calls"].to_numpy(float),
+        "branches": _optional(group, "branches", np.nan),
         "total_s": group["total_s"].to_numpy(float), "precedence_s": precedence, "perturb_s": perturb,
-        "search_paths_s": search, "split_s": precedence + perturb + search,
+        "search_paths_s": search, "split_s": split, "kernel_s": kernel, "timed": timed, **shares,
+        **{f"fail_{r}": _flag(failure == r) for r in FAILURES},
         "labelled": known, "acyclic_linear": acyclic & true_linear, "acyclic_nonlinear": acyclic & true_nonlinear,
         "cyclic_linear": ~acyclic & true_linear, "cyclic_nonlinear": ~acyclic & true_nonlinear,
         "solvable_nonlinear": solvable_nonlinear, "solvable_nonlinear_solved": solvable_nonlinear & solved,
@@ -416,9 +452,68 @@ def render(table: pd.DataFrame, axis: str = "Number of movables") -> pd.DataFram
 
 
 def table_markdown(key: str, table: pd.DataFrame) -> str:
-    """One table as a Markdown section: title, note, table."""
+    """One table as a Markdown section: title, note, table, and its distance to the paper."""
     spec = ALL_SPECS[key]
-    return f"## {spec.title}\n\n{spec.note}\n\n{render(table, spec.axis).to_markdown()}\n"
+    text = f"## {spec.title}\n\n{spec.note}\n\n{render(table, spec.axis).to_markdown()}\n"
+    total, rows = distance(table)
+    if rows:
+        per_row = "; ".join(f"{label} {value:.1f}" for label, value in rows.items())
+        text += f"\nDistance to the paper: {total:.1f} (mean |ours - paper| over its cells); per row: {per_row}.\n"
+    return text
+
+
+def distance(table: pd.DataFrame) -> tuple[float, dict[str, float]]:
+    """The mean absolute difference between ours and the paper's over the table's n columns (not Avg.)
+    where both are defined, and the same per row (rows without a paper value left out)."""
+    columns = [c for c in table.columns if c != AVG]
+    cells: list[float] = []
+    rows: dict[str, float] = {}
+    for label in dict.fromkeys(table.index.get_level_values("row")):
+        ours_, paper = (table.loc[(label, q)][columns].to_numpy(float) for q in ("ours", "paper"))
+        diffs = np.abs(ours_ - paper)[np.isfinite(ours_) & np.isfinite(paper)]
+        if diffs.size:
+            rows[label] = float(diffs.mean())
+            cells += diffs.tolist()
+    return (float(np.mean(cells)) if cells else np.nan), rows
+
+
+def _plain(x: float, unit: str) -> str:
+    suffix = {PERCENT: "%", SECONDS: " s"}.get(unit, "")
+    return f"{_number(x, unit)}{suffix}" if np.isfinite(x) else "n/a"
+
+
+def compare_markdown(key: str, tables: Sequence[pd.DataFrame], labels: Sequence[str]) -> str:
+    """One table of several record sets side by side (cells ``a / b (paper p)``), then the distance of
+    each set to the paper, in all and per row."""
+    spec, first = ALL_SPECS[key], tables[0]
+    names = list(dict.fromkeys(first.index.get_level_values("row")))
+    cells = []
+    for label in names:
+        unit = UNITS.get(label, "")
+        line = []
+        for column in first.columns:
+            values = [t.loc[(label, "ours")][column] if (label, "ours") in t.index else np.nan for t in tables]
+            text = " / ".join(_plain(v, unit) for v in values)
+            paper = first.loc[(label, "paper")][column]
+            line.append(text + (f" (paper {_plain(paper, unit)})" if np.isfinite(paper) else ""))
+        cells.append(line)
+    grid = pd.DataFrame(cells, index=pd.Index(names, name=f"{' / '.join(labels)}"), columns=first.columns)
+    dists = [distance(t) for t in tables]
+    rows = [r for r in names if any(r in d[1] for d in dists)]
+    dist = pd.DataFrame([[_plain(d[0], "") for d in dists]] + [[_plain(d[1].get(r, np.nan), "") for d in dists]
+                                                               for r in rows],
+                        index=pd.Index(["All cells", *rows], name="Distance to the paper"), columns=list(labels))
+    return (f"## {spec.title}\n\n{spec.note}\n\n{grid.to_markdown()}\n\n"
+            f"Distance to the paper (mean |ours - paper| over the cells with a paper value):\n\n"
+            f"{dist.to_markdown()}\n")
+
+
+def compare_report(sets: Sequence[Mapping[str, pd.DataFrame]], labels: Sequence[str]) -> str:
+    """Every table of the first record set, with the other sets beside it, in one Markdown string."""
+    keys = [k for k in sets[0] if all(k in s for s in sets)]
+    return "\n".join([f"# PPP experiments: Tables II-IV, {' / '.join(labels)}\n",
+                      "Cells: " + " / ".join(labels) + " (paper); Avg.: the average over the n columns.\n",
+                      *(compare_markdown(k, [s[k] for s in sets], labels) for k in keys)])
 
 
 def table_latex(key: str, table: pd.DataFrame) -> str:
@@ -503,11 +598,22 @@ def cmd_tables(args: argparse.Namespace) -> int:
     if args.plots and not args.out:
         raise InputError("needs --out DIR", "--plots")
     records = load_records(args.records)
+    other = load_records(args.compare) if args.compare else None
+    labels = _labels(args.labels, 2 if other is not None else 1)
     out = make_dir(args.out) if args.out else None
     tables = build_tables(records, bootstrap=args.bootstrap, seed=args.seed)
-    print(markdown_report(tables), end="")
+    if other is not None:
+        second = build_tables(other, bootstrap=args.bootstrap, seed=args.seed)
+        report = compare_report([tables, second], labels)
+        print(report, end="")
+    else:
+        print(markdown_report(tables), end="")
     if out:
         written = write_tables(tables, out, formats)
+        if other is not None:
+            written += write_tables(second, out / labels[1], formats)
+            write_text(out / "compare.md", report)
+            written.append(out / "compare.md")
         if args.plots:
             from .plots import write_plots
 
@@ -528,7 +634,19 @@ def add_tables_parser(subparsers: argparse._SubParsersAction) -> argparse.Argume
     p.add_argument("--plots", action="store_true", help="also write the plots (PNG) into --out")
     p.add_argument("--bootstrap", type=int, default=1000, help="bootstrap replicates per cell (default 1000; 0: none)")
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (default 0)")
+    p.add_argument("--compare", nargs="+", metavar="RECORDS",
+                   help="a second record set, shown beside the first (cells: first / second (paper))")
+    p.add_argument("--labels", default=None,
+                   help="names of the record sets, comma-separated (default: first,second)")
     return p
+
+
+def _labels(text: str | None, count: int) -> list[str]:
+    """The record sets' names from ``--labels`` (``first,second`` by default)."""
+    labels = [x.strip() for x in (text or "first,second").split(",")][:count] if count > 1 else ["first"]
+    if len(labels) != count or not all(labels) or len(set(labels)) != count or any("/" in x for x in labels):
+        raise InputError(f"expected {count} distinct names without '/', comma-separated, got {text!r}", "--labels")
+    return labels
 
 
 def build_table1(records: pd.DataFrame, bootstrap: int = 1000, seed: int = 0) -> dict[str, pd.DataFrame]:

@@ -272,6 +272,49 @@ TEXTS["tiny_nonlinear"] = """
 #########
 """
 
+TEXTS["doorway"] = """
+; name: doorway
+; A sits at its goal in the only doorway; B and its goal are on the far side. Linear by a loop push:
+; A is pushed into the far room and back to its goal, which leaves the robot beyond the doorway.
+[start]
+#########
+#  #    #
+#@ A    #
+#  # B  #
+#########
+
+[goal]
+#########
+#  #    #
+#  A    #
+#  #  B #
+#########
+"""
+
+TEXTS["fan_out"] = """
+; name: fan_out
+; B must go deep into the corridor before A closes its mouth, and C before D takes C's place. A is
+; closest to the robot: without precedence, every wrong order is searched, and "all" recurses into
+; each of the several contacts that C, D and A have in the open room, "components" once per room.
+[start]
+##############
+#      #######
+#  B D #######
+#            #
+# AC   #######
+#@     #######
+##############
+
+[goal]
+##############
+#      #######
+#   C  #######
+#     A     B#
+#  D   #######
+#      #######
+##############
+"""
+
 
 def problem(name: str) -> Problem:
     """The hand-made problem ``name``."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -208,7 +209,10 @@ def test_planners_never_contradict_the_exact_planner(seed):
     exact = plan_problem(p, "exact")
     guided = plan_problem(p, "lplan", limit=10**6)
     unguided = plan_problem(p, "lplan", limit=10**6, null_graph=True)
-    others = [guided, unguided, plan_problem(p, "elplan"), plan_problem(p, "flat")]
+    # every contact mode without the dead-end memo, and the default (components + memo), agree
+    every = plan_problem(p, "lplan", limit=10**6, null_graph=True, contacts="all", dead_ends=False)
+    merged = plan_problem(p, "lplan", limit=10**6, null_graph=True, contacts="components", dead_ends=False)
+    others = [guided, unguided, every, merged, plan_problem(p, "elplan"), plan_problem(p, "flat")]
     for result in (exact, *others):
         assert result.status in ("solved", "unsolvable"), result.reason
         if result.status == "solved":
@@ -217,7 +221,44 @@ def test_planners_never_contradict_the_exact_planner(seed):
     if exact.status == "unsolvable":
         assert all(r.status == "unsolvable" for r in others)
     # the precedence graph only prunes orders that cannot work: guided and exhaustive LPLAN agree
-    assert guided.status == unguided.status == ("solved" if exact.problem_class == "linear" else "unsolvable")
+    linear = "solved" if exact.problem_class == "linear" else "unsolvable"
+    assert guided.status == unguided.status == every.status == merged.status == linear
+    assert every.counters["branches"] >= merged.counters["branches"]
+
+
+def test_components_solve_within_the_limit_what_all_contacts_do_not(backend):
+    p = problem("fan_out")
+    # without precedence, the wrong orders come first; "all" recurses into every contact of them
+    merged = plan_problem(p, "lplan", backend, limit=20, null_graph=True, contacts="components", dead_ends=False)
+    every = plan_problem(p, "lplan", backend, limit=20, null_graph=True, contacts="all", dead_ends=False)
+    check(merged, p, "solved", "linear")
+    assert (every.status, every.failure, every.counters["plan_calls"]) == ("limit", "limit", 20)
+    assert merged.counters["plan_calls"] < 20
+    # the paper counts every contact examined; the recursions are fewer than the contacts
+    assert merged.counters["branches"] == merged.counters["plan_calls"] - 1 < merged.counters["push_c_path_calls"]
+    # with no limit both find a plan; the default mode (with the dead-end memo) needs no more calls
+    unlimited = plan_problem(p, "lplan", backend, limit=10**4, null_graph=True, contacts="all", dead_ends=False)
+    default = plan_problem(p, "lplan", backend, null_graph=True)
+    check(unlimited, p, "solved", "linear")
+    check(default, p, "solved", "linear")
+    assert default.counters["plan_calls"] <= merged.counters["plan_calls"] < unlimited.counters["plan_calls"]
+
+
+@pytest.mark.parametrize("contacts", ["components", "all", "literal"])
+def test_the_doorway_is_linear_by_a_loop_push(backend, contacts):
+    p = problem("doorway")
+    assert plan_problem(p, "flat", backend).status == "unsolvable"
+    result = check(plan_problem(p, "lplan", backend, contacts=contacts, dead_ends=False), p, "solved", "linear")
+    # A, at its goal in the doorway, is pushed into the far room and back: one segment that ends with
+    # A at its goal and the robot beyond the doorway; then B
+    assert [s.movable for s in result.segments] == ["A", "B"]
+    run = replay(p, result.moves, require_goal=False)
+    a = p.index("A")
+    end_a = run.configs[result.segments[0].end]
+    assert end_a.anchors[a] == p.movables[a].goal and end_a.robot[1] > p.movables[a].goal[1]
+    assert any(c.anchors[a] != p.movables[a].goal for c in run.configs[: result.segments[0].end])
+    exact = plan_problem(p, "exact", backend)
+    assert (exact.status, exact.problem_class) == ("solved", "linear")
 
 
 class Broken:
@@ -261,6 +302,13 @@ def test_cli_plan_reports_class_and_exit_codes(tmp_path, capsys):
     assert main(["plan", str(PAPER / "eight.txt"), "--planner", "lplan", "--null-graph", "--limit", "2"]) == 1
     assert "limit" in capsys.readouterr().out
     assert main(["plan", str(PAPER / "one_aside.txt"), "--eps", "-1"]) == 2
+    assert main(["plan", str(PAPER / "one_aside.txt"), "--planner", "lplan", "--contacts", "all", "--no-dead-ends",
+                 "--out", str(out)]) == 1
+    assert "failure: cyclic graph" in capsys.readouterr().out
+    assert json.loads(out.read_text())["failure"] == "cyclic graph"
+    with pytest.raises(SystemExit) as err:
+        main(["plan", str(PAPER / "one_aside.txt"), "--contacts", "some"])
+    assert err.value.code == 2
 
 
 NAMES = sorted(n for n in TEXTS if not n.startswith("tiny"))

@@ -227,7 +227,7 @@ def test_the_dead_end_memo_skips_a_failed_node_reached_again():
 def test_the_call_limit_stops_the_search():
     problem = toy_problem(SHARED)
     result = plan_lplan(problem, Toy(problem, dead=shared_dead), limit=2, null_graph=True)
-    assert result.status == "limit" and "limit of 2" in result.reason
+    assert result.status == "limit" and "limit of 2" in result.reason and result.failure == "limit"
     assert result.counters["plan_calls"] == 2
 
 
@@ -240,7 +240,7 @@ def test_a_cycle_is_not_linear_but_the_null_graph_searches_anyway():
 
     toy = Toy(problem, pushable)
     result = plan_lplan(problem, toy)
-    assert result.status == "unsolvable" and "cycle" in result.reason
+    assert result.status == "unsolvable" and "cycle" in result.reason and result.failure == "cyclic graph"
     assert result.counters["plan_calls"] == 0 and toy.log["reachable_contacts"] == []
     result = plan_lplan(problem, Toy(problem, pushable), null_graph=True)
     assert result.status == "solved" and result.counters["is_pushable_calls"] == 0
@@ -251,6 +251,9 @@ def test_a_movable_stuck_even_alone_is_reported():
     toy = Toy(problem, pushable=lambda m, s, fr: m != "B" or bool(fr))
     result = plan_lplan(problem, toy)
     assert result.status == "unsolvable" and "'B' cannot be pushed to its goal even alone" in result.reason
+    assert result.failure == "stuck alone"
+    elplan = plan_elplan(problem, Toy(problem, pushable=lambda m, s, fr: m != "B" or bool(fr)))
+    assert (elplan.status, elplan.failure) == ("unsolvable", "stuck alone")
 
 
 # ---------------------------------------------------------------------------------------- ELPLAN
@@ -327,6 +330,7 @@ def test_elplan_fails_without_an_admissible_candidate():
               hoods=hoods(problem))
     result = plan_elplan(problem, toy)
     assert result.status == "unsolvable" and "no admissible perturbation of 'C'" in result.reason
+    assert result.failure == "no admissible perturbation within eps"
     assert result.counters["plan_calls"] == 0
 
 
@@ -338,3 +342,82 @@ def test_every_leg_starts_where_the_previous_one_left_the_robot():
     assert len(legs) == 5 and legs[0][3] == problem.robot_start
     for before, after in zip(legs, legs[1:], strict=False):
         assert after[3] == before[5]
+
+
+# ------------------------------------------------------------------------------ ELPLAN's failures
+
+#: TOY with the robot walled into a one-cell pocket at (1, 1): it reaches no movable.
+POCKET = """
+; name: pocket
+[start]
+################
+#@#            #
+## A           #
+#              #
+#      BB      #
+#              #
+#          C   #
+#          C   #
+#              #
+################
+
+[goal]
+################
+# #            #
+##    C      A #
+#     C        #
+#              #
+#              #
+#              #
+#  BB          #
+#              #
+################
+"""
+
+
+def goal_cycle(problem: Problem) -> Callable[[str, Cell, Frozen], bool]:
+    """A and B each need the other away from its goal (GPG A -> B and B -> A); nothing blocks a start."""
+    goals = {m.name: m.goal for m in problem.movables}
+    return lambda m, s, fr: not ((m == "A" and ("B", goals["B"]) in fr) or (m == "B" and ("A", goals["A"]) in fr))
+
+
+def test_elplan_names_a_goal_goal_cycle():
+    problem = toy_problem()
+    result = plan_elplan(problem, Toy(problem, goal_cycle(problem), hoods=hoods(problem)))
+    assert (result.status, result.failure) == ("unsolvable", "goal-goal cycle")
+    assert "goal precedence graph has the cycle" in result.reason and result.counters["perturbed_movables"] == 0
+
+
+def test_elplan_names_a_cycle_whose_blockers_it_cannot_reach():
+    problem = toy_problem(POCKET)
+    assert problem.walls[1, 2] and problem.walls[2, 1] and problem.robot_start == (1, 1)
+    start_a = problem.movables[problem.index("A")].start
+    goal_a = problem.movables[problem.index("A")].goal
+    # A at its start blocks B (IPG A -> B, beta(A) = 1) and B must precede A (GPG B -> A): a cycle
+    # that perturbing A would break, but the robot reaches no movable
+    toy = Toy(problem, lambda m, s, fr: m != "B" or not ({("A", start_a), ("A", goal_a)} & fr), hoods=hoods(problem))
+    result = plan_elplan(problem, toy)
+    assert (result.status, result.failure) == ("unsolvable", "no reachable blocker")
+    assert toy.log["neighbourhoods"] == []
+
+
+def test_elplan_names_a_selected_movable_that_cannot_move():
+    problem = toy_problem()
+    # as in the blockers' problem, but C (selected first) has no anchor but its own within eps
+    toy = Toy(problem, blockers(problem), hoods={**hoods(problem), "C": {problem.movables[2].start: 0}})
+    result = plan_elplan(problem, toy)
+    assert (result.status, result.failure) == ("unsolvable", "selected movable immovable")
+    assert "'C' cannot be pushed at all" in result.reason
+
+
+def test_elplan_names_an_acyclic_graph_that_lplan_cannot_solve():
+    problem = toy_problem()
+    result = plan_elplan(problem, Toy(problem, dead=lambda m, robot, c: m == "B", hoods=hoods(problem)))
+    assert (result.status, result.failure, result.problem_class) == ("unsolvable", "acyclic but LPLAN failed", "unsolved")
+    assert result.facts["graph_acyclic"] and result.counters["plan_calls"] > 0
+
+
+def test_elplan_names_the_call_limit():
+    problem = toy_problem()
+    result = plan_elplan(problem, Toy(problem, dead=lambda m, robot, c: m == "B"), limit=2)
+    assert (result.status, result.failure) == ("limit", "limit")
