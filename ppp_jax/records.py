@@ -70,8 +70,8 @@ COLUMNS: dict[str, str] = {
     "contacts": "string",          # Plan()'s contact mode: components | all | literal (vocab.CONTACTS_MODES)
     "dead_ends": "boolean",        # Plan() memoized failed subtrees (beyond the paper)
     "failure": "string",           # why LPLAN/ELPLAN found no plan (vocab.FAILURES), NA when solved
-    "branches": "int64",           # recursions Plan() made (push_c_path_calls counts every contact examined)
-    "dead_end_skips": "int64",     # recursions the dead-end memo saved
+    "branches": "Int64",           # recursions Plan() made (push_c_path_calls counts every contact examined)
+    "dead_end_skips": "Int64",     # recursions the dead-end memo saved
     "kernel_s": "float64",         # time in backend queries (a part of the four times above)
 }
 

@@ -42,7 +42,8 @@ Conventions where the paper is silent:
   backend queries (``kernel_s``), a part of all four phases. A status ``error`` counts as not solved
   everywhere.
 - Distance to the paper: per table, the mean absolute difference |ours - paper| over its cells
-  (the n columns, not Avg.) where both are defined, and the same per row.
+  (the n columns, not Avg.) where both are defined, and the same per row; the total time (seconds
+  on other hardware) is left out.
 """
 
 from __future__ import annotations
@@ -462,6 +463,10 @@ def table_markdown(key: str, table: pd.DataFrame) -> str:
     return text
 
 
+#: Rows left out of the distance to the paper: seconds on other hardware.
+NO_DISTANCE = ("Total planning time (seconds)",)
+
+
 def distance(table: pd.DataFrame) -> tuple[float, dict[str, float]]:
     """The mean absolute difference between ours and the paper's over the table's n columns (not Avg.)
     where both are defined, and the same per row (rows without a paper value left out)."""
@@ -469,6 +474,8 @@ def distance(table: pd.DataFrame) -> tuple[float, dict[str, float]]:
     cells: list[float] = []
     rows: dict[str, float] = {}
     for label in dict.fromkeys(table.index.get_level_values("row")):
+        if label in NO_DISTANCE:
+            continue
         ours_, paper = (table.loc[(label, q)][columns].to_numpy(float) for q in ("ours", "paper"))
         diffs = np.abs(ours_ - paper)[np.isfinite(ours_) & np.isfinite(paper)]
         if diffs.size:

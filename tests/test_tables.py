@@ -53,9 +53,9 @@ def hand() -> pd.DataFrame:
         rec(3, 1, **solved("eps-linear"), graph_acyclic=False, plan_calls=5, push_c_path_calls=6,
             is_pushable_calls=20, **times(1, 2, 1, 0, 4), exact_solvable=True, exact_linear=False),
         rec(3, 2, plan_calls=8, push_c_path_calls=10, is_pushable_calls=12, **times(2, 0, 2, 0, 4),
-            exact_solvable=True, exact_linear=False),
+            exact_solvable=True, exact_linear=False, failure="acyclic but LPLAN failed"),
         rec(3, 3, status="limit", graph_acyclic=False, plan_calls=27, push_c_path_calls=40, is_pushable_calls=30,
-            **times(2, 2, 4, 0, 8)),
+            **times(2, 2, 4, 0, 8), failure="limit"),
         rec(4, 0, **solved(), plan_calls=4, push_c_path_calls=4, is_pushable_calls=24, **times(0.5, 0, 0.5, 0, 1)),
         rec(4, 1, **solved(), plan_calls=6, push_c_path_calls=8, is_pushable_calls=24, **times(1, 0, 2, 0, 3)),
         rec(3, 0, "null", **solved(), plan_calls=3),
@@ -87,6 +87,9 @@ def test_table2_cells(built):
     assert np.isnan(ours(t, "Planning success rate - sequential problems")[1])
     assert ours(t, "Planning success rate - sequential problems")[2] == 50
     assert ours(t, "Planning success rate - normalized total") == [62.5, 100, 81.25]  # 25 + 75 x 0.5; 100
+    assert ours(t, "Failed: acyclic but LPLAN failed") == [25, 0, 12.5]
+    assert ours(t, "Failed: limit") == [25, 0, 12.5]
+    assert ours(t, "Failed: goal-goal cycle") == [0, 0, 0]
     assert t.loc[("Percent of linear problems", "paper")].tolist() == [80, 76, 78]  # mean of the shown columns
 
 
@@ -99,7 +102,9 @@ def test_table3_cells(built):
     assert ours(g, "More than n^2 Plan() backtracks") == [25, 0, 12.5]
     assert ours(g, "Average number of Plan() calls") == [10.75, 5, 7.875]
     assert ours(g, "Average number of PushCPath() calls") == [14.75, 6, 10.375]
-    assert ours(g, "Normalized number of PushCPath() calls") == [33.25, 30, 31.625]
+    # the paper's normalization: raw + n(n-1); our full count adds every IsPushable call
+    assert ours(g, "Normalized number of PushCPath() calls") == [14.75 + 6, 6 + 12, (20.75 + 18) / 2]
+    assert ours(g, "PushCPath() plus every IsPushable call") == [33.25, 30, 31.625]
     assert ours(g, "Problems that reached resource limit") == [25, 0, 12.5]
     # null mode, n=3 only: calls 3, 12, 27, 2 -> backtracks 0, 9, 24, 0
     assert ours(null, "Zero Plan() backtracks")[0] == 50
@@ -117,6 +122,11 @@ def test_table4_and_beyond_cells(built):
     split = [ours(t4, row)[0] for row in ("For the precedence graph calculation", "For the PerturbConfiguration() routine",
                                           "For the Plan() search routine")]
     assert split == pytest.approx([100 * 6 / 18, 100 * 4 / 18, 100 * 8 / 18])  # search holds paths_s
+    # per problem at n=3: precedence 1/2, 1/4, 2/4, 2/8 -> mean 3/8; perturbation 0, 2/4, 0, 2/8 -> 3/16
+    mean_share = [ours(t4, f"{row} (mean of per-problem shares)")[0] for row in (
+        "For the precedence graph calculation", "For the PerturbConfiguration() routine", "For the Plan() search routine")]
+    assert mean_share == pytest.approx([100 * 3 / 8, 100 * 3 / 16, 100 * 7 / 16])
+    assert np.isnan(ours(t4, "In backend (kernel) queries")[0])  # these records have no kernel_s
     assert ours(beyond, "Problems with exact labels")[0] == 3
     counts = [ours(beyond, f"MPG {g}, {t}")[0] for g in ("cycle-free", "cyclic")
               for t in ("truly linear", "truly non-linear")]
@@ -143,6 +153,18 @@ def test_bootstrap_intervals(hand, built):
     assert tables.build_tables(hand, n_values=NS, bootstrap=0)["table2"].xs("ci_low", level="quantity").isna().all().all()
     counts = built["table2"].loc["Problems"]
     assert counts.loc[["ci_low", "ci_high"]].isna().all().all()
+
+
+def test_distance_to_the_paper(built):
+    total, rows = tables.distance(built["table2"])
+    # linear: |25 - 80| and |100 - 76|
+    assert rows["Percent of linear problems"] == pytest.approx((55 + 24) / 2)
+    assert "Problems" not in rows and "Failed: limit" not in rows  # no paper value
+    cells = [abs(o - p) for label in rows for o, p in zip(ours(built["table2"], label)[:2],
+             built["table2"].loc[(label, "paper")].tolist()[:2], strict=True) if np.isfinite(o)]
+    assert total == pytest.approx(np.mean(cells))
+    assert "Total planning time (seconds)" not in tables.distance(built["table4"])[1]  # other hardware
+    assert "Distance to the paper: " in tables.table_markdown("table2", built["table2"])
 
 
 def test_paper_numbers():
@@ -236,6 +258,20 @@ def test_cli_report_and_files(main, capsys, tmp_path):
     assert main(["tables", str(FIXTURE.parent), "--out", str(tmp_path / "md"), "--format", "md", "--bootstrap", "0"]) == 0
     assert sorted(p.suffix for p in (tmp_path / "md").iterdir()) == [".md"] * 5
     assert not re.search(r"\[\d+, ", capsys.readouterr().out)  # --bootstrap 0: no intervals
+
+
+def test_cli_compares_two_record_sets(main, capsys, tmp_path, hand):
+    a, b = tmp_path / "a.parquet", tmp_path / "b.parquet"
+    records.write(hand, a)
+    records.write(hand.assign(plan_calls=hand["plan_calls"] + 1), b)
+    assert main(["tables", str(a), "--compare", str(b), "--labels", "paper-mode,improved", "--bootstrap", "0",
+                 "--out", str(tmp_path / "out"), "--format", "md"]) == 0
+    out = capsys.readouterr().out
+    assert "| paper-mode / improved" in out and "10.8 / 11.8 (paper 2.9)" in out  # n=3 Plan() calls
+    assert "| All cells" in out
+    assert (tmp_path / "out" / "compare.md").read_text() == out
+    assert (tmp_path / "out" / "improved" / "table2.md").exists()
+    assert main(["tables", str(a), "--compare", str(b), "--labels", "same,same"]) == 2
 
 
 @pytest.mark.parametrize("case", ["missing", "garbage", "columns", "empty", "format", "plots", "out", "seed"])
