@@ -515,12 +515,31 @@ def compare_markdown(key: str, tables: Sequence[pd.DataFrame], labels: Sequence[
             f"{dist.to_markdown()}\n")
 
 
-def compare_report(sets: Sequence[Mapping[str, pd.DataFrame]], labels: Sequence[str]) -> str:
-    """Every table of the first record set, with the other sets beside it, in one Markdown string."""
+def compare_problems(first: pd.DataFrame, second: pd.DataFrame) -> pd.DataFrame:
+    """Problem by problem, the records of two sets on the same problems (same n, index, mode and
+    problem hash): per mode and n, how many both solved, only the first, only the second, neither."""
+    key = ["n", "index", "mode"]
+    cols = [*key, "problem_hash", "status"]
+    both = first[cols].merge(second[cols], on=key, suffixes=("_a", "_b"))
+    both = both[both["problem_hash_a"] == both["problem_hash_b"]]
+    a, b = both["status_a"] == "solved", both["status_b"] == "solved"
+    out = pd.DataFrame({"mode": both["mode"], "n": both["n"], "problems": 1, "both solved": a & b,
+                        "first only": a & ~b, "second only": ~a & b, "neither": ~a & ~b})
+    return out.groupby(["mode", "n"], sort=True).sum().astype(int)
+
+
+def compare_report(sets: Sequence[Mapping[str, pd.DataFrame]], labels: Sequence[str],
+                   problems: pd.DataFrame | None = None) -> str:
+    """Every table of the first record set, with the other sets beside it, in one Markdown string;
+    ``problems`` (:func:`compare_problems`) adds the per-problem comparison of two sets."""
     keys = [k for k in sets[0] if all(k in s for s in sets)]
-    return "\n".join([f"# PPP experiments: Tables II-IV, {' / '.join(labels)}\n",
-                      "Cells: " + " / ".join(labels) + " (paper); Avg.: the average over the n columns.\n",
-                      *(compare_markdown(k, [s[k] for s in sets], labels) for k in keys)])
+    parts = [f"# PPP experiments: Tables II-IV, {' / '.join(labels)}\n",
+             "Cells: " + " / ".join(labels) + " (paper); Avg.: the average over the n columns.\n",
+             *(compare_markdown(k, [s[k] for s in sets], labels) for k in keys)]
+    if problems is not None:
+        renamed = problems.rename(columns={"first only": f"{labels[0]} only", "second only": f"{labels[1]} only"})
+        parts.append(f"## Problem by problem: which set solved what\n\n{renamed.to_markdown()}\n")
+    return "\n".join(parts)
 
 
 def table_latex(key: str, table: pd.DataFrame) -> str:
@@ -611,7 +630,7 @@ def cmd_tables(args: argparse.Namespace) -> int:
     tables = build_tables(records, bootstrap=args.bootstrap, seed=args.seed)
     if other is not None:
         second = build_tables(other, bootstrap=args.bootstrap, seed=args.seed)
-        report = compare_report([tables, second], labels)
+        report = compare_report([tables, second], labels, compare_problems(records, other))
         print(report, end="")
     else:
         print(markdown_report(tables), end="")

@@ -263,12 +263,19 @@ def test_cli_report_and_files(main, capsys, tmp_path):
 def test_cli_compares_two_record_sets(main, capsys, tmp_path, hand):
     a, b = tmp_path / "a.parquet", tmp_path / "b.parquet"
     records.write(hand, a)
-    records.write(hand.assign(plan_calls=hand["plan_calls"] + 1), b)
+    worse = hand.assign(plan_calls=hand["plan_calls"] + 1)
+    worse.loc[(worse["n"] == 4) & (worse["index"] == 1), "status"] = "limit"
+    records.write(worse, b)
     assert main(["tables", str(a), "--compare", str(b), "--labels", "paper-mode,improved", "--bootstrap", "0",
                  "--out", str(tmp_path / "out"), "--format", "md"]) == 0
     out = capsys.readouterr().out
     assert "| paper-mode / improved" in out and "10.8 / 11.8 (paper 2.9)" in out  # n=3 Plan() calls
     assert "| All cells" in out
+    per = tables.compare_problems(hand, worse)
+    assert per.loc[("graph", 4)].to_dict() == {"problems": 2, "both solved": 1, "first only": 1, "second only": 0,
+                                               "neither": 0}
+    assert per.loc[("graph", 3), "both solved"] == 2 and per["second only"].sum() == 0
+    assert "paper-mode only" in out
     assert (tmp_path / "out" / "compare.md").read_text() == out
     assert (tmp_path / "out" / "improved" / "table2.md").exists()
     assert main(["tables", str(a), "--compare", str(b), "--labels", "same,same"]) == 2
