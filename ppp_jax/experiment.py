@@ -108,7 +108,7 @@ def columns_of(cfg: dict) -> dict[str, str]:
 def base_row(cfg: dict, columns: dict[str, str], n: int, chunk: int, index: int, seed: int, digest: str) -> dict:
     """A record of problem ``index`` before it is run: the slice, the provenance, every counter at
     zero (int64 columns 0, float64 columns 0.0), everything else None; only ``columns`` are kept."""
-    row: dict = {k: 0 if t == "int64" else 0.0 if t == "float64" else None for k, t in columns.items()}
+    row: dict = {k: 0 if t.lower() == "int64" else 0.0 if t == "float64" else None for k, t in columns.items()}
     row.update(
         experiment=cfg["experiment"]["name"], config_hash=digest, n=n, chunk=chunk, index=index, seed=seed,
         planner=cfg["planner"]["name"], backend=cfg["backend"]["name"], moves="",

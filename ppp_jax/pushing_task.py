@@ -68,6 +68,13 @@ COLUMNS: dict[str, str] = {
     "config": "string",            # the job's resolved config as JSON
     "versions": "string",          # JSON: python, ppp_jax, jax, numpy, ...
     "git_revision": "string",
+    # added by issue 10 (older records lack them; readers treat them as missing)
+    "contacts": "string",          # Plan()'s contact mode: components | all | literal (vocab.CONTACTS_MODES)
+    "dead_ends": "boolean",        # Plan() memoized failed subtrees (beyond the paper)
+    "failure": "string",           # why LPLAN/ELPLAN found no plan (vocab.FAILURES), NA when solved
+    "branches": "Int64",           # recursions Plan() made (push_c_path_calls counts every contact examined)
+    "dead_end_skips": "Int64",     # recursions the dead-end memo saved
+    "kernel_s": "float64",         # time in backend queries (a part of the four times above)
 }
 
 
@@ -127,6 +134,8 @@ def plan_one(cfg: dict, n: int, chunk: int, index: int, digest: str, backend: Ba
     """The records of one problem, one per mode; failures become rows, never exceptions."""
     exp = cfg["experiment"]
     base = base_row(cfg, COLUMNS, n, chunk, index, int(exp["seed"]) + index, digest)
+    if cfg["planner"].get("name") in ("lplan", "elplan"):
+        base.update(_search_options(cfg["planner"]))
     if isinstance(problem, str):
         return [{**base, "mode": mode, "status": "error", "reason": problem} for mode in exp["modes"]]
     labels = _exact_labels(problem, backend, cfg) if exp.get("exact_labels") else {}
@@ -145,12 +154,13 @@ def _plan_row(problem: Problem, mode: str, cfg: dict, backend: Backend) -> dict:
     t0 = time.perf_counter()
     try:
         result = plan_problem(problem, planner=planner["name"], backend=backend, costs=costs, limit=limit,
-                              null_graph=(mode == "null"), eps=float(planner.get("eps", 3.0)))
+                              null_graph=(mode == "null"), eps=float(planner.get("eps", 3.0)),
+                              **_search_options(planner))
     except Exception as err:  # noqa: BLE001 - a failing problem becomes an error row
         return {**row, "status": "error", "reason": f"{type(err).__name__}: {err}",
                 "total_s": time.perf_counter() - t0, "problem_class": "unsolved"}
     total = time.perf_counter() - t0
-    row.update(status=result.status, problem_class=result.problem_class, reason=result.reason,
+    row.update(status=result.status, problem_class=result.problem_class, reason=result.reason, failure=result.failure,
                moves=result.moves if result.status == "solved" else "", total_s=total,
                graph_acyclic=result.facts.get("graph_acyclic"))
     row.update({k: int(v) for k, v in result.counters.items() if k in COLUMNS})
@@ -158,6 +168,14 @@ def _plan_row(problem: Problem, mode: str, cfg: dict, backend: Backend) -> dict:
     if result.status == "solved":
         row["plan_valid"] = replay(problem, result.moves).ok
     return row
+
+
+def _search_options(planner: dict) -> dict:
+    """The planner config's Plan() branching options (``contacts``, ``dead_ends``), defaults filled in."""
+    from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS
+
+    return {"contacts": str(planner.get("contacts") or DEFAULT_CONTACTS),
+            "dead_ends": bool(planner.get("dead_ends", DEFAULT_DEAD_ENDS))}
 
 
 def _exact_labels(problem: Problem, backend: Backend, cfg: dict) -> dict:

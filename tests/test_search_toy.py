@@ -13,7 +13,7 @@ import numpy as np
 
 from ppp_jax.io import parse_text
 from ppp_jax.planners.elplan import plan_elplan
-from ppp_jax.planners.lplan import plan_lplan
+from ppp_jax.planners.lplan import PAPER_SEARCH, plan_lplan
 from ppp_jax.queries import Costs, CPath, PushQuery, Step, contact_cells
 from ppp_jax.world import Cell, Problem
 
@@ -189,7 +189,7 @@ def test_a_dead_end_backtracks_once_and_counts_every_contact_tried():
     # From C's first goal contact nothing else can be reached: Plan() at level 2 fails, level 1 tries
     # C's second contact.
     toy = Toy(problem, dead=lambda m, robot, c: robot == first and m != "C")
-    result = plan_lplan(problem, toy)
+    result = plan_lplan(problem, toy, options=PAPER_SEARCH)  # the toy's dead end ignores components
     c = result.counters
     assert result.status == "solved"
     assert c["plan_calls"] == 4 and c["backtracks"] == c["plan_calls"] - 3 == 1
@@ -204,8 +204,9 @@ def shared_dead(m: str, robot: Cell, contact: Cell) -> bool:
 def test_repeated_questions_are_memoized_and_exhaustion_is_unsolvable():
     problem = toy_problem(SHARED)
     toy = Toy(problem, dead=shared_dead)
-    result = plan_lplan(problem, toy, null_graph=True)
+    result = plan_lplan(problem, toy, null_graph=True, options=PAPER_SEARCH)
     assert result.status == "unsolvable" and result.problem_class == "unsolved"
+    assert result.failure == "acyclic but LPLAN failed"
     c = result.counters
     # A then B and B then A both leave the robot at (5,6) with C left: that Plan() call asks again.
     assert c["plan_calls"] == 5 and c["backtracks"] == 5
@@ -214,10 +215,19 @@ def test_repeated_questions_are_memoized_and_exhaustion_is_unsolvable():
     assert c["is_pushable_calls"] == 0 and toy.log["is_pushable"] == []
 
 
+def test_the_dead_end_memo_skips_a_failed_node_reached_again():
+    problem = toy_problem(SHARED)
+    result = plan_lplan(problem, Toy(problem, dead=shared_dead), null_graph=True)
+    c = result.counters
+    # B then A reaches the node {C left, robot at (5,6)} that failed after A then B: skipped.
+    assert result.status == "unsolvable" and c["dead_end_skips"] == 1
+    assert c["plan_calls"] == 4 and c["branches"] == 3
+
+
 def test_the_call_limit_stops_the_search():
     problem = toy_problem(SHARED)
     result = plan_lplan(problem, Toy(problem, dead=shared_dead), limit=2, null_graph=True)
-    assert result.status == "limit" and "limit of 2" in result.reason
+    assert result.status == "limit" and "limit of 2" in result.reason and result.failure == "limit"
     assert result.counters["plan_calls"] == 2
 
 
@@ -230,7 +240,7 @@ def test_a_cycle_is_not_linear_but_the_null_graph_searches_anyway():
 
     toy = Toy(problem, pushable)
     result = plan_lplan(problem, toy)
-    assert result.status == "unsolvable" and "cycle" in result.reason
+    assert result.status == "unsolvable" and "cycle" in result.reason and result.failure == "cyclic graph"
     assert result.counters["plan_calls"] == 0 and toy.log["reachable_contacts"] == []
     result = plan_lplan(problem, Toy(problem, pushable), null_graph=True)
     assert result.status == "solved" and result.counters["is_pushable_calls"] == 0
@@ -241,6 +251,9 @@ def test_a_movable_stuck_even_alone_is_reported():
     toy = Toy(problem, pushable=lambda m, s, fr: m != "B" or bool(fr))
     result = plan_lplan(problem, toy)
     assert result.status == "unsolvable" and "'B' cannot be pushed to its goal even alone" in result.reason
+    assert result.failure == "stuck alone"
+    elplan = plan_elplan(problem, Toy(problem, pushable=lambda m, s, fr: m != "B" or bool(fr)))
+    assert (elplan.status, elplan.failure) == ("unsolvable", "stuck alone")
 
 
 # ---------------------------------------------------------------------------------------- ELPLAN
@@ -317,6 +330,7 @@ def test_elplan_fails_without_an_admissible_candidate():
               hoods=hoods(problem))
     result = plan_elplan(problem, toy)
     assert result.status == "unsolvable" and "no admissible perturbation of 'C'" in result.reason
+    assert result.failure == "no admissible perturbation within eps"
     assert result.counters["plan_calls"] == 0
 
 
@@ -328,3 +342,82 @@ def test_every_leg_starts_where_the_previous_one_left_the_robot():
     assert len(legs) == 5 and legs[0][3] == problem.robot_start
     for before, after in zip(legs, legs[1:], strict=False):
         assert after[3] == before[5]
+
+
+# ------------------------------------------------------------------------------ ELPLAN's failures
+
+#: TOY with the robot walled into a one-cell pocket at (1, 1): it reaches no movable.
+POCKET = """
+; name: pocket
+[start]
+################
+#@#            #
+## A           #
+#              #
+#      BB      #
+#              #
+#          C   #
+#          C   #
+#              #
+################
+
+[goal]
+################
+# #            #
+##    C      A #
+#     C        #
+#              #
+#              #
+#              #
+#  BB          #
+#              #
+################
+"""
+
+
+def goal_cycle(problem: Problem) -> Callable[[str, Cell, Frozen], bool]:
+    """A and B each need the other away from its goal (GPG A -> B and B -> A); nothing blocks a start."""
+    goals = {m.name: m.goal for m in problem.movables}
+    return lambda m, s, fr: not ((m == "A" and ("B", goals["B"]) in fr) or (m == "B" and ("A", goals["A"]) in fr))
+
+
+def test_elplan_names_a_goal_goal_cycle():
+    problem = toy_problem()
+    result = plan_elplan(problem, Toy(problem, goal_cycle(problem), hoods=hoods(problem)))
+    assert (result.status, result.failure) == ("unsolvable", "goal-goal cycle")
+    assert "goal precedence graph has the cycle" in result.reason and result.counters["perturbed_movables"] == 0
+
+
+def test_elplan_names_a_cycle_whose_blockers_it_cannot_reach():
+    problem = toy_problem(POCKET)
+    assert problem.walls[1, 2] and problem.walls[2, 1] and problem.robot_start == (1, 1)
+    start_a = problem.movables[problem.index("A")].start
+    goal_a = problem.movables[problem.index("A")].goal
+    # A at its start blocks B (IPG A -> B, beta(A) = 1) and B must precede A (GPG B -> A): a cycle
+    # that perturbing A would break, but the robot reaches no movable
+    toy = Toy(problem, lambda m, s, fr: m != "B" or not ({("A", start_a), ("A", goal_a)} & fr), hoods=hoods(problem))
+    result = plan_elplan(problem, toy)
+    assert (result.status, result.failure) == ("unsolvable", "no reachable blocker")
+    assert toy.log["neighbourhoods"] == []
+
+
+def test_elplan_names_a_selected_movable_that_cannot_move():
+    problem = toy_problem()
+    # as in the blockers' problem, but C (selected first) has no anchor but its own within eps
+    toy = Toy(problem, blockers(problem), hoods={**hoods(problem), "C": {problem.movables[2].start: 0}})
+    result = plan_elplan(problem, toy)
+    assert (result.status, result.failure) == ("unsolvable", "selected movable immovable")
+    assert "'C' cannot be pushed at all" in result.reason
+
+
+def test_elplan_names_an_acyclic_graph_that_lplan_cannot_solve():
+    problem = toy_problem()
+    result = plan_elplan(problem, Toy(problem, dead=lambda m, robot, c: m == "B", hoods=hoods(problem)))
+    assert (result.status, result.failure, result.problem_class) == ("unsolvable", "acyclic but LPLAN failed", "unsolved")
+    assert result.facts["graph_acyclic"] and result.counters["plan_calls"] > 0
+
+
+def test_elplan_names_the_call_limit():
+    problem = toy_problem()
+    result = plan_elplan(problem, Toy(problem, dead=lambda m, robot, c: m == "B"), limit=2)
+    assert (result.status, result.failure) == ("limit", "limit")
