@@ -55,8 +55,9 @@ CONTACTS_MODES: tuple[ContactsMode, ...] = get_args(ContactsMode)
 #: ``selected movable immovable``: the selected movable cannot be pushed at all from where it stands;
 #: ``no admissible perturbation within eps``: it can be pushed, but no anchor within eps is admissible;
 #: ``acyclic but LPLAN failed``: the graph is (or was made) cycle-free and Plan() exhausted the search;
-#: ``limit``: Plan() reached its call limit.
+#: ``limit``: Plan() reached its call limit;
+#: ``perturbation budget``: ELPLAN-k visited its budget of perturbation nodes.
 Failure = Literal["stuck alone", "cyclic graph", "goal-goal cycle", "no reachable blocker",
                   "selected movable immovable", "no admissible perturbation within eps",
-                  "acyclic but LPLAN failed", "limit"]
+                  "acyclic but LPLAN failed", "limit", "perturbation budget"]
 FAILURES: tuple[Failure, ...] = get_args(Failure)

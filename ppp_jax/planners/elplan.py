@@ -9,6 +9,7 @@ neighbourhood is Euclidean on anchors (eps in cells; the robot's diameter is one
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 from ..backends import Backend
@@ -76,6 +77,17 @@ def perturb(problem: Problem, backend: Backend, costs: Costs, state: Perturbatio
     when none is admissible: ``selected movable immovable`` when no push moves it at all (no other
     anchor within eps >= 1), else ``no admissible perturbation within eps``.
     """
+    anchors = admissible_anchors(problem, backend, costs, state, index, eps, counters)
+    if isinstance(anchors, str):
+        return anchors
+    return next(perturbations(problem, backend, costs, state, index, anchors, counters),
+                "no admissible perturbation within eps")
+
+
+def admissible_anchors(problem: Problem, backend: Backend, costs: Costs, state: Perturbation, index: int,
+                       eps: float, counters: Counters) -> list[Cell] | Failure:
+    """The anchors of movable ``index``'s epsilon-neighbourhood, in cost order, that meet Perturb()'s
+    conditions (1)+(2) and (4) (ONE IsPushable batch), or why there is none (see :func:`perturb`)."""
     m, config = problem.movables[index], state.config
     anchor = config.anchors[index]
     grid = freeze(problem, config, others(problem, index))
@@ -92,18 +104,26 @@ def perturb(problem: Problem, backend: Backend, costs: Costs, state: Perturbatio
         if all(answers[k : k + len(qs)]):
             admissible.append(c)
         k += len(qs)
-    for c in admissible:
+    return admissible or "no admissible perturbation within eps"
+
+
+def perturbations(problem: Problem, backend: Backend, costs: Costs, state: Perturbation, index: int,
+                  anchors: list[Cell], counters: Counters) -> Iterator[Perturbation]:
+    """The states after pushing movable ``index`` to each of ``anchors`` in turn whose updated edges
+    make no 2-cycle with a handled movable (the push's C-path computed when the state is asked for)."""
+    m, config = problem.movables[index], state.config
+    grid = freeze(problem, config, others(problem, index))
+    for c in anchors:
         tests = moving_tests(problem, moved(config, index, c), index)
         counters.is_pushable_calls += len(tests)
         answers = [bool(a) for a in backend.is_pushable([t.query for t in tests])] if tests else []
         prec = state.prec.with_moved(m.name, tests, answers)
         if two_cycle_with(prec.mpg, m.name, state.handled) is not None:
             continue
-        push = Push(m.name, PushQuery(grid, m.shape, anchor, c, config.robot), "perturb")
+        push = Push(m.name, PushQuery(grid, m.shape, config.anchors[index], c, config.robot), "perturb")
         path = checked(backend.push_c_paths([push.query], costs)[0], push)
         after = Config(path.end[1], moved(config, index, c).anchors)
-        return Perturbation(after, prec, (*state.handled, m.name), (*state.legs, Leg(m.name, path.moves, "perturb")))
-    return "no admissible perturbation within eps"
+        yield Perturbation(after, prec, (*state.handled, m.name), (*state.legs, Leg(m.name, path.moves, "perturb")))
 
 
 def condition_queries(problem: Problem, config: Config, index: int) -> list[PushQuery]:

@@ -9,23 +9,26 @@ from ..vocab import CONTACTS_MODES, ContactsMode
 from ..world import Problem, problem_errors
 from .basic import plan_basic
 from .elplan import DEFAULT_EPS, plan_elplan
+from .elplan_k import DEFAULT_BUDGET, DEFAULT_K, Bounds, plan_elplan_k
 from .exact import DEFAULT_STATE_BUDGET, plan_exact
 from .flat import plan_flat
 from .lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS, SearchOptions, plan_lplan
 from .result import PlanResult
 from .timing import TimedBackend
 
-PLANNERS = ("elplan", "lplan", "flat", "exact", "basic")
+PLANNERS = ("elplan", "elplan-k", "lplan", "flat", "exact", "basic")
 
 
 def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backend = "reference",
                  costs: Costs = Costs(), limit: int | None = None, null_graph: bool = False,
                  eps: float = DEFAULT_EPS, state_budget: int = DEFAULT_STATE_BUDGET,
-                 contacts: ContactsMode = DEFAULT_CONTACTS, dead_ends: bool = DEFAULT_DEAD_ENDS) -> PlanResult:
+                 contacts: ContactsMode = DEFAULT_CONTACTS, dead_ends: bool = DEFAULT_DEAD_ENDS,
+                 k: int = DEFAULT_K, perturbation_budget: int = DEFAULT_BUDGET) -> PlanResult:
     """Plan ``problem`` with ``planner`` (one of :data:`PLANNERS`) on ``backend``.
 
     ``limit`` caps Plan() calls (default n**3), ``null_graph`` searches without precedence, ``eps``
-    is ELPLAN's neighbourhood and ``state_budget`` the exact planner's; ``contacts`` and ``dead_ends``
+    is ELPLAN's neighbourhood and ``state_budget`` the exact planner's; ``k`` (perturbations per
+    movable) and ``perturbation_budget`` (nodes) bound ELPLAN-k's search; ``contacts`` and ``dead_ends``
     say how Plan() branches (LPLAN, ELPLAN, and the exact planner's linear check; see
     :mod:`~ppp_jax.planners.lplan`). The result's timings add ``kernel_s``, the time spent in
     backend queries. Bad input (a malformed
@@ -45,10 +48,14 @@ def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backe
         raise InputError(f"eps must be a non-negative number, got {eps}", "--eps")
     if contacts not in CONTACTS_MODES:
         raise InputError(f"contacts must be one of {', '.join(CONTACTS_MODES)}, got {contacts!r}", "--contacts")
+    for name, value in (("--k", k), ("--perturbation-budget", perturbation_budget)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise InputError(f"must be a positive integer, got {value!r}", name)
     be = TimedBackend(get_backend(backend) if isinstance(backend, str) else backend)
     options = SearchOptions(contacts, bool(dead_ends))
     try:
-        result = _dispatch(problem, planner, be, costs, limit, null_graph, eps, state_budget, options)
+        result = _dispatch(problem, planner, be, costs, limit, null_graph, eps, state_budget, options,
+                           Bounds(k, perturbation_budget))
     except InputError:
         raise
     except Exception as err:
@@ -58,9 +65,11 @@ def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backe
 
 
 def _dispatch(problem: Problem, planner: str, be: Backend, costs: Costs, limit: int | None, null_graph: bool,
-              eps: float, state_budget: int, options: SearchOptions) -> PlanResult:
+              eps: float, state_budget: int, options: SearchOptions, bounds: Bounds) -> PlanResult:
     if planner == "elplan":
         return plan_elplan(problem, be, costs, limit, null_graph, eps, options)
+    if planner == "elplan-k":
+        return plan_elplan_k(problem, be, costs, limit, null_graph, eps, options, bounds)
     if planner == "lplan":
         return plan_lplan(problem, be, costs, limit, null_graph, options)
     if planner == "flat":
