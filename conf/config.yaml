@@ -1,23 +1,17 @@
 # The sweep's primary config. Run:  python experiments/sweep.py                 (small default sweep)
 #                                   python experiments/sweep.py experiment=paper_tables
+# Every key and its default is typed once in ppp_jax/configs.py (SweepConf, stored as base_config):
+# a misspelt key or a wrong type is an error naming the key, and the ranges are checked before any
+# job runs. Keys at the top: n, chunk (the slice this job runs; null = all), out_dir (records, one
+# Parquet file per slice; default results/<experiment.name>), progress, resume (check |
+# redo-corrupt) and tables (print, write, bootstrap: Tables II-IV when the run ends).
 defaults:
+  - base_config
   - generator: maze32
   - planner: elplan
   - backend: jax
   - experiment: default
   - _self_
-
-# Which slice of the experiment this job runs; null = all (one job does everything).
-n: null
-chunk: null
-# Records go here (relative paths are relative to where you launch), one Parquet file per slice.
-out_dir: results/${experiment.name}
-progress: true
-# Print Tables II-IV when the run (or multirun) ends, and write them next to the records.
-tables:
-  print: true
-  write: true
-  bootstrap: 1000
 
 hydra:
   job:

@@ -7,10 +7,15 @@
 See README "Sweeps". The work is done by ppp_jax.sweep.job / ppp_jax.experiment.run.
 """
 
+import sys
+from pathlib import Path
+
 import hydra
 from omegaconf import DictConfig
 
-from ppp_jax.sweep import job
+from ppp_jax.sweep import check_command_line, job
+
+CONF = Path(__file__).resolve().parent.parent / "conf"
 
 
 @hydra.main(version_base="1.3", config_path="../conf", config_name="config")
@@ -19,4 +24,8 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
+    problem = check_command_line(sys.argv[1:], CONF)
+    if problem:
+        print(f"ppp-jax sweep: error: {problem}", file=sys.stderr)
+        sys.exit(2)
     main()

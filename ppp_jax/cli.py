@@ -10,6 +10,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from .errors import InputError
+from .queries import MAX_COST
 
 EXIT_OK, EXIT_NO, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -21,8 +22,10 @@ def _load(args: argparse.Namespace):
 
 
 def cmd_show(args: argparse.Namespace) -> int:
-    from . import render
+    from . import configs, render
 
+    configs.output_file(args.png, "--png")
+    configs.output_file(args.cost_map, "--cost-map")
     problem = _load(args)
     print(f"{problem.name}: {problem.shape[0]}x{problem.shape[1]}, {len(problem.movables)} movables")
     print(render.ascii_art(problem))
@@ -74,18 +77,23 @@ def cmd_convert(args: argparse.Namespace) -> int:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    from . import io
+    from . import configs, io
     from .backends import get_backend
     from .planners import plan_problem
 
+    configs.output_file(args.out, "--out")
+    configs.output_file(args.gif, "--gif")
+    costs, limit = _costs(args), configs.limit(args.limit)
+    eps = configs.float_in(args.eps, "--eps", 0)
+    state_budget = configs.int_in(args.state_budget, "--state-budget", 1)
     problem = _load(args)
     try:
         backend = get_backend(args.backend)
     except ImportError as err:
         raise InputError(f"the {args.backend} backend is not available: {err}", "--backend") from None
     t0 = time.perf_counter()
-    result = plan_problem(problem, planner=args.planner, backend=backend, costs=_costs(args), limit=args.limit,
-                          null_graph=args.null_graph, eps=args.eps, state_budget=args.state_budget)
+    result = plan_problem(problem, planner=args.planner, backend=backend, costs=costs, limit=limit,
+                          null_graph=args.null_graph, eps=eps, state_budget=state_budget)
     elapsed = time.perf_counter() - t0
     plan = result.to_plan(problem)
     plan["timings"]["total_s"] = round(elapsed, 6)
@@ -123,12 +131,9 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _costs(args: argparse.Namespace):
-    from .queries import Costs
+    from . import configs
 
-    try:
-        return Costs(transit=args.transit_cost, push=args.push_cost)
-    except ValueError as err:
-        raise InputError(str(err), "--transit-cost/--push-cost") from None
+    return configs.costs(args.transit_cost, args.push_cost)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -180,8 +185,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="ELPLAN's perturbation radius in cells, Euclidean on anchors (default 3.0)")
     p.add_argument("--state-budget", type=int, default=2_000_000,
                    help="the exact planner refuses problems with more estimated states (default 2000000)")
-    p.add_argument("--transit-cost", type=int, default=1, help="cost of a transit step (default 1)")
-    p.add_argument("--push-cost", type=int, default=1, help="cost of a pushing step (default 1)")
+    p.add_argument("--transit-cost", type=int, default=1, help=f"cost of a transit step, 1..{MAX_COST} (default 1)")
+    p.add_argument("--push-cost", type=int, default=1, help=f"cost of a pushing step, 1..{MAX_COST} (default 1)")
 
     p = add("validate", cmd_validate, "replay a plan in the simulator; exit 0 if it reaches the goal")
     problem_arg(p)

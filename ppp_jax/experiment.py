@@ -19,6 +19,7 @@ from tqdm import tqdm
 
 from . import records
 from .backends import Backend, MemoBackend, get_backend
+from .configs import normalize, validate, writable_dir
 from .errors import InputError
 from .generate import GenerationError, GeneratorConfig, random_problem
 from .planners.precedence import graph_queries
@@ -26,9 +27,13 @@ from .queries import Costs
 from .simulate import replay
 from .world import Problem
 
-#: Config keys that say which slice of the sweep a job runs; they do not change the records'
-#: meaning, so they are left out of the config hash.
+#: Config keys that say which slice of the sweep a job runs; left out of the ``config`` column.
 SLICE_KEYS = ("n", "chunk")
+#: The config groups that change a record: hashed (``config_hash``) to decide what a rerun resumes.
+RECORD_GROUPS = ("generator", "planner", "experiment")
+#: Experiment keys that only say how much of the sweep to run: changing them extends (or shrinks) a
+#: sweep, and a rerun resumes the records it shares with the earlier one.
+BOOKKEEPING_KEYS = ("n_values", "problems_per_n", "chunks", "modes")
 
 
 class ConfigMismatch(InputError):
@@ -58,30 +63,61 @@ def generator_config(cfg: dict, n: int) -> GeneratorConfig:
         raise InputError(f"unknown generator settings {unknown}", "generator")
     values["shapes"] = tuple((k, float(v)) for k, v in dict(values.get("shapes", {})).items()) or \
         GeneratorConfig.shapes
-    return GeneratorConfig(**{**values, "movables": n})
+    try:
+        return GeneratorConfig(**{**values, "movables": n})
+    except (TypeError, ValueError) as err:
+        raise InputError(str(err), "generator") from None
+
+
+def record_config(cfg: dict) -> dict:
+    """What of ``cfg`` changes a record: the generator, the planner and its options (costs, limit),
+    and the experiment less its bookkeeping; defaults filled in and typed as the schema says, so an
+    omitted default, ``eps=4`` and ``eps=4.0`` hash alike. Not ``out_dir``, ``progress``, the tables'
+    settings, the slice, nor the backend (both backends give identical records)."""
+    body = normalize({g: cfg.get(g, {}) for g in RECORD_GROUPS}, strict=False)
+    body["experiment"] = {k: v for k, v in body["experiment"].items() if k not in BOOKKEEPING_KEYS}
+    return body
+
+
+def config_digest(cfg: dict) -> str:
+    """The ``config_hash`` of the records ``cfg`` makes (see :func:`record_config`)."""
+    return records.config_hash(record_config(cfg))
 
 
 def run(cfg: dict) -> pd.DataFrame:
-    """Run every ``(n, chunk)`` slice of the job; returns all its records (new and resumed)."""
+    """Run every ``(n, chunk)`` slice of the job; returns all its records (new and resumed).
+
+    The config is checked first (:func:`ppp_jax.configs.validate`) and every record file of the
+    job read (a corrupt one or one of another config is refused) before any problem is planned.
+    """
+    cfg = validate(cfg)
     out_dir = Path(cfg["out_dir"])
+    kind = cfg["experiment"].get("kind", "ppp")
+    digest = config_digest(cfg)
+    slices = [(n, chunk, out_dir / f"n{n}" / f"chunk{chunk}.parquet") for n, chunk in job_slices(cfg)]
+    done = {path: _resume(path, cfg, digest, records.SCHEMAS[kind]) for _, _, path in slices}
+    for _, _, path in slices:
+        writable_dir(path.parent, "out_dir")
     backend = get_backend(cfg["backend"]["name"])
-    frames = []
-    for n, chunk in job_slices(cfg):
-        frames.append(run_slice(cfg, n, chunk, out_dir / f"n{n}" / f"chunk{chunk}.parquet", backend))
+    frames = [run_slice(cfg, n, chunk, path, backend, done[path]) for n, chunk, path in slices]
     return pd.concat(frames, ignore_index=True) if frames else records.empty()  # one kind per experiment
 
 
-def run_slice(cfg: dict, n: int, chunk: int, path: Path, backend: Backend) -> pd.DataFrame:
-    """Run the problems of one ``(n, chunk)``, resuming from ``path`` and rewriting it as it goes."""
+def run_slice(cfg: dict, n: int, chunk: int, path: Path, backend: Backend,
+              done: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Run the problems of one ``(n, chunk)``, resuming from ``path`` (or the rows ``done`` read
+    from it) and rewriting it as it goes."""
     kind = cfg["experiment"].get("kind", "ppp")
     columns = records.SCHEMAS[kind]
-    body = {k: v for k, v in cfg.items() if k not in SLICE_KEYS}
-    digest = records.config_hash(body)
-    done = _resume(path, digest, columns)
+    digest = config_digest(cfg)
+    if done is None:
+        done = _resume(path, cfg, digest, columns)
+    indices = chunk_indices(cfg, chunk)
+    done = done[done["index"].isin(list(indices))]  # rows of another chunking are re-run where they belong
     modes = list(cfg["experiment"]["modes"])
     rows = done.to_dict("records")
     finished = {(int(r["index"]), r["mode"]) for r in rows}
-    todo = [i for i in chunk_indices(cfg, chunk) if any((i, m) not in finished for m in modes)]
+    todo = [i for i in indices if any((i, m) not in finished for m in modes)]
     t0 = time.perf_counter()
     label = f"n={n} chunk={chunk}"
     run_index = _ppp_runner(cfg, n, chunk, digest, backend, todo) if kind == "ppp" else \
@@ -90,7 +126,7 @@ def run_slice(cfg: dict, n: int, chunk: int, path: Path, backend: Backend) -> pd
         rows += [row for row in run_index(index) if (index, row["mode"]) not in finished]
         records.write(records.frame(rows, columns), path)
     df = records.frame(rows, columns) if rows else records.empty(columns)
-    if not path.exists():
+    if not path.exists() or not todo:
         records.write(df, path)
     solved = int((df["status"] == "solved").sum()) if len(df) else 0
     errors = int((df["status"] == "error").sum()) if len(df) else 0
@@ -166,16 +202,61 @@ def _tabletop_runner(cfg: dict, n: int, chunk: int, digest: str):
     return rows
 
 
-def _resume(path: Path, digest: str, columns: dict[str, str]) -> pd.DataFrame:
+def _resume(path: Path, cfg: dict, digest: str, columns: dict[str, str]) -> pd.DataFrame:
+    """The records already in ``path`` (none if absent), all of the current config.
+
+    Rows hashed the old way (the whole config) are migrated: their ``config`` column is hashed
+    again as :func:`config_digest` does and, when it matches, their ``config_hash`` rewritten. An
+    unreadable file is refused by name, or with ``resume=redo-corrupt`` dropped and re-run.
+    """
     if not path.exists():
         return records.empty(columns)
-    df = records.read([path])
-    stale = set(df["config_hash"]) - {digest}
-    if stale:
+    try:
+        df = records.read([path])
+    except Exception as err:  # noqa: BLE001 - pyarrow/pandas raise many types for a bad file
+        if cfg.get("resume", "check") == "redo-corrupt":
+            print(f"[job] {path}: unreadable records ({_first_line(err)}): re-running them", flush=True)
+            return records.empty(columns)
+        raise InputError(f"the records cannot be read ({_first_line(err)}): remove the file, or run "
+                         "again with resume=redo-corrupt to re-run its problems", str(path)) from None
+    stale = sorted(set(df["config_hash"]) - {digest})
+    for old in stale:
+        rows = df["config_hash"] == old
+        then = _stored_config(df.loc[rows, "config"].iloc[0])
+        if then is not None and config_digest(then) == digest:
+            df.loc[rows, "config_hash"] = digest  # a record of the old hashing, same meaning
+            continue
+        changed = _changes(record_config(then), record_config(cfg)) if then is not None else []
+        what = f" ({'; '.join(changed[:3])})" if changed else ""
         raise ConfigMismatch(
-            f"records there were made with another configuration (hash {sorted(stale)[0][:12]}, now "
+            f"records there were made with another configuration{what} (hash {old[:12]}, now "
             f"{digest[:12]}): remove them or pick another out_dir", str(path))
     return df
+
+
+def _first_line(err: BaseException) -> str:
+    text = str(err).strip().splitlines()
+    return f"{type(err).__name__}: {text[0] if text else ''}".rstrip(": ")
+
+
+def _stored_config(text: object) -> dict | None:
+    try:
+        config = json.loads(str(text))
+    except ValueError:
+        return None
+    return config if isinstance(config, dict) and all(g in config for g in RECORD_GROUPS) else None
+
+
+def _changes(then: dict, now: dict, prefix: str = "") -> list[str]:
+    """``key: old -> new`` for every leaf that differs between two record configs."""
+    out = []
+    for key in sorted(set(then) | set(now)):
+        a, b = then.get(key), now.get(key)
+        if isinstance(a, dict) and isinstance(b, dict):
+            out += _changes(a, b, f"{prefix}{key}.")
+        elif a != b:
+            out.append(f"{prefix}{key}: {a!r} -> {b!r}")
+    return out
 
 
 def make_problem(cfg: dict, n: int, index: int, backend: Backend) -> Problem | str:

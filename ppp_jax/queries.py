@@ -14,19 +14,29 @@ import numpy as np
 from .vocab import INF
 from .world import Cell, Shape
 
-__all__ = ["INF", "CPath", "Costs", "PushQuery", "Step", "contact_cells"]
+__all__ = ["INF", "MAX_COST", "CPath", "Costs", "PushQuery", "Step", "contact_cells"]
+
+#: The largest cost of one step. The JAX cost-map kernel (:mod:`ppp_jax.kernels.costmap`) runs one
+#: Dial layer per unit of cost, carries a ring of ``max(transit, push)`` planes and writes costs as
+#: 16 bit planes (it stops at cost 65520): at most 16 a step keeps its ring and its run time small
+#: (``--push-cost 100000`` ran for minutes) and a shortest path of up to 4095 steps in range; the
+#: reference's int32 maps (INF = 2**30) cannot overflow either. Checked where costs enter.
+MAX_COST = 16
 
 
 @dataclass(frozen=True)
 class Costs:
-    """Integer edge costs of the composite graph: a transit step and a pushing step."""
+    """Integer edge costs of the composite graph: a transit step and a pushing step, each in
+    ``1..MAX_COST``."""
 
     transit: int = 1
     push: int = 1
 
     def __post_init__(self) -> None:
-        if self.transit < 1 or self.push < 1:
-            raise ValueError("costs must be positive integers")
+        for name in ("transit", "push"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | np.integer) or not 1 <= value <= MAX_COST:
+                raise ValueError(f"the {name} cost must be an integer from 1 to {MAX_COST}, got {value!r}")
 
 
 @dataclass(frozen=True, eq=False)

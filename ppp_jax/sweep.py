@@ -6,12 +6,16 @@ here, so the package can be driven without it through :func:`ppp_jax.experiment.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from . import configs  # noqa: F401 - stores the schema (base_config) that conf/config.yaml names
 from .errors import InputError
 
 
@@ -25,6 +29,51 @@ def job(cfg: DictConfig) -> None:
     except InputError as err:
         print(f"ppp-jax sweep: error: {err}", file=sys.stderr)
         sys.exit(2)
+
+
+def check_command_line(argv: Sequence[str], config_dir: str | Path, config_name: str = "config") -> str | None:
+    """Compose ``conf/`` with the command line's overrides (the first value of each sweep) before
+    Hydra does, so a misspelt key or a wrong type is one line naming the key (returned), not
+    Hydra's multi-line report; None when it composes. Overrides of ``hydra`` itself are Hydra's."""
+    from hydra import compose, initialize_config_dir
+    from hydra._internal.utils import get_args_parser
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    try:
+        with contextlib.redirect_stderr(io.StringIO()):  # Hydra prints its own usage message
+            args = get_args_parser().parse_args(list(argv))
+        parsed = OverridesParser.create().parse_overrides(args.overrides)
+    except (SystemExit, Exception):  # noqa: BLE001 - Hydra reports a malformed command line itself
+        return None
+    overrides = []
+    for o in parsed:
+        if o.key_or_group.split(".")[0].split("/")[0] == "hydra":
+            continue
+        if o.is_sweep_override():
+            first = next(iter(o.sweep_string_iterator()), None)
+            if first is None:
+                continue
+            overrides.append(f"{'+' * (o.is_add())}{o.key_or_group}={first}")
+        else:
+            overrides.append(o.input_line)
+    try:
+        with initialize_config_dir(config_dir=str(Path(config_dir).resolve()), version_base="1.3"):
+            compose(args.config_name or config_name, overrides=overrides)
+    except Exception as err:  # noqa: BLE001 - Hydra's and OmegaConf's composition errors
+        return _one_line(err)
+    return None
+
+
+def _one_line(err: BaseException) -> str:
+    """``KEY: what`` from a composition error and its cause (the first line of each)."""
+    parts, key = [], None
+    while err is not None:
+        key = key or getattr(err, "full_key", None)
+        line = str(err).strip().splitlines()[0] if str(err).strip() else ""
+        if line and line not in parts:
+            parts.append(line.rstrip("."))
+        err = err.__cause__
+    return f"{key}: " * bool(key) + "; ".join(parts)
 
 
 def report(out_dir: str | Path, write: bool = True, bootstrap: int = 1000) -> str | None:

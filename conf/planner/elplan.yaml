@@ -1,6 +1,4 @@
 # PPP's planner: Perturb-Configuration when the maximal precedence graph has a cycle, then LPLAN.
+# Its options and their defaults (limit, eps, transit_cost, push_cost, contacts) are typed in
+# ppp_jax.configs.PlannerConf.
 name: elplan
-limit: null        # Plan() calls per problem; null = n**3 (our reading of the paper)
-eps: 3.0           # perturbation radius in cells (3 robot diameters), Euclidean on anchors
-transit_cost: 1
-push_cost: 1

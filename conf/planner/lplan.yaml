@@ -1,4 +1,2 @@
-defaults:
-  - elplan
-  - _self_
+# LPLAN alone: the precedence-guided search of push orders, no perturbation (options as elplan's).
 name: lplan

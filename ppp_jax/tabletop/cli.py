@@ -35,6 +35,7 @@ def add_retrieve_parser(subparsers: argparse._SubParsersAction) -> argparse.Argu
 
 
 def cmd_retrieve(args: argparse.Namespace) -> int:
+    from ..configs import output_file
     from .io import load_scene, plan_dict, save_plan
     from .render import plan_gif, scene_ascii
     from .simulate import replay
@@ -42,6 +43,8 @@ def cmd_retrieve(args: argparse.Namespace) -> int:
 
     if args.max_rounds < 1:
         raise InputError(f"expected a positive number of rounds, got {args.max_rounds}", "--max-rounds")
+    output_file(args.out, "--out")  # before the work: a bad path is known now (writers check again)
+    output_file(args.gif, "--gif")
     scene = load_scene(args.scene)
     h, w = scene.shape
     print(f"{scene.name}: {h}x{w}, {len(scene.objects)} objects, target {scene.target}, reach {scene.reach}; "
