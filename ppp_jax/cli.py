@@ -21,6 +21,21 @@ def _load(args: argparse.Namespace):
     return io.load_problem(args.problem, level=args.level)
 
 
+def _backend(args: argparse.Namespace, problem):
+    """The backend ``--backend`` names (``auto``: by the problem's size), once the memory of its
+    largest query is known to fit ``--memory-budget``."""
+    from . import budget
+    from .backends import get_backend
+
+    limit = budget.parse_size(args.memory_budget) if args.memory_budget is not None else budget.default_budget()
+    name = budget.choose_backend(problem) if args.backend == "auto" else args.backend
+    budget.check(problem, name, limit, args.problem)
+    try:
+        return get_backend(name)
+    except ImportError as err:
+        raise InputError(f"the {name} backend is not available: {err}", "--backend") from None
+
+
 def cmd_show(args: argparse.Namespace) -> int:
     from . import configs, render
 
@@ -40,9 +55,7 @@ def cmd_show(args: argparse.Namespace) -> int:
         from .world import freeze
 
         query = PushQuery(freeze(problem, problem.start, others), movable.shape, movable.start, movable.goal)
-        from .backends import get_backend
-
-        cmap = get_backend(args.backend).cost_maps([query])[0]
+        cmap = _backend(args, problem).cost_maps([query])[0]
         render.cost_map_png(query.obstacles, cmap, args.cost_map, title=f"{problem.name}: cost map of {movable.name}")
         print(f"wrote {args.cost_map}")
     return EXIT_OK
@@ -77,9 +90,11 @@ def cmd_convert(args: argparse.Namespace) -> int:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
+    from contextlib import nullcontext
+
     from . import configs, io
-    from .backends import get_backend
     from .planners import plan_problem
+    from .progress import CountingBackend, Progress
 
     configs.output_file(args.out, "--out")
     configs.output_file(args.gif, "--gif")
@@ -87,13 +102,16 @@ def cmd_plan(args: argparse.Namespace) -> int:
     eps = configs.float_in(args.eps, "--eps", 0)
     state_budget = configs.int_in(args.state_budget, "--state-budget", 1)
     problem = _load(args)
-    try:
-        backend = get_backend(args.backend)
-    except ImportError as err:
-        raise InputError(f"the {args.backend} backend is not available: {err}", "--backend") from None
+    backend = CountingBackend(_backend(args, problem))
     t0 = time.perf_counter()
-    result = plan_problem(problem, planner=args.planner, backend=backend, costs=costs, limit=limit,
-                          null_graph=args.null_graph, eps=eps, state_budget=state_budget)
+    try:
+        with Progress(backend) if args.progress or sys.stderr.isatty() else nullcontext():
+            result = plan_problem(problem, planner=args.planner, backend=backend, costs=costs, limit=limit,
+                                  null_graph=args.null_graph, eps=eps, state_budget=state_budget)
+    except InputError as err:  # the planners name the problem; the user knows the file
+        if err.source != problem.name:
+            raise
+        raise InputError(err.message, args.problem, err.line, err.col, err.field) from None
     elapsed = time.perf_counter() - t0
     plan = result.to_plan(problem)
     plan["timings"]["total_s"] = round(elapsed, 6)
@@ -153,8 +171,12 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--level", type=int, default=None, help="level of a multi-level .xsb file (1-based)")
 
     def backend_arg(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--backend", choices=("jax", "reference"), default="reference",
-                       help="kernel backend (default: reference)")
+        p.add_argument("--backend", choices=("auto", "jax", "reference"), default="auto",
+                       help="kernel backend; auto (default): jax for problems large enough to repay its "
+                            "start-up, else reference")
+        p.add_argument("--memory-budget", default=None, metavar="SIZE",
+                       help="refuse problems whose largest query needs more memory (e.g. 4G, 512M; "
+                            "default: half of this machine's memory)")
 
     p = add("show", cmd_show, "print a problem as ASCII; optionally draw it or a cost map as PNG")
     problem_arg(p)
@@ -186,6 +208,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--state-budget", type=int, default=2_000_000,
                    help="the exact planner refuses problems with more estimated states (default 2000000)")
     p.add_argument("--transit-cost", type=int, default=1, help=f"cost of a transit step, 1..{MAX_COST} (default 1)")
+    p.add_argument("--progress", action="store_true",
+                   help="print a progress line on stderr every 2 s (default: only when stderr is a terminal)")
     p.add_argument("--push-cost", type=int, default=1, help=f"cost of a pushing step, 1..{MAX_COST} (default 1)")
 
     p = add("validate", cmd_validate, "replay a plan in the simulator; exit 0 if it reaches the goal")

@@ -53,7 +53,7 @@ from .errors import InputError
 from .files import read_text, split_lines, write_text_atomic
 from .reference import anchor_distances
 from .vocab import INF, MOVE_LETTERS, STATUSES
-from .world import Cell, Movable, Problem, Shape, problem_errors
+from .world import Cell, Movable, Problem, Shape, cof_error, problem_errors
 
 PathLike = str | os.PathLike
 #: Where a problem error points: ``(movable index or None for the robot, "start" | "goal" | "name")``.
@@ -263,6 +263,9 @@ def _movable(value: Any, field: str, source: str) -> Movable:
     if cof is not None:
         y, x = jf.pair(cof, f"{field}.cof", source, "a [y, x] pair of numbers or null")
         cof = (jf.number(y, f"{field}.cof[0]", source), jf.number(x, f"{field}.cof[1]", source))
+        why = cof_error(cells, cof)
+        if why is not None:
+            raise InputError(why, source, field=f"{field}.cof")
     return Movable(name, Shape(cells, cof), start, goal)
 
 
@@ -482,6 +485,9 @@ def _cofs(section: Section, shapes: dict, source: str) -> dict[str, tuple[float,
             if not math.isfinite(value):
                 raise InputError(f"expected a finite number, got {token!r}", source, number, col)
             values.append(value)
+        why = cof_error(tuple(shapes[name]), (values[0], values[1]))
+        if why is not None:
+            raise InputError(why, source, number, coords[0][0])
         cofs[name] = (values[0], values[1])
     return cofs
 

@@ -91,21 +91,40 @@ def apply_move(problem: Problem, config: Config, move: str, occ: np.ndarray | No
 
 
 def replay(problem: Problem, moves: str, start: Config | None = None, require_goal: bool = True) -> Replay:
-    """Replay ``moves`` from ``start`` (default: the problem's start) and judge the result."""
+    """Replay ``moves`` from ``start`` (default: the problem's start) and judge the result.
+
+    Linear in ``len(moves)``: the occupancy grid is built once and a push updates only the cells of
+    the movable it moves (a move costs the same on any map size).
+    """
     config = problem.start if start is None else start
     configs = [config]
     pushes = transits = 0
+    occ = occupancy(problem, config)
     for k, move in enumerate(moves):
         try:
-            config = apply_move(problem, config, move)
+            after = apply_move(problem, config, move, occ)
         except InvalidMove as err:
             return Replay(tuple(configs), k, str(err), pushes, transits)
-        pushes += move.isupper()
-        transits += move.islower()
+        if move.isupper():  # the robot stepped onto the pushed movable's old cell
+            _move_cells(problem, occ, int(occ[after.robot]), config, after)
+            pushes += 1
+        else:
+            transits += 1
+        config = after
         configs.append(config)
     if require_goal and not at_goal(problem, config):
         return Replay(tuple(configs), len(moves), _goal_miss(problem, config), pushes, transits)
     return Replay(tuple(configs), None, None, pushes, transits)
+
+
+def _move_cells(problem: Problem, occ: np.ndarray, index: int, before: Config, after: Config) -> None:
+    """Update ``occ`` in place for movable ``index`` moving from its anchor in ``before`` to ``after``'s."""
+    shape = problem.movables[index].shape
+    old = shape.footprint(before.anchors[index])
+    old = old[in_bounds(problem.shape, old)]
+    occ[old[:, 0], old[:, 1]] = -2
+    new = shape.footprint(after.anchors[index])  # inside the grid: apply_move checked it
+    occ[new[:, 0], new[:, 1]] = index
 
 
 def _goal_miss(problem: Problem, config: Config) -> str:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import NamedTuple
@@ -265,11 +266,40 @@ def config_errors(problem: Problem, config: Config, what: str = "start") -> list
     return errors
 
 
+def cof_range(cells: tuple[Cell, ...]) -> tuple[tuple[float, float], tuple[float, float]]:
+    """``((y_lo, y_hi), (x_lo, x_hi))``: where a centre of friction of footprint ``cells`` may lie.
+
+    A COF lies in the convex hull of the footprint; its bounding box (closed) is the range checked.
+    Outside it the movable would have no contact in some direction, and the problem would be reported
+    unsolvable for a typo."""
+    rows = [r for r, _ in cells]
+    cols = [c for _, c in cells]
+    return (float(min(rows)), float(max(rows) + 1)), (float(min(cols)), float(max(cols) + 1))
+
+
+def cof_error(cells: tuple[Cell, ...], cof: tuple[float, float] | None) -> str | None:
+    """Why ``cof`` cannot be the centre of friction of ``cells`` (None when it can)."""
+    if cof is None:
+        return None
+    (ylo, yhi), (xlo, xhi) = cof_range(cells)
+    y, x = cof
+    if not (math.isfinite(y) and math.isfinite(x)):
+        return f"the COF {[y, x]} is not finite"
+    if not (ylo <= y <= yhi and xlo <= x <= xhi):
+        return (f"the COF [{y:g}, {x:g}] lies outside the footprint: expected y in [{ylo:g}, {yhi:g}] "
+                f"and x in [{xlo:g}, {xhi:g}] (local coordinates)")
+    return None
+
+
 def problem_errors(problem: Problem) -> list[str]:
     """Every reason why ``problem`` is not a well-formed rearrangement problem."""
     errors = []
     if len(set(problem.names)) != len(problem.names):
         errors.append("two movables share a name")
+    for m in problem.movables:
+        why = cof_error(m.shape.cells, m.shape.cof)
+        if why is not None:
+            errors.append(f"movable {m.name!r}: {why}")
     errors += config_errors(problem, problem.start, "start")
     goal_robot = problem.robot_goal
     goal = Config(goal_robot if goal_robot is not None else (-1, -1), problem.goal_anchors)

@@ -1,0 +1,129 @@
+"""The size guard: the memory one query needs, checked against a budget before planning; and the
+``auto`` backend choice.
+
+A query's memory grows with the square of the map's area: every backend returns dense
+``(H, W, H, W)`` int32 cost maps, the reference builds the explicit composite graph (about
+:data:`REFERENCE_BYTES_PER_STATE` bytes per (anchor, robot cell) state: node ids, COO and CSR
+edges, its transpose, Dijkstra's distances) and the JAX kernel holds bit-packed planes of
+``(A, H, W/32)`` words (see :mod:`ppp_jax.kernels.costmap`) and decodes them into the padded dense
+map twice (the compacted map, then the scatter to every cell). Both figures were calibrated on
+rooms-and-corridors maps of 32x32 to 96x96 (README "Size"); the estimate is an upper bound within
+about 1.5x.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import NamedTuple
+
+import numpy as np
+
+from .errors import InputError
+from .world import Problem
+
+#: Bytes of the reference backend per composite state (measured: 238-250 at 32x32-64x64).
+REFERENCE_BYTES_PER_STATE = 260
+#: The JAX kernels pad grids to multiples of this (``kernels.tables.GRID_QUANTUM``).
+JAX_GRID_QUANTUM = 16
+#: Dense maps the JAX path holds per query: the kernel's two outputs and the host copy.
+JAX_DENSE_COPIES = 3
+#: Fixed cost of the JAX backend (XLA's compiled programs and buffers), measured ~110 MiB.
+JAX_OVERHEAD = 128 << 20
+#: The default budget: this share of the machine's (or the container's) memory.
+DEFAULT_SHARE = 0.5
+#: ``auto`` picks jax when a problem has at least this many free-cell x movable units of work
+#: (below it JAX's start-up, 2-5 s of tracing and compiling, costs more than it saves).
+AUTO_JAX_WORK = 32 * 32 * 4
+
+
+class Estimate(NamedTuple):
+    """Memory of the largest query of a problem on one backend."""
+
+    bytes: int
+    states: int     # (anchor, robot cell) states of its composite graph
+    backend: str
+
+
+def machine_memory() -> int:
+    """Bytes of memory this process may use: the machine's, or its cgroup's limit if lower."""
+    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    for path in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        try:
+            text = open(path).read().strip()  # noqa: SIM115 - a one-line kernel file
+        except OSError:
+            continue
+        if text.isdigit() and 0 < int(text) < total:
+            total = int(text)
+    return total
+
+
+def default_budget() -> int:
+    return int(machine_memory() * DEFAULT_SHARE)
+
+
+def parse_size(text: str, key: str = "--memory-budget") -> int:
+    """Bytes from ``512M``, ``8G``, ``1.5G``, ``2T`` or a plain number of GiB."""
+    units = {"k": 1 << 10, "m": 1 << 20, "g": 1 << 30, "t": 1 << 40}
+    raw = str(text).strip().lower().removesuffix("b").removesuffix("i")
+    scale = units.get(raw[-1:])
+    number = raw[:-1] if scale else raw
+    try:
+        value = float(number) * (scale or units["g"])
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise InputError(f"must be a positive size such as 512M or 8G, got {text!r}", key)
+    return int(value)
+
+
+def gib(n: int) -> str:
+    return f"{n / (1 << 30):.2f} GiB" if n >= 1 << 28 else f"{n / (1 << 20):.0f} MiB"
+
+
+def _anchors(problem: Problem) -> int:
+    """The most valid anchors any movable has with the others removed (its query's size)."""
+    from .reference import valid_anchors
+
+    counts = [int(valid_anchors(problem.walls, shape).sum()) for shape in {m.shape for m in problem.movables}]
+    return max(counts, default=0)
+
+
+def estimate(problem: Problem, backend: str) -> Estimate:
+    """The memory of the largest one-movable query of ``problem`` on ``backend``."""
+    h, w = problem.shape
+    free = int((~np.asarray(problem.walls, dtype=bool)).sum())
+    anchors = _anchors(problem)
+    states = anchors * free
+    if backend == "jax":
+        q = JAX_GRID_QUANTUM
+        hb, wb = -(-h // q) * q, -(-w // q) * q
+        dense = (hb * wb) ** 2 * 4
+        planes = anchors * hb * (-(-wb // 32)) * 4 * 40  # 16 cost planes, the ring, masks, the decode
+        return Estimate(JAX_OVERHEAD + JAX_DENSE_COPIES * dense + planes, states, backend)
+    dense = (h * w) ** 2 * 4
+    return Estimate(dense + REFERENCE_BYTES_PER_STATE * states, states, backend)
+
+
+def check(problem: Problem, backend: str, budget: int, source: str) -> Estimate:
+    """The estimate, or InputError naming it and the budget when it is above."""
+    est = estimate(problem, backend)
+    if est.bytes > budget:
+        h, w = problem.shape
+        raise InputError(
+            f"a query of this {h}x{w} problem needs about {gib(est.bytes)} on the {backend} backend "
+            f"({est.states:,} composite states), above the memory budget of {gib(budget)}: use a smaller map, "
+            f"{'the jax backend, ' if backend != 'jax' else ''}or raise --memory-budget", source)
+    return est
+
+
+def choose_backend(problem: Problem) -> str:
+    """``auto``'s choice: jax for problems large enough to repay its start-up, else reference
+    (also when jax cannot be imported)."""
+    free = int((~np.asarray(problem.walls, dtype=bool)).sum())
+    if free * max(len(problem.movables), 1) < AUTO_JAX_WORK:
+        return "reference"
+    try:
+        import jax  # noqa: F401
+    except ImportError:
+        return "reference"
+    return "jax"

@@ -1,0 +1,105 @@
+"""A progress line for long plans, without touching the planners: a backend proxy that counts the
+queries it answers, and a timer thread that prints the phase, the counts and the time elapsed."""
+
+from __future__ import annotations
+
+import sys
+import threading
+import time
+from collections import Counter
+from collections.abc import Iterator, Sequence
+from typing import TextIO
+
+from .backends import Backend
+from .queries import Costs, PushQuery
+
+#: Seconds between progress lines (the first comes after one period: short plans print nothing).
+PERIOD_S = 2.0
+
+
+class CountingBackend:
+    """``inner`` with a count of the queries answered per kind and the kind being asked now."""
+
+    def __init__(self, inner: Backend) -> None:
+        self.inner = inner
+        self.name = inner.name
+        self.counts: Counter[str] = Counter()
+        self.phase = "starting"
+
+    def _batch(self, kind: str, queries: Sequence[PushQuery]) -> None:
+        self.phase = f"{kind} ({len(queries)} queries)"
+
+    def is_pushable(self, queries):
+        self._batch("is_pushable", queries)
+        out = self.inner.is_pushable(queries)
+        self.counts["is_pushable"] += len(queries)
+        return out
+
+    def cost_maps(self, queries, costs: Costs = Costs()):
+        return list(self.iter_cost_maps(queries, costs))
+
+    def iter_cost_maps(self, queries, costs: Costs = Costs()) -> Iterator:
+        self._batch("cost_maps", queries)
+        for cmap in self.inner.iter_cost_maps(queries, costs):
+            self.counts["cost_maps"] += 1
+            yield cmap
+
+    def forward_maps(self, queries, costs: Costs = Costs()):
+        self._batch("forward_maps", queries)
+        out = self.inner.forward_maps(queries, costs)
+        self.counts["forward_maps"] += len(queries)
+        return out
+
+    def reachable_contacts(self, queries):
+        self._batch("reachable_contacts", queries)
+        out = self.inner.reachable_contacts(queries)
+        self.counts["reachable_contacts"] += len(queries)
+        return out
+
+    def neighbourhoods(self, queries, eps: float, costs: Costs = Costs()):
+        self._batch("neighbourhoods", queries)
+        out = self.inner.neighbourhoods(queries, eps, costs)
+        self.counts["neighbourhoods"] += len(queries)
+        return out
+
+    def push_c_paths(self, queries, costs: Costs = Costs()):
+        self._batch("push_c_paths", queries)
+        out = self.inner.push_c_paths(queries, costs)
+        self.counts["push_c_paths"] += len(queries)
+        return out
+
+    def __getattr__(self, name: str):
+        return getattr(self.inner, name)
+
+    def line(self, elapsed: float) -> str:
+        total = sum(self.counts.values())
+        parts = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items()))
+        return f"ppp-jax: planning on {self.name}, {elapsed:.0f} s: {total} queries answered" + \
+            (f" ({parts})" if parts else "") + f"; now {self.phase}"
+
+
+class Progress:
+    """A context manager that prints ``backend.line()`` to ``stream`` every :data:`PERIOD_S` seconds."""
+
+    def __init__(self, backend: CountingBackend, stream: TextIO | None = None, period: float = PERIOD_S) -> None:
+        self.backend = backend
+        self.stream = stream if stream is not None else sys.stderr
+        self.period = period
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="ppp-jax-progress", daemon=True)
+        self._t0 = 0.0
+        self.lines = 0
+
+    def _run(self) -> None:
+        while not self._stop.wait(self.period):
+            print(self.backend.line(time.perf_counter() - self._t0), file=self.stream, flush=True)
+            self.lines += 1
+
+    def __enter__(self) -> Progress:
+        self._t0 = time.perf_counter()
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
