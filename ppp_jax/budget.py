@@ -13,6 +13,7 @@ about 1.5x.
 
 from __future__ import annotations
 
+import importlib.util
 import os
 from typing import NamedTuple
 
@@ -31,9 +32,11 @@ JAX_DENSE_COPIES = 3
 JAX_OVERHEAD = 128 << 20
 #: The default budget: this share of the machine's (or the container's) memory.
 DEFAULT_SHARE = 0.5
-#: ``auto`` picks jax when a problem has at least this many free-cell x movable units of work
-#: (below it JAX's start-up, 2-5 s of tracing and compiling, costs more than it saves).
-AUTO_JAX_WORK = 32 * 32 * 4
+#: ``auto`` picks jax when free cells x movables reach this. A reference query costs about 1 us
+#: per composite state (free cells squared: 0.1 s at 300 free cells, 0.9 s at 930, 4 s at 1700)
+#: and a problem asks O(movables^2) of them; JAX pays 2-5 s of tracing and compiling, then
+#: milliseconds a query. At 2000 (e.g. 3 movables on 700 free cells) both take a few seconds.
+AUTO_JAX_WORK = 2000
 
 
 class Estimate(NamedTuple):
@@ -122,8 +125,4 @@ def choose_backend(problem: Problem) -> str:
     free = int((~np.asarray(problem.walls, dtype=bool)).sum())
     if free * max(len(problem.movables), 1) < AUTO_JAX_WORK:
         return "reference"
-    try:
-        import jax  # noqa: F401
-    except ImportError:
-        return "reference"
-    return "jax"
+    return "jax" if importlib.util.find_spec("jax") is not None else "reference"

@@ -8,6 +8,7 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from .errors import InputError
 from .queries import MAX_COST
@@ -154,8 +155,15 @@ def _costs(args: argparse.Namespace):
     return configs.costs(args.transit_cost, args.push_cost)
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """A parser whose usage errors are one line (``PROG: error: ...``, exit 2), like every other error."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="ppp-jax", description="PPP, the Practical Pushing Planner: plan, check, convert and draw "
         "pushing rearrangements; build the paper's tables from sweep records.",
         epilog="exit codes: 0 solved / valid, 1 no plan / invalid, 2 bad input")

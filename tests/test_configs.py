@@ -1,0 +1,161 @@
+"""The typed configs: every experiment x generator x planner x backend composes and validates; a
+misspelt key or a bad value is one error naming the key; resume hashes only what changes a record."""
+
+from __future__ import annotations
+
+import copy
+import functools
+import itertools
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.errors import ConfigCompositionException
+from omegaconf import OmegaConf
+
+from ppp_jax import configs, experiment, records
+from ppp_jax.errors import InputError
+from ppp_jax.sweep import check_command_line
+
+CONF = Path(__file__).resolve().parent.parent / "conf"
+
+
+def options(group: str) -> list[str]:
+    return sorted(p.stem for p in (CONF / group).glob("*.yaml"))
+
+
+def composed(*overrides: str) -> dict:
+    """The resolved config of ``conf/`` with ``overrides`` (a fresh copy; compositions are cached)."""
+    return copy.deepcopy(_composed(overrides))
+
+
+@functools.cache
+def _composed(overrides: tuple[str, ...]) -> dict:
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        cfg = compose("config", overrides=list(overrides))
+    plain = OmegaConf.to_container(cfg, resolve=False)
+    plain.pop("hydra", None)
+    return OmegaConf.to_container(OmegaConf.create(plain), resolve=True)
+
+
+def edited(cfg: dict, **changes: object) -> dict:
+    """``cfg`` with ``group__key=value`` (or top-level ``key=value``) set, as an override would."""
+    out = copy.deepcopy(cfg)
+    for name, value in changes.items():
+        group, _, key = name.rpartition("__")
+        (out[group] if group else out)[key] = value
+    return out
+
+
+def compose_and_validate(combos: list[tuple[str, str, str, str]], tmp_path: Path) -> None:
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        for exp, gen, planner, backend in combos:
+            cfg = compose("config", overrides=[f"experiment={exp}", f"generator={gen}", f"planner={planner}",
+                                               f"backend={backend}", f"out_dir={tmp_path / 'rec'}"])
+            assert (cfg.experiment.name, cfg.planner.name, cfg.backend.name) == (exp, planner, backend)
+            assert cfg.generator.name == gen and OmegaConf.is_missing(cfg, "n") is False
+            plain = OmegaConf.to_container(cfg, resolve=True)
+            plain.pop("hydra", None)
+            checked = configs.validate(plain)
+            assert checked["planner"]["contacts"] == "components"
+
+
+def test_every_option_of_every_group_composes_and_validates(tmp_path):
+    """Each experiment, generator, planner and backend file at least once (the product is slow)."""
+    groups = [options(g) for g in ("experiment", "generator", "planner", "backend")]
+    width = max(map(len, groups))
+    compose_and_validate([tuple(g[k % len(g)] for g in groups) for k in range(width)], tmp_path)
+
+
+@pytest.mark.slow
+def test_every_experiment_generator_planner_and_backend_composes_and_validates(tmp_path):
+    combos = list(itertools.product(*(options(g) for g in ("experiment", "generator", "planner", "backend"))))
+    assert len(combos) >= 4 * 3 * 2 * 2
+    compose_and_validate(combos, tmp_path)
+
+
+def test_each_default_is_written_once_in_the_schema():
+    cfg = composed()
+    assert cfg["planner"]["eps"] == configs.PlannerConf.eps and cfg["experiment"]["chunks"] == 1
+    assert cfg["out_dir"] == "results/default" and cfg["tables"]["bootstrap"] == 1000
+    assert OmegaConf.load(CONF / "planner" / "elplan.yaml") == {"name": "elplan"}
+    assert OmegaConf.load(CONF / "generator" / "maze24.yaml") == {"name": "maze24"}
+
+
+@pytest.mark.parametrize(("override", "key"), [("planner.epss=4", "planner.epss"), ("experimen.seed=1", "experimen"),
+                                               ("generator.heigth=9", "generator.heigth")])
+def test_a_misspelt_key_is_an_error_naming_it(override, key):
+    with pytest.raises(ConfigCompositionException, match=key.split(".")[-1]):
+        composed(override)
+    line = check_command_line([override], CONF)
+    assert line is not None and line.startswith(f"{key}: ") and "\n" not in line
+    assert check_command_line(["-m", "n=3,4", "chunk=0", "planner.eps=4"], CONF) is None
+    assert "planner.limit" in check_command_line(["planner.limit=abc"], CONF)
+
+
+@pytest.mark.parametrize(("change", "key", "rule"), [
+    ({"planner__eps": -1.0}, "planner.eps", ">= 0"),
+    ({"experiment__chunks": 0, "chunk": 0}, "experiment.chunks", ">= 1"),
+    ({"planner__transit_cost": 0}, "planner.transit_cost", "from 1 to 16"),
+    ({"planner__push_cost": 100000}, "planner.push_cost", "from 1 to 16"),
+    ({"planner__limit": 0}, "planner.limit", ">= 1"),
+    ({"chunk": 3}, "chunk", "from 0 to 0"),
+    ({"experiment__n_values": []}, "experiment.n_values", "at least one"),
+    ({"experiment__modes": ["graph", "nul"]}, "experiment.modes", "one of graph, null"),
+    ({"backend__name": "gpu"}, "backend.name", "one of jax, reference"),
+    ({"resume": "sometimes"}, "resume", "one of check, redo-corrupt"),
+    ({"experiment__problems_per_n": 0}, "experiment.problems_per_n", ">= 1"),
+    ({"generator__shapes": {"3x3": 1.0}}, "generator", "unknown shapes"),
+    ({"planner__epss": 4}, "planner.epss", "unknown key"),
+])
+def test_a_bad_value_is_refused_before_any_job_with_the_key_and_the_range(tmp_path, change, key, rule):
+    cfg = edited(composed(), out_dir=str(tmp_path / "rec"), **change)
+    with pytest.raises(InputError) as err:
+        experiment.run(cfg)
+    assert str(err.value).startswith(f"{key}: ") and rule in str(err.value)
+    assert not (tmp_path / "rec" / "n3").exists()
+
+
+def test_an_unwritable_out_dir_is_one_error(tmp_path):
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(InputError, match="out_dir: cannot create the folder"):
+        configs.validate(composed(f"out_dir={tmp_path / 'afile' / 'rec'}"))
+
+
+def test_the_record_hash_ignores_bookkeeping_and_follows_what_changes_a_record():
+    cfg = composed()
+    base = experiment.config_digest(cfg)
+    for same in ({"out_dir": "./elsewhere"}, {"progress": False}, {"tables__bootstrap": 5, "tables__print": False},
+                 {"experiment__n_values": [3, 4], "experiment__chunks": 5, "experiment__problems_per_n": 125},
+                 {"backend__name": "reference"}, {"n": 3, "chunk": 0}, {"planner__eps": 3},
+                 {"experiment__modes": ["graph"]}, {"resume": "redo-corrupt"}):
+        assert experiment.config_digest(edited(cfg, **same)) == base, same
+    for other in ({"planner__eps": 4}, {"planner__push_cost": 2}, {"planner__limit": 50},
+                  {"generator__height": 40}, {"experiment__seed": 1}, {"planner__name": "lplan"}):
+        assert experiment.config_digest(edited(cfg, **other)) != base, other
+    assert experiment.config_digest(composed("generator=maze24")) != base
+
+
+def test_resume_migrates_old_hashes_extends_refuses_a_change_and_redoes_a_corrupt_file(tmp_path):
+    tiny = ["generator=tiny", "backend=reference", "progress=false", "experiment.problems_per_n=1",
+            "experiment.n_values=[2]", "planner=lplan", f"out_dir={tmp_path / 'rec'}"]
+    first = experiment.run(composed(*tiny))
+    path = tmp_path / "rec" / "n2" / "chunk0.parquet"
+    df = records.read([path])
+    old = records.config_hash({k: v for k, v in composed(*tiny).items() if k not in ("n", "chunk")})
+    records.write(df.assign(config_hash=old), path)  # as the old hashing (whole config) wrote them
+    again = experiment.run(composed(*tiny))
+    assert len(again) == len(first) and set(records.read([path])["config_hash"]) == set(first["config_hash"])
+    with pytest.raises(experiment.ConfigMismatch, match=r"planner\.eps: 3\.0 -> 4\.0"):
+        experiment.run(composed(*tiny, "planner.eps=4"))
+    extended = experiment.run(composed(*tiny, "experiment.problems_per_n=2", "experiment.modes=[graph]"))
+    assert sorted(set(extended["index"])) == [0, 1] and len(extended) == len(first) + 1
+    path.write_bytes(path.read_bytes()[:100])  # truncated, as by a full disk
+    with pytest.raises(InputError, match="resume=redo-corrupt") as err:
+        experiment.run(composed(*tiny))
+    assert str(err.value).startswith(str(path))
+    redone = experiment.run(composed(*tiny, "resume=redo-corrupt"))
+    assert len(redone) == len(first) and isinstance(records.read([path]), pd.DataFrame)
+    solved = redone[redone["status"] == "solved"]
+    assert solved["plan_valid"].all()
