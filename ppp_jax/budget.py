@@ -28,6 +28,10 @@ REFERENCE_BYTES_PER_STATE = 260
 JAX_GRID_QUANTUM = 16
 #: Dense maps the JAX path holds per query: the kernel's two outputs and the host copy.
 JAX_DENSE_COPIES = 3
+#: Calls in flight per JAX device (``kernels.batch.DEPTH``): the JAX backend holds up to
+#: ``JAX_DEPTH * devices + 1`` queries at once (a 128x128 map with 2 devices: 5 x 3.7 GiB, measured
+#: 18.2 GB peak).
+JAX_DEPTH = 2
 #: Fixed cost of the JAX backend (XLA's compiled programs and buffers), measured ~110 MiB.
 JAX_OVERHEAD = 128 << 20
 #: The default budget: this share of the machine's (or the container's) memory.
@@ -40,11 +44,21 @@ AUTO_JAX_WORK = 2000
 
 
 class Estimate(NamedTuple):
-    """Memory of the largest query of a problem on one backend."""
+    """Memory of the largest query of a problem on one backend, times the queries held at once."""
 
     bytes: int
     states: int     # (anchor, robot cell) states of its composite graph
     backend: str
+    in_flight: int  # queries the backend holds at once
+
+
+def jax_devices() -> int:
+    """The JAX CPU devices ``ppp_jax.kernels`` configures (``PPP_JAX_DEVICES``, else min(cores, 8)),
+    read without importing JAX."""
+    text = os.environ.get("PPP_JAX_DEVICES", "").strip()
+    if text.isdigit() and int(text) > 0:
+        return int(text)
+    return min(len(os.sched_getaffinity(0)), 8)
 
 
 def machine_memory() -> int:
@@ -102,9 +116,10 @@ def estimate(problem: Problem, backend: str) -> Estimate:
         hb, wb = -(-h // q) * q, -(-w // q) * q
         dense = (hb * wb) ** 2 * 4
         planes = anchors * hb * (-(-wb // 32)) * 4 * 40  # 16 cost planes, the ring, masks, the decode
-        return Estimate(JAX_OVERHEAD + JAX_DENSE_COPIES * dense + planes, states, backend)
+        flight = JAX_DEPTH * jax_devices() + 1
+        return Estimate(JAX_OVERHEAD + flight * (JAX_DENSE_COPIES * dense + planes), states, backend, flight)
     dense = (h * w) ** 2 * 4
-    return Estimate(dense + REFERENCE_BYTES_PER_STATE * states, states, backend)
+    return Estimate(dense + REFERENCE_BYTES_PER_STATE * states, states, backend, 1)
 
 
 def check(problem: Problem, backend: str, budget: int, source: str) -> Estimate:
@@ -112,10 +127,13 @@ def check(problem: Problem, backend: str, budget: int, source: str) -> Estimate:
     est = estimate(problem, backend)
     if est.bytes > budget:
         h, w = problem.shape
+        held = f", {est.in_flight} queries at once" if est.in_flight > 1 else ""
+        fewer = ", PPP_JAX_DEVICES=1 (fewer queries at once)" if backend == "jax" and est.in_flight > 3 else ""
         raise InputError(
-            f"a query of this {h}x{w} problem needs about {gib(est.bytes)} on the {backend} backend "
-            f"({est.states:,} composite states), above the memory budget of {gib(budget)}: use a smaller map, "
-            f"{'the jax backend, ' if backend != 'jax' else ''}or raise --memory-budget", source)
+            f"this {h}x{w} problem needs about {gib(est.bytes)} on the {backend} backend "
+            f"({est.states:,} composite states a query{held}), above the memory budget of {gib(budget)}: "
+            f"use a smaller map{', the jax backend' if backend != 'jax' else fewer}, or raise --memory-budget",
+            source)
     return est
 
 
