@@ -8,8 +8,10 @@ import sys
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import NoReturn
 
 from .errors import InputError
+from .queries import MAX_COST
 
 EXIT_OK, EXIT_NO, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -20,9 +22,26 @@ def _load(args: argparse.Namespace):
     return io.load_problem(args.problem, level=args.level)
 
 
-def cmd_show(args: argparse.Namespace) -> int:
-    from . import render
+def _backend(args: argparse.Namespace, problem):
+    """The backend ``--backend`` names (``auto``: by the problem's size), once the memory of its
+    largest query is known to fit ``--memory-budget``."""
+    from . import budget
+    from .backends import get_backend
 
+    limit = budget.parse_size(args.memory_budget) if args.memory_budget is not None else budget.default_budget()
+    name = budget.choose_backend(problem) if args.backend == "auto" else args.backend
+    budget.check(problem, name, limit, args.problem)
+    try:
+        return get_backend(name)
+    except ImportError as err:
+        raise InputError(f"the {name} backend is not available: {err}", "--backend") from None
+
+
+def cmd_show(args: argparse.Namespace) -> int:
+    from . import configs, render
+
+    configs.output_file(args.png, "--png")
+    configs.output_file(args.cost_map, "--cost-map")
     problem = _load(args)
     print(f"{problem.name}: {problem.shape[0]}x{problem.shape[1]}, {len(problem.movables)} movables")
     print(render.ascii_art(problem))
@@ -37,9 +56,7 @@ def cmd_show(args: argparse.Namespace) -> int:
         from .world import freeze
 
         query = PushQuery(freeze(problem, problem.start, others), movable.shape, movable.start, movable.goal)
-        from .backends import get_backend
-
-        cmap = get_backend(args.backend).cost_maps([query])[0]
+        cmap = _backend(args, problem).cost_maps([query])[0]
         render.cost_map_png(query.obstacles, cmap, args.cost_map, title=f"{problem.name}: cost map of {movable.name}")
         print(f"wrote {args.cost_map}")
     return EXIT_OK
@@ -74,19 +91,32 @@ def cmd_convert(args: argparse.Namespace) -> int:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    from . import io
-    from .backends import get_backend
-    from .planners import plan_problem
+    from contextlib import nullcontext
 
+    from . import configs, io
+    from .planners import plan_problem
+    from .progress import CountingBackend, Progress
+
+    configs.output_file(args.out, "--out")
+    configs.output_file(args.gif, "--gif")
+    costs, limit = _costs(args), configs.limit(args.limit)
+    eps = configs.float_in(args.eps, "--eps", 0)
+    state_budget = configs.int_in(args.state_budget, "--state-budget", 1)
     problem = _load(args)
-    try:
-        backend = get_backend(args.backend)
-    except ImportError as err:
-        raise InputError(f"the {args.backend} backend is not available: {err}", "--backend") from None
+    backend = CountingBackend(_backend(args, problem))
     t0 = time.perf_counter()
-    result = plan_problem(problem, planner=args.planner, backend=backend, costs=_costs(args), limit=args.limit,
-                          null_graph=args.null_graph, eps=args.eps, state_budget=args.state_budget,
-                          contacts=args.contacts, dead_ends=args.dead_ends)
+    try:
+        with Progress(backend) if args.progress or sys.stderr.isatty() else nullcontext():
+            result = plan_problem(problem, planner=args.planner, backend=backend, costs=costs, limit=limit,
+                                  null_graph=args.null_graph, eps=eps, state_budget=state_budget,
+                                  contacts=args.contacts, dead_ends=args.dead_ends,
+                                  k=configs.int_in(args.k, "--k", 1),
+                                  perturbation_budget=configs.int_in(args.perturbation_budget,
+                                                                     "--perturbation-budget", 1))
+    except InputError as err:  # the planners name the problem; the user knows the file
+        if err.source != problem.name:
+            raise
+        raise InputError(err.message, args.problem, err.line, err.col, err.field) from None
     elapsed = time.perf_counter() - t0
     plan = result.to_plan(problem)
     plan["timings"]["total_s"] = round(elapsed, 6)
@@ -124,16 +154,20 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _costs(args: argparse.Namespace):
-    from .queries import Costs
+    from . import configs
 
-    try:
-        return Costs(transit=args.transit_cost, push=args.push_cost)
-    except ValueError as err:
-        raise InputError(str(err), "--transit-cost/--push-cost") from None
+    return configs.costs(args.transit_cost, args.push_cost)
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """A parser whose usage errors are one line (``PROG: error: ...``, exit 2), like every other error."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="ppp-jax", description="PPP, the Practical Pushing Planner: plan, check, convert and draw "
         "pushing rearrangements; build the paper's tables from sweep records.",
         epilog="exit codes: 0 solved / valid, 1 no plan / invalid, 2 bad input")
@@ -149,8 +183,12 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--level", type=int, default=None, help="level of a multi-level .xsb file (1-based)")
 
     def backend_arg(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--backend", choices=("jax", "reference"), default="reference",
-                       help="kernel backend (default: reference)")
+        p.add_argument("--backend", choices=("auto", "jax", "reference"), default="auto",
+                       help="kernel backend; auto (default): jax for problems large enough to repay its "
+                            "start-up, else reference")
+        p.add_argument("--memory-budget", default=None, metavar="SIZE",
+                       help="refuse problems whose largest query needs more memory (e.g. 4G, 512M; "
+                            "default: half of this machine's memory)")
 
     p = add("show", cmd_show, "print a problem as ASCII; optionally draw it or a cost map as PNG")
     problem_arg(p)
@@ -168,8 +206,11 @@ def build_parser() -> argparse.ArgumentParser:
     problem_arg(p)
     p.add_argument("--out", help="write the plan JSON here")
     p.add_argument("--gif", help="write an animation of the plan")
-    p.add_argument("--planner", choices=("elplan", "lplan", "flat", "exact", "basic"), default="elplan",
+    from .planners import PLANNERS
+
+    p.add_argument("--planner", choices=PLANNERS, default="elplan",
                    help="elplan (default): perturb if the precedence graph has a cycle, then LPLAN; "
+                        "elplan-k: a bounded search over perturbations (LP_eps^k), then LPLAN; "
                         "lplan: precedence-guided search of push orders; flat: one fixed order; "
                         "exact: optimal search of the full composite space (tiny problems); "
                         "basic: PPP's one-movable planner")
@@ -181,13 +222,19 @@ def build_parser() -> argparse.ArgumentParser:
                    help="ELPLAN's perturbation radius in cells, Euclidean on anchors (default 3.0)")
     p.add_argument("--state-budget", type=int, default=2_000_000,
                    help="the exact planner refuses problems with more estimated states (default 2000000)")
-    p.add_argument("--transit-cost", type=int, default=1, help="cost of a transit step (default 1)")
-    p.add_argument("--push-cost", type=int, default=1, help="cost of a pushing step (default 1)")
+    p.add_argument("--transit-cost", type=int, default=1, help=f"cost of a transit step, 1..{MAX_COST} (default 1)")
+    p.add_argument("--progress", action="store_true",
+                   help="print a progress line on stderr every 2 s (default: only when stderr is a terminal)")
+    p.add_argument("--push-cost", type=int, default=1, help=f"cost of a pushing step, 1..{MAX_COST} (default 1)")
     p.add_argument("--contacts", choices=("components", "all", "literal"), default="components",
                    help="Plan()'s contacts: components (default): one recursion per free-space component; "
                         "all: every reachable contact; literal: the paper's pseudo-code as written")
     p.add_argument("--dead-ends", action=argparse.BooleanOptionalAction, default=True,
                    help="memoize Plan() nodes whose subtree failed (default on; beyond the paper)")
+    p.add_argument("--k", type=int, default=2,
+                   help="elplan-k: how many times one movable may be perturbed (default 2)")
+    p.add_argument("--perturbation-budget", type=int, default=64,
+                   help="elplan-k: perturbation nodes searched before giving up (default 64)")
 
     p = add("validate", cmd_validate, "replay a plan in the simulator; exit 0 if it reaches the goal")
     problem_arg(p)

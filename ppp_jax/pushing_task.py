@@ -86,7 +86,10 @@ def generator_config(cfg: dict, n: int) -> GeneratorConfig:
         raise InputError(f"unknown generator settings {unknown}", "generator")
     values["shapes"] = tuple((k, float(v)) for k, v in dict(values.get("shapes", {})).items()) or \
         GeneratorConfig.shapes
-    return GeneratorConfig(**{**values, "movables": n})
+    try:
+        return GeneratorConfig(**{**values, "movables": n})
+    except (TypeError, ValueError) as err:
+        raise InputError(str(err), "generator") from None
 
 
 def runner(cfg: dict, n: int, chunk: int, digest: str, backend: Backend, todo: Sequence[int]) -> Rows:
@@ -213,6 +216,21 @@ class PushingTask:
 
     def runner(self, cfg: dict, n: int, chunk: int, digest: str, backend: Backend, todo: Sequence[int]) -> Rows:
         return runner(cfg, n, chunk, digest, backend, todo)
+
+    def validate(self, cfg: dict) -> None:
+        """What only this world checks in a sweep config: its planner and options, its generator."""
+        from .configs import int_in, one_of
+        from .experiment import job_slices
+        from .planners import PLANNERS
+        from .vocab import CONTACTS_MODES
+
+        planner = cfg["planner"]
+        one_of(planner["name"], "planner.name", PLANNERS)
+        one_of(planner.get("contacts", "components"), "planner.contacts", CONTACTS_MODES)
+        int_in(planner.get("k", 2), "planner.k", 1)
+        int_in(planner.get("perturbation_budget", 64), "planner.perturbation_budget", 1)
+        for n in sorted({n for n, _ in job_slices(cfg)}):
+            generator_config(cfg, n)
 
     def tables(self, records: pd.DataFrame, bootstrap: int, seed: int,
                n_values: Iterable[int] | None = None) -> dict[str, pd.DataFrame]:

@@ -1,0 +1,146 @@
+"""The size guard: the memory one query needs, checked against a budget before planning; and the
+``auto`` backend choice.
+
+A query's memory grows with the square of the map's area: every backend returns dense
+``(H, W, H, W)`` int32 cost maps, the reference builds the explicit composite graph (about
+:data:`REFERENCE_BYTES_PER_STATE` bytes per (anchor, robot cell) state: node ids, COO and CSR
+edges, its transpose, Dijkstra's distances) and the JAX kernel holds bit-packed planes of
+``(A, H, W/32)`` words (see :mod:`ppp_jax.kernels.costmap`) and decodes them into the padded dense
+map twice (the compacted map, then the scatter to every cell). Both figures were calibrated on
+rooms-and-corridors maps of 32x32 to 96x96 (README "Size"); the estimate is an upper bound within
+about 1.5x.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+from typing import NamedTuple
+
+import numpy as np
+
+from .errors import InputError
+from .world import Problem
+
+#: Bytes of the reference backend per composite state (measured: 238-250 at 32x32-64x64).
+REFERENCE_BYTES_PER_STATE = 260
+#: The JAX kernels pad grids to multiples of this (``kernels.tables.GRID_QUANTUM``).
+JAX_GRID_QUANTUM = 16
+#: Dense maps the JAX path holds per query: the kernel's two outputs and the host copy.
+JAX_DENSE_COPIES = 3
+#: Calls in flight per JAX device (``kernels.batch.DEPTH``): the JAX backend holds up to
+#: ``JAX_DEPTH * devices + 1`` queries at once (a 128x128 map with 2 devices: 5 x 3.7 GiB, measured
+#: 18.2 GB peak).
+JAX_DEPTH = 2
+#: Fixed cost of the JAX backend (XLA's compiled programs and buffers), measured ~110 MiB.
+JAX_OVERHEAD = 128 << 20
+#: The default budget: this share of the machine's (or the container's) memory.
+DEFAULT_SHARE = 0.5
+#: ``auto`` picks jax when free cells x movables reach this. A reference query costs about 1 us
+#: per composite state (free cells squared: 0.1 s at 300 free cells, 0.9 s at 930, 4 s at 1700)
+#: and a problem asks O(movables^2) of them; JAX pays 2-5 s of tracing and compiling, then
+#: milliseconds a query. At 2000 (e.g. 3 movables on 700 free cells) both take a few seconds.
+AUTO_JAX_WORK = 2000
+
+
+class Estimate(NamedTuple):
+    """Memory of the largest query of a problem on one backend, times the queries held at once."""
+
+    bytes: int
+    states: int     # (anchor, robot cell) states of its composite graph
+    backend: str
+    in_flight: int  # queries the backend holds at once
+
+
+def jax_devices() -> int:
+    """The JAX CPU devices ``ppp_jax.kernels`` configures (``PPP_JAX_DEVICES``, else min(cores, 8)),
+    read without importing JAX."""
+    text = os.environ.get("PPP_JAX_DEVICES", "").strip()
+    if text.isdigit() and int(text) > 0:
+        return int(text)
+    return min(len(os.sched_getaffinity(0)), 8)
+
+
+def machine_memory() -> int:
+    """Bytes of memory this process may use: the machine's, or its cgroup's limit if lower."""
+    total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    for path in ("/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"):
+        try:
+            text = open(path).read().strip()  # noqa: SIM115 - a one-line kernel file
+        except OSError:
+            continue
+        if text.isdigit() and 0 < int(text) < total:
+            total = int(text)
+    return total
+
+
+def default_budget() -> int:
+    return int(machine_memory() * DEFAULT_SHARE)
+
+
+def parse_size(text: str, key: str = "--memory-budget") -> int:
+    """Bytes from ``512M``, ``8G``, ``1.5G``, ``2T`` or a plain number of GiB."""
+    units = {"k": 1 << 10, "m": 1 << 20, "g": 1 << 30, "t": 1 << 40}
+    raw = str(text).strip().lower().removesuffix("b").removesuffix("i")
+    scale = units.get(raw[-1:])
+    number = raw[:-1] if scale else raw
+    try:
+        value = float(number) * (scale or units["g"])
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise InputError(f"must be a positive size such as 512M or 8G, got {text!r}", key)
+    return int(value)
+
+
+def gib(n: int) -> str:
+    return f"{n / (1 << 30):.2f} GiB" if n >= 1 << 28 else f"{n / (1 << 20):.0f} MiB"
+
+
+def _anchors(problem: Problem) -> int:
+    """The most valid anchors any movable has with the others removed (its query's size)."""
+    from .reference import valid_anchors
+
+    counts = [int(valid_anchors(problem.walls, shape).sum()) for shape in {m.shape for m in problem.movables}]
+    return max(counts, default=0)
+
+
+def estimate(problem: Problem, backend: str) -> Estimate:
+    """The memory of the largest one-movable query of ``problem`` on ``backend``."""
+    h, w = problem.shape
+    free = int((~np.asarray(problem.walls, dtype=bool)).sum())
+    anchors = _anchors(problem)
+    states = anchors * free
+    if backend == "jax":
+        q = JAX_GRID_QUANTUM
+        hb, wb = -(-h // q) * q, -(-w // q) * q
+        dense = (hb * wb) ** 2 * 4
+        planes = anchors * hb * (-(-wb // 32)) * 4 * 40  # 16 cost planes, the ring, masks, the decode
+        flight = JAX_DEPTH * jax_devices() + 1
+        return Estimate(JAX_OVERHEAD + flight * (JAX_DENSE_COPIES * dense + planes), states, backend, flight)
+    dense = (h * w) ** 2 * 4
+    return Estimate(dense + REFERENCE_BYTES_PER_STATE * states, states, backend, 1)
+
+
+def check(problem: Problem, backend: str, budget: int, source: str) -> Estimate:
+    """The estimate, or InputError naming it and the budget when it is above."""
+    est = estimate(problem, backend)
+    if est.bytes > budget:
+        h, w = problem.shape
+        held = f", {est.in_flight} queries at once" if est.in_flight > 1 else ""
+        fewer = ", PPP_JAX_DEVICES=1 (fewer queries at once)" if backend == "jax" and est.in_flight > 3 else ""
+        raise InputError(
+            f"this {h}x{w} problem needs about {gib(est.bytes)} on the {backend} backend "
+            f"({est.states:,} composite states a query{held}), above the memory budget of {gib(budget)}: "
+            f"use a smaller map{', the jax backend' if backend != 'jax' else fewer}, or raise --memory-budget",
+            source)
+    return est
+
+
+def choose_backend(problem: Problem) -> str:
+    """``auto``'s choice: jax for problems large enough to repay its start-up, else reference
+    (also when jax cannot be imported)."""
+    free = int((~np.asarray(problem.walls, dtype=bool)).sum())
+    if free * max(len(problem.movables), 1) < AUTO_JAX_WORK:
+        return "reference"
+    return "jax" if importlib.util.find_spec("jax") is not None else "reference"
