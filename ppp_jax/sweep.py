@@ -102,7 +102,11 @@ class TablesCallback(Callback):
         opts = config.get("tables", {})
         if not opts.get("print", True) and not opts.get("write", True):
             return
-        text = report(config.out_dir, write=bool(opts.get("write", True)), bootstrap=int(opts.get("bootstrap", 1000)))
+        try:
+            text = report(config.out_dir, write=bool(opts.get("write", True)), bootstrap=int(opts.get("bootstrap", 1000)))
+        except InputError as err:  # e.g. the tables' folder cannot be written: one line, exit 2
+            print(f"ppp-jax sweep: error: {err}", file=sys.stderr)
+            sys.exit(2)
         if text and opts.get("print", True):
             print(text, flush=True)
 

@@ -8,6 +8,7 @@ from matplotlib.figure import Figure
 from PIL import Image
 
 from ppp_jax import Config, Movable, Problem, Shape
+from ppp_jax.errors import InputError
 from ppp_jax.render import (
     INF,
     ascii_art,
@@ -235,7 +236,7 @@ def test_plan_gif_rejects_too_few_frames(corridor, tmp_path):
 @pytest.mark.parametrize("kind", ["png", "gif", "cost"])
 def test_writing_into_a_missing_directory_raises_and_leaves_nothing(kind, corridor, tmp_path):
     target = tmp_path / "missing" / f"out.{kind}"
-    with pytest.raises(FileNotFoundError):
+    with pytest.raises(InputError, match="the folder .* does not exist"):
         if kind == "png":
             problem_png(corridor, target)
         elif kind == "gif":
@@ -255,7 +256,7 @@ def test_a_write_failing_midway_leaves_no_temp_file_and_keeps_the_old_file(corri
         raise OSError("disk full")
 
     monkeypatch.setattr(Figure, "savefig", broken)
-    with pytest.raises(OSError, match="disk full"):
+    with pytest.raises(InputError, match="cannot write the file: disk full"):
         problem_png(corridor, path)
     assert leftovers(tmp_path) == ["p.png"]
     assert path.read_bytes() == b"old"
@@ -268,6 +269,6 @@ def test_a_gif_write_failing_midway_leaves_no_temp_file(corridor, tmp_path, monk
         raise OSError("disk full")
 
     monkeypatch.setattr(Image.Image, "save", broken)
-    with pytest.raises(OSError, match="disk full"):
+    with pytest.raises(InputError, match="cannot write the file: disk full"):
         plan_gif(corridor, "R", tmp_path / "plan.gif")
     assert leftovers(tmp_path) == []
