@@ -33,6 +33,8 @@ def cmd_show(args: argparse.Namespace) -> int:
         from .queries import PushQuery
 
         movable = _single(problem, args.movable)
+        if movable.goal is None:
+            raise InputError(f"movable {movable.name!r} has no goal, so it has no cost map", "--movable")
         others = [i for i, m in enumerate(problem.movables) if m is not movable]
         from .world import freeze
 

@@ -8,7 +8,11 @@ field (JSON). Files are written atomically, and only after the problem was check
 **Canonical JSON** is :meth:`Problem.to_dict`: ``name``, ``grid`` (equal-length rows, ``#`` wall,
 any other character free), ``robot`` ``{start, goal}`` (goal may be null or left out) and
 ``movables``, each ``{name, cells, start, goal, cof}`` (cof ``[y, x]`` in local continuous
-coordinates, or null/left out for the mean of the cell centres). Unknown keys are ignored.
+coordinates, or null/left out for the mean of the cell centres). Unknown keys are ignored. Beyond
+the paper: a movable's ``goal`` may be null (it may be pushed anywhere and end anywhere), a movable
+may name a ``group`` (movables of one group and shape are interchangeable: any member on any of the
+group's goals), and ``"contact": "any"`` at the top level gives every movable Sokoban's contact rule
+(any face cell may be pushed) instead of the COF rule.
 
 **Text format.** Lines starting with ``;`` are comments; ``; name: NAME`` names the problem (else
 the file's stem). Sections ``[start]``, ``[goal]`` and the optional ``[cof]`` come in any order,
@@ -17,7 +21,9 @@ each once. A grid has ``#`` walls, space or ``-`` free cells, ``@`` the robot (o
 with the same shape in both grids. Short rows are padded with free cells on the right. A blank
 line ends a grid, so draw an all-free row with ``-``. A movable's anchor is its first cell in
 row-major order, and movables are listed in the order of their anchors in ``[start]``. ``[cof]``
-holds lines ``NAME y x``.
+holds lines ``NAME y x``. A movable drawn in ``[start]`` but not in ``[goal]`` has no goal; the
+optional ``[groups]`` section holds lines ``GROUP NAME NAME ...`` (interchangeable movables); a
+``; contact: any`` line selects Sokoban's contact rule.
 
 **Sokoban XSB.** ``#`` wall, ``@`` robot, ``+`` robot on a goal, ``$`` box, ``*`` box on a goal,
 ``.`` goal, space, ``-`` or ``_`` floor; levels are separated by blank or ``;`` lines. A level is
@@ -27,7 +33,9 @@ named by the text of a ``;`` line directly after its rows, else directly before 
 goals by a minimum-cost assignment (``scipy.optimize.linear_sum_assignment``, whose tie-break is
 deterministic) where the cost of box *i* to goal *j* is the least number of pushes
 (:func:`ppp_jax.reference.anchor_distances` on the walls, robot anywhere) that bring *i* onto
-*j*; an impossible pair costs more than all possible pairs together. The robot has no goal.
+*j*; an impossible pair costs more than all possible pairs together. The boxes form one group
+(``boxes``): a level is solved with any box on any goal, as in Sokoban; the assignment is the goal
+the planners that need one (LPLAN, ELPLAN) aim at. The robot has no goal.
 Writing XSB keeps the squares but not the box names nor their pairing with goals.
 
 **Plans** are JSON objects with ``status`` (one of :data:`PLAN_STATUSES`) and ``moves`` (only
@@ -52,7 +60,7 @@ from . import jsonfields as jf
 from .errors import InputError
 from .files import read_text, split_lines, write_text_atomic
 from .reference import anchor_distances
-from .vocab import INF, MOVE_LETTERS, STATUSES
+from .vocab import CONTACT_RULES, INF, MOVE_LETTERS, STATUSES, ContactRule
 from .world import Cell, Movable, Problem, Shape, problem_errors
 
 PathLike = str | os.PathLike
@@ -68,9 +76,13 @@ PLAN_STATUSES = STATUSES
 _FORMATS = {".json": "json", ".txt": "text", ".ppp": "text", ".xsb": "xsb"}
 _NAME_CHARS = string.ascii_letters + string.digits
 _BOX_NAMES = string.ascii_uppercase + string.ascii_lowercase + string.digits
+#: The group of an XSB level's boxes: in Sokoban any box may end on any goal.
+XSB_GROUP = "boxes"
 _XSB_CHARS = "#@+$*. -_"
 _HEADER = re.compile(r"\[(\w*)\]")
 _NAME_COMMENT = re.compile(r";\s*name:(.*)")
+_CONTACT_COMMENT = re.compile(r";\s*contact:(.*)")
+_WORD = re.compile(r"[^\s;]+")
 #: A two-number list, and a list of such lists, that ``json.dumps(indent=2)`` spread over lines
 #: (a JSON string holds no raw newline, so these only match structure).
 _PAIR = re.compile(r"\[\n\s*(-?[\d.eE+-]+),\n\s*(-?[\d.eE+-]+)\n\s*\]")
@@ -215,7 +227,8 @@ def parse_json(text: str, source: str = "<input>") -> Problem:
     items = jf.member(obj, "movables", "", source)
     if not isinstance(items, list):
         raise InputError("expected a list of movables", source, field="movables")
-    movables = tuple(_movable(item, f"movables[{i}]", source) for i, item in enumerate(items))
+    contact = _contact(obj.get("contact", "cof"), source, {"field": "contact"})
+    movables = tuple(_movable(item, f"movables[{i}]", source, contact) for i, item in enumerate(items))
     problem = Problem(name, walls, robot_start, robot_goal, movables)
 
     def locate(index: int | None, what: str) -> dict:
@@ -247,7 +260,7 @@ def _grid(value: Any, source: str) -> np.ndarray:
     return np.array([[ch == "#" for ch in row] for row in rows], dtype=bool)
 
 
-def _movable(value: Any, field: str, source: str) -> Movable:
+def _movable(value: Any, field: str, source: str, contact: ContactRule = "cof") -> Movable:
     obj = jf.json_object(value, field, source)
     name = jf.string(jf.member(obj, "name", f"{field}.", source), f"{field}.name", source, nonempty=True)
     raw = jf.member(obj, "cells", f"{field}.", source)
@@ -258,12 +271,23 @@ def _movable(value: Any, field: str, source: str) -> Movable:
         if c in cells[:k]:
             raise InputError(f"offset {list(c)} is listed twice", source, field=f"{field}.cells[{k}]")
     start = jf.cell(jf.member(obj, "start", f"{field}.", source), f"{field}.start", source)
-    goal = jf.cell(jf.member(obj, "goal", f"{field}.", source), f"{field}.goal", source)
+    raw_goal = jf.member(obj, "goal", f"{field}.", source)
+    goal = None if raw_goal is None else jf.cell(raw_goal, f"{field}.goal", source)
     cof = obj.get("cof")
     if cof is not None:
         y, x = jf.pair(cof, f"{field}.cof", source, "a [y, x] pair of numbers or null")
         cof = (jf.number(y, f"{field}.cof[0]", source), jf.number(x, f"{field}.cof[1]", source))
-    return Movable(name, Shape(cells, cof), start, goal)
+    group = obj.get("group")
+    if group is not None:
+        group = jf.string(group, f"{field}.group", source, nonempty=True)
+    return Movable(name, Shape(cells, cof, contact), start, goal, group)
+
+
+def _contact(value: Any, source: str, where: dict) -> ContactRule:
+    """A contact rule (:data:`~ppp_jax.vocab.CONTACT_RULES`), or InputError at ``where``."""
+    if value not in CONTACT_RULES:
+        raise InputError(f"got {value!r}, expected one of {', '.join(CONTACT_RULES)}", source, **where)
+    return value
 
 
 # ----------------------------------------------------------------------------- text format
@@ -288,8 +312,11 @@ def parse_text(text: str, source: str = "<input>") -> Problem:
             )
     shapes = _shapes(start, goal, source)
     cofs = _cofs(sections.get("cof", (0, [])), shapes, source)
+    groups = _groups(sections.get("groups", (0, [])), shapes, source)
+    contact = _text_contact(lines, source)
     movables = tuple(
-        Movable(n, Shape(shapes[n], cofs.get(n)), start.cells[n][0], goal.cells[n][0]) for n in shapes
+        Movable(n, Shape(shapes[n], cofs.get(n), contact), start.cells[n][0],
+                goal.cells[n][0] if n in goal.cells else None, groups.get(n)) for n in shapes
     )
     robot_goal = goal.robots[0] if goal.robots else None
     problem = Problem(name or Path(source).stem, start.walls, start.robots[0], robot_goal, movables)
@@ -297,6 +324,8 @@ def parse_text(text: str, source: str = "<input>") -> Problem:
 
     def locate(index: int | None, what: str) -> dict:
         grid = goal if what == "goal" else start
+        if index is not None and names[index] not in grid.cells:
+            grid = start
         line, col = grid.position(grid.robots[0] if index is None else grid.cells[names[index]][0])
         return {"line": line, "col": col}
 
@@ -307,6 +336,8 @@ def format_text(problem: Problem, source: str = "<output>") -> str:
     """``problem`` in the text format; :func:`parse_text` reads it back equal."""
     _refuse(_write_errors(problem) + _name_errors(problem) + _text_errors(problem), "the text format", source)
     out = [f"; name: {problem.name}"] if problem.name else []
+    if problem.contact != "cof":
+        out.append(f"; contact: {problem.contact}")
     for label, robot, anchors in (
         ("start", problem.robot_start, [m.start for m in problem.movables]),
         ("goal", problem.robot_goal, problem.goal_anchors),
@@ -315,12 +346,16 @@ def format_text(problem: Problem, source: str = "<output>") -> str:
         if robot is not None:
             chars[robot[0]][robot[1]] = "@"
         for m, anchor in zip(problem.movables, anchors, strict=True):
+            if anchor is None:  # no goal: the movable is left out of [goal]
+                continue
             for r, c in m.shape.footprint(anchor):
                 chars[r][c] = m.name
         out += [f"[{label}]", *_render(chars), ""]
     cofs = [(m.name, m.shape.cof) for m in problem.movables if m.shape.cof is not None]
     if cofs:
-        out += ["[cof]", *(f"{n} {float(y)!r} {float(x)!r}" for n, (y, x) in cofs)]
+        out += ["[cof]", *(f"{n} {float(y)!r} {float(x)!r}" for n, (y, x) in cofs), ""]
+    if problem.groups:
+        out += ["[groups]", *(f"{g} {' '.join(problem.names[i] for i in ix)}" for g, ix in problem.groups.items())]
     return "\n".join(out).rstrip("\n") + "\n"
 
 
@@ -338,6 +373,9 @@ def _text_errors(problem: Problem) -> list[str]:
     starts = [m.start for m in problem.movables]
     if starts != sorted(starts):
         errors.append("movables are not listed in row-major order of their start anchors")
+    if len({m.shape.contact for m in problem.movables}) > 1:
+        errors.append("its movables use different contact rules; the text format has one per problem")
+    errors += [f"group name {g!r} is not one word" for g in problem.groups if not _WORD.fullmatch(g)]
     return errors
 
 
@@ -357,9 +395,9 @@ def _sections(lines: list[str], source: str) -> tuple[dict[str, Section], str | 
         col = len(line) - len(line.lstrip()) + 1
         if header:
             current = header[1]
-            if current not in ("start", "goal", "cof"):
+            if current not in ("start", "goal", "cof", "groups"):
                 raise InputError(
-                    f"unknown section [{current}]: expected [start], [goal] or [cof]", source, number, col
+                    f"unknown section [{current}]: expected [start], [goal], [cof] or [groups]", source, number, col
                 )
             if current in sections:
                 first = sections[current][0]
@@ -368,11 +406,11 @@ def _sections(lines: list[str], source: str) -> tuple[dict[str, Section], str | 
                 )
             sections[current] = (number, [])
         elif not stripped:
-            if current != "cof":
+            if current not in ("cof", "groups"):
                 current = None
         elif current is None:
             raise InputError(
-                "expected a section header [start], [goal] or [cof] (a blank line ends a grid)",
+                "expected a section header [start], [goal], [cof] or [groups] (a blank line ends a grid)",
                 source,
                 number,
                 col,
@@ -435,12 +473,8 @@ def _shapes(start: _TextGrid, goal: _TextGrid, source: str) -> dict[str, tuple[C
     """Each movable's offsets from its anchor, in the order of the anchors in ``[start]``."""
     shapes = {}
     for name, cells in start.cells.items():
-        if name not in goal.cells:
-            raise InputError(
-                f"movable {name!r} is missing from the [goal] grid", source, *start.position(cells[0])
-            )
         shapes[name] = _offsets(cells)
-        if _offsets(goal.cells[name]) != shapes[name]:
+        if name in goal.cells and _offsets(goal.cells[name]) != shapes[name]:
             raise InputError(
                 f"movable {name!r} has a different shape in the [goal] grid than in [start]",
                 source,
@@ -484,6 +518,33 @@ def _cofs(section: Section, shapes: dict, source: str) -> dict[str, tuple[float,
             values.append(value)
         cofs[name] = (values[0], values[1])
     return cofs
+
+
+def _groups(section: Section, shapes: dict, source: str) -> dict[str, str]:
+    """``{movable name: group}`` from the ``[groups]`` lines ``GROUP NAME NAME ...``."""
+    out: dict[str, str] = {}
+    for number, line in section[1]:
+        tokens = [(m.start() + 1, m.group()) for m in re.finditer(r"\S+", line)]
+        if len(tokens) < 2:
+            raise InputError("expected a [groups] line 'GROUP NAME NAME ...'", source, number, len(line) + 1)
+        (_, group), *members = tokens
+        for col, name in members:
+            if name not in shapes:
+                known = ", ".join(shapes) or "none"
+                raise InputError(f"unknown movable {name!r} in [groups] (movables: {known})", source, number, col)
+            if name in out:
+                raise InputError(f"movable {name!r} is in two groups", source, number, col)
+            out[name] = group
+    return out
+
+
+def _text_contact(lines: list[str], source: str) -> ContactRule:
+    """The contact rule of a ``; contact: RULE`` line (``cof`` when there is none)."""
+    for number, line in enumerate(lines, 1):
+        found = _CONTACT_COMMENT.fullmatch(line)
+        if found:
+            return _contact(found[1].strip(), source, {"line": number, "col": line.index(":") + 2})
+    return "cof"
 
 
 def _blank(problem: Problem) -> list[list[str]]:
@@ -542,6 +603,8 @@ def _xsb_errors(problem: Problem) -> list[str]:
             f"{len(problem.movables)} movables, more than the {len(_BOX_NAMES)} boxes XSB levels may hold"
         )
     for m in problem.movables:
+        if m.goal is None:
+            errors.append(f"movable {m.name!r} has no goal, which XSB cannot say")
         if m.shape.cells != ((0, 0),):
             errors.append(f"movable {m.name!r} is not a single cell at offset [0, 0]")
         if m.shape.cof is not None:
@@ -551,7 +614,7 @@ def _xsb_errors(problem: Problem) -> list[str]:
 
 def _xsb_level_text(problem: Problem) -> str:
     chars = _blank(problem)
-    goals = set(problem.goal_anchors)
+    goals = {g for g in problem.goal_anchors if g is not None}
     for r, c in goals:
         chars[r][c] = "."
     for m in problem.movables:
@@ -611,8 +674,8 @@ def _xsb_level(lines: list[str], first: int, last: int, name: str, source: str) 
         raise InputError(f"level {name!r} has {len(boxes)} boxes, more than {len(_BOX_NAMES)}", source, line)
     targets = _assign_goals(walls, boxes, goals)
     single = Shape(((0, 0),))
-    movables = tuple(
-        Movable(_BOX_NAMES[i], single, b, g) for i, (b, g) in enumerate(zip(boxes, targets, strict=True))
+    movables = tuple(  # every box may end on any goal: one group (the assignment is the planners' fast path)
+        Movable(_BOX_NAMES[i], single, b, g, XSB_GROUP) for i, (b, g) in enumerate(zip(boxes, targets, strict=True))
     )
     problem = Problem(name, walls, robots[0], None, movables)
     return _validated(problem, source, lambda index, what: {"line": line})

@@ -65,7 +65,7 @@ def ascii_art(problem: Problem, config: Config | None = None, goals: bool = True
     rows = [["#" if problem.walls[r, c] else " " for c in range(w)] for r in range(h)]
     if goals:
         for m in problem.movables:
-            for r, c in _cells_inside(problem.shape, m.shape, m.goal):
+            for r, c in (_cells_inside(problem.shape, m.shape, m.goal) if m.goal is not None else ()):
                 if rows[r][c] == " ":
                     rows[r][c] = "."
         if problem.robot_goal is not None and _inside(problem.shape, problem.robot_goal):
@@ -82,7 +82,10 @@ def ascii_art(problem: Problem, config: Config | None = None, goals: bool = True
     lines = ["".join(row) for row in rows]
     for m, anchor in zip(problem.movables, config.anchors, strict=True):
         r0, c0, r1, c1 = m.shape.bbox
-        line = f"{m.name}: {r1 - r0 + 1}x{c1 - c0 + 1} start {_fmt(m.start)} goal {_fmt(m.goal)}"
+        goal = "none" if m.goal is None else _fmt(m.goal)
+        line = f"{m.name}: {r1 - r0 + 1}x{c1 - c0 + 1} start {_fmt(m.start)} goal {goal}"
+        if m.group is not None:
+            line += f" (group {m.group})"
         if tuple(anchor) != tuple(m.start):
             line += f" now {_fmt(anchor)}"
         lines.append(line)
@@ -140,11 +143,12 @@ class Scene:
         self._movables = []
         for i, m in enumerate(problem.movables):
             colour = movable_colour(i, n)
-            goal = Affine2D().translate(m.goal[1], m.goal[0]) + ax.transData
-            ax.add_patch(PathPatch(_cells_path(m.shape), facecolor=colour, alpha=0.15, edgecolor="none",
-                                   transform=goal, zorder=2))
-            ax.add_collection(LineCollection(_outline(m.shape), colors=[colour], linewidths=1.6,
-                                             linestyles=(0, (3, 2)), transform=goal, zorder=3))
+            if m.goal is not None:  # a movable without a goal has no outline to reach
+                goal = Affine2D().translate(m.goal[1], m.goal[0]) + ax.transData
+                ax.add_patch(PathPatch(_cells_path(m.shape), facecolor=colour, alpha=0.15, edgecolor="none",
+                                       transform=goal, zorder=2))
+                ax.add_collection(LineCollection(_outline(m.shape), colors=[colour], linewidths=1.6,
+                                                 linestyles=(0, (3, 2)), transform=goal, zorder=3))
             offset = Affine2D()
             moving = offset + ax.transData
             body = PathPatch(_cells_path(m.shape), facecolor=colour, edgecolor="none", transform=moving,

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .world import DIR_VECTORS, Config, Problem, at_goal, in_bounds, occupancy
+from .world import DIR_VECTORS, Config, Problem, at_goal, in_bounds, misplaced, occupancy
 
 
 @dataclass(frozen=True)
@@ -109,7 +109,7 @@ def replay(problem: Problem, moves: str, start: Config | None = None, require_go
 
 
 def _goal_miss(problem: Problem, config: Config) -> str:
-    away = [m.name for m, a in zip(problem.movables, config.anchors, strict=False) if tuple(a) != tuple(m.goal)]
+    away = [problem.movables[i].name for i in misplaced(problem, config)]
     parts = []
     if away:
         parts.append("movables not at their goals: " + ", ".join(repr(n) for n in away))

@@ -61,3 +61,8 @@ Failure = Literal["stuck alone", "cyclic graph", "goal-goal cycle", "no reachabl
                   "selected movable immovable", "no admissible perturbation within eps",
                   "acyclic but LPLAN failed", "limit", "perturbation budget"]
 FAILURES: tuple[Failure, ...] = get_args(Failure)
+
+#: How a robot cell may push a movable's face (a shape's ``contact``): ``cof``, the paper's rule (the
+#: line of pushing must meet the centre of friction), or ``any``, Sokoban's (any face cell).
+ContactRule = Literal["cof", "any"]
+CONTACT_RULES: tuple[ContactRule, ...] = get_args(ContactRule)

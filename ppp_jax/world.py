@@ -3,6 +3,11 @@
 Coordinates are ``(row, col)`` with row 0 at the top. A movable is a rigid set of cells that only
 translates; its configuration is its *anchor*, the cell where its local offset ``(0, 0)`` lands.
 The robot is one cell. Everything here is plain NumPy and shared by every backend.
+
+Beyond the paper (docs/world.md): a movable may have no goal (an obstacle that may be pushed
+anywhere and end anywhere; the goal test ignores it), movables of one shape may form a *group* whose
+goals are a set (any member on any of the group's goals), and a shape may use the ``any`` contact
+rule of Sokoban-like puzzles instead of the paper's COF rule.
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .vocab import DIR_LETTERS, DIR_VECTORS, DIRECTIONS, Cell
+from .vocab import CONTACT_RULES, DIR_LETTERS, DIR_VECTORS, DIRECTIONS, Cell, ContactRule
 
 __all__ = ["DIRECTIONS", "DIR_LETTERS", "DIR_VECTORS", "Cell", "Config", "Movable", "Problem", "Shape"]
 
@@ -37,16 +42,21 @@ class Shape:
 
     ``cells`` are offsets from the anchor; local cell ``(r, c)`` spans ``[r, r+1] x [c, c+1]``.
     ``cof`` is ``(y, x)`` in those continuous coordinates, or None for the mean of the cell centres.
+    ``contact`` is the rule of :data:`~ppp_jax.vocab.CONTACT_RULES`: ``cof`` (the paper's: the pushing
+    line must meet the COF) or ``any`` (Sokoban's: any face cell may be pushed; the COF is ignored).
     """
 
     cells: tuple[Cell, ...]
     cof: tuple[float, float] | None = None
+    contact: ContactRule = "cof"
 
     def __post_init__(self) -> None:
         if not self.cells:
             raise ValueError("a shape needs at least one cell")
         if len(set(self.cells)) != len(self.cells):
             raise ValueError("a shape lists a cell twice")
+        if self.contact not in CONTACT_RULES:
+            raise ValueError(f"contact rule {self.contact!r} is not one of {', '.join(CONTACT_RULES)}")
 
     @cached_property
     def offsets(self) -> np.ndarray:
@@ -78,7 +88,7 @@ class Shape:
                     continue
                 lo = f[1] if dr else f[0]
                 coord = cx if dr else cy
-                if lo - COF_TOLERANCE <= coord <= lo + 1 + COF_TOLERANCE:
+                if self.contact == "any" or lo - COF_TOLERANCE <= coord <= lo + 1 + COF_TOLERANCE:
                     chosen.append(f)
             out[letter] = tuple(chosen)
         return out
@@ -106,12 +116,17 @@ class Shape:
 
 @dataclass(frozen=True)
 class Movable:
-    """A named movable with its start and goal anchors."""
+    """A named movable with its start and goal anchors.
+
+    ``goal`` None: the movable may end anywhere (an obstacle that may be pushed). ``group``: movables
+    of one group (same shape) are interchangeable, their goals a set.
+    """
 
     name: str
     shape: Shape
     start: Cell
-    goal: Cell
+    goal: Cell | None
+    group: str | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -150,34 +165,50 @@ class Problem:
         return Config(self.robot_start, tuple(m.start for m in self.movables))
 
     @property
-    def goal_anchors(self) -> tuple[Cell, ...]:
+    def goal_anchors(self) -> tuple[Cell | None, ...]:
+        """Each movable's goal anchor (None for a movable without a goal)."""
         return tuple(m.goal for m in self.movables)
+
+    @property
+    def placed(self) -> tuple[int, ...]:
+        """The indices of the movables that have a goal (the ones a plan must place)."""
+        return tuple(i for i, m in enumerate(self.movables) if m.goal is not None)
+
+    @property
+    def groups(self) -> dict[str, tuple[int, ...]]:
+        """Interchangeable movables: group name -> member indices (in problem order)."""
+        out: dict[str, list[int]] = {}
+        for i, m in enumerate(self.movables):
+            if m.group is not None:
+                out.setdefault(m.group, []).append(i)
+        return {g: tuple(ix) for g, ix in out.items()}
 
     def with_start(self, config: Config) -> Problem:
         """The same problem from another composite start configuration."""
         movables = tuple(replace(m, start=a) for m, a in zip(self.movables, config.anchors, strict=False))
         return replace(self, robot_start=config.robot, movables=movables)
 
+    @property
+    def contact(self) -> ContactRule:
+        """The problem's contact rule: ``any`` when every movable uses it, else ``cof``."""
+        rules = {m.shape.contact for m in self.movables}
+        return "any" if rules == {"any"} else "cof"
+
     def to_dict(self) -> dict:
-        """The canonical JSON object (see docs/formats.md, "Problem JSON")."""
-        return {
+        """The canonical JSON object (see docs/formats.md, "Problem JSON"). The keys beyond the paper
+        (``contact``, a movable's ``group``) appear only when set, so older problems keep their digest."""
+        out = {
             "name": self.name,
             "grid": ["".join("#" if w else " " for w in row) for row in self.walls],
             "robot": {
                 "start": list(self.robot_start),
                 "goal": None if self.robot_goal is None else list(self.robot_goal),
             },
-            "movables": [
-                {
-                    "name": m.name,
-                    "cells": [list(c) for c in m.shape.cells],
-                    "start": list(m.start),
-                    "goal": list(m.goal),
-                    "cof": None if m.shape.cof is None else [float(v) for v in m.shape.cof],
-                }
-                for m in self.movables
-            ],
+            "movables": [_movable_dict(m) for m in self.movables],
         }
+        if self.contact != "cof":
+            out["contact"] = self.contact
+        return out
 
     @cached_property
     def digest(self) -> str:
@@ -186,6 +217,15 @@ class Problem:
         body.pop("name")
         text = json.dumps(body, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
+
+
+def _movable_dict(m: Movable) -> dict:
+    out = {"name": m.name, "cells": [list(c) for c in m.shape.cells], "start": list(m.start),
+           "goal": None if m.goal is None else list(m.goal),
+           "cof": None if m.shape.cof is None else [float(v) for v in m.shape.cof]}
+    if m.group is not None:
+        out["group"] = m.group
+    return out
 
 
 class Config(NamedTuple):
@@ -272,18 +312,54 @@ def problem_errors(problem: Problem) -> list[str]:
         errors.append("two movables share a name")
     errors += config_errors(problem, problem.start, "start")
     goal_robot = problem.robot_goal
-    goal = Config(goal_robot if goal_robot is not None else (-1, -1), problem.goal_anchors)
-    goal_errors = config_errors(problem, goal, "goal")
+    placed = problem.placed
+    goal_world = replace(problem, movables=tuple(problem.movables[i] for i in placed))  # goal-free ones end anywhere
+    goal = Config(goal_robot if goal_robot is not None else (-1, -1), tuple(problem.movables[i].goal for i in placed))
+    goal_errors = config_errors(goal_world, goal, "goal")
     if goal_robot is None:
         goal_errors = [e for e in goal_errors if not e.startswith("robot goal")]
-    return errors + goal_errors
+    return errors + goal_errors + group_errors(problem)
+
+
+def group_errors(problem: Problem) -> list[str]:
+    """Why the problem's groups of interchangeable movables are not well formed (empty when they are)."""
+    errors = []
+    for name, members in problem.groups.items():
+        first = problem.movables[members[0]]
+        for i in members:
+            m = problem.movables[i]
+            if m.goal is None:
+                errors.append(f"movable {m.name!r} of group {name!r} has no goal: a group's goals are a set")
+            if (m.shape.cells, m.shape.cof) != (first.shape.cells, first.shape.cof):
+                errors.append(f"movables {first.name!r} and {m.name!r} of group {name!r} differ in shape")
+    return errors
 
 
 def at_goal(problem: Problem, config: Config) -> bool:
-    """Whether ``config`` is the goal: every movable at its goal and the robot at its (if given)."""
-    if tuple(config.anchors) != problem.goal_anchors:
-        return False
-    return problem.robot_goal is None or tuple(config.robot) == tuple(problem.robot_goal)
+    """Whether ``config`` is the goal: every movable with a goal at it (a group's members on the group's
+    goals, in any order), and the robot at its goal (if it has one). Goal-free movables are ignored."""
+    return not misplaced(problem, config) and (
+        problem.robot_goal is None or tuple(config.robot) == tuple(problem.robot_goal))
+
+
+def misplaced(problem: Problem, config: Config) -> list[int]:
+    """The movables (indices) not at a goal in ``config``: ungrouped ones off their own goal, and a
+    group's members on none of its free goals (as many as the group has goals left uncovered)."""
+    out = []
+    for i, m in enumerate(problem.movables):
+        if m.goal is not None and m.group is None and tuple(config.anchors[i]) != tuple(m.goal):
+            out.append(i)
+    for members in problem.groups.values():
+        open_goals = [tuple(problem.movables[i].goal) for i in members]
+        off = []
+        for i in members:
+            a = tuple(config.anchors[i])
+            if a in open_goals:
+                open_goals.remove(a)
+            else:
+                off.append(i)
+        out += off
+    return sorted(out)
 
 
 def manhattan(a: Cell, b: Cell) -> int:

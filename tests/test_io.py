@@ -39,8 +39,8 @@ def _box_problem() -> Problem:
     walls[[0, -1], :] = True
     walls[:, [0, -1]] = True
     box = Shape(((0, 0),))
-    movables = (Movable("A", box, (1, 2), (1, 2)), Movable("B", box, (2, 3), (3, 4)))
-    return Problem("boxes", walls, (3, 1), None, movables)
+    movables = (Movable("A", box, (1, 2), (1, 2), "boxes"), Movable("B", box, (2, 3), (3, 4), "boxes"))
+    return Problem("boxes", walls, (3, 1), None, movables)  # one group, as every XSB level reads
 
 
 # ----------------------------------------------------------------------------- examples
@@ -194,7 +194,7 @@ TEXT_CASES = [
     ("[start]\n#@ #\n#  #\n[goal]\n#@ #\n# ##\n", "walls must match", 6, 3),
     ("[start]\n#@ #\n[goal]\n#@ #\n#  #\n", "the [goal] grid is 2x4", 3, None),
     ("[start]\n#@AA#\n#   #\n[goal]\n#@A #\n# A #\n", "different shape", 5, 3),
-    ("[start]\n#@A #\n[goal]\n#@  #\n", "'A' is missing from the [goal]", 2, 3),
+    ("[start]\n#@A #\n[goal]\n#@ A#\n[groups]\nG A B\n", "unknown movable 'B' in [groups]", 6, 5),
     ("[start]\n#@  #\n[goal]\n#@ B#\n", "'B' is missing from the [start]", 4, 4),
     ("[start]\n# A #\n[goal]\n#@ A#\n", "no robot", 1, None),
     ("[start]\n#@A@#\n[goal]\n#  A#\n", "second robot", 2, 4),

@@ -16,6 +16,8 @@ def plan_basic(problem: Problem, backend: Backend, costs: Costs = Costs()) -> Pl
         raise InputError(f"the basic planner handles one movable; this problem has {len(problem.movables)}",
                          problem.name)
     m = problem.movables[0]
+    if m.goal is None:
+        raise InputError(f"movable {m.name!r} has no goal: nothing for the basic planner to do", problem.name)
     query = PushQuery(problem.walls, m.shape, m.start, m.goal, problem.robot_start, problem.robot_goal)
     timings: dict[str, float] = {}
     with timed(timings, "push_c_path_s"):

@@ -25,9 +25,11 @@ from .precedence import (
     blocking_tests,
     build,
     describe_cycle,
+    describe_obstruction,
     empty_graph,
     find_cycle,
     moving_tests,
+    obstruction,
     two_cycle_with,
 )
 from .result import Counters, PlanResult, timed, zero_timings
@@ -133,7 +135,7 @@ def condition_queries(problem: Problem, config: Config, index: int) -> list[Push
     (4): ``index`` reaches its goal alone from there (not a trap point), unless it is its goal.
     """
     queries = [t.query for t in blocking_tests(problem, config, index)]
-    if config.anchors[index] != problem.movables[index].goal:
+    if problem.movables[index].goal not in (None, config.anchors[index]):  # (4): none without a goal
         queries.append(alone_query(problem, config, index))
     return queries
 
@@ -145,14 +147,14 @@ def perturb_configuration(problem: Problem, backend: Backend, costs: Costs, prec
     backtracks). At D = 0 the failure is ``goal-goal cycle`` when the goal precedence graph alone has
     a cycle, else ``no reachable blocker``."""
     state = Perturbation(problem.start, prec)
-    while (cycle := find_cycle(state.prec.mpg)) is not None:
+    while (cycle := obstruction(state.prec)) is not None:
         index = select(problem, state)
         if index is None:
             goal_cycle = find_cycle(state.prec.gpg)
             if goal_cycle is not None:
                 return state, (f"the goal precedence graph has the cycle {describe_cycle(goal_cycle)} and no "
                                f"reachable unhandled movable blocks another"), "goal-goal cycle"
-            return state, (f"the precedence graph keeps the cycle {describe_cycle(cycle)} and no reachable "
+            return state, (f"the precedence graph keeps {describe_obstruction(cycle)} and no reachable "
                            f"unhandled movable blocks another"), "no reachable blocker"
         after = perturb(problem, backend, costs, state, index, eps, counters)
         if isinstance(after, str):

@@ -44,7 +44,7 @@ from .lplan import (
     pushes,
     search_failure,
 )
-from .precedence import build, empty_graph, find_cycle
+from .precedence import build, empty_graph, find_cycle, obstruction
 from .result import Counters, PlanResult, timed, zero_timings
 
 #: Default perturbations of one movable, and perturbation nodes per problem.
@@ -102,7 +102,7 @@ class PerturbSearch:
             raise BudgetReached
         self.nodes += 1
         self.last = state
-        cyclic = find_cycle(state.prec.mpg) is not None
+        cyclic = obstruction(state.prec) is not None
         if not cyclic:
             outcome = self.linear(state)
             if outcome.status == "solved":
@@ -151,7 +151,7 @@ class PerturbSearch:
 
     def stop_reason(self, state: Perturbation) -> Failure:
         """Why a node has no candidate: a goal-goal cycle, or no reachable movable that could help."""
-        if find_cycle(state.prec.mpg) is None:
+        if obstruction(state.prec) is None:
             return "acyclic but LPLAN failed"
         return "goal-goal cycle" if find_cycle(state.prec.gpg) is not None else "no reachable blocker"
 

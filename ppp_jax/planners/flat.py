@@ -16,24 +16,26 @@ from .result import Counters, PlanResult, timed, zero_timings
 
 
 def plan_flat(problem: Problem, backend: Backend, costs: Costs = Costs()) -> PlanResult:
-    """Push every movable to its goal in problem order; class ``flat`` when that works.
+    """Push every movable with a goal to it in problem order; class ``flat`` when that works.
 
     No plan: ``unsolvable`` naming the first movable whose push fails (the problem may still be
     solvable in another order).
     """
     counters, timings = Counters(), zero_timings()
     config, legs = problem.start, []
-    n = len(problem.movables)
+    placed = problem.placed  # movables without a goal stay where they are
+    n = len(placed)
     with timed(timings, "search_s"):
-        for i, m in enumerate(problem.movables):
+        for k, i in enumerate(placed):
+            m = problem.movables[i]
             grid = freeze(problem, config, others(problem, i))
-            robot_goal = problem.robot_goal if i == n - 1 else None
+            robot_goal = problem.robot_goal if k == n - 1 else None
             query = PushQuery(grid, m.shape, config.anchors[i], m.goal, config.robot, robot_goal)
             counters.push_c_path_calls += 1
             path = backend.push_c_paths([query], costs)[0]
             if path is None:
                 return PlanResult("unsolvable", "flat", backend.name, problem_class="unsolved",
-                                  reason=f"the flat order fails at movable {m.name!r} (push {i + 1} of {n})",
+                                  reason=f"the flat order fails at movable {m.name!r} (push {k + 1} of {n})",
                                   counters=counters.as_dict(), timings=timings)
             anchors = list(config.anchors)
             anchors[i] = m.goal

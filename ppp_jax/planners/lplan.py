@@ -41,7 +41,7 @@ from ..vocab import CONTACTS_MODES, ContactsMode, Failure
 from ..world import Cell, Config, Problem, freeze
 from .assemble import Push, join, realize, stays
 from .geometry import by_distance, free_contacts, others
-from .precedence import build, describe_cycle, empty_graph, find_cycle
+from .precedence import build, describe_cycle, describe_obstruction, empty_graph, find_cycle, obstruction
 from .result import Counters, PlanResult, timed, zero_timings
 
 #: The default of option ``contacts``, and of the dead-end memo (both beyond the paper's counts).
@@ -124,7 +124,7 @@ class LinearSearch:
 
     def run(self, config: Config) -> Outcome:
         """Plan every movable from ``config``; ``solved`` with the choices, or why not."""
-        remaining = tuple(range(len(self.problem.movables)))
+        remaining = self.problem.placed  # movables without a goal stay where they are
         try:
             choices = self.plan(config, remaining)
         except LimitReached:
@@ -196,7 +196,7 @@ class LinearSearch:
             yield Choice(index, contact, replace(query, robot_goal=contact) if rest else query), node(contact)
             if self.options.contacts == "literal" and not literal:
                 literal = True
-                done = [j for j in range(len(p.movables)) if j != index and j not in rest]
+                done = [j for j in p.placed if j != index and j not in rest]
                 lit = freeze(p, Config(config.robot, tuple(after)), [*done, index])
                 query = PushQuery(lit, m.shape, anchor, m.goal, config.robot)
 
@@ -237,9 +237,8 @@ def plan_lplan(problem: Problem, backend: Backend, costs: Costs = Costs(), limit
         with timed(timings, "precedence_s"):
             prec, calls = build(problem, problem.start, backend)
         counters.is_pushable_calls += calls
-        cycle = find_cycle(prec.mpg)
-        facts["graph_acyclic"] = cycle is None
-        why = not_linear(prec.stuck, cycle)
+        facts["graph_acyclic"] = find_cycle(prec.mpg) is None
+        why = not_linear(prec.stuck, obstruction(prec))
         if why:
             return unsolved("unsolvable", why, "stuck alone" if prec.stuck else "cyclic graph")
         graph = prec.mpg
@@ -266,9 +265,12 @@ def pushes(problem: Problem, choices: tuple[Choice, ...]) -> list[Push]:
 
 
 def not_linear(stuck: tuple[str, ...], cycle: list[str] | None) -> str | None:
-    """Why a problem is not linear, from its stuck movables and a cycle of its MPG; None if neither."""
+    """Why a problem is not linear, from its stuck movables and an :func:`~.precedence.obstruction` of
+    its graphs (a cycle of the MPG, or a blocking movable without a goal); None if neither."""
     if stuck:
         return f"movable {stuck[0]!r} cannot be pushed to its goal even alone"
+    if cycle and len(cycle) == 1:
+        return f"not linear: {describe_obstruction(cycle)}"
     if cycle:
         return f"not linear: the maximal precedence graph has the cycle {describe_cycle(cycle)}"
     return None

@@ -40,6 +40,9 @@ class Precedence:
     ipg: nx.DiGraph
     gpg: nx.DiGraph
     stuck: tuple[str, ...] = ()
+    #: The movables without a goal: LPLAN never moves them, so one that blocks another (an IPG
+    #: out-edge) must be perturbed as a cycle would be (:func:`obstruction`).
+    fixed: tuple[str, ...] = ()
 
     @property
     def mpg(self) -> nx.DiGraph:
@@ -63,7 +66,7 @@ class Precedence:
         for test, ok in zip(tests, answers, strict=True):
             if not ok:
                 graphs[test.graph].add_edge(*test.edge)
-        return Precedence(ipg, gpg, self.stuck)
+        return Precedence(ipg, gpg, self.stuck, self.fixed)
 
 
 def alone_query(problem: Problem, config: Config, index: int) -> PushQuery:
@@ -87,24 +90,30 @@ def gpg_test(problem: Problem, config: Config, moving: int, frozen: int) -> Edge
 
 
 def moving_tests(problem: Problem, config: Config, index: int) -> list[EdgeTest]:
-    """The tests with movable ``index`` moving from its anchor in ``config``: IPG in-edges, GPG out-edges."""
+    """The tests with movable ``index`` moving from its anchor in ``config``: IPG in-edges, GPG out-edges
+    (none for a movable without a goal: it never moves to one; a GPG test only against movables with
+    a goal, since one without a goal has none to be frozen at)."""
+    if problem.movables[index].goal is None:
+        return []
     return [t for j in others(problem, index)
-            for t in (ipg_test(problem, config, index, j), gpg_test(problem, config, index, j))]
+            for t in (ipg_test(problem, config, index, j),
+                      *((gpg_test(problem, config, index, j),) if problem.movables[j].goal is not None else ()))]
 
 
 def blocking_tests(problem: Problem, config: Config, index: int) -> list[EdgeTest]:
     """The tests with movable ``index`` frozen at its anchor in ``config``: its IPG out-edges (its beta)."""
-    return [ipg_test(problem, config, j, index) for j in others(problem, index)]
+    return [ipg_test(problem, config, j, index) for j in others(problem, index) if problem.movables[j].goal is not None]
 
 
 def pair_tests(problem: Problem, config: Config) -> list[EdgeTest]:
-    """The 2·n·(n-1) IPG and GPG tests at ``config``."""
+    """The 2·n·(n-1) IPG and GPG tests at ``config`` (fewer with movables without a goal)."""
     return [t for i in range(len(problem.movables)) for t in moving_tests(problem, config, i)]
 
 
 def graph_queries(problem: Problem, config: Config) -> list[PushQuery]:
-    """Every IsPushable query of the graphs at ``config``: the n alone checks, then the pair tests."""
-    alone = [alone_query(problem, config, i) for i in range(len(problem.movables))]
+    """Every IsPushable query of the graphs at ``config``: the alone checks (one per movable with a
+    goal), then the pair tests."""
+    alone = [alone_query(problem, config, i) for i in problem.placed]
     return alone + [t.query for t in pair_tests(problem, config)]
 
 
@@ -113,17 +122,19 @@ def build(problem: Problem, config: Config, backend: Backend) -> tuple[Precedenc
 
     The batch holds the n "alone" checks and the 2·n·(n-1) pair checks (Section VI-B).
     """
-    n = len(problem.movables)
+    placed = problem.placed
+    n = len(placed)
     tests = pair_tests(problem, config)
     queries = graph_queries(problem, config)
     answers = [bool(a) for a in backend.is_pushable(queries)] if queries else []
-    stuck = tuple(m.name for m, ok in zip(problem.movables, answers[:n], strict=True) if not ok)
+    stuck = tuple(problem.movables[i].name for i, ok in zip(placed, answers[:n], strict=True) if not ok)
     ipg, gpg = empty_graph(problem.names), empty_graph(problem.names)
     graphs = {IPG: ipg, GPG: gpg}
     for test, ok in zip(tests, answers[n:], strict=True):
         if not ok:
             graphs[test.graph].add_edge(*test.edge)
-    return Precedence(ipg, gpg, stuck), len(queries)
+    fixed = tuple(m.name for m in problem.movables if m.goal is None)
+    return Precedence(ipg, gpg, stuck, fixed), len(queries)
 
 
 def empty_graph(names: Iterable[str]) -> nx.DiGraph:
@@ -140,6 +151,22 @@ def find_cycle(graph: nx.DiGraph) -> list[str] | None:
     except nx.NetworkXNoCycle:
         return None
     return [u for u, _ in edges]
+
+
+def obstruction(prec: Precedence) -> list[str] | None:
+    """What the graphs say rules out a linear plan: a cycle of the MPG (its nodes in order), or a movable
+    without a goal that blocks another (a one-node list: LPLAN never moves it); None when neither."""
+    cycle = find_cycle(prec.mpg)
+    if cycle is not None:
+        return cycle
+    return next(([f] for f in prec.fixed if prec.ipg.out_degree(f) > 0), None)
+
+
+def describe_obstruction(obstacle: Sequence[str]) -> str:
+    """An :func:`obstruction` in words."""
+    if len(obstacle) == 1:
+        return f"the movable {obstacle[0]!r}, which has no goal, blocks another"
+    return f"the cycle {describe_cycle(obstacle)}"
 
 
 def two_cycle_with(graph: nx.DiGraph, name: str, among: Iterable[str]) -> str | None:
