@@ -129,18 +129,20 @@ def _ppp_runner(cfg: dict, n: int, chunk: int, digest: str, backend: Backend, to
 
 def _tabletop_runner(cfg: dict, n: int, chunk: int, digest: str):
     """Rows of Lee & Kim scene ``index`` with ``n`` objects (one per method), every plan replayed."""
-    from .tabletop.generate import object_scene
+    from .tabletop.generate import object_scene, room_from_config
     from .tabletop.simulate import replay as replay_scene
-    from .tabletop.tamp import retrieve
+    from .tabletop.tamp import TABLETOP_COUNTERS, retrieve
 
     exp = cfg["experiment"]
+    room = room_from_config(exp.get("room") or {})
 
     def rows(index: int) -> list[dict]:
         seed = int(exp["seed"]) + index
         base = _base_row(cfg, n, chunk, index, seed, digest, records.TABLETOP_COLUMNS)
         base["planner"] = exp.get("task_planner", "pyperplan")
+        base.update({k: 0 if records.TABLETOP_COLUMNS[k] == "int64" else 0.0 for k in TABLETOP_COUNTERS})
         try:
-            scene = object_scene(n, seed)
+            scene = object_scene(n, seed, room)
         except Exception as err:  # noqa: BLE001 - a failing scene becomes error rows
             return [{**base, "mode": m, "status": "error", "reason": f"{type(err).__name__}: {err}"}
                     for m in exp["modes"]]
@@ -155,11 +157,8 @@ def _tabletop_runner(cfg: dict, n: int, chunk: int, digest: str):
                 out.append({**row, "status": "error", "reason": f"{type(err).__name__}: {err}",
                             "total_s": time.perf_counter() - t0})
                 continue
-            status = "solved" if result.status == "solved" else ("limit" if result.status == "limit" else "unsolvable")
-            check = replay_scene(scene, result.steps, require_goal=status == "solved")
-            out.append({**row, "status": status, "reason": result.reason,
-                        "clearances": result.clearances, "duplicated": result.duplicated,
-                        "rounds": len(result.rounds), "steps": len(result.steps),
+            check = replay_scene(scene, result.steps, require_goal=result.status == "solved")
+            out.append({**row, **result.counts(), "status": result.status, "reason": result.reason,
                         "total_s": time.perf_counter() - t0, "plan_valid": check.ok})
         return out
 

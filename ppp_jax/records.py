@@ -79,6 +79,12 @@ TABLETOP_COLUMNS: dict[str, str] = {
     "rounds": "int64",             # task-planning rounds (re-plans + 1)
     "steps": "int64",              # executed actions
     **{k: COLUMNS[k] for k in ("total_s", "plan_valid", "problem_json", "config", "versions", "git_revision")},
+    "distinct_moved": "int64",     # distinct objects put down (clearances - duplicated)
+    "new_obstacles": "int64",      # put-downs in the negative goal region of an object grasped later
+    "planner_calls": "int64",      # task-planner calls
+    "motion_checks": "int64",      # actions whose poses and motions were instantiated
+    "planner_s": "float64",        # time in the task planner
+    "motion_s": "float64",         # time in the motion level (instantiating and executing actions)
 }
 SCHEMAS = {"ppp": COLUMNS, "tabletop": TABLETOP_COLUMNS}
 

@@ -216,24 +216,35 @@ PAPER.update({
     "table1_clearance": {"Average clearances": (3, 5, 5, 6, 6, 6),
                          "Average duplicated clearances": (0, 0, 0, 0, 0, 0)},
 })
+#: Not printed in the paper but implied by its two rows: distinct objects = clearances - duplicates.
+for _rows in (PAPER["table1_srivastava"], PAPER["table1_clearance"]):
+    _rows["Average distinct objects moved"] = tuple(
+        round(c - d, 1) for c, d in zip(_rows["Average clearances"], _rows["Average duplicated clearances"],
+                                        strict=True))
 
 
 def tabletop_features(group: pd.DataFrame, n: int) -> dict[str, np.ndarray]:
     """Per-scene series of one method's records: clearances and duplicates count over solved runs."""
     solved = _flag(group["status"] == "solved")
-    return {"one": np.ones(len(group)), "solved": solved,
-            "clearances": np.where(solved, group["clearances"].to_numpy(float), 0.0),
-            "duplicated": np.where(solved, group["duplicated"].to_numpy(float), 0.0)}
+    out = {"one": np.ones(len(group)), "solved": solved}
+    for column in ("clearances", "duplicated", "distinct_moved", "new_obstacles"):  # NaN: records before a column
+        values = group[column].to_numpy(float) if column in group.columns else np.full(len(group), np.nan)
+        out[column] = np.where(solved, values, 0.0)
+    return out
 
 
 def _table1_spec(method: str, label: str) -> Spec:
     return Spec(method, f"Table 1 (Lee & Kim): {label}",
                 "Means over the solved runs of each scene size (scenes Object-15 ... Object-40); a "
-                "duplicated clearance is a put-down of an object already moved once.", (
+                "duplicated clearance is a put-down of an object already moved once; distinct objects are "
+                "clearances minus duplicates (the paper's value derived so); a new obstacle is a put-down "
+                "in the negative goal region of an object the run grasps later (not in the paper).", (
         count("Scenes", "one"),
         percent("Solved", "solved"),
         Row("Average clearances", CALLS, lambda t: t["clearances"] / t["solved"]),
         Row("Average duplicated clearances", CALLS, lambda t: t["duplicated"] / t["solved"]),
+        Row("Average distinct objects moved", CALLS, lambda t: t["distinct_moved"] / t["solved"]),
+        Row("Average new obstacles created", CALLS, lambda t: t["new_obstacles"] / t["solved"]),
     ), features=tabletop_features, paper_ns=TABLE1_SIZES, axis="Objects on the tables")
 
 

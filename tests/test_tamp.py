@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ppp_jax.tabletop.table1 import PAPER, table1, table1_markdown
 from unified_planning.io import PDDLReader, PDDLWriter
 from unified_planning.plans import ActionInstance, SequentialPlan
 from unified_planning.shortcuts import PlanValidator
@@ -17,7 +18,6 @@ from ppp_jax.tabletop.io import load_scene
 from ppp_jax.tabletop.motion import motion_tables
 from ppp_jax.tabletop.pddl import ACTION_NAMES, PREDICATES, Task, TaskAction, domain, lifted, solve, strips
 from ppp_jax.tabletop.simulate import replay
-from ppp_jax.tabletop.table1 import PAPER, table1, table1_markdown
 from ppp_jax.tabletop.tamp import Retrieval, retrieve
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples" / "tabletop"

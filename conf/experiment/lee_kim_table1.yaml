@@ -1,6 +1,6 @@
 # @package _global_
 # Lee & Kim's Table 1: retrieve an obstructed target from scenes of 15 ... 40 objects, with the
-# clearance method (ours) and the Srivastava-style baseline; 20 scenes per size.
+# clearance method (ours) and the Srivastava-style baseline; 20 scenes per size, six tables.
 defaults:
   - default
   - _self_
@@ -12,3 +12,11 @@ experiment:
   chunks: 1
   modes: [srivastava, clearance]
   task_planner: pyperplan
+  # The scenes' room (ppp_jax.tabletop.generate.Room; these are its defaults): the grid's shape with
+  # its wall border, the tables as [top, left, rows, cols] (a 7x7 corner counter and five 2x3 side
+  # tables), the arm's reach and how tightly clutter gathers around the target (0: uniformly).
+  room:
+    shape: [14, 20]
+    tables: [[1, 1, 7, 7], [1, 10, 2, 3], [1, 15, 2, 3], [5, 10, 2, 3], [5, 15, 2, 3], [10, 3, 2, 3]]
+    reach: 7
+    spread: 1.5

@@ -3,8 +3,9 @@
 A tabletop world on the PPP grid (:mod:`.world`), scene and plan files (:mod:`.io`), motion-level
 queries in NumPy and JAX (:mod:`.motion`), the paper's PDDL domain solved by pyperplan or Fast
 Downward (:mod:`.pddl`), Algorithm 1 (:mod:`.tamp`) with the clearance and Srivastava methods
-(:mod:`.methods`), the simulator (:mod:`.simulate`), generated scenes (:mod:`.generate`) and
-Table 1 (:mod:`.table1`). Names load on first use (PEP 562), so ``ppp-jax`` starts without
+(:mod:`.methods`), the simulator (:mod:`.simulate`) and generated scenes (:mod:`.generate`).
+Table 1 is built from the sweep's records by the shared tables code
+(:func:`ppp_jax.tables.build_table1`, ``experiment=lee_kim_table1``). Names load on first use (PEP 562), so ``ppp-jax`` starts without
 importing unified-planning.
 """
 
@@ -13,12 +14,12 @@ from __future__ import annotations
 import importlib
 
 _EXPORTS = {
-    "Reach": "world", "Scene": "world", "State": "world", "TableObject": "world",
+    "Reach": "world", "Scene": "world", "State": "world", "TableObject": "world", "slot_names": "world",
     "load_plan": "io", "load_scene": "io", "plan_dict": "io", "plan_steps": "io", "save_plan": "io",
     "save_scene": "io",
     "TabletopReplay": "simulate", "replay": "simulate",
     "Retrieval": "tamp", "Round": "tamp", "Step": "tamp", "retrieve": "tamp",
-    "object_scene": "generate", "table1": "table1", "table1_markdown": "table1",
+    "Room": "generate", "object_scene": "generate",
 }
 __all__ = sorted(_EXPORTS)
 

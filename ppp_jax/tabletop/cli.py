@@ -60,11 +60,15 @@ def cmd_retrieve(args: argparse.Namespace) -> int:
     print("bound poses:")
     for ref, value in result.bound.items():
         if not ref.startswith(("robot_mp_", "larm_mp_")):
-            print(f"  {ref} = {_pose(value)}")
+            slot = f" ({scene.slots[value]})" if value in scene.slots else ""  # type: ignore[index]
+            print(f"  {ref} = {_pose(value)}{slot}")
     check = replay(scene, result.steps)
+    counts = result.counts()
     print(f"status: {result.status}" + (f" ({result.reason})" if result.reason else "")
-          + f"; clearances {result.clearances}, duplicated {result.duplicated}, rounds {len(result.rounds)}, "
-          f"steps {len(result.steps)}; {elapsed:.2f} s")
+          + f"; clearances {result.clearances}, duplicated {result.duplicated}, distinct moved "
+          f"{counts['distinct_moved']}, new obstacles {counts['new_obstacles']}, rounds {len(result.rounds)}, "
+          f"steps {len(result.steps)}, task-planner calls {counts['planner_calls']}, motion checks "
+          f"{counts['motion_checks']}; {elapsed:.2f} s")
     print("replay: " + ("the target ends in the gripper" if check.ok
                         else f"invalid at step {check.error_index + 1}: {check.reason}"))
     if args.out:

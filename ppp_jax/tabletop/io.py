@@ -8,19 +8,28 @@ The format comes from the extension: ``.json`` (by convention ``.scene.json``) t
 **Scene JSON** extends the canonical problem JSON: ``name``, ``grid`` (equal-length rows, ``#``
 wall, ``T`` table, any other character floor), ``robot`` ``{start}`` (a ``goal`` is ignored), plus
 ``objects`` (a list of ``{name, cell}``, the cell ``[row, col]`` on a table), ``target`` (an object's
-name) and the optional ``reach`` (a positive integer, default 4). Written scenes carry
-``"movables": []``, so every scene file also reads as a (movable-free) problem. Unknown keys are
-ignored.
+name) and the optional ``reach`` (a positive integer, default 4). An object may name its location
+slot instead of its cell: ``{name, slot}`` with ``slot`` like ``"table6_loc36"``
+(:func:`~ppp_jax.tabletop.world.slot_names`; added in this version, so older files, which give
+cells, read as before). Written scenes give cells and carry ``"movables": []``, so every scene file
+also reads as a (movable-free) problem. Unknown keys are ignored.
 
 **Text format.** Lines starting with ``;`` are comments; ``; name: NAME``, ``; target: X`` (required)
 and ``; reach: N`` set the fields. One ``[scene]`` grid follows: ``#`` wall, ``T`` table, space,
 ``-`` or ``.`` floor, ``@`` the robot on a floor cell, and any other letter an object of that name
-lying on a table cell. Short rows are padded with floor; a blank line ends the grid.
+lying on a table cell. The cell under a letter is a table cell, so every four-connected group of
+letters must touch a ``T`` (a letter drawn on the floor is an error at its line and column; a table
+wholly covered by objects cannot be written in this format). Short rows are padded with floor; a
+blank line ends the grid.
 
-**Plans** are JSON objects (``format`` :data:`PLAN_FORMAT`) with ``status``, ``steps`` (each
-``{action, args, kind}`` plus ``path`` for a move, ``object`` and ``reach`` for a pick or a place),
-``rounds`` (each round's task plan, how much of it ran and the error that ended it), ``bound`` and
-``counts``; :func:`plan_steps` reads the steps back for the simulator.
+**Plans** are JSON objects (``format`` :data:`PLAN_FORMAT`) with ``status`` (one of
+:data:`ppp_jax.vocab.STATUSES`; files written before that list was shared say ``failed`` where
+they mean ``unsolvable``: :func:`load_plan` reads ``failed`` as ``unsolvable``), ``steps`` (each
+``{action, args, kind}`` plus ``path`` for a move, ``object``, ``reach`` and ``slot`` for a pick or
+a place), ``rounds`` (each round's task plan, how much of it ran and the error that ended it),
+``bound``, ``slots`` (the location slot of each bound location reference), ``counts`` (the
+counters of :meth:`~ppp_jax.tabletop.tamp.Retrieval.counts` and ``moves``) and ``timings``;
+:func:`plan_steps` reads the steps back for the simulator.
 """
 
 from __future__ import annotations
@@ -36,20 +45,25 @@ import numpy as np
 from .. import jsonfields as jf
 from ..errors import InputError
 from ..files import read_text, split_lines, write_text_atomic
+from ..vocab import STATUSES
 from .pddl import TaskAction
-from .tamp import STATUSES, Retrieval, Step
+from .tamp import Retrieval, Step
 from .world import (
     DEFAULT_REACH,
     FLOOR,
     LETTERS,
     TABLE,
+    VECTORS,
     WALL,
+    Cell,
     Issue,
     Reach,
     Scene,
     TableObject,
+    inside,
     kinds_from_rows,
     scene_issues,
+    slot_names,
 )
 
 PathLike = str | Path
@@ -58,6 +72,8 @@ _FORMATS = {".json": "json", ".txt": "text"}
 _GRID_CHARS = {"#": WALL, "T": TABLE, " ": FLOOR, "-": FLOOR, ".": FLOOR}
 _FIELD = re.compile(r";\s*(name|target|reach):(.*)")
 _KINDS = ("move", "pick", "place")
+#: Statuses written by earlier versions, read as today's (``failed`` became ``unsolvable``).
+LEGACY_STATUSES = {"failed": "unsolvable"}
 #: A JSON list without nested lists or objects, which ``save_plan`` writes on one line.
 _FLAT_LIST = re.compile(r"\[[^\[\]{}]*\]")
 
@@ -112,7 +128,8 @@ def parse_scene_json(text: str, source: str = "<input>") -> Scene:
     items = jf.member(obj, "objects", "", source)
     if not isinstance(items, list):
         raise InputError("expected a list of {name, cell} objects", source, field="objects")
-    objects = tuple(_table_object(item, f"objects[{i}]", source) for i, item in enumerate(items))
+    slots = {name: cell for cell, name in slot_names(kinds).items()}
+    objects = tuple(_table_object(item, f"objects[{i}]", source, slots) for i, item in enumerate(items))
     target = jf.string(jf.member(obj, "target", "", source), "target", source)
     reach = jf.integer(obj["reach"], "reach", source) if obj.get("reach") is not None else DEFAULT_REACH
     fields = {"robot": "robot.start", "target": "target", "reach": "reach"}
@@ -153,9 +170,16 @@ def _grid(value: Any, source: str) -> np.ndarray:
     return kinds_from_rows(rows)
 
 
-def _table_object(value: Any, field: str, source: str) -> TableObject:
+def _table_object(value: Any, field: str, source: str, slots: dict[str, Cell]) -> TableObject:
+    """An object entry, ``{name, cell}`` or ``{name, slot}`` (``slots``: slot name -> cell)."""
     obj = jf.json_object(value, field, source)
     name = jf.string(jf.member(obj, "name", f"{field}.", source), f"{field}.name", source, nonempty=True)
+    if "cell" not in obj and "slot" in obj:
+        slot = jf.string(obj["slot"], f"{field}.slot", source)
+        if slot not in slots:
+            raise InputError(f"no location slot {slot!r} on this grid (slots are table<k>_loc<j>, "
+                             f"{len(slots)} in all)", source, field=f"{field}.slot")
+        return TableObject(name, slots[slot])
     return TableObject(name, jf.cell(jf.member(obj, "cell", f"{field}.", source), f"{field}.cell", source))
 
 
@@ -240,13 +264,40 @@ def _text_grid(rows: list[tuple[int, str]], source: str):
             else:
                 raise InputError(f"unexpected character {ch!r} in the [scene] grid: expected '#', 'T', ' ', "
                                  "'-', '.', '@' or an object letter", source, *where)
+    drawn = np.zeros(kinds.shape, dtype=bool)
+    for o, _ in objects:
+        drawn[o.cell] = True
+    for o, where in objects:
+        if not _touches_table(kinds, drawn, o.cell):
+            raise InputError(f"object {o.name!r} is drawn on the floor: an object letter stands on a table "
+                             "cell, so its group of letters must touch a 'T'", source, *where)
     return kinds, robots, objects
+
+
+def _touches_table(kinds: np.ndarray, drawn: np.ndarray, start: Cell) -> bool:
+    """Whether the four-connected group of object letters around ``start`` has a drawn ``T`` beside it."""
+    seen, stack = {start}, [start]
+    while stack:
+        r, c = stack.pop()
+        for dr, dc in VECTORS:
+            nxt = (r + dr, c + dc)
+            if not inside(kinds.shape, nxt) or nxt in seen:
+                continue
+            if drawn[nxt]:
+                seen.add(nxt)
+                stack.append(nxt)
+            elif kinds[nxt] == TABLE:
+                return True
+    return False
 
 
 def format_scene_text(scene: Scene, source: str = "<output>") -> str:
     """``scene`` in the text format; :func:`parse_scene_text` reads it back equal."""
     extra = [f"object name {o.name!r} is not one letter other than 'T'" for o in scene.objects
              if len(o.name) != 1 or o.name == "T"]
+    covered = _covered_tables(scene)
+    if covered:
+        extra.append(f"table {covered[0]} is wholly covered by objects (the text format draws no 'T' beside them)")
     if "\n" in scene.name or "\r" in scene.name or scene.name != scene.name.strip():
         extra.append(f"scene name {scene.name!r} has a line break or surrounding whitespace")
     _refuse(scene, "the text format", source, extra)
@@ -260,6 +311,16 @@ def format_scene_text(scene: Scene, source: str = "<output>") -> str:
     head = [f"; name: {scene.name}"] if scene.name else []
     head += [f"; target: {scene.target}", f"; reach: {scene.reach}", "[scene]"]
     return "\n".join(head + rows) + "\n"
+
+
+def _covered_tables(scene: Scene) -> list[str]:
+    """The tables (``table<k>``) every cell of which holds an object."""
+    held = {o.cell for o in scene.objects}
+    tables: dict[str, bool] = {}
+    for cell, slot in scene.slots.items():
+        table = slot.split("_")[0]
+        tables[table] = tables.get(table, True) and cell in held
+    return [t for t, full in tables.items() if full]
 
 
 # ----------------------------------------------------------------------------- plans
@@ -277,15 +338,16 @@ def plan_dict(result: Retrieval, timings: dict[str, float] | None = None) -> dic
         "seed": result.seed,
         "status": result.status,
         "reason": result.reason,
-        "steps": [_step_dict(s) for s in result.steps],
+        "steps": [_step_dict(s, result.scene) for s in result.steps],
         "rounds": [{"plan": [str(a) for a in r.plan], "executed": r.executed,
                     "error": None if r.error is None else {"action": str(r.error.action), "reason": r.error.reason,
                                                            "facts": [list(f) for f in r.error.facts]},
                     "planner_s": round(r.planner_s, 6)} for r in result.rounds],
         "bound": {ref: _value(v) for ref, v in result.bound.items()},
-        "counts": {"clearances": result.clearances, "duplicated": result.duplicated,
-                   "rounds": len(result.rounds), "steps": len(result.steps), "moves": result.moves},
-        "timings": dict(timings or {}),
+        "slots": {ref: result.scene.slots[v] for ref, v in result.bound.items() if v in result.scene.slots},
+        "counts": {**{k: v for k, v in result.counts().items() if not k.endswith("_s")}, "moves": result.moves},
+        "timings": {"planner_s": round(result.planner_s, 6), "motion_s": round(result.motion_s, 6),
+                    **(timings or {})},
     }
 
 
@@ -304,16 +366,16 @@ def _one_line(match: re.Match) -> str:
 
 
 def load_plan(path: PathLike) -> dict:
-    """The plan object in the JSON file ``path``, checked."""
+    """The plan object in the JSON file ``path``, checked; a legacy ``failed`` status reads as ``unsolvable``."""
     source = str(path)
     plan = jf.decode(read_text(path), source, "a JSON plan object with status and steps")
     plan_steps(plan, source)
-    return plan
+    return {**plan, "status": LEGACY_STATUSES.get(plan["status"], plan["status"])}
 
 
 def plan_steps(plan: dict, source: str = "<input>") -> list[Step]:
     """The executed steps of a plan object, for :func:`~ppp_jax.tabletop.simulate.replay`."""
-    if plan.get("status") not in STATUSES:
+    if plan.get("status") not in STATUSES and plan.get("status") not in LEGACY_STATUSES:
         raise InputError(f"got {plan.get('status')!r}, expected one of {', '.join(STATUSES)}", source,
                          field="status")
     items = plan.get("steps")
@@ -322,13 +384,14 @@ def plan_steps(plan: dict, source: str = "<input>") -> list[Step]:
     return [_step(item, f"steps[{k}]", source) for k, item in enumerate(items)]
 
 
-def _step_dict(step: Step) -> dict:
+def _step_dict(step: Step, scene: Scene) -> dict:
     out: dict = {"action": step.action.name, "args": list(step.action.args), "kind": step.kind}
     if step.kind == "move":
         out["path"] = [list(c) for c in step.path]
     else:
         out["object"] = step.obj
         out["reach"] = step.reach.to_dict()  # type: ignore[union-attr]
+        out["slot"] = scene.slots[step.reach.cell]  # type: ignore[union-attr]
     return out
 
 

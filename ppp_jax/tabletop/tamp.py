@@ -17,6 +17,15 @@ Successful actions are bound, executed and appended to the plan. References are 
 they serve (``robot_gp_A``, ``larm_gp_A``, ``clear_B``, ``robot_pdp_clear_B``, ...); an object moved
 before gets a numbered set (``robot_gp_A_2``). Facts about a grasp trajectory are forgotten once
 its object is picked (the paper's effect of ``PickUp``).
+
+A run ends ``solved`` (the target in the gripper), ``unsolvable`` (the task planner proved there is
+no plan, or a motion error taught nothing new) or ``limit`` (``max_rounds`` rounds), the statuses of
+:data:`ppp_jax.vocab.STATUSES`. Its counters (:meth:`Retrieval.counts`, the records' columns):
+clearances (put-downs), duplicated clearances (put-downs of an object put down before), distinct
+objects moved, **new obstacles** (put-downs whose cell lies in the negative goal region of an object
+that the run tries to grasp later, while the put-down object is still there: the put-down blocks a
+grasp of the target or of another obstacle), task-planner calls, motion checks (actions whose poses
+and motions were instantiated) and the time spent in each level.
 """
 
 from __future__ import annotations
@@ -26,14 +35,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..vocab import Status
 from . import pddl
 from .methods import METHODS, Method, Needs, Placement
 from .motion import MotionTables, motion_tables
 from .pddl import GRIPPER, Fact, Task, TaskAction
 from .world import Cell, Reach, Scene, State
 
-STATUSES = ("solved", "failed", "limit")
 INIT_REF = "robot_init_loc"
+#: The names of :meth:`Retrieval.counts` (record columns).
+TABLETOP_COUNTERS = ("clearances", "duplicated", "distinct_moved", "new_obstacles", "rounds", "steps",
+                     "planner_calls", "motion_checks", "planner_s", "motion_s")
 
 
 @dataclass(frozen=True)
@@ -80,11 +92,16 @@ class Retrieval:
     planner: str
     backend: str
     seed: int
-    status: str
+    status: Status
     reason: str | None
     steps: tuple[Step, ...]
     rounds: tuple[Round, ...]
     bound: dict[str, object] = field(compare=False)
+    planner_calls: int = 0
+    motion_checks: int = 0
+    new_obstacles: int = 0
+    planner_s: float = field(default=0.0, compare=False)
+    motion_s: float = field(default=0.0, compare=False)
 
     @property
     def moves(self) -> dict[str, int]:
@@ -105,6 +122,17 @@ class Retrieval:
         """Put-downs of an object that had been put down before."""
         return sum(n - 1 for n in self.moves.values())
 
+    @property
+    def distinct(self) -> int:
+        """Distinct objects put down (clearances minus duplicated clearances)."""
+        return len(self.moves)
+
+    def counts(self) -> dict[str, int | float]:
+        """The run's counters under their record column names (see the module docstring)."""
+        values = (self.clearances, self.duplicated, self.distinct, self.new_obstacles, len(self.rounds),
+                  len(self.steps), self.planner_calls, self.motion_checks, self.planner_s, self.motion_s)
+        return dict(zip(TABLETOP_COUNTERS, values, strict=True))
+
 
 def retrieve(scene: Scene, method: str = "clearance", planner: str = "pyperplan", backend: str = "reference",
              seed: int = 0, max_rounds: int = 200) -> Retrieval:
@@ -112,25 +140,31 @@ def retrieve(scene: Scene, method: str = "clearance", planner: str = "pyperplan"
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}: expected one of {', '.join(METHODS)}")
     run = _Run(scene, METHODS[method], backend, np.random.default_rng(seed))
-    status, reason = "limit", f"no grasp after {max_rounds} rounds"
+    status: Status = "limit"
+    reason: str | None = f"no grasp after {max_rounds} rounds"
+    planner_s = motion_s = 0.0
     for _ in range(max_rounds):
         task = run.task()
         t0 = time.perf_counter()
         plan = pddl.solve(task, planner)
-        elapsed = time.perf_counter() - t0
+        t1 = time.perf_counter()
+        planner_s += t1 - t0
+        run.planner_calls += 1
         if plan is None:
-            status, reason = "failed", "the task planner proved that the task has no plan"
+            status, reason = "unsolvable", "the task planner proved that the task has no plan"
             break
         error, executed = run.execute(plan)
-        run.rounds.append(Round(task, tuple(plan), executed, error, elapsed))
+        motion_s += time.perf_counter() - t1
+        run.rounds.append(Round(task, tuple(plan), executed, error, t1 - t0))
         if run.state.held == scene.target_index:
             status, reason = "solved", None
             break
         if error is not None and not error.facts:  # re-planning would meet the same error
-            status, reason = "failed", error.reason
+            status, reason = "unsolvable", error.reason
             break
     return Retrieval(scene, method, planner, backend, seed, status, reason, tuple(run.steps),
-                     tuple(run.rounds), dict(run.bound))
+                     tuple(run.rounds), dict(run.bound), run.planner_calls, run.motion_checks,
+                     len(run.blocking), planner_s, motion_s)
 
 
 class _Run:
@@ -151,6 +185,10 @@ class _Run:
         self.rounds: list[Round] = []
         self.serves: dict[str, tuple[str, str | None]] = {}
         self._tables: dict[State, MotionTables] = {}
+        self.planner_calls = self.motion_checks = 0
+        #: Put-downs still in place, ``(step index, object index, cell)``, and those that block a grasp tried later.
+        self.put_downs: list[tuple[int, int, Cell]] = []
+        self.blocking: set[int] = set()
 
     # ------------------------------------------------------------------ references
 
@@ -239,6 +277,7 @@ class _Run:
 
     def instantiate(self, action: TaskAction) -> Step | MotionError:
         """generatePoses + MotionPlanning for one action."""
+        self.motion_checks += 1
         if action.name == "MoveBase":
             return self.move(action)
         if action.name == "PickUp":
@@ -298,6 +337,7 @@ class _Run:
         if arm not in self.bound:
             return MotionError(action, f"{arm} is unbound: the robot did not move to {base}")
         reach: Reach = self.bound[arm]  # type: ignore[assignment]
+        self.note_blocking(obj)
         blockers = self.tables().blockers(reach)
         if blockers:
             names = [self.scene.names[i] for i in blockers]
@@ -321,6 +361,11 @@ class _Run:
             return MotionError(action, f"{loc} at {list(reach.cell)} is no longer free")
         self.bound[traj] = reach
         return Step(action, "place", obj=obj, reach=reach)
+
+    def note_blocking(self, obj: str) -> None:
+        """Mark the put-downs still in place that lie in the negative goal region of ``obj`` (a new obstacle)."""
+        ngr = self.tables().ngr[self.scene.index(obj)]
+        self.blocking |= {k for k, i, cell in self.put_downs if self.state.cells[i] == cell and ngr[cell]}
 
     # ------------------------------------------------------------------ state updates
 
@@ -352,6 +397,7 @@ class _Run:
             self.obstructs = {f for f in self.obstructs if step.obj not in (f[0], f[2])}
         else:
             loc = step.action.args[-1]
+            self.put_downs.append((len(self.steps) - 1, self.state.held, step.reach.cell))  # type: ignore[arg-type, union-attr]
             self.state = self.state.placed(step.reach.cell)  # type: ignore[union-attr]
             self.location[step.obj] = loc  # type: ignore[index]
             self.placed[step.obj] += 1  # type: ignore[index]

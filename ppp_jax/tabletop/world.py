@@ -96,6 +96,11 @@ class Scene:
         }
 
     @cached_property
+    def slots(self) -> dict[Cell, str]:
+        """The location slot name of every table cell (:func:`slot_names`)."""
+        return slot_names(self.kinds)
+
+    @cached_property
     def digest(self) -> str:
         """sha256 of the scene JSON without the name: the identity of a scene's content."""
         body = self.to_dict()
@@ -169,6 +174,33 @@ def kinds_from_rows(rows: list[str] | tuple[str, ...]) -> np.ndarray:
     """``(H, W)`` int8 FLOOR/TABLE/WALL of equal-length rows: ``#`` wall, ``T`` table, else floor."""
     return np.array([[WALL if ch == "#" else TABLE if ch == "T" else FLOOR for ch in row] for row in rows],
                     dtype=np.int8)
+
+
+def slot_names(kinds: np.ndarray) -> dict[Cell, str]:
+    """``table<k>_loc<j>`` of every table cell of ``(H, W)`` kinds (see the module docstring)."""
+    table = kinds == TABLE
+    label = np.zeros(kinds.shape, dtype=np.int32)
+    tables = 0
+    for start in map(tuple, np.argwhere(table)):
+        if label[start]:
+            continue
+        tables += 1
+        label[start] = tables
+        stack = [start]
+        while stack:
+            r, c = stack.pop()
+            for dr, dc in VECTORS:
+                nxt = (r + dr, c + dc)
+                if inside(kinds.shape, nxt) and table[nxt] and not label[nxt]:
+                    label[nxt] = tables
+                    stack.append(nxt)
+    names: dict[Cell, str] = {}
+    counts = [0] * (tables + 1)
+    for r, c in np.argwhere(table):
+        k = int(label[r, c])
+        counts[k] += 1
+        names[(int(r), int(c))] = f"table{k}_loc{counts[k]}"
+    return names
 
 
 def inside(shape: tuple[int, int], cell: Cell) -> bool:
