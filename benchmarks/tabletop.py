@@ -1,11 +1,13 @@
-"""Time Table 1 of Lee & Kim (clearances and duplicated clearances) and print it.
+"""Time Table 1 of Lee & Kim and print it, through the sweep's own code.
 
-    python benchmarks/tabletop.py [--scenes 20] [--seed 0] [--planner pyperplan] [--backend reference]
+    python benchmarks/tabletop.py [--scenes 20] [--planner pyperplan] [--backend jax]
 
-Runs both methods on ``--scenes`` generated scenes per size (Object-15 ... Object-40), replays every
-executed plan in the simulator, and prints the wall time, the task planner's time per round
-(median and maximum), the motion tables' time per call for both backends on an Object-40 scene,
-and Table 1 as Markdown.
+Runs the ``lee_kim_table1`` experiment (``ppp_jax.experiment.run``: both methods on ``--scenes``
+generated scenes per size, Object-15 ... Object-40, every executed plan replayed in the simulator)
+into a temporary folder, then prints the wall and CPU time, the task planner's and the motion
+level's time per run (medians from the records), the motion tables' time per call for both backends
+on an Object-40 scene, and Table 1 as built by ``ppp_jax.tables.build_table1`` (the same code and
+paper numbers as ``ppp-jax tables`` and the sweep).
 """
 
 from __future__ import annotations
@@ -13,14 +15,32 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import tempfile
 import time
+from pathlib import Path
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
 
-from ppp_jax.tabletop import table1 as t1  # noqa: E402
-from ppp_jax.tabletop.generate import SIZES, object_scene  # noqa: E402
+from omegaconf import OmegaConf  # noqa: E402
+
+from ppp_jax import experiment, tables  # noqa: E402
+from ppp_jax.tabletop.generate import object_scene  # noqa: E402
 from ppp_jax.tabletop.motion import motion_tables  # noqa: E402
-from ppp_jax.tabletop.tamp import retrieve  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def config(out_dir: str, scenes: int, planner: str, backend: str) -> dict:
+    """The resolved ``experiment=lee_kim_table1`` config, as ``experiments/sweep.py`` would run it."""
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
+        cfg = compose("config", overrides=["experiment=lee_kim_table1", f"out_dir={out_dir}", "progress=false",
+                                           f"experiment.problems_per_n={scenes}", f"backend={backend}",
+                                           f"experiment.task_planner={planner}"])
+    plain = OmegaConf.to_container(cfg, resolve=False)
+    plain.pop("hydra", None)
+    return OmegaConf.to_container(OmegaConf.create(plain), resolve=True)
 
 
 def motion_call_ms(backend: str, repeats: int = 200) -> float:
@@ -38,37 +58,26 @@ def motion_call_ms(backend: str, repeats: int = 200) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--scenes", type=int, default=20, help="scenes per size (default 20)")
-    ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--planner", default="pyperplan")
-    ap.add_argument("--backend", default="reference")
+    ap.add_argument("--backend", default="jax")
     args = ap.parse_args()
-    retrieve(object_scene(15), planner=args.planner, backend=args.backend)  # imports and compiles
-    t0 = time.perf_counter()
-    records = t1.run_records(SIZES, args.scenes, args.seed, planner=args.planner, backend=args.backend)
-    elapsed = time.perf_counter() - t0
-    table = t1.summarize(records, args.seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        cfg = config(tmp, args.scenes, args.planner, args.backend)
+        t0, c0 = time.perf_counter(), time.process_time()
+        records = experiment.run(cfg)
+        elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
     runs = len(records)
-    print(f"Table 1: {args.scenes} scenes per size x {len(SIZES)} sizes x 2 methods = {runs} runs, "
-          f"planner {args.planner}, backend {args.backend}: {elapsed:.1f} s ({elapsed / runs:.2f} s per run), "
-          "every executed plan replayed in the simulator")
-    planner_s = _planner_times(args)
-    print(f"task planner per round on Object-40 (5 scenes, both methods): median {statistics.median(planner_s):.3f} s, "
-          f"max {max(planner_s):.3f} s over {len(planner_s)} rounds")
+    print(f"Table 1: {args.scenes} scenes per size x {records['n'].nunique()} sizes x 2 methods = {runs} runs, "
+          f"planner {args.planner}, backend {args.backend}: {elapsed:.1f} s wall, {cpu:.1f} s CPU "
+          f"({elapsed / runs:.2f} s per run); {int(records['plan_valid'].sum())}/{runs} plans replayed valid")
+    print(f"per run (median): task planner {records['planner_s'].median():.3f} s over "
+          f"{records['planner_calls'].median():.0f} calls, motion level {records['motion_s'].median():.3f} s over "
+          f"{records['motion_checks'].median():.0f} checks")
     print(f"motion tables per call on Object-40: reference {motion_call_ms('reference'):.2f} ms, "
           f"jax {motion_call_ms('jax'):.2f} ms")
     print()
-    print(t1.table1_markdown(table))
+    print(tables.markdown_report(tables.build_table1(records)))
     print(f"\n{time.strftime('%Y-%m-%d %H:%M')}")
-
-
-def _planner_times(args: argparse.Namespace) -> list[float]:
-    out = []
-    for k in range(5):
-        scene = object_scene(40, args.seed + k)
-        for method in ("srivastava", "clearance"):
-            result = retrieve(scene, method, args.planner, args.backend, seed=args.seed + k)
-            out += [r.planner_s for r in result.rounds]
-    return out
 
 
 if __name__ == "__main__":

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +14,7 @@ from PIL import Image
 
 from ppp_jax.errors import InputError
 from ppp_jax.tabletop.cli import add_retrieve_parser
-from ppp_jax.tabletop.generate import SIZES, object_scene
+from ppp_jax.tabletop.generate import ROOM, SIZES, object_scene, room_from_config
 from ppp_jax.tabletop.io import (
     format_scene_text,
     load_plan,
@@ -135,14 +136,17 @@ def test_missing_json_fields_and_syntax_errors():
     ("; target: X\n[scene]\n####\n#X?#\n#@ #\n", "t.scene.txt:4:3: unexpected character '?'"),
     ("; target: X\n[scene]\n####\n#X #\n#@@#\n", "t.scene.txt:5:3: a second robot"),
     ("; target: X\n[scene]\n####\n#XX#\n#@ #\n", "t.scene.txt:4:3: object 'X' is drawn twice"),
-    ("[scene]\n####\n#X #\n#@ #\n", "t.scene.txt: missing the '; target: NAME' line"),
-    ("; target: Y\n[scene]\n####\n#X #\n#@ #\n", "t.scene.txt:1:11: target 'Y' is not one of the objects"),
-    ("; target: X\n; reach: two\n[scene]\n####\n#X #\n#@ #\n", "t.scene.txt:2:10: expected a positive integer"),
-    ("; target: X\n; reach: 0\n[scene]\n####\n#X #\n#@ #\n", "t.scene.txt:2:10: reach 0 is not a positive"),
-    ("; target: X\n[scene]\n####\n#X #\n#  #\n", "t.scene.txt:2: no robot"),
+    ("[scene]\n####\n#XT#\n#@ #\n", "t.scene.txt: missing the '; target: NAME' line"),
+    ("; target: Y\n[scene]\n####\n#XT#\n#@ #\n", "t.scene.txt:1:11: target 'Y' is not one of the objects"),
+    ("; target: X\n; reach: two\n[scene]\n####\n#XT#\n#@ #\n", "t.scene.txt:2:10: expected a positive integer"),
+    ("; target: X\n; reach: 0\n[scene]\n####\n#XT#\n#@ #\n", "t.scene.txt:2:10: reach 0 is not a positive"),
+    ("; target: X\n[scene]\n####\n#XT#\n#  #\n", "t.scene.txt:2: no robot"),
     ("; target: X\n####\n", "t.scene.txt:2:1: expected the [scene] header"),
     ("; target: X\n", "t.scene.txt: missing the [scene] section"),
-    ("; target: loc\n[scene]\n####\n#X #\n#@ #\n", "t.scene.txt:1:11: target 'loc'"),
+    ("; target: loc\n[scene]\n####\n#XT#\n#@ #\n", "t.scene.txt:1:11: target 'loc'"),
+    # a letter on the floor (issue 13): its group of letters touches no 'T'; a group that does is fine
+    ("; target: X\n[scene]\n#####\n#TAB#\n#   #\n#X  #\n#@  #\n", "t.scene.txt:6:2: object 'X' is drawn on the floor"),
+    ("; target: X\n[scene]\n#####\n#XAB#\n#   #\n#@  #\n", "t.scene.txt:4:2: object 'X' is drawn on the floor"),
 ])
 def test_malformed_text_scenes_name_line_and_column(text, message):
     with pytest.raises(InputError) as err:
@@ -309,15 +313,45 @@ def test_simulator_rejects_a_reach_past_an_object():
 # ------------------------------------------------------------------------------ generator and pictures
 
 
-def test_generated_scenes_are_deterministic_sized_and_obstruct_the_target():
+def test_generated_scenes_have_six_tables_a_target_with_two_obstructed_grasps_and_named_slots():
     assert object_scene(25, seed=4).digest == object_scene(25, seed=4).digest
     assert object_scene(25, seed=4).digest != object_scene(25, seed=5).digest
     for n in SIZES:
         scene = object_scene(n, seed=1)
         assert len(scene.objects) == n and scene.name == f"Object-{n}" and scene.target == "object1"
+        assert {slot.split("_")[0] for slot in scene.slots.values()} == {f"table{k}" for k in range(1, 7)}
         tables = motion_tables(scene, scene.start)
         grasps = tables.reaches_to(scene.objects[0].cell)
-        assert grasps and all(tables.blockers(g) for g in grasps)
+        assert len(grasps) == 2 and all(len(tables.blockers(g)) >= 1 for g in grasps)
+    assert ROOM.kinds().shape == (14, 20) and int((ROOM.kinds() == TABLE).sum()) == 49 + 5 * 6
+    assert scene.slots[(1, 1)] == "table1_loc1" and scene.slots[(10, 5)] == "table6_loc3"
+    wide = room_from_config({"tables": [[1, 1, 3, 3], [5, 1, 2, 2]], "shape": [8, 6], "reach": 2, "spread": 0})
+    assert wide.tables == ((1, 1, 3, 3), (5, 1, 2, 2)) and len(object_scene(4, 0, wide).objects) == 4
+    for config, message in [({"tabels": []}, "unknown room settings ['tabels']"),
+                            ({"tables": [[1, 1, 20, 3]]}, "does not fit inside the 14x20 room"),
+                            ({"tables": [[1, 1, 2, 2], [2, 2, 2, 2]]}, "overlaps another table")]:
+        with pytest.raises(InputError, match=re.escape(message)):
+            room_from_config(config)
+
+
+def test_json_objects_may_name_their_slot_and_old_files_still_load(tmp_path):
+    by_slot = json.loads(scene_json(objects=[{"name": "A", "slot": "table1_loc1"}, {"name": "B", "cell": [1, 2]}]))
+    assert parse_scene_json(json.dumps(by_slot), "s.json").digest == parse_scene_json(scene_json(), "s.json").digest
+    with pytest.raises(InputError, match=r"field objects\[0\]\.slot: no location slot 'table2_loc1'"):
+        parse_scene_json(scene_json(objects=[{"name": "A", "slot": "table2_loc1"}]), "s.json")
+    old = load_scene(EXAMPLES / "object40.scene.json")  # written by the one-counter generator
+    assert len(old.objects) == 40 and old.slots[old.objects[0].cell] == "table1_loc7"
+    for name in ("shelf.scene.txt", "crowded_shelf.scene.txt"):
+        assert load_scene(EXAMPLES / name).target == "X"
+    path = tmp_path / "old.plan.json"  # the plan files' status before the shared vocabulary
+    path.write_text(json.dumps({"status": "failed", "steps": []}))
+    assert load_plan(path)["status"] == "unsolvable"
+    base = scene_from("; target: X\n[scene]\n######\n#TX  #\n#    #\n#@   #\n######\n")
+    kinds = base.kinds.copy()
+    kinds[4, 4] = TABLE  # a one-cell table under A: the text format would draw A on the floor
+    covered = Scene("c", kinds, base.robot, (*base.objects, TableObject("A", (4, 4))), "X", 4)
+    with pytest.raises(InputError, match="table table2 is wholly covered by objects"):
+        format_scene_text(covered)
 
 
 def test_plan_gif_animates_the_plan(tmp_path):
@@ -358,7 +392,7 @@ def test_retrieve_exits_one_without_a_grasp_and_raises_input_errors(tmp_path, ca
     far = tmp_path / "far.scene.txt"
     far.write_text("; target: X\n; reach: 1\n[scene]\n###\n#X#\n#T#\n#@#\n###\n")
     code, out = run_cli(capsys, "retrieve", str(far))
-    assert code == 1 and "status: failed (no reachable grasp of 'X')" in out
+    assert code == 1 and "status: unsolvable (no reachable grasp of 'X')" in out
     bad = tmp_path / "bad.scene.txt"
     bad.write_text("; target: X\n[scene]\n###\n#X?\n")
     with pytest.raises(InputError, match="bad.scene.txt:4:3"):
