@@ -1,5 +1,5 @@
 """The task level and Algorithm 1: the PDDL domain, both planners, re-planning from motion failures,
-clearance locations against the Srivastava baseline, and Table 1."""
+clearance locations against the Srivastava baseline, the runs' counters, and Table 1 from records."""
 
 from __future__ import annotations
 
@@ -7,14 +7,15 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
-from ppp_jax.tabletop.table1 import PAPER, table1, table1_markdown
 from unified_planning.io import PDDLReader, PDDLWriter
 from unified_planning.plans import ActionInstance, SequentialPlan
 from unified_planning.shortcuts import PlanValidator
 
+from ppp_jax import experiment, tables
 from ppp_jax.tabletop.generate import object_scene
-from ppp_jax.tabletop.io import load_scene
+from ppp_jax.tabletop.io import load_scene, parse_scene_text
 from ppp_jax.tabletop.motion import motion_tables
 from ppp_jax.tabletop.pddl import ACTION_NAMES, PREDICATES, Task, TaskAction, domain, lifted, solve, strips
 from ppp_jax.tabletop.simulate import replay
@@ -160,16 +161,79 @@ def test_runs_are_deterministic_and_reject_unknown_methods():
     assert str(TaskAction("PickUp", ("A", "lgripper"))) == "PickUp(A, lgripper)"
 
 
-def test_table1_reports_both_methods_beside_the_paper_with_intervals():
-    table = table1(sizes=(15, 20), scenes_per_size=2, seed=0)
-    assert list(table.index) == ["Object-15", "Object-20"]
-    row = table.loc["Object-15"]
-    assert row["clearances srivastava paper"] == PAPER["srivastava"]["clearances"][0] == 3.4
-    assert row["duplicated clearance paper"] == 0 and row["clearance solved"] == "2/2"
-    for method in ("srivastava", "clearance"):
-        for metric in ("clearances", "duplicated"):
-            lo, mean, hi = (row[f"{metric} {method} {k}"] for k in ("lo", "mean", "hi"))
-            assert lo <= mean <= hi and not np.isnan(mean)
-    assert row["duplicated clearance mean"] == 0
-    text = table1_markdown(table)
-    assert "| Object-20 |" in text and "duplicated Lee & Kim (reproduced)" in text and "clearances Srivastava (paper)" in text and "3.4" in text
+#: X has two grasps: from below (base (4, 1)), past C and B, and from the right (base (1, 4)), past A
+#: only; the robot starts next to the first. A put-down back on X's row or column blocks X again.
+TWO_GRASPS = parse_scene_text("""\
+; target: X
+; reach: 3
+[scene]
+#######
+#XAT  #
+#BTTT #
+#CTTT #
+#     #
+#@    #
+#######
+""", "two_grasps.scene.txt")
+
+
+def test_the_planner_takes_the_grasp_with_fewer_obstructions_though_its_base_is_farther():
+    tables_ = motion_tables(TWO_GRASPS, TWO_GRASPS.start)
+    grasps = {g.base: len(tables_.blockers(g)) for g in tables_.reaches_to((1, 1))}
+    assert grasps == {(4, 1): 2, (1, 4): 1}
+    assert tables_.distance[4, 1] < tables_.distance[1, 4]
+    for method in ("clearance", "srivastava"):
+        result = retrieve(TWO_GRASPS, method)
+        check(result)
+        assert result.bound["robot_gp_X"] == (1, 4)
+        assert set(result.rounds[0].error.facts) >= {("obstructs", "A", "larm_mp_gp_X", "X")}
+        assert "B" not in result.moves and "C" not in result.moves
+
+
+def test_a_baseline_put_down_creates_a_new_obstacle_that_the_clearance_location_avoids():
+    ngr = motion_tables(TWO_GRASPS, TWO_GRASPS.start).ngr[TWO_GRASPS.target_index]
+    blocked = []
+    for seed in range(12):
+        ours = retrieve(TWO_GRASPS, "clearance", seed=seed)
+        check(ours)
+        places = [s.reach.cell for s in ours.steps if s.kind == "place"]
+        assert ours.counts()["new_obstacles"] == 0 and ours.clearances == 1 and not any(ngr[c] for c in places)
+        baseline = retrieve(TWO_GRASPS, "srivastava", seed=seed)
+        check(baseline)
+        first = next(s.reach.cell for s in baseline.steps if s.kind == "place")
+        assert baseline.new_obstacles == int(bool(ngr[first])) + (baseline.new_obstacles > 1) * (baseline.new_obstacles - 1)
+        if ngr[first]:  # A went back in front of X: X's grasp fails on it again and A moves twice
+            blocked.append(seed)
+            assert baseline.duplicated >= 1 and baseline.clearances >= 2 and baseline.new_obstacles >= 1
+            assert any(("obstructs", "A", "larm_mp_gp_X", "X") in r.error.facts for r in baseline.rounds[1:] if r.error)
+        counts = baseline.counts()
+        assert counts["distinct_moved"] == baseline.clearances - baseline.duplicated
+        assert counts["planner_calls"] == len(baseline.rounds) and counts["motion_checks"] >= len(baseline.steps)
+    assert blocked  # some seed's random put-down lands in X's negative goal region
+
+
+def test_table1_is_built_by_the_shared_tables_code_from_the_sweeps_records(tmp_path):
+    cfg = {"out_dir": str(tmp_path), "progress": False, "backend": {"name": "reference"}, "planner": {"name": "elplan"},
+           "experiment": {"name": "t1", "kind": "tabletop", "n_values": [15], "problems_per_n": 2, "chunks": 1,
+                          "modes": ["srivastava", "clearance"], "seed": 0, "task_planner": "pyperplan",
+                          "room": {"spread": 1.5}}}
+    records = experiment.run(cfg)
+    assert len(records) == 4 and (records["status"] == "solved").all() and records["plan_valid"].all()
+    assert (records["distinct_moved"] == records["clearances"] - records["duplicated"]).all()
+    assert (records["planner_calls"] >= records["rounds"]).all() and (records["motion_checks"] >= records["steps"]).all()
+    built = tables.build_table1(records, bootstrap=50)
+    ours, baseline = built["table1_clearance"], built["table1_srivastava"]
+    assert ours.loc[("Average duplicated clearances", "ours"), 15] == 0
+    assert baseline.loc[("Average clearances", "paper"), 15] == 3.4
+    assert baseline.loc[("Average distinct objects moved", "paper"), 15] == 3.1  # 3.4 - 0.3, implied by the paper
+    assert np.isnan(baseline.loc[("Average new obstacles created", "paper"), 15])
+    for label in ("Average clearances", "Average distinct objects moved", "Average new obstacles created"):
+        low, mean, high = (baseline.loc[(label, q), 15] for q in ("ci_low", "ours", "ci_high"))
+        assert low <= mean <= high
+    expected = records[records["mode"] == "srivastava"]["distinct_moved"].mean()
+    assert baseline.loc[("Average distinct objects moved", "ours"), 15] == pytest.approx(expected)
+    old = records.drop(columns=["distinct_moved", "new_obstacles"])  # records from before those columns
+    again = tables.build_table1(old, bootstrap=50)["table1_srivastava"]
+    assert pd.isna(again.loc[("Average new obstacles created", "ours"), 15])
+    assert again.loc[("Average clearances", "ours"), 15] == baseline.loc[("Average clearances", "ours"), 15]
+    assert "Average new obstacles created" in tables.markdown_report(built)

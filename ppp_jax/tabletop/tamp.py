@@ -4,8 +4,8 @@ Each round builds a :class:`~ppp_jax.tabletop.pddl.Task` from the current state 
 failures taught so far, asks the task planner for a skeleton and instantiates its actions in order:
 
 - ``MoveBase(p1, p2, t)`` binds ``p2`` when it is still a reference, by looking at the action it
-  serves: ``robot_gp_<o>`` takes the base of ``o``'s grasp that the fewest objects obstruct (then
-  the nearest base, shortest reach); ``robot_pdp_<loc>`` takes the base of the placement the
+  serves: ``robot_gp_<o>`` takes the base of ``o``'s grasp that the fewest objects obstruct which
+  are not already known obstacles (then the fewest objects, the nearest base, shortest reach); ``robot_pdp_<loc>`` takes the base of the placement the
   method chooses for ``loc``. ``t`` is the base's shortest floor path.
 - ``PickUp`` succeeds when nothing lies on its grasp's swept cells; else the error adds
   ``obstructs(o', larm_mp_gp_<o>, o)`` for each object ``o'`` there and, for the clearance
@@ -307,12 +307,19 @@ class _Run:
         return Step(action, "move", path=path)
 
     def best_grasp(self, obj: str) -> Reach | None:
-        """The grasp of ``obj`` the fewest objects obstruct; then the nearest base, shortest reach."""
+        """The grasp of ``obj`` that the fewest objects not yet known to be in the way obstruct (those
+        are moved anyway); then the fewest objects, the nearest base, the shortest reach."""
         tables = self.tables()
         cell = self.state.cells[self.scene.index(obj)]
         grasps = tables.reaches_to(cell) if cell is not None else []
-        return min(grasps, default=None, key=lambda r: (len(tables.blockers(r)), int(tables.distance[r.base]),
-                                                          r.length, r.direction, r.base))
+        known = {self.scene.index(f[0]) for f in self.obstructs}
+
+        def key(r: Reach) -> tuple:
+            blockers = tables.blockers(r)
+            return (len(set(blockers) - known), len(blockers), int(tables.distance[r.base]), r.length, r.direction,
+                    r.base)
+
+        return min(grasps, default=None, key=key)
 
     def choose_placement(self, obj: str) -> Placement:
         """The method's placement for ``obj``, with ``obj`` off the table (it is, or will be, held)."""
