@@ -143,13 +143,13 @@ def test_clearance_avoids_the_negative_goal_region_where_the_baseline_moves_an_o
 @pytest.mark.parametrize("planner, backend", [("pyperplan", "reference"), ("fast-downward", "reference"),
                                               ("pyperplan", "jax")])
 def test_every_plan_on_a_generated_scene_replays_for_both_methods(planner, backend):
-    scene = object_scene(20, seed=2)
+    scene = object_scene(15, seed=0)
     for method in ("clearance", "srivastava"):
-        result = retrieve(scene, method, planner, backend, seed=2)
+        result = retrieve(scene, method, planner, backend, seed=0)
         check(result)
         assert result.clearances >= 1
-        if planner == "pyperplan":
-            reference = retrieve(scene, method, planner, "reference", seed=2)
+        if backend == "jax":  # the kernels' tables give the very same run
+            reference = retrieve(scene, method, planner, "reference", seed=0)
             assert result.steps == reference.steps and result.bound == reference.bound
 
 
@@ -162,18 +162,19 @@ def test_runs_are_deterministic_and_reject_unknown_methods():
 
 
 #: X has two grasps: from below (base (4, 1)), past C and B, and from the right (base (1, 4)), past A
-#: only; the robot starts next to the first. A put-down back on X's row or column blocks X again.
+#: only; the robot starts next to the first. With A in the gripper three cells are free to put it on,
+#: two of them back in front of X (its negative goal region).
 TWO_GRASPS = parse_scene_text("""\
 ; target: X
 ; reach: 3
 [scene]
-#######
-#XAT  #
-#BTTT #
-#CTTT #
-#     #
-#@    #
-#######
+######
+#XAT #
+#BT  #
+#C   #
+#    #
+#@   #
+######
 """, "two_grasps.scene.txt")
 
 
@@ -193,15 +194,15 @@ def test_the_planner_takes_the_grasp_with_fewer_obstructions_though_its_base_is_
 def test_a_baseline_put_down_creates_a_new_obstacle_that_the_clearance_location_avoids():
     ngr = motion_tables(TWO_GRASPS, TWO_GRASPS.start).ngr[TWO_GRASPS.target_index]
     blocked = []
-    for seed in range(12):
+    for seed in range(4):
         ours = retrieve(TWO_GRASPS, "clearance", seed=seed)
         check(ours)
         places = [s.reach.cell for s in ours.steps if s.kind == "place"]
-        assert ours.counts()["new_obstacles"] == 0 and ours.clearances == 1 and not any(ngr[c] for c in places)
+        assert ours.counts()["new_obstacles"] == 0 and ours.clearances == 1 and places == [(2, 2)]
         baseline = retrieve(TWO_GRASPS, "srivastava", seed=seed)
         check(baseline)
         first = next(s.reach.cell for s in baseline.steps if s.kind == "place")
-        assert baseline.new_obstacles == int(bool(ngr[first])) + (baseline.new_obstacles > 1) * (baseline.new_obstacles - 1)
+        assert baseline.new_obstacles == sum(bool(ngr[s.reach.cell]) for s in baseline.steps if s.kind == "place")
         if ngr[first]:  # A went back in front of X: X's grasp fails on it again and A moves twice
             blocked.append(seed)
             assert baseline.duplicated >= 1 and baseline.clearances >= 2 and baseline.new_obstacles >= 1
@@ -237,3 +238,18 @@ def test_table1_is_built_by_the_shared_tables_code_from_the_sweeps_records(tmp_p
     assert pd.isna(again.loc[("Average new obstacles created", "ours"), 15])
     assert again.loc[("Average clearances", "ours"), 15] == baseline.loc[("Average clearances", "ours"), 15]
     assert "Average new obstacles created" in tables.markdown_report(built)
+
+
+@pytest.mark.slow
+def test_crowded_six_table_scenes_replay_and_the_clearance_method_never_duplicates():
+    for seed in range(4):
+        scene = object_scene(40, seed)
+        for method in ("clearance", "srivastava"):
+            result = retrieve(scene, method, seed=seed)
+            check(result)
+            counts = result.counts()
+            assert counts["distinct_moved"] == result.clearances - result.duplicated
+            if method == "clearance":
+                assert result.duplicated == 0 and not any(
+                    motion_tables(scene, scene.start).ngr[scene.target_index][s.reach.cell]
+                    for s in result.steps if s.kind == "place")

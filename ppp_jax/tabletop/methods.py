@@ -7,8 +7,9 @@ the same candidates: empty table cells that a free reach from a reachable base e
 - ``clearance`` (Lee & Kim): never inside the target's negative goal region; among the rest, the
   cell that the fewest still-needed reaches sweep (the target's and the known obstacles'), then
   the fewest reaches of any other object, then the nearest base, then row-major.
-- ``srivastava`` (ICRA 2014 baseline): the general put-down, at a seeded pseudo-random candidate,
-  which may lie in the way of the target again.
+- ``srivastava`` (ICRA 2014 baseline): the general put-down, at a seeded pseudo-random candidate
+  on any table, which may lie in the way of the target again or of an object still to be grasped
+  (the run counts those put-downs as new obstacles).
 """
 
 from __future__ import annotations
