@@ -165,6 +165,7 @@ class ExperimentConf:
     fail_index: int | None = None          # tests: make this problem index fail
     batch_across_problems: bool = True     # one kernel batch for every precedence graph of a job
     task_planner: str = "pyperplan"        # tabletop: the PDDL planner
+    room: dict[str, Any] = field(default_factory=dict)  # tabletop: the scenes' room (tabletop.generate.Room)
 
 
 @dataclass

@@ -36,24 +36,31 @@ COLUMNS: dict[str, str] = {
     "steps": "int64",              # executed actions
     **{k: PUSHING_COLUMNS[k] for k in ("total_s", "plan_valid", "problem_json", "config", "versions",
                                        "git_revision")},
+    "distinct_moved": "int64",     # distinct objects put down (clearances - duplicated)
+    "new_obstacles": "int64",      # put-downs in the negative goal region of an object grasped later
+    "planner_calls": "int64",      # task-planner calls
+    "motion_checks": "int64",      # actions whose poses and motions were instantiated
+    "planner_s": "float64",        # time in the task planner
+    "motion_s": "float64",         # time in the motion level (instantiating and executing actions)
 }
 REQUIRED = ("n", "index", "mode", "status", "clearances", "duplicated")
 
 
 def runner(cfg: dict, n: int, chunk: int, digest: str) -> Rows:
     """Rows of Lee & Kim scene ``index`` with ``n`` objects (one per method), every plan replayed."""
-    from .generate import object_scene
+    from .generate import object_scene, room_from_config
     from .simulate import replay as replay_scene
     from .tamp import retrieve
 
     exp = cfg["experiment"]
+    room = room_from_config(exp.get("room") or {})
 
     def rows(index: int) -> list[dict]:
         seed = int(exp["seed"]) + index
         base = base_row(cfg, COLUMNS, n, chunk, index, seed, digest)
         base["planner"] = exp.get("task_planner", "pyperplan")
         try:
-            scene = object_scene(n, seed)
+            scene = object_scene(n, seed, room)
         except Exception as err:  # noqa: BLE001 - a failing scene becomes error rows
             return [{**base, "mode": m, "status": "error", "reason": f"{type(err).__name__}: {err}"}
                     for m in exp["modes"]]
@@ -68,11 +75,8 @@ def runner(cfg: dict, n: int, chunk: int, digest: str) -> Rows:
                 out.append({**row, "status": "error", "reason": f"{type(err).__name__}: {err}",
                             "total_s": time.perf_counter() - t0})
                 continue
-            status = "solved" if result.status == "solved" else ("limit" if result.status == "limit" else "unsolvable")
-            check = replay_scene(scene, result.steps, require_goal=status == "solved")
-            out.append({**row, "status": status, "reason": result.reason,
-                        "clearances": result.clearances, "duplicated": result.duplicated,
-                        "rounds": len(result.rounds), "steps": len(result.steps),
+            check = replay_scene(scene, result.steps, require_goal=result.status == "solved")
+            out.append({**row, **result.counts(), "status": result.status, "reason": result.reason,
                         "total_s": time.perf_counter() - t0, "plan_valid": check.ok})
         return out
 
@@ -87,24 +91,35 @@ PAPER: dict[str, dict[str, tuple[float, ...]]] = {
     "table1_clearance": {"Average clearances": (3, 5, 5, 6, 6, 6),
                          "Average duplicated clearances": (0, 0, 0, 0, 0, 0)},
 }
+#: Not printed in the paper but implied by its two rows: distinct objects = clearances - duplicates.
+for _rows in (PAPER["table1_srivastava"], PAPER["table1_clearance"]):
+    _rows["Average distinct objects moved"] = tuple(
+        round(c - d, 1) for c, d in zip(_rows["Average clearances"], _rows["Average duplicated clearances"],
+                                        strict=True))
 
 
 def tabletop_features(group: pd.DataFrame, n: int) -> dict[str, np.ndarray]:
     """Per-scene series of one method's records: clearances and duplicates count over solved runs."""
     solved = flag(group["status"] == "solved")
-    return {"one": np.ones(len(group)), "solved": solved,
-            "clearances": np.where(solved, group["clearances"].to_numpy(float), 0.0),
-            "duplicated": np.where(solved, group["duplicated"].to_numpy(float), 0.0)}
+    out = {"one": np.ones(len(group)), "solved": solved}
+    for column in ("clearances", "duplicated", "distinct_moved", "new_obstacles"):  # NaN: records before a column
+        values = group[column].to_numpy(float) if column in group.columns else np.full(len(group), np.nan)
+        out[column] = np.where(solved, values, 0.0)
+    return out
 
 
 def _table1_spec(method: str, label: str) -> Spec:
     return Spec(method, f"Table 1 (Lee & Kim): {label}",
                 "Means over the solved runs of each scene size (scenes Object-15 ... Object-40); a "
-                "duplicated clearance is a put-down of an object already moved once.", (
+                "duplicated clearance is a put-down of an object already moved once; distinct objects are "
+                "clearances minus duplicates (the paper's value derived so); a new obstacle is a put-down "
+                "in the negative goal region of an object the run grasps later (not in the paper).", (
         count("Scenes", "one"),
         percent("Solved", "solved"),
         Row("Average clearances", CALLS, lambda t: t["clearances"] / t["solved"]),
         Row("Average duplicated clearances", CALLS, lambda t: t["duplicated"] / t["solved"]),
+        Row("Average distinct objects moved", CALLS, lambda t: t["distinct_moved"] / t["solved"]),
+        Row("Average new obstacles created", CALLS, lambda t: t["new_obstacles"] / t["solved"]),
     ), features=tabletop_features, paper_ns=TABLE1_SIZES, axis="Objects on the tables",
         paper=PAPER[f"table1_{method}"])
 
