@@ -1,7 +1,7 @@
 """The backend switch: every planner asks its one-movable questions through a :class:`Backend`.
 
-``reference`` answers with NumPy/SciPy (the ground truth); ``jax`` with the batched kernels.
-Both take whole batches of queries and return NumPy, so planners never cross a device boundary
+``reference`` answers with NumPy/SciPy (the ground truth); ``jax`` with the batched kernels;
+``numba`` (optional extra) with compiled one-core kernels, the CPU yardstick. All take whole batches of queries and return NumPy, so planners never cross a device boundary
 per search node, and any result can be recomputed on the reference.
 """
 
@@ -16,7 +16,7 @@ from . import reference
 from .queries import Costs, CPath, PushQuery
 from .world import Cell
 
-BACKENDS = ("jax", "reference")
+BACKENDS = ("jax", "numba", "reference")
 
 
 class Backend(Protocol):
@@ -115,12 +115,27 @@ class MemoBackend:
         return getattr(self.inner, name)
 
 
+#: One instance per backend name and process: a sweep's jobs share its compiled kernels.
+_SHARED: dict[str, Backend] = {}
+
+
 def get_backend(name: str) -> Backend:
-    """The backend called ``name`` (``jax`` or ``reference``)."""
+    """The process's backend called ``name`` (one of :data:`BACKENDS`); ImportError when its
+    optional extra is missing."""
+    if name not in _SHARED:
+        _SHARED[name] = _new_backend(name)
+    return _SHARED[name]
+
+
+def _new_backend(name: str) -> Backend:
     if name == "reference":
         return ReferenceBackend()
     if name == "jax":
         from .kernels import JaxBackend
 
         return JaxBackend()
+    if name == "numba":
+        from .compiled import NumbaBackend
+
+        return NumbaBackend()
     raise ValueError(f"unknown backend {name!r}: expected one of {', '.join(BACKENDS)}")

@@ -9,6 +9,7 @@ import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from . import kernels
 from .errors import InputError
 
 EXIT_OK, EXIT_NO, EXIT_BAD_INPUT = 0, 1, 2
@@ -148,7 +149,9 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--level", type=int, default=None, help="level of a multi-level .xsb file (1-based)")
 
     def backend_arg(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--backend", choices=("jax", "reference"), default="reference",
+        from .backends import BACKENDS
+
+        p.add_argument("--backend", choices=BACKENDS, default="reference",
                        help="kernel backend (default: reference)")
 
     p = add("show", cmd_show, "print a problem as ASCII; optionally draw it or a cost map as PNG")
@@ -200,6 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    kernels.configure()  # JAX's process settings, applied if a JAX kernel runs
     try:
         return args.func(args)
     except InputError as err:

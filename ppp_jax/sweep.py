@@ -17,8 +17,9 @@ from .errors import InputError
 
 def job(cfg: DictConfig) -> None:
     """Run one sweep job; a user mistake is one line on stderr and exit code 2."""
-    from . import experiment
+    from . import experiment, kernels
 
+    kernels.configure()  # JAX's process settings, applied if a JAX kernel runs
     plain = OmegaConf.to_container(cfg, resolve=True)
     try:
         experiment.run(plain)

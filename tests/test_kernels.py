@@ -213,3 +213,31 @@ def test_kernel_settings_from_the_environment_name_the_variable_when_bad(monkeyp
         monkeypatch.setenv("PPP_JAX_DEVICES", bad)
         with pytest.raises(ValueError, match=f"PPP_JAX_DEVICES='{bad}'"):
             env_int("PPP_JAX_DEVICES", 2)
+
+
+IMPORT_ONLY = """
+import sys
+import ppp_jax.kernels
+print("jax" in sys.modules)
+import jax
+before = dict(jax.config.values)
+from ppp_jax.kernels import backend, batch, bits, config, costmap, ports, tables, tabletop  # noqa: F401
+print(dict(jax.config.values) == before, config.APPLIED is None)
+"""
+
+
+def test_importing_the_kernels_changes_no_jax_setting_and_configure_applies_them_once():
+    """Import-time side effects are gone: ``import ppp_jax.kernels`` does not even import jax, and
+    importing every kernel module leaves ``jax.config`` as it was; the settings apply on first use."""
+    import subprocess
+    import sys
+
+    import jax
+
+    from ppp_jax.kernels import config
+
+    out = subprocess.run([sys.executable, "-c", IMPORT_ONLY], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["False", "True", "True"]
+    jax_backend()
+    assert config.APPLIED == config.REQUESTED is not None
+    assert jax.config.values["jax_compilation_cache_dir"] == config.APPLIED[1]

@@ -7,11 +7,12 @@ from collections.abc import Iterator, Sequence
 import numpy as np
 
 from .. import reference
-from ..queries import Costs, CPath, PushQuery, contact_cells
+from ..queries import Costs, CPath, PushQuery
 from ..world import Cell
 from . import ports
 from .batch import run_batched
-from .tables import supports_ports
+from .config import ensure_configured
+from .tables import contacts_of_ports, supports_ports
 
 
 class JaxBackend:
@@ -20,6 +21,7 @@ class JaxBackend:
     name = "jax"
 
     def __init__(self) -> None:
+        ensure_configured()  # library users who never called kernels.configure get the defaults
         self._compiled: dict = {}
 
     def _split(self, queries: Sequence[PushQuery]) -> tuple[list[int], list[int]]:
@@ -46,7 +48,7 @@ class JaxBackend:
                               ("start", "goal", "robot", "robot_goal", "goal_known"),
                               [queries[i] for i in fast], self._compiled)
             for i, (at_goal, robot_ok) in zip(fast, res, strict=True):
-                out[i] = _contacts(queries[i], at_goal, bool(robot_ok))
+                out[i] = contacts_of_ports(queries[i], at_goal, bool(robot_ok))
         for i in slow:
             out[i] = reference.reachable_contacts(queries[i])
         return out
@@ -79,11 +81,3 @@ class JaxBackend:
         maps = cost_maps(queries, costs, backward=True, cached=self._compiled, stop_at_start=True)
         return [reference.restore(q, m, costs) for q, m in zip(queries, maps, strict=True)]
 
-
-def _contacts(query: PushQuery, at_goal: np.ndarray, robot_ok: bool) -> tuple[Cell, ...]:
-    """Map the reached ports at the goal to contact cells (the reference's order)."""
-    if query.robot_goal is not None:
-        return (query.robot_goal,) if robot_ok else ()
-    reached = {(query.goal[0] + o[0], query.goal[1] + o[1])
-               for (_, o), hit in zip(query.shape.pusher_offsets, at_goal, strict=False) if hit}
-    return tuple(c for c in contact_cells(query.shape, query.goal) if c in reached)

@@ -7,7 +7,6 @@ compiles each kernel once per grid size and chunk size. Results return to NumPy 
 
 from __future__ import annotations
 
-import os
 from collections import defaultdict, deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -18,22 +17,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..queries import PushQuery
+from .config import ensure_configured, env_int
 from .tables import grid_bucket, shape_tables
-
-
-def env_int(name: str, default: int) -> int:
-    """A positive integer setting from the environment, with an error that names the variable."""
-    text = os.environ.get(name)
-    if text is None or not text.strip():
-        return default
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise ValueError(f"environment variable {name}={text!r}: expected a positive integer")
-    return value
-
 
 #: Queries per vmapped call; a batch is cut into chunks of this size (the last one padded). On a
 #: CPU a vmapped ``while_loop`` waits for its slowest member, so small chunks are fastest (measured
@@ -114,6 +99,7 @@ def pipelined(items: Iterable[T], launch: Callable[[T, jax.Device], object]) -> 
     On a CPU each device is one core (see ``PPP_JAX_DEVICES``), so independent queries run side by
     side without a vmapped ``while_loop`` making them wait for each other.
     """
+    ensure_configured()  # before JAX's first computation fixes the device count
     devices = jax.local_devices()
     pending: deque = deque()
     for k, item in enumerate(items):

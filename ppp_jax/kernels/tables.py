@@ -16,6 +16,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..queries import PushQuery, contact_cells
 from ..world import DIR_LETTERS, Cell, Shape
 
 #: Grid sizes are padded up to a multiple of this, so a sweep compiles each kernel once per size.
@@ -94,6 +95,7 @@ class ShapeTables:
     walk ``(2M, 2)``: the boundary walk twice over (so cyclic ranges need no modulo), walk_len.
     port_off ``(P, 2)``, port_dir ``(P,)`` in 0..3 (u d l r), port_mask ``(P,)``: pushing contacts.
     pair_start, pair_len ``(P, P, 2)``: the two open walk ranges between ports p and q.
+    port_walk ``(P,)``: each port cell's first position on the walk.
     """
 
     foot: np.ndarray
@@ -105,6 +107,7 @@ class ShapeTables:
     port_mask: np.ndarray
     pair_start: np.ndarray
     pair_len: np.ndarray
+    port_walk: np.ndarray
 
     @property
     def sizes(self) -> tuple[int, int, int]:
@@ -150,4 +153,15 @@ def shape_tables(shape: Shape, sizes: tuple[int, int, int] | None = None) -> Sha
     inner = np.maximum(hi - lo - 1, 0)
     outer = np.where(hi > lo, n - (hi - lo) - 1, 0)
     pair_len = np.stack([inner, outer], axis=-1).astype(np.int32)
-    return ShapeTables(foot, foot_mask, walk2, n, port_off, port_dir, port_mask, pair_start, pair_len)
+    return ShapeTables(foot, foot_mask, walk2, n, port_off, port_dir, port_mask, pair_start, pair_len, port_walk)
+
+
+def contacts_of_ports(query: PushQuery, at_goal, robot_ok: bool) -> tuple[Cell, ...]:
+    """The reachable contacts of ``query`` from the ports reached at its goal (``at_goal[p]`` truthy
+    for port p, in :attr:`Shape.pusher_offsets` order), in the reference's order; with a
+    ``robot_goal``, that cell alone when ``robot_ok``."""
+    if query.robot_goal is not None:
+        return (query.robot_goal,) if robot_ok else ()
+    reached = {(query.goal[0] + o[0], query.goal[1] + o[1])
+               for (_, o), hit in zip(query.shape.pusher_offsets, at_goal, strict=False) if hit}
+    return tuple(c for c in contact_cells(query.shape, query.goal) if c in reached)

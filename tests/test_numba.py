@@ -1,0 +1,107 @@
+"""The numba backend agrees exactly with the reference (randomized, the JAX tests' generators)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from ppp_jax import reference as ref
+from ppp_jax.backends import get_backend
+from ppp_jax.queries import Costs, PushQuery
+from ppp_jax.world import Shape
+
+from .brute import SHAPES, random_walls
+from .test_kernels import ALL_SHAPES, query_from
+from .test_reference import random_query
+
+pytest.importorskip("numba")
+from ppp_jax.compiled import NumbaBackend  # noqa: E402
+
+BACKEND = NumbaBackend()
+NOT_DISKS = {"diagonal": Shape(((0, 0), (1, 1))),
+             "ring": Shape(((0, 0), (0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1), (2, 2)))}
+
+
+@settings(max_examples=15, deadline=None)
+@given(seeds=st.lists(st.integers(0, 10**6), min_size=1, max_size=30),
+       names=st.lists(st.sampled_from(sorted(ALL_SHAPES)), min_size=1, max_size=30))
+def test_is_pushable_and_contacts_equal_the_reference_on_random_batches(seeds, names):
+    queries = [query_from(s, names[i % len(names)]) for i, s in enumerate(seeds)]
+    assert BACKEND.is_pushable(queries).tolist() == [ref.is_pushable(q) for q in queries]
+    assert BACKEND.reachable_contacts(queries) == [ref.reachable_contacts(q) for q in queries]
+
+
+@pytest.mark.parametrize("costs", [Costs(), Costs(1, 3), Costs(2, 1)])
+def test_cost_maps_equal_the_reference_on_every_state(costs):
+    queries = [query_from(s, name) for s, name in zip(range(8), sorted(ALL_SHAPES), strict=False)]
+    for got, want in zip(BACKEND.cost_maps(queries, costs), (ref.cost_map(q, costs) for q in queries), strict=True):
+        assert np.array_equal(got, want)
+    for got, want in zip(BACKEND.forward_maps(queries, costs), (ref.forward_map(q, costs) for q in queries),
+                         strict=True):
+        assert np.array_equal(got, want)
+
+
+def test_paths_and_neighbourhoods_equal_the_reference():
+    queries = [random_query(seed, name) for seed in range(3) for name in SHAPES]
+    assert BACKEND.push_c_paths(queries, Costs(1, 2)) == [ref.push_c_path(q, Costs(1, 2)) for q in queries]
+    assert BACKEND.neighbourhoods(queries, 2.5) == [ref.neighbourhood(q, 2.5) for q in queries]
+    assert any(p is not None and p.steps for p in BACKEND.push_c_paths(queries))
+
+
+def test_footprints_that_are_not_disks_use_the_state_search_and_equal_the_reference():
+    rng = np.random.default_rng(5)
+    queries = []
+    for shape in (*NOT_DISKS.values(), NOT_DISKS["diagonal"]):
+        walls = random_walls(rng, 11, 11, 0.05)
+        ok = np.argwhere(ref.valid_anchors(walls, shape))
+        free = np.argwhere(~walls)
+        queries.append(PushQuery(walls, shape, tuple(ok[0]), tuple(ok[-1]), tuple(free[len(free) // 2])))
+    assert BACKEND.is_pushable(queries).tolist() == [ref.is_pushable(q) for q in queries]
+    assert BACKEND.reachable_contacts(queries) == [ref.reachable_contacts(q) for q in queries]
+    for got, want in zip(BACKEND.cost_maps(queries), (ref.cost_map(q) for q in queries), strict=True):
+        assert np.array_equal(got, want)
+
+
+def test_degenerate_queries_equal_the_reference():
+    """Start = goal, anchors on walls or outside the grid, robot cells on walls or outside, the
+    robot anywhere: every answer is the reference's."""
+    base = query_from(11, "2x2")
+    walls, shape = base.obstacles, base.shape
+    h, w = walls.shape
+    wall = tuple(int(v) for v in np.argwhere(walls)[0])
+    cases = [PushQuery(walls, shape, base.start, base.start, base.robot_start, base.robot_goal),
+             PushQuery(walls, shape, base.start, base.start, None, None),
+             PushQuery(walls, shape, base.start, base.goal, None, base.robot_goal),
+             PushQuery(walls, shape, wall, base.goal, base.robot_start),
+             PushQuery(walls, shape, base.start, (h + 2, 0), base.robot_start),
+             PushQuery(walls, shape, base.start, base.goal, wall, (0, w + 3)),
+             PushQuery(walls, shape, base.start, base.goal, (-1, 2), None)]
+    assert BACKEND.is_pushable(cases).tolist() == [ref.is_pushable(q) for q in cases]
+    assert BACKEND.reachable_contacts(cases) == [ref.reachable_contacts(q) for q in cases]
+    for got, want in zip(BACKEND.cost_maps(cases), (ref.cost_map(q) for q in cases), strict=True):
+        assert np.array_equal(got, want)
+    for got, want in zip(BACKEND.forward_maps(cases), (ref.forward_map(q) for q in cases), strict=True):
+        assert np.array_equal(got, want)
+
+
+SUBPROCESS = """
+import sys
+import numpy as np
+from ppp_jax.backends import get_backend
+from ppp_jax.queries import PushQuery
+from ppp_jax.world import Shape
+be = get_backend("numba")
+q = PushQuery(np.zeros((6, 6), bool), Shape(((0, 0), (0, 1), (1, 0), (1, 1))), (1, 1), (3, 3))
+print(be.is_pushable([q])[0], len(be.cost_maps([q])), "jax" in sys.modules)
+"""
+
+
+def test_get_backend_shares_one_numba_backend_per_process_and_never_imports_jax():
+    assert get_backend("numba") is get_backend("numba") and get_backend("numba").name == "numba"
+    out = subprocess.run([sys.executable, "-c", SUBPROCESS], capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["True", "1", "False"]
