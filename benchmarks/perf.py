@@ -1,0 +1,226 @@
+"""The performance study (issue 15): JAX, numba and the reference on ONE core, side by side.
+
+    python benchmarks/perf.py [--sizes 32 48 64] [--repeats 3] [--problems 40] [--scale]
+
+The process pins itself to one core and gives JAX one CPU device before any kernel runs, so every
+backend gets the same core; times are CPU seconds (``time.process_time``), medians of runs in
+which the backends take turns (interleaved), so a load change hits all of them alike.
+
+1. Per-query times on real precedence batches: for each grid size, 1x1 and 2x2 movables, the
+   graph queries (n alone checks and 2n(n-1) pair checks) of random rooms-and-corridors problems
+   with ``--movables`` movables; IsPushable and backward cost maps. Every answer of JAX and numba
+   is checked equal on every query, and against the reference on the reference's sample
+   (``--ref-sample`` queries: it is 100x slower).
+2. Batched vs one problem at a time: the precedence graphs of ``--problems`` problems at
+   n = 6..10 on 32x32 asked as ONE IsPushable batch (what a sweep job does) or one problem per call.
+3. With ``--scale``: the scale table, ELPLAN on ``--scale-backend`` for n = 10, 16, 32, 64 on
+   32x32, 48x48 and 64x64 maps, each in a fresh process under ``--scale-timeout`` seconds: CPU
+   time, graph time, peak memory, status (a plan is replayed by the simulator).
+
+The last line is ``jax_time_over_numba is_pushable=<a> cost_map=<b> batched_speedup=<c>``: a and
+b the largest JAX/numba time ratio over 32x32 and 48x48 (both shapes), c the one-at-a-time time
+over the batched time (JAX).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import statistics
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+CORE = min(os.sched_getaffinity(0))
+os.sched_setaffinity(0, {CORE})  # before JAX starts its thread pools: one core for everybody
+
+from ppp_jax import kernels  # noqa: E402
+
+kernels.configure(devices=1)
+
+from ppp_jax.backends import Backend, get_backend  # noqa: E402
+from ppp_jax.generate import GeneratorConfig, random_problem  # noqa: E402
+from ppp_jax.planners.precedence import graph_queries  # noqa: E402
+from ppp_jax.queries import PushQuery  # noqa: E402
+
+NAMES = ("jax", "numba", "reference")
+
+
+def generator(size: int, movables: int, shapes=None, filtered: bool = False) -> GeneratorConfig:
+    """A rooms-and-corridors generator for ``size x size`` maps (3x3 rooms up to 32, 4x4 above)."""
+    rooms = (3, 3) if size <= 32 else (4, 4)
+    extra = {"shapes": shapes} if shapes else {}
+    return GeneratorConfig(height=size, width=size, rooms=rooms, room_size=(5, 8), corridor_width=3,
+                           movables=movables, narrow_bias=1.0, require_pushable_alone=filtered,
+                           nontrivial=False, max_attempts=400, **extra)
+
+
+def precedence_batch(size: int, shape: str, movables: int, problems: int) -> list[PushQuery]:
+    """The graph queries of ``problems`` random problems whose movables all have ``shape``."""
+    cfg = generator(size, movables, ((shape, 1.0),))
+    out: list[PushQuery] = []
+    for seed in range(problems):
+        p = random_problem(cfg, seed, backend="reference")
+        out += graph_queries(p, p.start)
+    return out
+
+
+def interleaved(fns: dict[str, Callable[[], object]], repeats: int) -> dict[str, float]:
+    """Median CPU seconds of each function, the functions taking turns (rotated each round)."""
+    times: dict[str, list[float]] = {k: [] for k in fns}
+    keys = list(fns)
+    for r in range(repeats):
+        for k in keys[r % len(keys):] + keys[: r % len(keys)]:
+            t0 = time.process_time()
+            fns[k]()
+            times[k].append(time.process_time() - t0)
+    return {k: statistics.median(v) for k, v in times.items()}
+
+
+def check_equal(what: str, answers: dict[str, Sequence], sample: int) -> None:
+    """JAX and numba agree on every query, and the reference on its sample; else stop loudly."""
+    jax_a, numba_a, ref_a = answers["jax"], answers["numba"], answers["reference"]
+    same = lambda x, y: all(np.array_equal(a, b) for a, b in zip(x, y, strict=True))  # noqa: E731
+    if len(jax_a) != len(numba_a) or not same(jax_a, numba_a) or not same(jax_a[:sample], ref_a):
+        raise SystemExit(f"{what}: the backends' answers differ")
+
+
+def query_times(backends: dict[str, Backend], sizes: Sequence[int], args) -> dict[tuple, dict[str, float]]:
+    """Section 1: per-query CPU ms, by (kernel, size, shape)."""
+    print(f"\n## Per query, one core (CPU ms, median of {args.repeats} interleaved runs)")
+    print(f"{'kernel':11} {'grid':6} {'shape':5} {'queries':>7} | {'jax':>8} {'numba':>8} {'ref':>8} | "
+          f"{'jax/numba':>9} {'ref/numba':>9} {'jax compile s':>13}")
+    out = {}
+    for size in sizes:
+        for shape in ("1x1", "2x2"):
+            pool = precedence_batch(size, shape, args.movables, args.batch_problems)
+            maps = pool[: args.map_queries]
+            for kernel, qs in (("is_pushable", pool), ("cost_map", maps)):
+                sample = qs[: args.ref_sample if kernel == "is_pushable" else args.ref_map_sample]
+                call = (lambda be, q: be.is_pushable(q)) if kernel == "is_pushable" else \
+                    (lambda be, q: list(be.cost_maps(q)))
+                t0 = time.process_time()
+                answers = {k: call(be, sample if k == "reference" else qs) for k, be in backends.items()}
+                compile_s = time.process_time() - t0  # first calls: JAX compiles, numba loads its cache
+                check_equal(f"{kernel} {size}x{size} {shape}", answers, len(sample))
+                del answers
+                fns = {k: (lambda be=be, q=(sample if k == "reference" else qs), call=call: call(be, q))
+                       for k, be in backends.items()}
+                med = interleaved(fns, args.repeats)
+                ms = {k: 1e3 * med[k] / len(sample if k == "reference" else qs) for k in med}
+                out[(kernel, size, shape)] = ms
+                print(f"{kernel:11} {size}x{size:<3} {shape:5} {len(qs):7d} | {ms['jax']:8.3f} {ms['numba']:8.3f} "
+                      f"{ms['reference']:8.2f} | {ms['jax'] / ms['numba']:9.1f} {ms['reference'] / ms['numba']:9.0f} "
+                      f"{compile_s:13.1f}", flush=True)
+    return out
+
+
+def batched_vs_single(backends: dict[str, Backend], args) -> float:
+    """Section 2: one IsPushable batch for all problems' graphs vs one call per problem."""
+    cfg_of = {n: generator(32, n, filtered=True) for n in range(6, 11)}
+    problems = [random_problem(cfg_of[6 + i % 5], 1000 + i, backend=backends["numba"]) for i in range(args.problems)]
+    per = [graph_queries(p, p.start) for p in problems]
+    flat = [q for qs in per for q in qs]
+    print(f"\n## Batched across problems: {args.problems} problems, n = 6..10, 32x32, {len(flat)} graph queries "
+          f"(CPU s, median of {args.repeats} interleaved runs)")
+    ratio = float("nan")
+    for name in ("jax", "numba"):
+        be = backends[name]
+        whole = be.is_pushable(flat)
+        parts = np.concatenate([be.is_pushable(qs) for qs in per])
+        if not np.array_equal(whole, parts) or not np.array_equal(whole, backends["numba"].is_pushable(flat)):
+            raise SystemExit("batched and one-at-a-time answers differ")
+        med = interleaved({"batched": lambda be=be: be.is_pushable(flat),
+                           "single": lambda be=be: [be.is_pushable(qs) for qs in per]}, args.repeats)
+        r = med["single"] / med["batched"]
+        print(f"{name:6} batched {med['batched']:7.3f} s   one problem at a time {med['single']:7.3f} s   "
+              f"one-at-a-time / batched {r:5.2f}", flush=True)
+        if name == "jax":
+            ratio = r
+    return ratio
+
+
+def scale_cell(n: int, size: int, backend: str) -> dict:
+    """One scale-table cell, in this (fresh) process: generate, plan with ELPLAN, replay."""
+    from ppp_jax.generate import GenerationError
+    from ppp_jax.planners import plan_problem
+    from ppp_jax.simulate import replay
+
+    t0 = time.process_time()
+    try:
+        problem = random_problem(generator(size, n, filtered=True), 0, backend=backend)
+    except GenerationError:
+        return {"status": "no problem", "cpu_s": time.process_time() - t0}
+    gen_s = time.process_time() - t0
+    t0 = time.process_time()
+    result = plan_problem(problem, planner="elplan", backend=backend)
+    cpu = time.process_time() - t0
+    if result.status == "solved" and not replay(problem, result.moves).ok:
+        raise SystemExit("a plan failed to replay")
+    return {"status": result.status, "cpu_s": cpu, "graph_s": result.timings.get("precedence_s", 0.0),
+            "gen_s": gen_s, "peak_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+
+def scale_table(args) -> None:
+    """Section 3: every cell in its own process (fresh peak memory), under a time limit."""
+    print(f"\n## Scale: ELPLAN on {args.scale_backend}, one core, a {args.scale_timeout} s limit per cell")
+    print(f"{'n':>3} {'grid':6} | {'status':11} {'plan CPU s':>10} {'graph s':>8} {'generate s':>10} {'peak MiB':>8}")
+    for size in args.scale_sizes:
+        for n in args.scale_n:
+            cmd = [sys.executable, __file__, "--scale-cell", str(n), str(size), args.scale_backend]
+            try:
+                done = subprocess.run(cmd, capture_output=True, text=True, timeout=args.scale_timeout, check=True)
+                cell = json.loads(done.stdout.strip().splitlines()[-1])
+            except subprocess.TimeoutExpired:
+                cell = {"status": "timeout"}
+            except subprocess.CalledProcessError as err:
+                cell = {"status": "crashed: " + (err.stderr.strip().splitlines() or ["?"])[-1][:40]}
+            fmt = lambda k, spec, cell=cell: format(cell[k], spec) if k in cell else "-"  # noqa: E731
+            print(f"{n:3d} {size}x{size:<3} | {cell['status']:11} {fmt('cpu_s', '10.2f'):>10} "
+                  f"{fmt('graph_s', '8.2f'):>8} {fmt('gen_s', '10.2f'):>10} {fmt('peak_mib', '8.0f'):>8}", flush=True)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sizes", type=int, nargs="+", default=[32, 48, 64])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--movables", type=int, default=6, help="movables of the problems behind section 1")
+    ap.add_argument("--batch-problems", type=int, default=1, help="problems per section 1 batch")
+    ap.add_argument("--map-queries", type=int, default=8, help="cost-map queries per section 1 row")
+    ap.add_argument("--ref-sample", type=int, default=12)
+    ap.add_argument("--ref-map-sample", type=int, default=2)
+    ap.add_argument("--problems", type=int, default=40, help="problems of section 2")
+    ap.add_argument("--scale", action="store_true", help="also print the scale table (section 3)")
+    ap.add_argument("--scale-n", type=int, nargs="+", default=[10, 16, 32, 64])
+    ap.add_argument("--scale-sizes", type=int, nargs="+", default=[32, 48, 64])
+    ap.add_argument("--scale-backend", default="numba")
+    ap.add_argument("--scale-timeout", type=float, default=120.0)
+    ap.add_argument("--scale-cell", nargs=3, metavar=("N", "SIZE", "BACKEND"), help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.scale_cell:
+        n, size, backend = args.scale_cell
+        print(json.dumps(scale_cell(int(n), int(size), backend)))
+        return
+    import jax
+
+    print(f"# {platform.processor() or platform.machine()}, pinned to core {CORE}, JAX {jax.__version__} on "
+          f"{len(jax.local_devices())} {jax.default_backend()} device(s); {time.strftime('%Y-%m-%d %H:%M')}")
+    backends = {k: get_backend(k) for k in NAMES}
+    ms = query_times(backends, args.sizes, args)
+    c = batched_vs_single(backends, args)
+    if args.scale:
+        scale_table(args)
+    ratio = {k: max((v["jax"] / v["numba"] for (kk, s, _), v in ms.items() if kk == k and s in (32, 48)),
+                    default=float("nan")) for k in ("is_pushable", "cost_map")}
+    print(f"jax_time_over_numba is_pushable={ratio['is_pushable']:.1f} cost_map={ratio['cost_map']:.1f} "
+          f"batched_speedup={c:.2f}")
+
+
+if __name__ == "__main__":
+    main()
