@@ -7,7 +7,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .queries import PushQuery
-from .world import Movable, Problem, Shape, paint
+from .world import Config, Movable, Problem, Shape, freeze, paint
 
 
 def rooms_and_corridors(
@@ -165,9 +165,10 @@ def random_problem(cfg: GeneratorConfig, seed: int, backend="reference", name: s
         problem = _draw(cfg, rng, name or f"n{cfg.movables}-s{seed}")
         if problem is None:
             continue
-        if cfg.require_pushable_alone and not _pushable_alone(problem, be):
+        # the cheap necessary tests first: the same verdicts, without the backend on most draws
+        if cfg.require_pushable_alone and not (_connected_alone(problem) and _pushable_alone(problem, be)):
             continue
-        if cfg.nontrivial and _flat_solves(problem, be):
+        if cfg.nontrivial and _flat_may_solve(problem) and _flat_solves(problem, be):
             continue
         return replace(problem, meta={"seed": seed, "attempt": attempt})
     raise GenerationError(f"no problem with {cfg.movables} movables passed the filters in "
@@ -230,12 +231,75 @@ def _pick_cell(rng, mask: np.ndarray) -> tuple[int, int] | None:
     return (int(r), int(c))
 
 
+def _same_component(obstacles: np.ndarray, shape: Shape, start, goal) -> bool:
+    """Whether anchors ``start`` and ``goal`` lie in one 4-connected component of the valid anchors
+    (necessary for IsPushable: a push moves the anchor one cell through valid anchors)."""
+    from scipy import ndimage
+
+    from .reference import valid_anchors
+
+    labels, _ = ndimage.label(valid_anchors(obstacles, shape))
+    return bool(labels[start] and labels[start] == labels[goal])
+
+
+def _connected_alone(problem: Problem) -> bool:
+    """A necessary test of :func:`_pushable_alone`, in NumPy."""
+    return all(m.start == m.goal or _same_component(problem.walls, m.shape, m.start, m.goal)
+               for m in problem.movables)
+
+
+def _flat_may_solve(problem: Problem) -> bool:
+    """A necessary test of :func:`_flat_solves`: in problem order, each movable's start and goal
+    are connected anchors with the earlier movables at their goals and the later ones at their
+    starts (the grids of the flat planner's pushes)."""
+    anchors = [m.start for m in problem.movables]
+    for i, m in enumerate(problem.movables):
+        grid = freeze(problem, Config(problem.robot_start, tuple(anchors)), [j for j in range(len(anchors)) if j != i])
+        if m.start != m.goal and not _same_component(grid, m.shape, m.start, m.goal):
+            return False
+        anchors[i] = m.goal
+    return True
+
+
 def _pushable_alone(problem: Problem, backend) -> bool:
     queries = [PushQuery(problem.walls, m.shape, m.start, m.goal) for m in problem.movables]
     return bool(backend.is_pushable(queries).all())
 
 
 def _flat_solves(problem: Problem, backend) -> bool:
+    verdict = _flat_verdict(problem, backend)
+    if verdict is not None:
+        return verdict
     from .planners import plan_problem
 
     return plan_problem(problem, planner="flat", backend=backend).status == "solved"
+
+
+def _flat_verdict(problem: Problem, backend) -> bool | None:
+    """Whether the flat planner solves ``problem``, from reachable contacts instead of its optimal
+    paths (one cheap query per push instead of a cost map); None when that cannot tell.
+
+    Push i exists iff the goal's contacts are reachable from the robot's cell; it then ends on one
+    of them. When all those contacts lie in one component of the robot's next free space, which
+    one the optimal path picks cannot change whether the next pushes exist (undecided otherwise,
+    and when a movable starts at its goal, where the robot does not move).
+    """
+    from scipy import ndimage
+
+    anchors, robot, n = [m.start for m in problem.movables], problem.robot_start, len(problem.movables)
+    for i, m in enumerate(problem.movables):
+        if m.start == m.goal:
+            return None
+        grid = freeze(problem, Config(robot, tuple(anchors)), [j for j in range(n) if j != i])
+        query = PushQuery(grid, m.shape, m.start, m.goal, robot, problem.robot_goal if i == n - 1 else None)
+        contacts = backend.reachable_contacts([query])[0]
+        if not contacts:
+            return False
+        if i == n - 1:
+            return True
+        anchors[i] = m.goal
+        labels, _ = ndimage.label(~freeze(problem, Config(robot, tuple(anchors)), range(n)))
+        if len({int(labels[c]) for c in contacts}) != 1:
+            return None
+        robot = contacts[0]
+    return True

@@ -56,6 +56,7 @@ def test_port_connectivity_equals_connected_components_of_the_free_space(backend
 
     from ppp_jax.kernels import bits, ports
     from ppp_jax.kernels.batch import TABLE_KEYS, bucket_of, pack
+    from ppp_jax.kernels.tables import PortTables
 
     rng = np.random.default_rng(7)
     checked = 0
@@ -65,7 +66,7 @@ def test_port_connectivity_equals_connected_components_of_the_free_space(backend
         walls = rng.random((h, w)) < rng.uniform(0.1, 0.45)
         q = PushQuery(walls, shape, (0, 0), (0, 0))
         packed = pack([q], bucket_of(q), 1)
-        graph = jax.jit(lambda *t: ports.PortGraph(*t).conn)(*(packed[k][0] for k in TABLE_KEYS))
+        graph = jax.jit(lambda *t: ports.PortGraph(PortTables(*t)).conn)(*(packed[k][0] for k in TABLE_KEYS))
         conn = np.asarray(bits.unpack(graph, packed["obst"].shape[2]))
         offsets = [o for _, o in shape.pusher_offsets]
         for ar, ac in np.argwhere(ref.valid_anchors(walls, shape)):
@@ -160,40 +161,40 @@ def test_footprints_that_are_not_disks_fall_back_to_the_reference(backend):
 
 
 def test_each_kernel_compiles_once_per_grid_size_across_a_batch_run(backend):
-    from ppp_jax.kernels.batch import TRACES
+    from ppp_jax.kernels.batch import traces
 
     fresh = jax_backend()
     first = [query_from(s, "2x2") for s in range(100, 140)]
     first = [q for q in first if q.obstacles.shape[0] <= 16 and q.obstacles.shape[1] <= 16]
     fresh.is_pushable(first)
     fresh.reachable_contacts(first)
-    before = dict(TRACES)
+    before = {name: traces(name) for name in ("is_pushable", "goal_contacts")}
     for seed in (200, 300, 400):  # more batches on the same grid bucket: no new compile
         more = [query_from(s, "1x1") for s in range(seed, seed + 60)]
         more = [q for q in more if q.obstacles.shape[0] <= 16 and q.obstacles.shape[1] <= 16]
         fresh.is_pushable(more)
         fresh.reachable_contacts(more)
-    assert TRACES["is_pushable"] == before["is_pushable"]
-    assert TRACES["goal_contacts"] == before["goal_contacts"]
+    assert traces("is_pushable") == before["is_pushable"] > 0
+    assert traces("goal_contacts") == before["goal_contacts"] > 0
 
 
 def test_cost_maps_compile_once_per_grid_size_and_anchor_cap(backend):
     """Cost maps compile per (grid bucket, padded anchor count): a second run of batches on the same
     buckets and caps compiles nothing new, and the compiles never exceed the distinct pairs."""
-    from ppp_jax.kernels.batch import TRACES
+    from ppp_jax.kernels.batch import traces
     from ppp_jax.kernels.costmap import _anchors
     from ppp_jax.kernels.tables import grid_bucket
 
     fresh = jax_backend()
     queries = [query_from(s, "2x2") for s in range(500, 530)]
-    before = TRACES["cost_map"]
+    before = traces("cost_map")
     fresh.cost_maps(queries)
     keys = {(grid_bucket(*q.obstacles.shape), _anchors(q, *grid_bucket(*q.obstacles.shape)).cap) for q in queries}
-    assert 0 < TRACES["cost_map"] - before <= len(keys)
-    compiled = TRACES["cost_map"]
+    assert 0 < traces("cost_map") - before <= len(keys)
+    compiled = traces("cost_map")
     fresh.cost_maps(queries[::-1])
     fresh.forward_maps(queries)  # the direction is data, not a new kernel
-    assert TRACES["cost_map"] == compiled
+    assert traces("cost_map") == compiled
 
 
 def test_backend_switch_names_both_backends():

@@ -1,4 +1,9 @@
-"""The one jit/vmap boundary: pack queries into padded buckets, run a kernel per chunk, unpack.
+"""The one kernel dispatch: the only place that jits, vmaps, pads, chunks and pipelines.
+
+:func:`jit_kernel` compiles every kernel of the package (ports, cost maps, the tabletop tables),
+counting its traces in the one :data:`TRACES` counter and applying :func:`~.config.configure`'s
+settings before the first call. :func:`run_batched` packs port-graph queries into padded buckets,
+runs a kernel per chunk and unpacks.
 
 Grids are padded with walls up to multiples of :data:`~.tables.GRID_QUANTUM`, shape tables to
 fixed minimum sizes, and batches to chunks of :data:`CHUNK` (a single query runs alone), so a sweep
@@ -7,8 +12,8 @@ compiles each kernel once per grid size and chunk size. Results return to NumPy 
 
 from __future__ import annotations
 
-from collections import defaultdict, deque
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections import Counter, defaultdict, deque
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TypeVar
 
@@ -18,7 +23,7 @@ import numpy as np
 
 from ..queries import PushQuery
 from .config import ensure_configured, env_int
-from .tables import grid_bucket, shape_tables
+from .tables import PortTables, grid_bucket, shape_tables
 
 #: Queries per vmapped call; a batch is cut into chunks of this size (the last one padded). On a
 #: CPU a vmapped ``while_loop`` waits for its slowest member, so small chunks are fastest (measured
@@ -32,8 +37,49 @@ MIN_SIZES = (8, 16, 8)
 DEPTH = 2
 T = TypeVar("T")
 
-#: How many times each kernel was traced (compiled), by name and input shapes; tests read it.
-TRACES: dict[str, int] = defaultdict(int)
+#: How many times each kernel was traced (compiled), by ``(kernel name, *sizes)``; tests read it.
+TRACES: Counter[tuple] = Counter()
+
+
+def traces(name: str) -> int:
+    """Traces of kernel ``name`` over all its sizes."""
+    return sum(v for k, v in TRACES.items() if k[0] == name)
+
+
+class KernelTraces(Mapping):
+    """One kernel's share of :data:`TRACES`, keyed by its sizes (0 for sizes never traced)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __getitem__(self, sizes: tuple) -> int:
+        return TRACES[(self.name, *sizes)]
+
+    def __iter__(self) -> Iterator[tuple]:
+        return (k[1:] for k in list(TRACES) if k[0] == self.name)
+
+    def __len__(self) -> int:
+        return sum(1 for _ in self)
+
+
+def jit_kernel(name: str, fn: Callable, *, vmapped: bool = False, static_argnames: Sequence[str] = (),
+               sizes: Callable[..., tuple] | None = None) -> Callable:
+    """``fn`` jitted (vmapped over the leading axis of every argument when ``vmapped``).
+
+    Each trace adds one to ``TRACES[(name, *sizes(*args, **kwargs))]`` (the arguments as traced:
+    one query's when vmapped). The settings of :func:`~.config.configure` apply before the first call.
+    """
+    def traced(*args, **kwargs):
+        TRACES[(name, *(sizes(*args, **kwargs) if sizes else ()))] += 1
+        return fn(*args, **kwargs)
+
+    compiled = jax.jit(jax.vmap(traced) if vmapped else traced, static_argnames=tuple(static_argnames))
+
+    def call(*args, **kwargs):
+        ensure_configured()
+        return compiled(*args, **kwargs)
+
+    return call
 
 
 @dataclass(frozen=True)
@@ -87,8 +133,7 @@ def pack(queries: Sequence[PushQuery], bucket: Bucket, size: int) -> dict[str, n
     }
 
 
-TABLE_KEYS = ("obst", "foot", "foot_mask", "walk", "walk_len", "port_off", "port_dir", "port_mask",
-              "pair_start", "pair_len")
+TABLE_KEYS = PortTables._fields
 
 
 def pipelined(items: Iterable[T], launch: Callable[[T, jax.Device], object]) -> Iterator[tuple[T, object]]:
@@ -147,17 +192,14 @@ def _compiled(name: str, kernel: Callable, keys: Sequence[str], size: int, cache
     key = (name, size)
     if key not in cached:
         def one(*args):
-            TRACES[f"{name}"] += 1
-            tables, rest = args[: len(TABLE_KEYS)], args[len(TABLE_KEYS) :]
-            return kernel(tables, *rest)
+            return kernel(PortTables(*args[: len(TABLE_KEYS)]), *args[len(TABLE_KEYS) :])
 
-        n_args = len(TABLE_KEYS) + len(keys)
         if size == 1:
             def single(*args):
                 out = one(*(a[0] for a in args))
                 return jax.tree_util.tree_map(lambda x: jnp.expand_dims(x, 0), out)
 
-            cached[key] = jax.jit(single)
+            cached[key] = jit_kernel(name, single, sizes=lambda *a: (1,))
         else:
-            cached[key] = jax.jit(jax.vmap(one, in_axes=(0,) * n_args))
+            cached[key] = jit_kernel(name, one, vmapped=True, sizes=lambda *a: (size,))
     return cached[key]

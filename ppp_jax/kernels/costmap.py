@@ -33,7 +33,8 @@ from ..reference import valid_anchors as np_valid_anchors
 from ..reference import within_radius
 from ..world import DIR_LETTERS, DIRECTIONS
 from . import bits
-from .batch import DEPTH, TRACES, env_int, pipelined
+from .batch import DEPTH, jit_kernel, pipelined
+from .config import env_int
 from .tables import grid_bucket, padded
 
 #: Layers per block; the low LOW bits of a cost come from the layer within its block.
@@ -76,7 +77,6 @@ def cost_map_kernel(inputs: CostMapInputs, *, transit: int, push: int) -> tuple[
     With ``stop >= 0`` the search ends once the state (anchor ``stop``, robot ``stop_cell``) is
     reached: every cost below its cost is then final (enough for a restoration).
     """
-    TRACES["cost_map"] += 1
     free, cell_word, cell_bit = inputs.free, inputs.cell_word, inputs.cell_bit
     n_anchors, h, nw = free.shape
     width = nw * bits.WORD
@@ -244,7 +244,7 @@ def iter_cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, c
     key = ("cost_map", costs.transit, costs.push, chunk)
     if key not in cached:
         one = partial(cost_map_kernel, transit=costs.transit, push=costs.push)
-        cached[key] = jax.jit(one if chunk == 1 else jax.vmap(one))
+        cached[key] = jit_kernel("cost_map", one, vmapped=chunk > 1, sizes=lambda inputs: inputs.free.shape)
     fn = cached[key]
 
     def build(query: PushQuery):

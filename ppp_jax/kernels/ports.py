@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 
 from . import bits
+from .tables import PortTables
 
 
 def obstacle_labels(obst: jax.Array) -> jax.Array:
@@ -120,8 +121,8 @@ class PortGraph:
     ``conn (P, P, H, NW)``: transit joins ports p and q at the anchor.
     """
 
-    def __init__(self, obst, foot, foot_mask, walk, walk_len, port_off, port_dir, port_mask,
-                 pair_start, pair_len):
+    def __init__(self, tables: PortTables) -> None:
+        obst, foot, foot_mask, walk, walk_len, port_off, port_dir, port_mask, pair_start, pair_len = tables
         h, w = obst.shape
         self.h, self.w = h, w
         self.obst = obst
@@ -218,7 +219,7 @@ class PortGraph:
 
 def is_pushable(tables, start, goal):
     """IsPushable of one query: some push plan takes the movable from ``start`` to ``goal``."""
-    graph = PortGraph(*tables)
+    graph = PortGraph(tables)
     reach = graph.search(graph.start_ports(start, None), goal, stop_at_goal=True)
     same = jnp.all(start == goal) & graph.valid_bool[start[0], start[1]]
     return same | jnp.any(graph.reached(reach, goal))
@@ -227,7 +228,7 @@ def is_pushable(tables, start, goal):
 def goal_contacts(tables, start, goal, robot, robot_goal, goal_known):
     """From the robot at ``robot`` and the movable at ``start``: ``(P,)`` ports at ``goal`` the robot
     can end in, and whether it can end at ``robot_goal`` (False unless ``goal_known``)."""
-    graph = PortGraph(*tables)
+    graph = PortGraph(tables)
     region = graph.robot_region(start, robot)
     reach = graph.search(graph.start_ports(start, region), goal, stop_at_goal=False)
     at_goal = graph.reached(reach, goal)

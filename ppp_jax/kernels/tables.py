@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -112,6 +113,22 @@ class ShapeTables:
     @property
     def sizes(self) -> tuple[int, int, int]:
         return (len(self.foot), len(self.walk) // 2, len(self.port_off))
+
+
+class PortTables(NamedTuple):
+    """One query's inputs of the port-graph kernels (NumPy when packed, JAX arrays inside a kernel;
+    a leading batch axis when stacked): the grid and the :class:`ShapeTables` of its movable."""
+
+    obst: Any        # (H, W) bool: walls and frozen movables
+    foot: Any        # (K, 2) int32 footprint offsets
+    foot_mask: Any   # (K,) bool
+    walk: Any        # (2M, 2) int32 boundary walk, twice over
+    walk_len: Any    # () int32
+    port_off: Any    # (P, 2) int32
+    port_dir: Any    # (P,) int32, 0..3 = u d l r
+    port_mask: Any   # (P,) bool
+    pair_start: Any  # (P, P, 2) int32
+    pair_len: Any    # (P, P, 2) int32
 
 
 @lru_cache(maxsize=256)

@@ -11,9 +11,6 @@ exact: a wall cell is neither floor nor table, just like the outside of the grid
 
 from __future__ import annotations
 
-from collections import Counter
-from functools import partial
-
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -21,11 +18,13 @@ from jax import Array
 
 from ..tabletop.world import FLOOR, TABLE, VECTORS, WALL, Cell
 from ..vocab import INF
+from .batch import KernelTraces, jit_kernel
 
 GRID_QUANTUM = 8
 OBJECT_SIZES = (8, 16, 32, 64, 128, 256)
-#: How often the kernel was traced, per ``(padded H, padded W, reach, padded N)``.
-TRACES: Counter[tuple[int, int, int, int]] = Counter()
+#: How often the kernel was traced, per ``(padded H, padded W, reach, padded N)`` (its share of the
+#: one counter :data:`~.batch.TRACES`).
+TRACES = KernelTraces("motion_tables")
 
 
 def padded_size(h: int, w: int, n: int) -> tuple[int, int, int]:
@@ -44,7 +43,7 @@ def motion_tables(kinds: np.ndarray, occupant: np.ndarray, base: Cell, reach: in
     kinds_p[:h, :w] = kinds
     occupant_p = np.full((hp, wp), -1, dtype=np.int32)
     occupant_p[:h, :w] = occupant
-    out = _tables(jnp.asarray(kinds_p), jnp.asarray(occupant_p), jnp.asarray(base, dtype=jnp.int32),
+    out = _tables(kinds_p, occupant_p, np.asarray(base, dtype=np.int32),
                   reach=reach, n=n_pad)
     distance, valid, obstructs, placeable, ngr = (np.asarray(a) for a in out)
     return {
@@ -84,13 +83,11 @@ def _distances(floor: Array, base: Array) -> Array:
     return distance
 
 
-@partial(jax.jit, static_argnames=("reach", "n"))
-def _tables(kinds: Array, occupant: Array, base: Array, reach: int, n: int):
+def _tables_body(kinds: Array, occupant: Array, base: Array, reach: int, n: int):
     """Motion tables of ``(H, W)`` int8 kinds, ``(H, W)`` int32 occupants and the ``(2,)`` base:
     distance ``(H, W)``, valid ``(4, R, H, W)``, obstructs ``(4, R, H, W, N)``, placeable ``(H, W)``,
     ngr ``(N, H, W)``. Traced once per padded shape, ``reach`` and ``n`` (counted in :data:`TRACES`)."""
     h, w = kinds.shape
-    TRACES[(h, w, reach, n)] += 1
     table = kinds == TABLE
     distance = _distances(kinds == FLOOR, base)
     onehot = occupant[..., None] == jnp.arange(n)
@@ -120,3 +117,7 @@ def _tables(kinds: Array, occupant: Array, base: Array, reach: int, n: int):
             ngr = ngr | _shift(longer, m * dr, m * dc)
     placeable = placeable & table & (occupant < 0)
     return distance, valid_a, obstructs_a, placeable, jnp.moveaxis(ngr, -1, 0)
+
+
+_tables = jit_kernel("motion_tables", _tables_body, static_argnames=("reach", "n"),
+                     sizes=lambda kinds, occupant, base, reach, n: (*kinds.shape, reach, n))
