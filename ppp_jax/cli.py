@@ -10,6 +10,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
+from . import kernels
 from .errors import InputError
 from .queries import MAX_COST
 
@@ -185,7 +186,9 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--level", type=int, default=None, help="level of a multi-level .xsb file (1-based)")
 
     def backend_arg(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--backend", choices=("auto", "jax", "reference"), default="auto",
+        from .backends import BACKENDS
+
+        p.add_argument("--backend", choices=("auto", *BACKENDS), default="auto",
                        help="kernel backend; auto (default): jax for problems large enough to repay its "
                             "start-up, else reference")
         p.add_argument("--memory-budget", default=None, metavar="SIZE",
@@ -255,6 +258,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    kernels.configure()  # JAX's process settings, applied if a JAX kernel runs
     try:
         return args.func(args)
     except InputError as err:
