@@ -36,3 +36,7 @@ DIR_LETTERS = "udlr"
 DIR_VECTORS: dict[str, Cell] = dict(DIRECTIONS)
 #: The letters of a LURD plan: lowercase a transit step, uppercase a step that pushes a movable.
 MOVE_LETTERS = "udlrUDLR"
+
+#: The stages of ``--planner auto``, in the order it tries them (``elplan-k``: a hook, not built yet).
+AutoStage = Literal["elplan", "elplan-k", "sequential"]
+AUTO_STAGES: tuple[AutoStage, ...] = get_args(AutoStage)

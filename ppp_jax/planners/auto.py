@@ -1,0 +1,83 @@
+"""``auto``: PPP's speed where PPP suffices, completeness where it does not.
+
+The stages of :data:`~ppp_jax.vocab.AUTO_STAGES` run in order until one solves the problem:
+ELPLAN (bounded by its Plan() call limit, n**3 by default), then the sequential planner. The
+budget split: the whole run has ``budget.seconds`` of wall time; ELPLAN cannot be interrupted, so
+its time is spent first, and each later stage gets the seconds left (and the full node budget).
+``elplan-k`` will sit between them: :func:`stages` is the one place to add it. The result is the
+solving stage's, with planner ``auto``, the counters and timings of every stage tried summed, the
+counter ``stage`` (the 1-based index in AUTO_STAGES of the stage whose result it is) and the facts
+``<stage>_solved`` of each stage tried.
+
+No plan: the last stage's status (``unsolvable`` from the complete sequential stage means the
+search space was exhausted; ``limit`` when the budget ran out), with every stage's reason.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+from ..backends import Backend
+from ..queries import Costs
+from ..vocab import AUTO_STAGES, AutoStage
+from ..world import Problem
+from .elplan import DEFAULT_EPS, plan_elplan
+from .result import PlanResult
+from .sequential import DEFAULT_BUDGET, Budget, plan_sequential
+
+#: One stage: ``(problem, backend, costs, budget left) -> result``.
+Runner = Callable[[Problem, Backend, Costs, Budget], PlanResult]
+
+
+@dataclass(frozen=True)
+class Stage:
+    name: AutoStage
+    run: Runner
+
+
+def stages(limit: int | None = None, eps: float = DEFAULT_EPS) -> tuple[Stage, ...]:
+    """The stages in AUTO_STAGES order (elplan-k not built yet: it goes between the two)."""
+
+    def elplan(problem: Problem, backend: Backend, costs: Costs, budget: Budget) -> PlanResult:
+        return plan_elplan(problem, backend, costs, limit, False, eps)
+
+    return (Stage("elplan", elplan), Stage("sequential", plan_sequential))
+
+
+def summed(results: list[PlanResult], attr: str) -> dict:
+    """The ``counters`` or ``timings`` of ``results`` added key by key."""
+    out: dict = {}
+    for r in results:
+        for k, v in getattr(r, attr).items():
+            out[k] = out.get(k, 0) + v
+    return out
+
+
+def plan_auto(problem: Problem, backend: Backend, costs: Costs = Costs(), limit: int | None = None,
+              eps: float = DEFAULT_EPS, budget: Budget = DEFAULT_BUDGET) -> PlanResult:
+    """The first stage's plan that solves ``problem``, or why none did (see the module docstring)."""
+    deadline = time.perf_counter() + budget.seconds
+    results: list[PlanResult] = []
+    names: list[AutoStage] = []
+    for stage in stages(limit, eps):
+        left = deadline - time.perf_counter()
+        if results and left <= 0:
+            break
+        names.append(stage.name)
+        results.append(stage.run(problem, backend, costs, replace(budget, seconds=max(left, 1e-3))))
+        if results[-1].status == "solved":
+            break
+    last = results[-1]
+    facts = {k: v for r in results for k, v in r.facts.items()}
+    facts.update({f"{n}_solved": r.status == "solved" for n, r in zip(names, results, strict=True)})
+    counters = {**summed(results, "counters"), "stage": AUTO_STAGES.index(names[-1]) + 1}
+    reason = None
+    if last.status != "solved":
+        reason = "; ".join(f"{n}: {r.reason}" for n, r in zip(names, results, strict=True))
+        if len(names) < len(stages(limit, eps)):
+            reason += f"; time budget of {budget.seconds:g} s spent before the {len(names) + 1}th stage"
+    status = last.status if len(names) == len(stages(limit, eps)) else "limit"
+    return replace(last, status=status, planner="auto", reason=reason, counters=counters,
+                   timings=summed(results, "timings"), facts=facts)

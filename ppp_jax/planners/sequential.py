@@ -1,0 +1,373 @@
+"""The sequential planner: a complete best-first (A*) search of SP^1 over macro pushes, any shapes.
+
+A state is every movable's anchor and the robot's free-space component, named by its canonical
+cell (the smallest in row-major order), since the robot can walk anywhere inside it for free in
+the plan's eyes. A *macro push* walks the robot to a contact of one movable and pushes it one or
+more cells, ending with the robot anywhere it can then reach. The successors of a state come from
+ONE batched ``backend.forward_maps`` query, one per movable the robot can touch, the others
+frozen: every reached ``(anchor, robot cell)`` of a map, grouped into the components of the
+configuration with the movable at that anchor, is a successor whose step cost is the forward cost
+to its canonical cell. Every leg of a plan starts and ends on those cells, so a state's g is the
+cost of the plan that reaches it; the plan's C-paths come from one ``push_c_paths`` batch at the end.
+
+The heuristic is admissible: the larger of (a) the sum over movables of their push distances to
+the goal with only walls, the robot's reach relaxed to "any free contact cell" (times the push
+cost), and (b) the largest one-movable cost to its goal with only walls, the robot starting
+anywhere (one batched ``cost_maps`` query per movable at the start, transit priced at the cheaper
+of the two costs, because in that projection every push of another movable is a robot step).
+(b) is also the dead-state test: a movable that cannot reach its goal alone (IsPushable with
+walls only) can never be brought there, and a successor that puts one there is pruned.
+
+No plan: ``unsolvable`` only when the search space is exhausted; ``limit`` when ``node_budget``
+states were expanded or ``time_budget`` seconds (wall) passed. Deterministic when no time budget
+binds: successors are generated in movable, anchor and component order, and ties of f are broken
+by the smaller h, then by generation order.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import time
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+from scipy import ndimage
+
+from ..backends import Backend
+from ..queries import INF, Costs, PushQuery
+from ..reference import valid_anchors
+from ..world import DIRECTIONS, Cell, Config, Problem, Shape, freeze
+from .assemble import Push, join, realize
+from .geometry import free_contacts, others
+from .result import PlanResult, timed, zero_timings
+
+#: States expanded before the search gives up with ``limit``.
+DEFAULT_NODE_BUDGET = 20_000
+#: Wall-clock seconds before the search gives up with ``limit``.
+DEFAULT_TIME_BUDGET = 60.0
+#: f = g + WEIGHT * h. 1 is A* (optimal plans among those through canonical cells); the heuristic
+#: counts pushes but not walks, so A* expands every walk of equal f: 10 makes the search greedy on
+#: pushes (plans at most 10x the optimal cost) and solved random Sokoban levels in tens of
+#: expansions where weights 1 to 5 ran out of budget (see benchmarks/beyond.py).
+DEFAULT_WEIGHT = 10.0
+
+#: 4-connectivity inside each plane of an ``(anchors, H, W)`` stack, none across planes.
+_PLANE_CROSS = np.zeros((3, 3, 3), dtype=bool)
+_PLANE_CROSS[1] = ndimage.generate_binary_structure(2, 1)
+
+
+class State(NamedTuple):
+    """A search node: every anchor, and the canonical cell of the robot's free-space component."""
+
+    anchors: tuple[Cell, ...]
+    robot: Cell
+
+
+@dataclass(frozen=True)
+class Budget:
+    """When the search stops with ``limit``: after ``nodes`` expansions or ``seconds`` of wall time."""
+
+    nodes: int = DEFAULT_NODE_BUDGET
+    seconds: float = DEFAULT_TIME_BUDGET
+
+
+DEFAULT_BUDGET = Budget()
+
+
+@dataclass
+class SearchStats:
+    """The search's counters: states expanded, generated (successors produced), duplicates (a
+    successor already known at no greater cost), pruned (dead successors), the f of the last state
+    expanded, and the backend queries sent."""
+
+    expanded: int = 0
+    generated: int = 0
+    duplicates: int = 0
+    pruned: int = 0
+    best_f: int = 0
+    forward_map_queries: int = 0
+    cost_map_queries: int = 0
+    push_c_path_calls: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return {k: int(v) for k, v in self.__dict__.items()}
+
+
+@dataclass(frozen=True)
+class Estimates:
+    """Per movable, ``(H, W)`` int64 tables over anchors: ``pushes`` the relaxed push distance to the
+    goal, ``alone`` the one-movable cost to the goal (walls only, robot anywhere); INF where none."""
+
+    pushes: tuple[np.ndarray, ...]
+    alone: tuple[np.ndarray, ...]
+    push_cost: int
+
+    def h(self, anchors: tuple[Cell, ...]) -> int:
+        """The admissible estimate of the cost still needed from ``anchors``."""
+        return int(self.moved(anchors, 0, np.asarray([anchors[0]]))[0])
+
+    def moved(self, anchors: tuple[Cell, ...], index: int, to: np.ndarray) -> np.ndarray:
+        """``(K,)`` int64: the estimate from ``anchors`` with movable ``index`` moved to each of ``to`` ``(K, 2)``."""
+        pushes = sum(int(p[a]) for j, (p, a) in enumerate(zip(self.pushes, anchors, strict=True)) if j != index)
+        alone = max((int(c[a]) for j, (c, a) in enumerate(zip(self.alone, anchors, strict=True)) if j != index),
+                    default=0)
+        total = (pushes + self.pushes[index][to[:, 0], to[:, 1]]) * self.push_cost
+        return np.maximum(total, np.maximum(alone, self.alone[index][to[:, 0], to[:, 1]]))
+
+    def dead(self, index: int, anchor: Cell) -> bool:
+        """Whether movable ``index`` at ``anchor`` can no longer reach its goal, even alone."""
+        return int(self.alone[index][anchor]) >= INF
+
+
+def shifted(grid: np.ndarray, d: Cell) -> np.ndarray:
+    """``out[a] = grid[a + d]``, False where ``a + d`` leaves the grid."""
+    h, w = grid.shape
+    out = np.zeros_like(grid)
+    dr, dc = d
+    out[max(0, -dr) : h - max(0, dr), max(0, -dc) : w - max(0, dc)] = \
+        grid[max(0, dr) : h + min(0, dr), max(0, dc) : w + min(0, dc)]
+    return out
+
+
+def push_distances(walls: np.ndarray, shape: Shape, goal: Cell) -> np.ndarray:
+    """``(H, W)`` int64: fewest pushes from each anchor to ``goal`` with only ``walls``, a push in
+    direction d allowed wherever one of its contact cells is free (the robot's reach relaxed); INF
+    where none. A lower bound on the pushes of any real plan of that movable."""
+    free = ~np.asarray(walls, dtype=bool)
+    valid = valid_anchors(walls, shape)
+    can: list[tuple[Cell, np.ndarray]] = []  # (d, anchors a from which a push in d to a + d is possible)
+    for letter, d in DIRECTIONS:
+        port_free = np.zeros_like(valid)
+        for pushed, (pr, pc) in shape.pusher_offsets:
+            if pushed == letter:
+                port_free |= shifted(free, (pr, pc))
+        can.append((d, valid & shifted(valid, d) & port_free))
+    dist = np.full(walls.shape, INF, dtype=np.int64)
+    if not valid[goal]:
+        return dist
+    frontier = np.zeros_like(valid)
+    frontier[goal] = True
+    layer = 0
+    while frontier.any():
+        dist[frontier] = layer
+        nxt = np.zeros_like(valid)
+        for d, ok in can:
+            nxt |= ok & shifted(frontier, d)
+        frontier = nxt & (dist >= INF)
+        layer += 1
+    return dist
+
+
+def estimates(problem: Problem, backend: Backend, costs: Costs, stats: SearchStats) -> Estimates:
+    """The heuristic's tables; the one-movable costs from ONE ``cost_maps`` batch (walls only)."""
+    relaxed = Costs(min(costs.transit, costs.push), costs.push)
+    queries = [PushQuery(problem.walls, m.shape, m.goal, m.goal) for m in problem.movables]
+    stats.cost_map_queries += len(queries)
+    alone = tuple(np.asarray(cmap).min(axis=(2, 3)).astype(np.int64)
+                  for cmap in backend.iter_cost_maps(queries, relaxed))
+    pushes = tuple(push_distances(problem.walls, m.shape, m.goal) for m in problem.movables)
+    return Estimates(pushes, alone, costs.push)
+
+
+def canonical(obstacles: np.ndarray, cell: Cell) -> Cell:
+    """The smallest (row-major) cell of the free 4-connected component holding ``cell``."""
+    labels, _ = ndimage.label(~obstacles)
+    first = np.flatnonzero(labels.ravel() == labels[cell])[0]
+    return (int(first // obstacles.shape[1]), int(first % obstacles.shape[1]))
+
+
+def components(reached: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The components of the robot cells reached in each plane of ``reached`` ``(K, H, W)``:
+    their plane indices and canonical cells ``(C, 2)``, in plane then row-major order.
+
+    The reached cells of one anchor are closed under transit steps, so each 4-connected set of
+    them is a whole free-space component of that configuration.
+    """
+    labels, _ = ndimage.label(reached, structure=_PLANE_CROSS)
+    # labels are numbered in scan order, so a component's first cell is where the running max grows
+    first = np.flatnonzero(np.diff(np.maximum.accumulate(labels.ravel()), prepend=0) > 0)
+    k, rest = np.divmod(first, reached.shape[1] * reached.shape[2])
+    return k, np.stack(np.divmod(rest, reached.shape[2]), axis=1)
+
+
+@dataclass
+class Search:
+    """A* over macro-push states of ``problem``, asking ``backend`` in batches, counting into ``stats``."""
+
+    problem: Problem
+    backend: Backend
+    costs: Costs
+    budget: Budget
+    stats: SearchStats = field(default_factory=SearchStats)
+    weight: float = DEFAULT_WEIGHT
+
+    def __post_init__(self) -> None:
+        p = self.problem
+        self.start = State(p.start.anchors, canonical(freeze(p, p.start, range(len(p.movables))), p.robot_start))
+        self.goals = p.goal_anchors
+        self.parent: dict[State, tuple[State, int]] = {}
+
+    def cell(self, state: State) -> Cell:
+        """The robot's actual cell in ``state``: its start cell in the start state, else the canonical one."""
+        return self.problem.robot_start if state == self.start else state.robot
+
+    def grid(self, state: State, index: int | None = None) -> np.ndarray:
+        """Walls plus every movable of ``state`` (but ``index``) as obstacles."""
+        config = Config(state.robot, state.anchors)
+        keep = range(len(self.problem.movables)) if index is None else others(self.problem, index)
+        return freeze(self.problem, config, keep)
+
+    def is_goal(self, state: State) -> bool:
+        """Every movable at its goal, and the robot's goal (if any) in the robot's component."""
+        if state.anchors != self.goals:
+            return False
+        goal = self.problem.robot_goal
+        if goal is None:
+            return True
+        grid = self.grid(state)
+        return not grid[goal] and canonical(grid, goal) == state.robot
+
+    def touchable(self, state: State) -> list[int]:
+        """The movables with a free contact cell in the robot's component (the others cannot move)."""
+        grid = self.grid(state)
+        labels, _ = ndimage.label(~grid)
+        own = labels[self.cell(state)]
+        return [i for i, m in enumerate(self.problem.movables)
+                if any(labels[c] == own for c in free_contacts(grid, m.shape, state.anchors[i]))]
+
+    def successors(self, state: State, est: Estimates) -> list[tuple[int, State, int, int]]:
+        """``(movable, next state, step cost, h)`` of every macro push from ``state``; successors that
+        put the movable on a dead anchor are pruned (counted once per anchor)."""
+        movables = self.touchable(state)
+        queries = [PushQuery(self.grid(state, i), self.problem.movables[i].shape, state.anchors[i],
+                             state.anchors[i], self.cell(state)) for i in movables]
+        if not queries:
+            return []
+        self.stats.forward_map_queries += len(queries)
+        out = []
+        for i, fmap in zip(movables, self.backend.forward_maps(queries, self.costs), strict=True):
+            fmap = np.asarray(fmap)
+            reached = fmap < INF
+            anchors = np.argwhere(reached.any(axis=(2, 3)))
+            alive = est.alone[i][anchors[:, 0], anchors[:, 1]] < INF
+            self.stats.pruned += int((~alive).sum())
+            anchors = anchors[alive]
+            planes, cells = components(reached[anchors[:, 0], anchors[:, 1]])
+            to = anchors[planes]
+            steps = fmap[to[:, 0], to[:, 1], cells[:, 0], cells[:, 1]]
+            hs = est.moved(state.anchors, i, to)
+            head, tail = state.anchors[:i], state.anchors[i + 1:]
+            for (ar, ac), (r, c), step, h in zip(to.tolist(), cells.tolist(), steps.tolist(), hs.tolist(), strict=True):
+                nxt = State((*head, (ar, ac), *tail), (r, c))
+                if nxt != state:
+                    out.append((i, nxt, step, h))
+        return out
+
+    def run(self, est: Estimates) -> tuple[str, list[tuple[State, int, State]], str | None]:
+        """``(status, macro pushes (before, movable, after), reason)``; the pushes when ``solved``."""
+        t_end = time.perf_counter() + self.budget.seconds
+        dead = [self.problem.movables[i].name for i, a in enumerate(self.start.anchors) if est.dead(i, a)]
+        if dead:
+            return "unsolvable", [], f"movable {dead[0]!r} cannot be pushed to its goal even alone"
+        best = {self.start: 0}
+        tie = itertools.count()
+        h0 = est.h(self.start.anchors)
+        heap = [(h0, h0, next(tie), 0, self.start)]
+        while heap:
+            f, h, _, g, state = heapq.heappop(heap)
+            if g > best[state]:
+                continue
+            self.stats.best_f = f
+            if self.is_goal(state):
+                return "solved", self.path(state), None
+            if self.stats.expanded >= self.budget.nodes:
+                return "limit", [], f"node budget of {self.budget.nodes:,} expanded states reached (f >= {f})"
+            if time.perf_counter() > t_end:
+                return "limit", [], f"time budget of {self.budget.seconds:g} s reached (f >= {f})"
+            self.stats.expanded += 1
+            for i, nxt, step, hn in self.successors(state, est):
+                self.stats.generated += 1
+                new = g + step
+                if new >= best.get(nxt, INF):
+                    self.stats.duplicates += 1
+                    continue
+                best[nxt] = new
+                self.parent[nxt] = (state, i)
+                heapq.heappush(heap, (new + self.weight * hn, hn, next(tie), new, nxt))
+        return "unsolvable", [], (f"no SP^1 plan exists: the search space is exhausted "
+                                  f"({self.stats.expanded:,} states expanded)")
+
+    def path(self, state: State) -> list[tuple[State, int, State]]:
+        """The macro pushes from the start to ``state``."""
+        out = []
+        while state != self.start:
+            before, i = self.parent[state]
+            out.append((before, i, state))
+            state = before
+        return out[::-1]
+
+    def legs(self, macros: list[tuple[State, int, State]]) -> list[Push]:
+        """One query per macro push, from the robot's cell to the next canonical cell; the last one
+        ends at the robot's goal, or anywhere optimal when it has none. A robot goal reached
+        without any push is one walk beside the first movable."""
+        p = self.problem
+        out = []
+        for k, (before, i, after) in enumerate(macros):
+            last = k == len(macros) - 1
+            m = p.movables[i]
+            goal = p.robot_goal if last else after.robot
+            out.append(Push(m.name, PushQuery(self.grid(before, i), m.shape, before.anchors[i], after.anchors[i],
+                                              self.cell(before), goal)))
+        if not macros and p.robot_goal is not None:
+            m = p.movables[0]
+            out.append(Push(m.name, PushQuery(self.grid(self.start, 0), m.shape, m.start, m.start,
+                                              p.robot_start, p.robot_goal)))
+        return out
+
+
+def plan_class(segments) -> str:
+    """``linear`` when the plan pushes each movable in one run (a linear plan), else ``sequential``
+    (this plan is not linear; only the exact planner proves that no linear plan exists)."""
+    names = [s.movable for s in segments]
+    runs = [n for k, n in enumerate(names) if k == 0 or names[k - 1] != n]
+    return "linear" if len(runs) == len(set(runs)) else "sequential"
+
+
+def merged(segments):
+    """Adjacent segments pushing the same movable joined into one."""
+    out = []
+    for s in segments:
+        if out and out[-1].movable == s.movable and out[-1].end == s.begin and out[-1].kind == s.kind:
+            out[-1] = type(s)(s.movable, out[-1].begin, s.end, s.kind)
+        else:
+            out.append(s)
+    return out
+
+
+def plan_sequential(problem: Problem, backend: Backend, costs: Costs = Costs(),
+                    budget: Budget = DEFAULT_BUDGET, weight: float = DEFAULT_WEIGHT) -> PlanResult:
+    """A plan from the A* search of macro pushes (see the module docstring), or why none was found.
+
+    Counters: the :class:`SearchStats`. Timings: ``heuristic_s`` (the goal tables), ``search_s``,
+    ``paths_s``, and the unused Table IV keys at zero. The class is ``linear`` when the plan pushes
+    each movable in one run, else ``sequential``.
+    """
+    stats, timings = SearchStats(), zero_timings()
+    search = Search(problem, backend, costs, budget, stats, weight)
+    with timed(timings, "heuristic_s"):
+        est = estimates(problem, backend, costs, stats)
+    with timed(timings, "search_s"):
+        status, macros, reason = search.run(est)
+    if status != "solved":
+        return PlanResult(status, "sequential", backend.name, problem_class="unsolved", reason=reason,
+                          counters=stats.as_dict(), timings=timings)
+    with timed(timings, "paths_s"):
+        pushes = search.legs(macros)
+        stats.push_c_path_calls += len(pushes)
+        moves, segments = join(realize(pushes, backend, costs))
+    segments = merged(segments)
+    return PlanResult("solved", "sequential", backend.name, moves, segments, plan_class(segments),
+                      counters=stats.as_dict(), timings=timings)
+
