@@ -167,11 +167,12 @@ def build_parser() -> argparse.ArgumentParser:
     problem_arg(p)
     p.add_argument("--out", help="write the plan JSON here")
     p.add_argument("--gif", help="write an animation of the plan")
-    p.add_argument("--planner", choices=("elplan", "lplan", "flat", "exact", "basic"), default="elplan",
+    p.add_argument("--planner", choices=("elplan", "lplan", "flat", "exact", "basic", "sequential", "auto"), default="elplan",
                    help="elplan (default): perturb if the precedence graph has a cycle, then LPLAN; "
                         "lplan: precedence-guided search of push orders; flat: one fixed order; "
                         "exact: optimal search of the full composite space (tiny problems); "
-                        "basic: PPP's one-movable planner")
+                        "basic: PPP's one-movable planner; sequential: complete search of macro pushes; "
+                        "auto: elplan, then sequential (60 s, 20000 states in all)")
     backend_arg(p)
     p.add_argument("--limit", type=int, default=None, help="Plan() call limit (default n**3)")
     p.add_argument("--null-graph", action="store_true",

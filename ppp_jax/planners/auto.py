@@ -78,6 +78,6 @@ def plan_auto(problem: Problem, backend: Backend, costs: Costs = Costs(), limit:
         reason = "; ".join(f"{n}: {r.reason}" for n, r in zip(names, results, strict=True))
         if len(names) < len(stages(limit, eps)):
             reason += f"; time budget of {budget.seconds:g} s spent before the {len(names) + 1}th stage"
-    status = last.status if len(names) == len(stages(limit, eps)) else "limit"
+    status = last.status if last.status == "solved" or len(names) == len(stages(limit, eps)) else "limit"
     return replace(last, status=status, planner="auto", reason=reason, counters=counters,
                    timings=summed(results, "timings"), facts=facts)

@@ -1,0 +1,170 @@
+"""The sequential and auto planners, and the random Sokoban levels: every plan replayed."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ppp_jax.backends import get_backend
+from ppp_jax.cli import main
+from ppp_jax.errors import InputError
+from ppp_jax.io import format_xsb, parse_xsb
+from ppp_jax.planners import plan_problem
+from ppp_jax.planners.sequential import components, push_distances
+from ppp_jax.simulate import replay
+from ppp_jax.sokoban import SokobanConfig, random_level
+from ppp_jax.vocab import AUTO_STAGES, INF
+from ppp_jax.world import Shape, problem_errors
+
+from .problems import problem
+from .test_planners import tiny_random
+
+PAPER = Path(__file__).resolve().parent.parent / "examples" / "paper"
+#: tiny_random seeds: 33 and 37 unsolvable, 98 solvable but not by ELPLAN, 9 solvable (more are slow).
+SEEDS = (9, 33, 37, 98)
+
+
+def solved(result, p):
+    """Assert that ``result`` solved ``p`` with a plan the simulator replays to the goal."""
+    assert result.status == "solved", result.reason
+    run = replay(p, result.moves)
+    assert run.ok, run.reason
+    assert sum(s.end - s.begin for s in result.segments) == len(result.moves)
+    return result
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_sequential_agrees_with_the_exact_planner(seed):
+    p = tiny_random(seed)
+    assert not problem_errors(p)
+    exact, seq = plan_problem(p, "exact"), plan_problem(p, "sequential")
+    assert seq.status == exact.status, seq.reason
+    if seq.status == "solved":
+        solved(seq, p)
+    else:
+        assert "search space is exhausted" in seq.reason and seq.moves == ""
+
+
+def test_sequential_solves_what_elplan_cannot():
+    p = tiny_random(96)
+    assert plan_problem(p, "elplan").status == "unsolvable"
+    result = solved(plan_problem(p, "sequential"), p)
+    c = result.counters
+    assert c["expanded"] >= 1 and c["generated"] >= c["duplicates"] and c["forward_map_queries"] >= c["expanded"]
+    assert c["cost_map_queries"] == len(p.movables) and c["push_c_path_calls"] == len(result.segments) >= 2
+
+
+@pytest.mark.parametrize("name", ["one_aside", "shapes"])
+def test_sequential_plans_hand_made_problems(name):
+    p = problem(name)
+    result = solved(plan_problem(p, "sequential"), p)
+    again = plan_problem(p, "sequential")
+    assert (again.moves, again.counters) == (result.moves, result.counters)  # deterministic
+
+
+def test_sequential_proves_the_corner_trap_unsolvable():
+    result = plan_problem(problem("corner_trap"), "sequential")
+    assert result.status == "unsolvable" and "even alone" in result.reason
+
+
+def test_budgets_end_the_search_with_limit():
+    p = tiny_random(96)
+    result = plan_problem(p, "sequential", node_budget=1)
+    assert result.status == "limit" and "node budget of 1" in result.reason and result.counters["expanded"] == 1
+    result = plan_problem(p, "sequential", time_budget=1e-9)
+    assert result.status == "limit" and "time budget" in result.reason
+    with pytest.raises(InputError, match="node budget"):
+        plan_problem(p, "sequential", node_budget=0)
+    with pytest.raises(InputError, match="time budget"):
+        plan_problem(p, "auto", time_budget=0)
+
+
+def test_auto_reports_its_stage():
+    linear = problem("flat")
+    first = solved(plan_problem(linear, "auto"), linear)
+    assert first.planner == "auto" and first.counters["stage"] == AUTO_STAGES.index("elplan") + 1
+    assert first.facts["elplan_solved"] and "sequential_solved" not in first.facts
+    hard = tiny_random(96)
+    last = solved(plan_problem(hard, "auto"), hard)
+    assert last.counters["stage"] == AUTO_STAGES.index("sequential") + 1
+    assert last.facts == {**last.facts, "elplan_solved": False, "sequential_solved": True}
+    assert last.counters["plan_calls"] >= 0 and last.counters["expanded"] >= 1  # both stages' counters
+    trap = plan_problem(problem("corner_trap"), "auto")
+    assert trap.status == "unsolvable" and "elplan:" in trap.reason and "sequential:" in trap.reason
+
+
+def test_cli_plans_with_sequential_and_auto(capsys):
+    assert main(["plan", str(PAPER / "dead_end.txt"), "--planner", "sequential"]) == 0
+    assert "expanded=" in capsys.readouterr().out
+    assert main(["plan", str(PAPER / "corner_trap.txt"), "--planner", "auto"]) == 1
+    assert "stage=3" in capsys.readouterr().out
+
+
+def test_components_are_whole_planes_components_with_their_smallest_cell():
+    rng = np.random.default_rng(0)
+    reached = rng.random((5, 6, 7)) < 0.5
+    planes, cells = components(reached)
+    from scipy import ndimage
+
+    expected = []
+    for k, plane in enumerate(reached):
+        labels, count = ndimage.label(plane)
+        for label in range(1, count + 1):
+            r, c = np.argwhere(labels == label)[0]
+            expected.append((k, int(r), int(c)))
+    assert sorted(expected) == [(int(k), int(r), int(c)) for k, (r, c) in zip(planes, cells, strict=True)]
+
+
+def test_push_distances_are_manhattan_in_the_open_and_inf_from_a_corner():
+    walls = np.zeros((9, 9), dtype=bool)
+    walls[0, :] = walls[-1, :] = walls[:, 0] = walls[:, -1] = True
+    dist = push_distances(walls, Shape(((0, 0),)), (4, 4))
+    assert dist[4, 6] == 2 and dist[3, 3] == 2 and dist[4, 4] == 0 and dist[2, 6] == 4
+    assert dist[1, 1] >= INF and dist[1, 4] >= INF  # a box in a corner or against a wall cannot get back
+
+
+def test_sokoban_levels_are_deterministic_xsb_assigned_and_solved():
+    p = random_level(3)
+    assert random_level(3).digest == p.digest and random_level(4).digest != p.digest
+    assert p.shape == (10, 10) and len(p.movables) == 4 and p.robot_goal is None
+    assert all(m.shape.cells == ((0, 0),) and m.start != m.goal for m in p.movables)
+    again = parse_xsb(format_xsb([p]))[0]  # the goals are the XSB min-cost assignment
+    assert [m.goal for m in again.movables] == [m.goal for m in p.movables]
+    assert plan_problem(p, "flat").status == "unsolvable"
+    solved(plan_problem(p, "sequential"), p)
+
+
+@pytest.mark.slow
+def test_sokoban_config_changes_the_level():
+    small = random_level(0, SokobanConfig(size=8, boxes=2, min_free=20))
+    assert small.shape == (8, 8) and len(small.movables) == 2
+
+
+@pytest.mark.slow
+def test_both_backends_plan_the_same_sequential_search():
+    pytest.importorskip("ppp_jax.kernels")
+    p = problem("tiny_nonlinear")
+    ref, jax = plan_problem(p, "sequential", "reference"), plan_problem(p, "sequential", get_backend("jax"))
+    assert (ref.moves, ref.counters) == (jax.moves, jax.counters)
+    solved(jax, p)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [8, 10, 96, *range(100, 140)])
+def test_sequential_agrees_with_exact_on_more_random_tiny_problems(seed):
+    p = tiny_random(seed)
+    if problem_errors(p):
+        pytest.skip("the random goals overlap the robot's goal")
+    exact, seq = plan_problem(p, "exact"), plan_problem(p, "sequential")
+    assert seq.status == exact.status
+    if seq.status == "solved":
+        solved(seq, p)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(6))
+def test_auto_solves_random_sokoban_levels(seed):
+    p = random_level(seed)
+    solved(plan_problem(p, "auto"), p)
