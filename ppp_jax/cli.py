@@ -115,7 +115,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
                                   contacts=args.contacts, dead_ends=args.dead_ends,
                                   k=configs.int_in(args.k, "--k", 1),
                                   perturbation_budget=configs.int_in(args.perturbation_budget,
-                                                                     "--perturbation-budget", 1))
+                                                                     "--perturbation-budget", 1),
+                                  node_budget=configs.int_in(args.node_budget, "--node-budget", 1),
+                                  time_budget=configs.float_in(args.time_budget, "--time-budget", 1e-3))
     except InputError as err:  # the planners name the problem; the user knows the file
         if err.source != problem.name:
             raise
@@ -212,13 +214,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="write the plan JSON here")
     p.add_argument("--gif", help="write an animation of the plan")
     from .planners import PLANNERS
+    from .planners.sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET
 
     p.add_argument("--planner", choices=PLANNERS, default="elplan",
                    help="elplan (default): perturb if the precedence graph has a cycle, then LPLAN; "
                         "elplan-k: a bounded search over perturbations (LP_eps^k), then LPLAN; "
                         "lplan: precedence-guided search of push orders; flat: one fixed order; "
                         "exact: optimal search of the full composite space (tiny problems); "
-                        "basic: PPP's one-movable planner")
+                        "basic: PPP's one-movable planner; sequential: complete search of macro pushes; "
+                        "auto: elplan, then elplan-k, then sequential (within --time-budget and --node-budget)")
     backend_arg(p)
     p.add_argument("--limit", type=int, default=None, help="Plan() call limit (default n**3)")
     p.add_argument("--null-graph", action="store_true",
@@ -236,6 +240,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "all: every reachable contact; literal: the paper's pseudo-code as written")
     p.add_argument("--dead-ends", action=argparse.BooleanOptionalAction, default=True,
                    help="memoize Plan() nodes whose subtree failed (default on; beyond the paper)")
+    p.add_argument("--node-budget", type=int, default=DEFAULT_NODE_BUDGET,
+                   help=f"sequential/auto: composite states expanded before giving up (default {DEFAULT_NODE_BUDGET})")
+    p.add_argument("--time-budget", type=float, default=DEFAULT_TIME_BUDGET,
+                   help=f"sequential/auto: wall seconds before giving up (default {DEFAULT_TIME_BUDGET:g})")
     p.add_argument("--k", type=int, default=2,
                    help="elplan-k: how many times one movable may be perturbed (default 2)")
     p.add_argument("--perturbation-budget", type=int, default=64,

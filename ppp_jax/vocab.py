@@ -66,3 +66,7 @@ FAILURES: tuple[Failure, ...] = get_args(Failure)
 #: line of pushing must meet the centre of friction), or ``any``, Sokoban's (any face cell).
 ContactRule = Literal["cof", "any"]
 CONTACT_RULES: tuple[ContactRule, ...] = get_args(ContactRule)
+
+#: The stages of ``--planner auto``, in the order it tries them .
+AutoStage = Literal["elplan", "elplan-k", "sequential"]
+AUTO_STAGES: tuple[AutoStage, ...] = get_args(AutoStage)

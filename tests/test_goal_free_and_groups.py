@@ -72,7 +72,7 @@ def test_the_goal_test_ignores_a_movable_without_a_goal():
     assert at_goal(problem, done) and misplaced(problem, done) == []
 
 
-@pytest.mark.parametrize("planner", ["elplan", "elplan-k", "lplan", "flat", "exact"])
+@pytest.mark.parametrize("planner", ["elplan", "elplan-k", "lplan", "flat", "exact", "sequential", "auto"])
 def test_every_planner_handles_a_movable_without_a_goal(planner):
     problem = io.parse_text(DOORWAY, "doorway.txt")
     result = plan_problem(problem, planner, "reference")
@@ -94,10 +94,12 @@ def test_groups_round_trip_and_any_member_may_take_any_goal_of_its_group(tmp_pat
     assert not at_goal(problem, Config((1, 1), ((3, 2), (3, 3))))
     assert misplaced(problem, Config((1, 1), ((3, 2), (3, 3)))) == [1]
     exact = plan_problem(problem, "exact", "reference")
+    sequential = plan_problem(problem, "sequential", "reference")
     elplan = plan_problem(problem, "elplan", "reference")  # plans the assigned goals: also a valid end
-    for result in (exact, elplan):
+    for result in (exact, sequential, elplan):
         assert result.status == "solved" and replay(problem, result.moves).ok
-    assert len(exact.moves) < len(elplan.moves)  # the exact planner honours the set: no crossing
+    # the exact and sequential planners honour the set (no crossing); ELPLAN aims at the assignment
+    assert len(exact.moves) <= len(sequential.moves) < len(elplan.moves)
 
 
 def test_xsb_boxes_form_one_group():

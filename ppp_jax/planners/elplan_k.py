@@ -65,6 +65,10 @@ class Bounds:
             raise ValueError(f"k and budget must be at least 1, got {self.k} and {self.budget}")
 
 
+#: The default bounds: k = 2, 64 nodes, backtracking.
+DEFAULT_BOUNDS = Bounds()
+
+
 class BudgetReached(Exception):
     """The search was about to visit more than ``budget`` perturbation nodes."""
 
@@ -162,7 +166,7 @@ class PerturbSearch:
 
 def plan_elplan_k(problem: Problem, backend: Backend, costs: Costs = Costs(), limit: int | None = None,
                   null_graph: bool = False, eps: float = DEFAULT_EPS, options: SearchOptions = DEFAULT_SEARCH,
-                  bounds: Bounds = Bounds()) -> PlanResult:
+                  bounds: Bounds = DEFAULT_BOUNDS) -> PlanResult:
     """ELPLAN-k: the graphs, the perturbation search (LPLAN at every acyclic node), the plan.
 
     No plan: ``unsolvable`` when a movable is stuck even alone or the search is exhausted (the

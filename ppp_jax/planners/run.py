@@ -7,6 +7,7 @@ from ..errors import InputError
 from ..queries import Costs
 from ..vocab import CONTACTS_MODES, ContactsMode
 from ..world import Problem, problem_errors
+from .auto import plan_auto
 from .basic import plan_basic
 from .elplan import DEFAULT_EPS, plan_elplan
 from .elplan_k import DEFAULT_BUDGET, DEFAULT_K, Bounds, plan_elplan_k
@@ -14,24 +15,27 @@ from .exact import DEFAULT_STATE_BUDGET, plan_exact
 from .flat import plan_flat
 from .lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS, SearchOptions, plan_lplan
 from .result import PlanResult
+from .sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET, Budget, plan_sequential
 from .timing import TimedBackend
 
-PLANNERS = ("elplan", "elplan-k", "lplan", "flat", "exact", "basic")
+PLANNERS = ("elplan", "elplan-k", "lplan", "flat", "exact", "basic", "sequential", "auto")
 
 
 def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backend = "reference",
                  costs: Costs = Costs(), limit: int | None = None, null_graph: bool = False,
                  eps: float = DEFAULT_EPS, state_budget: int = DEFAULT_STATE_BUDGET,
                  contacts: ContactsMode = DEFAULT_CONTACTS, dead_ends: bool = DEFAULT_DEAD_ENDS,
-                 k: int = DEFAULT_K, perturbation_budget: int = DEFAULT_BUDGET) -> PlanResult:
+                 k: int = DEFAULT_K, perturbation_budget: int = DEFAULT_BUDGET,
+                 node_budget: int = DEFAULT_NODE_BUDGET, time_budget: float = DEFAULT_TIME_BUDGET) -> PlanResult:
     """Plan ``problem`` with ``planner`` (one of :data:`PLANNERS`) on ``backend``.
 
     ``limit`` caps Plan() calls (default n**3), ``null_graph`` searches without precedence, ``eps``
     is ELPLAN's neighbourhood and ``state_budget`` the exact planner's; ``k`` (perturbations per
     movable) and ``perturbation_budget`` (nodes) bound ELPLAN-k's search; ``contacts`` and ``dead_ends``
     say how Plan() branches (LPLAN, ELPLAN, and the exact planner's linear check; see
-    :mod:`~ppp_jax.planners.lplan`). The result's timings add ``kernel_s``, the time spent in
-    backend queries. Bad input (a malformed
+    :mod:`~ppp_jax.planners.lplan`); ``node_budget`` (states expanded) and ``time_budget`` (wall
+    seconds) bound the sequential planner, and the whole of ``auto`` (see :mod:`.auto` for the
+    split). The result's timings add ``kernel_s``, the time spent in backend queries. Bad input (a malformed
     problem, no movables, a bad argument, an exact instance above its budget) raises InputError;
     any other exception inside a planner becomes status ``error`` with the message in ``reason``.
     """
@@ -51,11 +55,15 @@ def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backe
     for name, value in (("--k", k), ("--perturbation-budget", perturbation_budget)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise InputError(f"must be a positive integer, got {value!r}", name)
+    if isinstance(node_budget, bool) or not isinstance(node_budget, int) or node_budget < 1:
+        raise InputError(f"the node budget must be at least 1, got {node_budget}", "--node-budget")
+    if not time_budget > 0:
+        raise InputError(f"the time budget must be a positive number of seconds, got {time_budget}", "--time-budget")
     be = TimedBackend(get_backend(backend) if isinstance(backend, str) else backend)
     options = SearchOptions(contacts, bool(dead_ends))
     try:
         result = _dispatch(problem, planner, be, costs, limit, null_graph, eps, state_budget, options,
-                           Bounds(k, perturbation_budget))
+                           Bounds(k, perturbation_budget), Budget(node_budget, float(time_budget)))
     except InputError:
         raise
     except Exception as err:
@@ -65,7 +73,7 @@ def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backe
 
 
 def _dispatch(problem: Problem, planner: str, be: Backend, costs: Costs, limit: int | None, null_graph: bool,
-              eps: float, state_budget: int, options: SearchOptions, bounds: Bounds) -> PlanResult:
+              eps: float, state_budget: int, options: SearchOptions, bounds: Bounds, budget: Budget) -> PlanResult:
     if planner == "elplan":
         return plan_elplan(problem, be, costs, limit, null_graph, eps, options)
     if planner == "elplan-k":
@@ -74,6 +82,10 @@ def _dispatch(problem: Problem, planner: str, be: Backend, costs: Costs, limit: 
         return plan_lplan(problem, be, costs, limit, null_graph, options)
     if planner == "flat":
         return plan_flat(problem, be, costs)
+    if planner == "sequential":
+        return plan_sequential(problem, be, costs, budget)
+    if planner == "auto":
+        return plan_auto(problem, be, costs, limit, eps, budget, options, bounds)
     if planner == "exact":
         return plan_exact(problem, be, costs, state_budget)  # its linear check is complete in its default mode
     return plan_basic(problem, be, costs)
