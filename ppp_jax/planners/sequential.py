@@ -18,6 +18,10 @@ of the two costs, because in that projection every push of another movable is a 
 (b) is also the dead-state test: a movable that cannot reach its goal alone (IsPushable with
 walls only) can never be brought there, and a successor that puts one there is pruned.
 
+Movables without a goal are moved as the search needs and cost nothing in the heuristic; a movable
+of a group may end on any of its group's goals (its estimate is the least over them) and the goal
+test is :func:`~ppp_jax.world.misplaced`'s, so the set is honoured.
+
 No plan: ``unsolvable`` only when the search space is exhausted; ``limit`` when ``node_budget``
 states were expanded or ``time_budget`` seconds (wall) passed. Deterministic when no time budget
 binds: successors are generated in movable, anchor and component order, and ties of f are broken
