@@ -214,7 +214,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="write the plan JSON here")
     p.add_argument("--gif", help="write an animation of the plan")
     from .planners import PLANNERS
+    from .planners.elplan import DEFAULT_EPS
+    from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
+    from .planners.exact import DEFAULT_STATE_BUDGET
+    from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS
     from .planners.sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET
+    from .vocab import CONTACTS_MODES
 
     p.add_argument("--planner", choices=PLANNERS, default="elplan",
                    help="elplan (default): perturb if the precedence graph has a cycle, then LPLAN; "
@@ -227,27 +232,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--limit", type=int, default=None, help="Plan() call limit (default n**3)")
     p.add_argument("--null-graph", action="store_true",
                    help="search without the precedence graph (every movable allowed at every level)")
-    p.add_argument("--eps", type=float, default=3.0,
-                   help="ELPLAN's perturbation radius in cells, Euclidean on anchors (default 3.0)")
-    p.add_argument("--state-budget", type=int, default=2_000_000,
-                   help="the exact planner refuses problems with more estimated states (default 2000000)")
+    p.add_argument("--eps", type=float, default=DEFAULT_EPS,
+                   help=f"ELPLAN's perturbation radius in cells, Euclidean on anchors (default {DEFAULT_EPS:g})")
+    p.add_argument("--state-budget", type=int, default=DEFAULT_STATE_BUDGET,
+                   help=f"the exact planner refuses problems with more estimated states (default {DEFAULT_STATE_BUDGET})")
     p.add_argument("--transit-cost", type=int, default=1, help=f"cost of a transit step, 1..{MAX_COST} (default 1)")
     p.add_argument("--progress", action="store_true",
                    help="print a progress line on stderr every 2 s (default: only when stderr is a terminal)")
     p.add_argument("--push-cost", type=int, default=1, help=f"cost of a pushing step, 1..{MAX_COST} (default 1)")
-    p.add_argument("--contacts", choices=("components", "all", "literal"), default="components",
-                   help="Plan()'s contacts: components (default): one recursion per free-space component; "
-                        "all: every reachable contact; literal: the paper's pseudo-code as written")
-    p.add_argument("--dead-ends", action=argparse.BooleanOptionalAction, default=True,
-                   help="memoize Plan() nodes whose subtree failed (default on; beyond the paper)")
+    p.add_argument("--contacts", choices=CONTACTS_MODES, default=DEFAULT_CONTACTS,
+                   help=f"Plan()'s contacts (default {DEFAULT_CONTACTS}): components: one recursion per "
+                        "free-space component; all: every reachable contact; literal: the paper's pseudo-code")
+    p.add_argument("--dead-ends", action=argparse.BooleanOptionalAction, default=DEFAULT_DEAD_ENDS,
+                   help="memoize Plan() nodes whose subtree failed (beyond the paper)")
     p.add_argument("--node-budget", type=int, default=DEFAULT_NODE_BUDGET,
                    help=f"sequential/auto: composite states expanded before giving up (default {DEFAULT_NODE_BUDGET})")
     p.add_argument("--time-budget", type=float, default=DEFAULT_TIME_BUDGET,
                    help=f"sequential/auto: wall seconds before giving up (default {DEFAULT_TIME_BUDGET:g})")
-    p.add_argument("--k", type=int, default=2,
-                   help="elplan-k: how many times one movable may be perturbed (default 2)")
-    p.add_argument("--perturbation-budget", type=int, default=64,
-                   help="elplan-k: perturbation nodes searched before giving up (default 64)")
+    p.add_argument("--k", type=int, default=DEFAULT_K,
+                   help=f"elplan-k: how many times one movable may be perturbed (default {DEFAULT_K})")
+    p.add_argument("--perturbation-budget", type=int, default=DEFAULT_BUDGET,
+                   help=f"elplan-k: perturbation nodes searched before giving up (default {DEFAULT_BUDGET})")
 
     p = add("validate", cmd_validate, "replay a plan in the simulator; exit 0 if it reaches the goal")
     problem_arg(p)

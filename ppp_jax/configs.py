@@ -22,7 +22,9 @@ from .errors import InputError
 from .files import write_error
 from .generate import GeneratorConfig
 from .planners.elplan import DEFAULT_EPS
+from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
 from .planners.exact import DEFAULT_STATE_BUDGET
+from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS
 from .queries import MAX_COST, Costs
 
 #: What a sweep does with the records already in ``out_dir``: ``check`` resumes them and refuses
@@ -138,12 +140,12 @@ class PlannerConf:
     eps: float = DEFAULT_EPS
     transit_cost: int = 1
     push_cost: int = 1
-    contacts: str = "components"
+    contacts: str = DEFAULT_CONTACTS
     #: memoize Plan() nodes whose whole subtree failed (beyond the paper)
-    dead_ends: bool = True
+    dead_ends: bool = DEFAULT_DEAD_ENDS
     #: ELPLAN-k: perturbations of one movable, and perturbation nodes per problem
-    k: int = 2
-    perturbation_budget: int = 64
+    k: int = DEFAULT_K
+    perturbation_budget: int = DEFAULT_BUDGET
 
 
 @dataclass

@@ -21,6 +21,8 @@ from .backends import Backend, MemoBackend
 from .errors import InputError
 from .experiment import base_row
 from .generate import GenerationError, GeneratorConfig, random_problem
+from .planners.elplan import DEFAULT_EPS
+from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
 from .planners.precedence import graph_queries
 from .queries import Costs
 from .simulate import replay
@@ -157,7 +159,9 @@ def _plan_row(problem: Problem, mode: str, cfg: dict, backend: Backend) -> dict:
     t0 = time.perf_counter()
     try:
         result = plan_problem(problem, planner=planner["name"], backend=backend, costs=costs, limit=limit,
-                              null_graph=(mode == "null"), eps=float(planner.get("eps", 3.0)),
+                              null_graph=(mode == "null"), eps=float(planner.get("eps", DEFAULT_EPS)),
+                              k=int(planner.get("k", DEFAULT_K)),
+                              perturbation_budget=int(planner.get("perturbation_budget", DEFAULT_BUDGET)),
                               **_search_options(planner))
     except Exception as err:  # noqa: BLE001 - a failing problem becomes an error row
         return {**row, "status": "error", "reason": f"{type(err).__name__}: {err}",
@@ -226,9 +230,9 @@ class PushingTask:
 
         planner = cfg["planner"]
         one_of(planner["name"], "planner.name", PLANNERS)
-        one_of(planner.get("contacts", "components"), "planner.contacts", CONTACTS_MODES)
-        int_in(planner.get("k", 2), "planner.k", 1)
-        int_in(planner.get("perturbation_budget", 64), "planner.perturbation_budget", 1)
+        one_of(planner["contacts"], "planner.contacts", CONTACTS_MODES)
+        int_in(planner["k"], "planner.k", 1)
+        int_in(planner["perturbation_budget"], "planner.perturbation_budget", 1)
         for n in sorted({n for n, _ in job_slices(cfg)}):
             generator_config(cfg, n)
 
