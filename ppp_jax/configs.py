@@ -25,6 +25,7 @@ from .planners.elplan import DEFAULT_EPS
 from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
 from .planners.exact import DEFAULT_STATE_BUDGET
 from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS
+from .planners.sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET
 from .queries import MAX_COST, Costs
 
 #: What a sweep does with the records already in ``out_dir``: ``check`` resumes them and refuses
@@ -146,6 +147,9 @@ class PlannerConf:
     #: ELPLAN-k: perturbations of one movable, and perturbation nodes per problem
     k: int = DEFAULT_K
     perturbation_budget: int = DEFAULT_BUDGET
+    #: sequential and auto: states expanded and wall seconds per problem
+    node_budget: int = DEFAULT_NODE_BUDGET
+    time_budget: float = DEFAULT_TIME_BUDGET
 
 
 @dataclass

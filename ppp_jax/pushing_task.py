@@ -24,6 +24,7 @@ from .generate import GenerationError, GeneratorConfig, random_problem
 from .planners.elplan import DEFAULT_EPS
 from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
 from .planners.precedence import graph_queries
+from .planners.sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET
 from .queries import Costs
 from .simulate import replay
 from .task import Rows
@@ -162,6 +163,8 @@ def _plan_row(problem: Problem, mode: str, cfg: dict, backend: Backend) -> dict:
                               null_graph=(mode == "null"), eps=float(planner.get("eps", DEFAULT_EPS)),
                               k=int(planner.get("k", DEFAULT_K)),
                               perturbation_budget=int(planner.get("perturbation_budget", DEFAULT_BUDGET)),
+                              node_budget=int(planner.get("node_budget", DEFAULT_NODE_BUDGET)),
+                              time_budget=float(planner.get("time_budget", DEFAULT_TIME_BUDGET)),
                               **_search_options(planner))
     except Exception as err:  # noqa: BLE001 - a failing problem becomes an error row
         return {**row, "status": "error", "reason": f"{type(err).__name__}: {err}",
@@ -223,7 +226,7 @@ class PushingTask:
 
     def validate(self, cfg: dict) -> None:
         """What only this world checks in a sweep config: its planner and options, its generator."""
-        from .configs import int_in, one_of
+        from .configs import float_in, int_in, one_of
         from .experiment import job_slices
         from .planners import PLANNERS
         from .vocab import CONTACTS_MODES
@@ -233,6 +236,8 @@ class PushingTask:
         one_of(planner["contacts"], "planner.contacts", CONTACTS_MODES)
         int_in(planner["k"], "planner.k", 1)
         int_in(planner["perturbation_budget"], "planner.perturbation_budget", 1)
+        int_in(planner["node_budget"], "planner.node_budget", 1)
+        float_in(planner["time_budget"], "planner.time_budget", 1e-3)
         for n in sorted({n for n, _ in job_slices(cfg)}):
             generator_config(cfg, n)
 
