@@ -104,7 +104,7 @@ def test_a_misspelt_key_is_an_error_naming_it(override, key):
     ({"chunk": 3}, "chunk", "from 0 to 0"),
     ({"experiment__n_values": []}, "experiment.n_values", "at least one"),
     ({"experiment__modes": ["graph", "nul"]}, "experiment.modes", "one of graph, null"),
-    ({"backend__name": "gpu"}, "backend.name", "one of jax, reference"),
+    ({"backend__name": "gpu"}, "backend.name", "one of jax, numba, reference"),
     ({"resume": "sometimes"}, "resume", "one of check, redo-corrupt"),
     ({"experiment__problems_per_n": 0}, "experiment.problems_per_n", ">= 1"),
     ({"generator__shapes": {"3x3": 1.0}}, "generator", "unknown shapes"),
