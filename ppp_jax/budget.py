@@ -4,11 +4,13 @@
 A query's memory grows with the square of the map's area: every backend returns dense
 ``(H, W, H, W)`` int32 cost maps, the reference builds the explicit composite graph (about
 :data:`REFERENCE_BYTES_PER_STATE` bytes per (anchor, robot cell) state: node ids, COO and CSR
-edges, its transpose, Dijkstra's distances) and the JAX kernel holds bit-packed planes of
-``(A, H, W/32)`` words (see :mod:`ppp_jax.kernels.costmap`) and decodes them into the padded dense
-map twice (the compacted map, then the scatter to every cell). Both figures were calibrated on
-rooms-and-corridors maps of 32x32 to 96x96 (README "Size"); the estimate is an upper bound within
-about 1.5x.
+edges, its transpose, Dijkstra's distances) one query at a time, and the JAX kernel holds
+bit-packed planes of ``(A, H, W/32)`` words (see :mod:`ppp_jax.kernels.costmap`), decodes them into
+the padded dense map, keeps several calls in flight and returns a batch's maps as one list (the
+planners ask for up to one map per movable in a batch). Calibrated with ``ppp-jax plan`` under
+``/usr/bin/time -v``: one query at 32x32-64x64 (both backends), a 64x64 map with 40 movables
+(jax: estimate 3.30 GiB, peak 3.20 GiB) and a 128x128 map with 16 movables (jax: estimate
+24.2 GiB, peak 17.3 GiB).
 """
 
 from __future__ import annotations
@@ -26,14 +28,11 @@ from .world import Problem
 REFERENCE_BYTES_PER_STATE = 260
 #: The JAX kernels pad grids to multiples of this (``kernels.tables.GRID_QUANTUM``).
 JAX_GRID_QUANTUM = 16
-#: Dense maps the JAX path holds per query: the kernel's two outputs and the host copy.
-JAX_DENSE_COPIES = 3
-#: Calls in flight per JAX device (``kernels.batch.DEPTH``): the JAX backend holds up to
-#: ``JAX_DEPTH * devices + 1`` queries at once (a 128x128 map with 2 devices: 5 x 3.7 GiB, measured
-#: 18.2 GB peak).
+#: Calls in flight per JAX device (``kernels.batch.DEPTH``): ``JAX_DEPTH * devices + 1`` at once.
 JAX_DEPTH = 2
-#: Fixed cost of the JAX backend (XLA's compiled programs and buffers), measured ~110 MiB.
-JAX_OVERHEAD = 128 << 20
+#: Fixed cost of the JAX backend (XLA's compiled programs for the port and cost-map kernels at
+#: their padded sizes, and its buffers): ~110 MiB for one kernel, more for several.
+JAX_OVERHEAD = 256 << 20
 #: The default budget: this share of the machine's (or the container's) memory.
 DEFAULT_SHARE = 0.5
 #: ``auto`` picks jax when free cells x movables reach this. A reference query costs about 1 us
@@ -49,7 +48,7 @@ class Estimate(NamedTuple):
     bytes: int
     states: int     # (anchor, robot cell) states of its composite graph
     backend: str
-    in_flight: int  # queries the backend holds at once
+    in_flight: int  # queries (dense maps) the backend holds at once
 
 
 def jax_devices() -> int:
@@ -117,7 +116,9 @@ def estimate(problem: Problem, backend: str) -> Estimate:
         dense = (hb * wb) ** 2 * 4
         planes = anchors * hb * (-(-wb // 32)) * 4 * 40  # 16 cost planes, the ring, masks, the decode
         flight = JAX_DEPTH * jax_devices() + 1
-        return Estimate(JAX_OVERHEAD + flight * (JAX_DENSE_COPIES * dense + planes), states, backend, flight)
+        held = max(flight, len(problem.movables))  # a batch's maps, returned as one list
+        total = JAX_OVERHEAD + held * dense + flight * (dense + planes)  # + each call's decode buffers
+        return Estimate(total, states, backend, held)
     dense = (h * w) ** 2 * 4
     return Estimate(dense + REFERENCE_BYTES_PER_STATE * states, states, backend, 1)
 
@@ -127,12 +128,11 @@ def check(problem: Problem, backend: str, budget: int, source: str) -> Estimate:
     est = estimate(problem, backend)
     if est.bytes > budget:
         h, w = problem.shape
-        held = f", {est.in_flight} queries at once" if est.in_flight > 1 else ""
-        fewer = ", PPP_JAX_DEVICES=1 (fewer queries at once)" if backend == "jax" and est.in_flight > 3 else ""
+        held = f", {est.in_flight} dense maps at once" if est.in_flight > 1 else ""
         raise InputError(
             f"this {h}x{w} problem needs about {gib(est.bytes)} on the {backend} backend "
             f"({est.states:,} composite states a query{held}), above the memory budget of {gib(budget)}: "
-            f"use a smaller map{', the jax backend' if backend != 'jax' else fewer}, or raise --memory-budget",
+            f"use a smaller map{', the jax backend' if backend != 'jax' else ''}, or raise --memory-budget",
             source)
     return est
 
