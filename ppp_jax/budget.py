@@ -129,10 +129,11 @@ def check(problem: Problem, backend: str, budget: int, source: str) -> Estimate:
     if est.bytes > budget:
         h, w = problem.shape
         held = f", {est.in_flight} dense maps at once" if est.in_flight > 1 else ""
+        other = backend != "jax" and estimate(problem, "jax").bytes <= budget
         raise InputError(
             f"this {h}x{w} problem needs about {gib(est.bytes)} on the {backend} backend "
             f"({est.states:,} composite states a query{held}), above the memory budget of {gib(budget)}: "
-            f"use a smaller map{', the jax backend' if backend != 'jax' else ''}, or raise --memory-budget",
+            f"use a smaller map{', the jax backend' if other else ''}, or raise --memory-budget",
             source)
     return est
 

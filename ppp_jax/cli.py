@@ -95,7 +95,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     from . import configs, io
     from .planners import plan_problem
-    from .progress import CountingBackend, Progress
+    from .progress import PIECE, CountingBackend, Progress
 
     configs.output_file(args.out, "--out")
     configs.output_file(args.gif, "--gif")
@@ -103,10 +103,11 @@ def cmd_plan(args: argparse.Namespace) -> int:
     eps = configs.float_in(args.eps, "--eps", 0)
     state_budget = configs.int_in(args.state_budget, "--state-budget", 1)
     problem = _load(args)
-    backend = CountingBackend(_backend(args, problem))
+    show = args.progress or sys.stderr.isatty()
+    backend = CountingBackend(_backend(args, problem), piece=PIECE if show else None)
     t0 = time.perf_counter()
     try:
-        with Progress(backend) if args.progress or sys.stderr.isatty() else nullcontext():
+        with Progress(backend) if show else nullcontext():
             result = plan_problem(problem, planner=args.planner, backend=backend, costs=costs, limit=limit,
                                   null_graph=args.null_graph, eps=eps, state_budget=state_budget)
     except InputError as err:  # the planners name the problem; the user knows the file

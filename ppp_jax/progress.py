@@ -10,19 +10,28 @@ from collections import Counter
 from collections.abc import Iterator, Sequence
 from typing import TextIO
 
+import numpy as np
+
 from .backends import Backend
 from .queries import Costs, PushQuery
 
 #: Seconds between progress lines (the first comes after one period: short plans print nothing).
 PERIOD_S = 2.0
+#: IsPushable queries per call while a progress line is shown.
+PIECE = 256
 
 
 class CountingBackend:
-    """``inner`` with a count of the queries answered per kind and the kind being asked now."""
+    """``inner`` with a count of the queries answered per kind and the kind being asked now.
 
-    def __init__(self, inner: Backend) -> None:
+    With ``piece``, an IsPushable batch (a precedence graph: thousands of queries at 40 movables) is
+    asked ``piece`` queries at a time, so the count moves while it runs; the answers are the same.
+    """
+
+    def __init__(self, inner: Backend, piece: int | None = None) -> None:
         self.inner = inner
         self.name = inner.name
+        self.piece = piece
         self.counts: Counter[str] = Counter()
         self.phase = "starting"
 
@@ -31,9 +40,12 @@ class CountingBackend:
 
     def is_pushable(self, queries):
         self._batch("is_pushable", queries)
-        out = self.inner.is_pushable(queries)
-        self.counts["is_pushable"] += len(queries)
-        return out
+        step = self.piece or max(len(queries), 1)
+        parts = []
+        for lo in range(0, len(queries), step):
+            parts.append(np.asarray(self.inner.is_pushable(queries[lo : lo + step]), dtype=bool))
+            self.counts["is_pushable"] += len(parts[-1])
+        return np.concatenate(parts) if parts else np.zeros(0, dtype=bool)
 
     def cost_maps(self, queries, costs: Costs = Costs()):
         return list(self.iter_cost_maps(queries, costs))

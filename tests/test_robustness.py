@@ -201,13 +201,16 @@ def test_the_progress_line_counts_the_queries_answered_and_leaves_the_plan_alone
             time.sleep(0.05)
             return super().push_c_paths(queries, costs)
 
-    backend, stream = Slow(get_backend("reference")), stdio.StringIO()
+    backend, stream = Slow(get_backend("reference"), piece=1), stdio.StringIO()
     with Progress(backend, stream, period=0.01) as progress:
         counted = plan_problem(problem, backend=backend)
     assert counted.moves == plain.moves and counted.status == plain.status
     lines = stream.getvalue().splitlines()
     assert progress.lines == len(lines) >= 1 and lines[0].startswith("ppp-jax: planning on reference")
     assert sum(backend.counts.values()) > 0 and "push_c_paths" in backend.counts
+    queries = [PushQuery(problem.walls, m.shape, m.start, g) for m in problem.movables for g in (m.goal, m.start)]
+    assert list(CountingBackend(get_backend("reference"), piece=1).is_pushable(queries)) == \
+        list(get_backend("reference").is_pushable(queries))
 
 
 # ------------------------------------------------------------------------------------ replay
