@@ -243,7 +243,8 @@ def test_replay_of_a_million_moves_takes_the_same_time_per_move_on_a_large_map()
     big = Problem("big", walls, (1, 1), None, small.movables)
 
     def per_move(problem) -> float:
-        moves = "rl" * 200_000
+        pair = next(m for m in ("lr", "rl", "ud", "du") if replay(problem, m, require_goal=False).ok)
+        moves = pair * 200_000
         t0 = time.process_time()
         assert replay(problem, moves, require_goal=False).ok
         return (time.process_time() - t0) / len(moves)
