@@ -201,13 +201,16 @@ def test_the_progress_line_counts_the_queries_answered_and_leaves_the_plan_alone
             time.sleep(0.05)
             return super().push_c_paths(queries, costs)
 
-    backend, stream = Slow(get_backend("reference")), stdio.StringIO()
+    backend, stream = Slow(get_backend("reference"), piece=1), stdio.StringIO()
     with Progress(backend, stream, period=0.01) as progress:
         counted = plan_problem(problem, backend=backend)
     assert counted.moves == plain.moves and counted.status == plain.status
     lines = stream.getvalue().splitlines()
     assert progress.lines == len(lines) >= 1 and lines[0].startswith("ppp-jax: planning on reference")
     assert sum(backend.counts.values()) > 0 and "push_c_paths" in backend.counts
+    queries = [PushQuery(problem.walls, m.shape, m.start, g) for m in problem.movables for g in (m.goal, m.start)]
+    assert list(CountingBackend(get_backend("reference"), piece=1).is_pushable(queries)) == \
+        list(get_backend("reference").is_pushable(queries))
 
 
 # ------------------------------------------------------------------------------------ replay
@@ -240,7 +243,8 @@ def test_replay_of_a_million_moves_takes_the_same_time_per_move_on_a_large_map()
     big = Problem("big", walls, (1, 1), None, small.movables)
 
     def per_move(problem) -> float:
-        moves = "rl" * 200_000
+        pair = next(m for m in ("lr", "rl", "ud", "du") if replay(problem, m, require_goal=False).ok)
+        moves = pair * 200_000
         t0 = time.process_time()
         assert replay(problem, moves, require_goal=False).ok
         return (time.process_time() - t0) / len(moves)
