@@ -35,7 +35,7 @@ MODES = ("graph", "null")
 #: The records' columns: column name -> pandas dtype. Counters are the paper's (Section VIII); times are seconds.
 COLUMNS: dict[str, str] = {
     "experiment": "string",        # experiment name
-    "config_hash": "string",       # sha256 of the job's resolved config (without chunk/n)
+    "config_hash": "string",       # sha256 of experiment.record_config(cfg): what changes a record
     "n": "int64",                  # number of movables
     "chunk": "int64",              # which chunk of the problems of this n
     "index": "int64",              # problem index within its n (seed = base seed + index)
