@@ -277,18 +277,20 @@ TEXTS["doorway"] = """
 ; A sits at its goal in the only doorway; B and its goal are on the far side. Linear by a loop push:
 ; A is pushed into the far room and back to its goal, which leaves the robot beyond the doorway.
 [start]
-#########
-#  #    #
-#@ A    #
-#  # B  #
-#########
+##########
+#  #     #
+#@ A     #
+#  # B   #
+#  #     #
+##########
 
 [goal]
-#########
-#  #    #
-#  A    #
-#  #  B #
-#########
+##########
+#  #     #
+#  A     #
+#  #  B  #
+#  #     #
+##########
 """
 
 TEXTS["fan_out"] = """
