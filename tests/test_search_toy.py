@@ -13,7 +13,7 @@ import numpy as np
 
 from ppp_jax.io import parse_text
 from ppp_jax.planners.elplan import plan_elplan
-from ppp_jax.planners.lplan import PAPER_SEARCH, plan_lplan
+from ppp_jax.planners.lplan import PAPER_SEARCH, SearchOptions, plan_lplan
 from ppp_jax.queries import Costs, CPath, PushQuery, Step, contact_cells
 from ppp_jax.world import Cell, Problem
 
@@ -195,6 +195,19 @@ def test_a_dead_end_backtracks_once_and_counts_every_contact_tried():
     assert c["plan_calls"] == 4 and c["backtracks"] == c["plan_calls"] - 3 == 1
     # C's 1st contact, then all 6 + 4 contacts of B and A in the failing Plan(), C's 2nd, then one each
     assert c["push_c_path_calls"] == 1 + 10 + 1 + 1 + 1
+
+
+def test_literal_contacts_ask_the_later_contacts_in_the_refrozen_environment():
+    problem = toy_problem()
+    first = (4, 6)  # C's first goal contact, a dead end as above
+    toy = Toy(problem, dead=lambda m, robot, c: robot == first and m != "C")
+    result = plan_lplan(problem, toy, options=SearchOptions("literal", False))
+    asked = [(e[2], e[3]) for e in toy.log["reachable_contacts"] if e[0] == "C"]
+    starts = frozenset((m.name, m.start) for m in problem.movables if m.name != "C")
+    # first with A and B frozen where they stand; after the failed recursion FREEZE(I, C, goal):
+    # nothing else frozen (the toy ignores that C's own goal is now an obstacle, and answers)
+    assert asked == [(starts, None), (frozenset(), None)]
+    assert result.status == "solved" and result.counters["branches"] == 3
 
 
 def shared_dead(m: str, robot: Cell, contact: Cell) -> bool:
