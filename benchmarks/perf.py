@@ -1,6 +1,6 @@
 """The performance study (issue 15): JAX, numba and the reference on ONE core, side by side.
 
-    python benchmarks/perf.py [--sizes 32 48 64] [--repeats 3] [--problems 40] [--scale]
+    python benchmarks/perf.py [--sizes 32 48 64] [--repeats 3] [--problems 40] [--scale | --scale-only]
 
 The process pins itself to one core and gives JAX one CPU device before any kernel runs, so every
 backend gets the same core; times are CPU seconds (``time.process_time``), medians of runs in
@@ -13,9 +13,10 @@ which the backends take turns (interleaved), so a load change hits all of them a
    (``--ref-sample`` queries: it is 100x slower).
 2. Batched vs one problem at a time: the precedence graphs of ``--problems`` problems at
    n = 6..10 on 32x32 asked as ONE IsPushable batch (what a sweep job does) or one problem per call.
-3. With ``--scale``: the scale table, ELPLAN on ``--scale-backend`` for n = 10, 16, 32, 64 on
-   32x32, 48x48 and 64x64 maps, each in a fresh process under ``--scale-timeout`` seconds: CPU
-   time, graph time, peak memory, status (a plan is replayed by the simulator).
+3. With ``--scale``: the scale table, ELPLAN on ``--scale-backend`` for n = 10, 16, 32, 62 (the generator's most) on
+   32x32, 48x48 and 64x64 maps, each in a fresh process under ``--scale-timeout`` seconds: the
+   planner's CPU time, its precedence-graph time (wall: the planner's own timer), the generator's
+   CPU time, peak memory and status (a plan is replayed by the simulator).
 
 The last line is ``jax_time_over_numba is_pushable=<a> cost_map=<b> batched_speedup=<c>``: a and
 b the largest JAX/numba time ratio over 32x32 and 48x48 (both shapes), c the one-at-a-time time
@@ -170,7 +171,7 @@ def scale_cell(n: int, size: int, backend: str) -> dict:
 def scale_table(args) -> None:
     """Section 3: every cell in its own process (fresh peak memory), under a time limit."""
     print(f"\n## Scale: ELPLAN on {args.scale_backend}, one core, a {args.scale_timeout} s limit per cell")
-    print(f"{'n':>3} {'grid':6} | {'status':11} {'plan CPU s':>10} {'graph s':>8} {'generate s':>10} {'peak MiB':>8}")
+    print(f"{'n':>3} {'grid':6} | {'status':11} {'plan CPU s':>10} {'graph wall s':>12} {'generate s':>10} {'peak MiB':>8}")
     for size in args.scale_sizes:
         for n in args.scale_n:
             cmd = [sys.executable, __file__, "--scale-cell", str(n), str(size), args.scale_backend]
@@ -183,7 +184,7 @@ def scale_table(args) -> None:
                 cell = {"status": "crashed: " + (err.stderr.strip().splitlines() or ["?"])[-1][:40]}
             fmt = lambda k, spec, cell=cell: format(cell[k], spec) if k in cell else "-"  # noqa: E731
             print(f"{n:3d} {size}x{size:<3} | {cell['status']:11} {fmt('cpu_s', '10.2f'):>10} "
-                  f"{fmt('graph_s', '8.2f'):>8} {fmt('gen_s', '10.2f'):>10} {fmt('peak_mib', '8.0f'):>8}", flush=True)
+                  f"{fmt('graph_s', '12.2f'):>12} {fmt('gen_s', '10.2f'):>10} {fmt('peak_mib', '8.0f'):>8}", flush=True)
 
 
 def main() -> None:
@@ -197,7 +198,9 @@ def main() -> None:
     ap.add_argument("--ref-map-sample", type=int, default=2)
     ap.add_argument("--problems", type=int, default=40, help="problems of section 2")
     ap.add_argument("--scale", action="store_true", help="also print the scale table (section 3)")
-    ap.add_argument("--scale-n", type=int, nargs="+", default=[10, 16, 32, 64])
+    ap.add_argument("--scale-only", action="store_true", help="print the scale table alone")
+    # the issue's n = 64 is above the generator's 62 movable names (generate.NAMES): 62 stands in
+    ap.add_argument("--scale-n", type=int, nargs="+", default=[10, 16, 32, 62])
     ap.add_argument("--scale-sizes", type=int, nargs="+", default=[32, 48, 64])
     ap.add_argument("--scale-backend", default="numba")
     ap.add_argument("--scale-timeout", type=float, default=120.0)
@@ -211,6 +214,9 @@ def main() -> None:
 
     print(f"# {platform.processor() or platform.machine()}, pinned to core {CORE}, JAX {jax.__version__} on "
           f"{len(jax.local_devices())} {jax.default_backend()} device(s); {time.strftime('%Y-%m-%d %H:%M')}")
+    if args.scale_only:
+        scale_table(args)
+        return
     backends = {k: get_backend(k) for k in NAMES}
     ms = query_times(backends, args.sizes, args)
     c = batched_vs_single(backends, args)
