@@ -194,7 +194,7 @@ def main() -> None:
     ap.add_argument("--movables", type=int, default=6, help="movables of the problems behind section 1")
     ap.add_argument("--batch-problems", type=int, default=1, help="problems per section 1 batch")
     ap.add_argument("--map-queries", type=int, default=8, help="cost-map queries per section 1 row")
-    ap.add_argument("--ref-sample", type=int, default=12)
+    ap.add_argument("--ref-sample", type=int, default=6)
     ap.add_argument("--ref-map-sample", type=int, default=2)
     ap.add_argument("--problems", type=int, default=40, help="problems of section 2")
     ap.add_argument("--scale", action="store_true", help="also print the scale table (section 3)")
