@@ -117,6 +117,7 @@ def runner(cfg: dict, n: int, chunk: int, digest: str, backend: Backend, todo: S
         for row in out:
             if row.get("is_pushable_calls", 0) and index in share:
                 row["precedence_s"] += share[index]
+                row["kernel_s"] += share[index]  # the batch is all backend time
                 row["total_s"] += share[index]
         return out
 
