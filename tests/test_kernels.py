@@ -47,7 +47,7 @@ def query_from(seed: int, shape_name: str) -> PushQuery:
     free = np.argwhere(~walls)
     robot = tuple(int(v) for v in free[rng.integers(len(free))])
     robot_goal = tuple(int(v) for v in free[rng.integers(len(free))]) if rng.random() < 0.4 else None
-    return PushQuery(walls, shape, start, goal, robot, robot_goal)
+    return PushQuery(walls, shape, start, goal, robot if rng.random() < 0.9 else None, robot_goal)
 
 
 def test_port_connectivity_equals_connected_components_of_the_free_space(backend):

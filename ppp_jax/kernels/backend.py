@@ -45,7 +45,7 @@ class JaxBackend:
         fast, slow = self._split(queries)
         if fast:
             res = run_batched("goal_contacts", ports.goal_contacts,
-                              ("start", "goal", "robot", "robot_goal", "goal_known"),
+                              ("start", "goal", "robot", "robot_goal", "goal_known", "robot_known"),
                               [queries[i] for i in fast], self._compiled)
             for i, (at_goal, robot_ok) in zip(fast, res, strict=True):
                 out[i] = contacts_of_ports(queries[i], at_goal, bool(robot_ok))

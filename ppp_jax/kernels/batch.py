@@ -130,6 +130,7 @@ def pack(queries: Sequence[PushQuery], bucket: Bucket, size: int) -> dict[str, n
         "robot": np.array([_cell(q.robot_start, (-1, -1)) for q in rows], np.int32),
         "robot_goal": np.array([_cell(q.robot_goal, (-1, -1)) for q in rows], np.int32),
         "goal_known": np.array([q.robot_goal is not None for q in rows], bool),
+        "robot_known": np.array([q.robot_start is not None for q in rows], bool),
     }
 
 

@@ -225,11 +225,13 @@ def is_pushable(tables, start, goal):
     return same | jnp.any(graph.reached(reach, goal))
 
 
-def goal_contacts(tables, start, goal, robot, robot_goal, goal_known):
-    """From the robot at ``robot`` and the movable at ``start``: ``(P,)`` ports at ``goal`` the robot
-    can end in, and whether it can end at ``robot_goal`` (False unless ``goal_known``)."""
+def goal_contacts(tables, start, goal, robot, robot_goal, goal_known, robot_known):
+    """From the robot at ``robot`` (anywhere unless ``robot_known``) and the movable at ``start``:
+    ``(P,)`` ports at ``goal`` the robot can end in, and whether it can end at ``robot_goal`` (False
+    unless ``goal_known``)."""
     graph = PortGraph(tables)
-    region = graph.robot_region(start, robot)
+    region = jnp.where(robot_known, graph.robot_region(start, robot), graph.footprint_free(start))
+    region = jnp.where(graph.valid_bool[start[0], start[1]], region, jnp.uint32(0))  # no state at all
     reach = graph.search(graph.start_ports(start, region), goal, stop_at_goal=False)
     at_goal = graph.reached(reach, goal)
     pr, pc = graph.port_cells(goal)
