@@ -13,7 +13,8 @@ which the backends take turns (interleaved), so a load change hits all of them a
    (``--ref-sample`` queries: it is 100x slower).
 2. Batched vs one problem at a time: the precedence graphs of ``--problems`` problems at
    n = 6..10 on 32x32 asked as ONE IsPushable batch (what a sweep job does) or one problem per call.
-3. With ``--scale``: the scale table, ELPLAN on ``--scale-backend`` for n = 10, 16, 32, 62 (the generator's most) on
+3. The generator with and without its cheap tests of rejected draws (same problems checked).
+4. With ``--scale``: the scale table, ELPLAN on ``--scale-backend`` for n = 10, 16, 32, 62 (the generator's most) on
    32x32, 48x48 and 64x64 maps, each in a fresh process under ``--scale-timeout`` seconds: the
    planner's CPU time, its precedence-graph time (wall: the planner's own timer), the generator's
    CPU time, peak memory and status (a plan is replayed by the simulator).
@@ -35,6 +36,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -147,6 +149,34 @@ def batched_vs_single(backends: dict[str, Backend], args) -> float:
     return ratio
 
 
+def generator_shortcuts(backend: str, repeats: int) -> None:
+    """Problem generation with and without the cheap tests of rejected draws (same problems)."""
+    from unittest import mock
+
+    from ppp_jax import generate
+
+    cases = [(replace(generator(32, n, filtered=True), nontrivial=True), seed) for n in (3, 6, 10) for seed in range(6)]
+
+    def draw(cheap: bool) -> list:
+        off = [] if cheap else [mock.patch.object(generate, "_connected_alone", lambda p: True),
+                                mock.patch.object(generate, "_flat_may_solve", lambda p: True),
+                                mock.patch.object(generate, "_flat_verdict", lambda p, b: None)]
+        for patch in off:
+            patch.start()
+        try:
+            return [(p.digest, p.meta) for p in (random_problem(c, s, backend=backend) for c, s in cases)]
+        finally:
+            for patch in off:
+                patch.stop()
+
+    if draw(True) != draw(False):
+        raise SystemExit("the cheap tests changed a problem")
+    med = interleaved({"plain": lambda: draw(False), "cheap": lambda: draw(True)}, repeats)
+    print(f"\n## Generator, {len(cases)} problems (32x32, n = 3, 6, 10, filters on), {backend}: plain "
+          f"{med['plain']:.2f} s, cheap tests first {med['cheap']:.2f} s CPU (same problems), "
+          f"{med['plain'] / med['cheap']:.1f}x", flush=True)
+
+
 def scale_cell(n: int, size: int, backend: str) -> dict:
     """One scale-table cell, in this (fresh) process: generate, plan with ELPLAN, replay."""
     from ppp_jax.generate import GenerationError
@@ -169,7 +199,7 @@ def scale_cell(n: int, size: int, backend: str) -> dict:
 
 
 def scale_table(args) -> None:
-    """Section 3: every cell in its own process (fresh peak memory), under a time limit."""
+    """Section 4: every cell in its own process (fresh peak memory), under a time limit."""
     print(f"\n## Scale: ELPLAN on {args.scale_backend}, one core, a {args.scale_timeout} s limit per cell")
     print(f"{'n':>3} {'grid':6} | {'status':11} {'plan CPU s':>10} {'graph wall s':>12} {'generate s':>10} {'peak MiB':>8}")
     for size in args.scale_sizes:
@@ -197,7 +227,7 @@ def main() -> None:
     ap.add_argument("--ref-sample", type=int, default=6)
     ap.add_argument("--ref-map-sample", type=int, default=2)
     ap.add_argument("--problems", type=int, default=40, help="problems of section 2")
-    ap.add_argument("--scale", action="store_true", help="also print the scale table (section 3)")
+    ap.add_argument("--scale", action="store_true", help="also print the scale table (section 4)")
     ap.add_argument("--scale-only", action="store_true", help="print the scale table alone")
     # the issue's n = 64 is above the generator's 62 movable names (generate.NAMES): 62 stands in
     ap.add_argument("--scale-n", type=int, nargs="+", default=[10, 16, 32, 62])
@@ -220,6 +250,7 @@ def main() -> None:
     backends = {k: get_backend(k) for k in NAMES}
     ms = query_times(backends, args.sizes, args)
     c = batched_vs_single(backends, args)
+    generator_shortcuts("numba", args.repeats)
     if args.scale:
         scale_table(args)
     ratio = {k: max((v["jax"] / v["numba"] for (kk, s, _), v in ms.items() if kk == k and s in (32, 48)),
