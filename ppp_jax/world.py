@@ -260,10 +260,17 @@ def paint(grid: np.ndarray, shape: Shape, anchor: Cell, value: bool = True) -> n
 
 
 def freeze(problem: Problem, config: Config, indices) -> np.ndarray:
-    """FREEZE: walls plus the movables ``indices`` as obstacles at their anchors in ``config``."""
+    """FREEZE: walls plus the movables ``indices`` as obstacles at their anchors in ``config``.
+
+    One copy of the walls and one scatter of every footprint cell: with many movables this is on
+    the planners' hot path (a copy per movable dominated ELPLAN at n = 32)."""
     grid = np.array(problem.walls, copy=True)
-    for i in indices:
-        grid = paint(grid, problem.movables[i].shape, config.anchors[i])
+    chosen = list(indices)
+    if not chosen:
+        return grid
+    cells = np.concatenate([problem.movables[i].shape.footprint(config.anchors[i]) for i in chosen])
+    cells = cells[in_bounds(grid.shape, cells)]
+    grid[cells[:, 0], cells[:, 1]] = True
     return grid
 
 
