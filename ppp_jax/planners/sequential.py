@@ -1,4 +1,4 @@
-"""The sequential planner: a complete best-first (A*) search of SP^1 over macro pushes, any shapes.
+"""The sequential planner: a complete best-first (weighted A*) search of SP^1 over macro pushes, any shapes.
 
 A state is every movable's anchor and the robot's free-space component, named by its canonical
 cell (the smallest in row-major order), since the robot can walk anywhere inside it for free in
@@ -17,6 +17,10 @@ anywhere (one batched ``cost_maps`` query per movable at the start, transit pric
 of the two costs, because in that projection every push of another movable is a robot step).
 (b) is also the dead-state test: a movable that cannot reach its goal alone (IsPushable with
 walls only) can never be brought there, and a successor that puts one there is pruned.
+
+The search orders states by f = g + weight * h (:data:`DEFAULT_WEIGHT`; weight 1 is A*) and
+reopens a state reached again at a lower g, so a plan costs at most weight times the cheapest plan
+whose legs start and end on canonical cells.
 
 No plan: ``unsolvable`` only when the search space is exhausted; ``limit`` when ``node_budget``
 states were expanded or ``time_budget`` seconds (wall) passed. Deterministic when no time budget
@@ -47,10 +51,9 @@ from .result import PlanResult, timed, zero_timings
 DEFAULT_NODE_BUDGET = 20_000
 #: Wall-clock seconds before the search gives up with ``limit``.
 DEFAULT_TIME_BUDGET = 60.0
-#: f = g + WEIGHT * h. 1 is A* (optimal plans among those through canonical cells); the heuristic
-#: counts pushes but not walks, so A* expands every walk of equal f: 10 makes the search greedy on
-#: pushes (plans at most 10x the optimal cost) and solved random Sokoban levels in tens of
-#: expansions where weights 1 to 5 ran out of budget (see benchmarks/beyond.py).
+#: f = g + WEIGHT * h. The heuristic counts pushes but not walks, so A* (weight 1) expands every
+#: walk of equal f: on random Sokoban levels (seeds 0-5, 20 s each) weights 1, 3 and 5 ran out of
+#: budget on two to three of six, weight 10 solved all six in 4-27 expansions.
 DEFAULT_WEIGHT = 10.0
 
 #: 4-connectivity inside each plane of an ``(anchors, H, W)`` stack, none across planes.
@@ -239,8 +242,11 @@ class Search:
 
     def successors(self, state: State, est: Estimates) -> list[tuple[int, State, int, int]]:
         """``(movable, next state, step cost, h)`` of every macro push from ``state``; successors that
-        put the movable on a dead anchor are pruned (counted once per anchor)."""
-        movables = self.touchable(state)
+        put the movable on a dead anchor are pruned (counted once per anchor). The movable that the
+        last macro pushed is skipped: its forward map from the state before already reached every
+        state that pushing it again reaches, at no greater cost."""
+        last = self.parent[state][1] if state in self.parent else None
+        movables = [i for i in self.touchable(state) if i != last]
         queries = [PushQuery(self.grid(state, i), self.problem.movables[i].shape, state.anchors[i],
                              state.anchors[i], self.cell(state)) for i in movables]
         if not queries:
