@@ -42,10 +42,11 @@ from scipy import ndimage
 from ..backends import Backend
 from ..queries import INF, Costs, PushQuery
 from ..reference import valid_anchors
+from ..vocab import ProblemClass
 from ..world import DIRECTIONS, Cell, Config, Problem, Shape, freeze
 from .assemble import Push, join, realize
 from .geometry import free_contacts, others
-from .result import PlanResult, timed, zero_timings
+from .result import PlanResult, Segment, timed, zero_timings
 
 #: States expanded before the search gives up with ``limit``.
 DEFAULT_NODE_BUDGET = 20_000
@@ -333,7 +334,7 @@ class Search:
         return out
 
 
-def plan_class(segments) -> str:
+def plan_class(segments: list[Segment]) -> ProblemClass:
     """``linear`` when the plan pushes each movable in one run (a linear plan), else ``sequential``
     (this plan is not linear; only the exact planner proves that no linear plan exists)."""
     names = [s.movable for s in segments]
@@ -341,12 +342,12 @@ def plan_class(segments) -> str:
     return "linear" if len(runs) == len(set(runs)) else "sequential"
 
 
-def merged(segments):
+def merged(segments: list[Segment]) -> list[Segment]:
     """Adjacent segments pushing the same movable joined into one."""
-    out = []
+    out: list[Segment] = []
     for s in segments:
         if out and out[-1].movable == s.movable and out[-1].end == s.begin and out[-1].kind == s.kind:
-            out[-1] = type(s)(s.movable, out[-1].begin, s.end, s.kind)
+            out[-1] = Segment(s.movable, out[-1].begin, s.end, s.kind)
         else:
             out.append(s)
     return out
