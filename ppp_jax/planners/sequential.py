@@ -290,9 +290,9 @@ class Search:
             if self.is_goal(state):
                 return "solved", self.path(state), None
             if self.stats.expanded >= self.budget.nodes:
-                return "limit", [], f"node budget of {self.budget.nodes:,} expanded states reached (f >= {f})"
+                return "limit", [], f"node budget of {self.budget.nodes:,} expanded states reached (f >= {f:g})"
             if time.perf_counter() > t_end:
-                return "limit", [], f"time budget of {self.budget.seconds:g} s reached (f >= {f})"
+                return "limit", [], f"time budget of {self.budget.seconds:g} s reached (f >= {f:g})"
             self.stats.expanded += 1
             for i, nxt, step, hn in self.successors(state, est):
                 self.stats.generated += 1
