@@ -16,8 +16,10 @@ Cell = tuple[int, int]
 Status = Literal["solved", "unsolvable", "limit", "error"]
 STATUSES: tuple[Status, ...] = get_args(Status)
 
-#: ``flat`` (flat planner only), ``linear`` (cycle-free MPG and LPLAN solved), ``eps-linear``
-#: (solved after perturbing), ``sequential`` (solvable, but by no linear plan), ``unsolved``
+#: ``flat`` (flat planner only), ``linear`` (cycle-free MPG and LPLAN solved, or a plan that pushes
+#: each movable in one run), ``eps-linear`` (solved after perturbing), ``sequential`` (solved by a
+#: plan that pushes some movable in more than one run; from the exact planner it also means that no
+#: linear plan exists, from the sequential planner only that its plan is not linear), ``unsolved``
 #: (no plan; the result's ``reason`` says why).
 ProblemClass = Literal["flat", "linear", "eps-linear", "sequential", "unsolved"]
 CLASSES: tuple[ProblemClass, ...] = get_args(ProblemClass)

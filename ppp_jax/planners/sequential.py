@@ -1,4 +1,4 @@
-"""The sequential planner: a complete best-first (A*) search of SP^1 over macro pushes, any shapes.
+"""The sequential planner: a complete best-first (weighted A*) search of SP^1 over macro pushes, any shapes.
 
 A state is every movable's anchor and the robot's free-space component, named by its canonical
 cell (the smallest in row-major order), since the robot can walk anywhere inside it for free in
@@ -22,6 +22,10 @@ Movables without a goal are moved as the search needs and cost nothing in the he
 of a group may end on any of its group's goals (its estimate is the least over them) and the goal
 test is :func:`~ppp_jax.world.misplaced`'s, so the set is honoured.
 
+The search orders states by f = g + weight * h (:data:`DEFAULT_WEIGHT`; weight 1 is A*) and
+reopens a state reached again at a lower g, so a plan costs at most weight times the cheapest plan
+whose legs start and end on canonical cells.
+
 No plan: ``unsolvable`` only when the search space is exhausted; ``limit`` when ``node_budget``
 states were expanded or ``time_budget`` seconds (wall) passed. Deterministic when no time budget
 binds: successors are generated in movable, anchor and component order, and ties of f are broken
@@ -42,19 +46,19 @@ from scipy import ndimage
 from ..backends import Backend
 from ..queries import INF, Costs, PushQuery
 from ..reference import valid_anchors
+from ..vocab import ProblemClass
 from ..world import DIRECTIONS, Cell, Config, Problem, Shape, freeze, misplaced
 from .assemble import Push, join, realize
 from .geometry import free_contacts, others
-from .result import PlanResult, timed, zero_timings
+from .result import PlanResult, Segment, timed, zero_timings
 
 #: States expanded before the search gives up with ``limit``.
 DEFAULT_NODE_BUDGET = 20_000
 #: Wall-clock seconds before the search gives up with ``limit``.
 DEFAULT_TIME_BUDGET = 60.0
-#: f = g + WEIGHT * h. 1 is A* (optimal plans among those through canonical cells); the heuristic
-#: counts pushes but not walks, so A* expands every walk of equal f: 10 makes the search greedy on
-#: pushes (plans at most 10x the optimal cost) and solved random Sokoban levels in tens of
-#: expansions where weights 1 to 5 ran out of budget (see benchmarks/beyond.py).
+#: f = g + WEIGHT * h. The heuristic counts pushes but not walks, so A* (weight 1) expands every
+#: walk of equal f: on random Sokoban levels (seeds 0-5, 20 s each) weights 1, 3 and 5 ran out of
+#: budget on two to three of six, weight 10 solved all six in 4-27 expansions.
 DEFAULT_WEIGHT = 10.0
 
 #: 4-connectivity inside each plane of an ``(anchors, H, W)`` stack, none across planes.
@@ -266,8 +270,11 @@ class Search:
 
     def successors(self, state: State, est: Estimates) -> list[tuple[int, State, int, int]]:
         """``(movable, next state, step cost, h)`` of every macro push from ``state``; successors that
-        put the movable on a dead anchor are pruned (counted once per anchor)."""
-        movables = self.touchable(state)
+        put the movable on a dead anchor are pruned (counted once per anchor). The movable that the
+        last macro pushed is skipped: its forward map from the state before already reached every
+        state that pushing it again reaches, at no greater cost."""
+        last = self.parent[state][1] if state in self.parent else None
+        movables = [i for i in self.touchable(state) if i != last]
         queries = [PushQuery(self.grid(state, i), self.problem.movables[i].shape, state.anchors[i],
                              state.anchors[i], self.cell(state)) for i in movables]
         if not queries:
@@ -310,9 +317,9 @@ class Search:
             if self.is_goal(state):
                 return "solved", self.path(state), None
             if self.stats.expanded >= self.budget.nodes:
-                return "limit", [], f"node budget of {self.budget.nodes:,} expanded states reached (f >= {f})"
+                return "limit", [], f"node budget of {self.budget.nodes:,} expanded states reached (f >= {f:g})"
             if time.perf_counter() > t_end:
-                return "limit", [], f"time budget of {self.budget.seconds:g} s reached (f >= {f})"
+                return "limit", [], f"time budget of {self.budget.seconds:g} s reached (f >= {f:g})"
             self.stats.expanded += 1
             for i, nxt, step, hn in self.successors(state, est):
                 self.stats.generated += 1
@@ -354,7 +361,7 @@ class Search:
         return out
 
 
-def plan_class(segments) -> str:
+def plan_class(segments: list[Segment]) -> ProblemClass:
     """``linear`` when the plan pushes each movable in one run (a linear plan), else ``sequential``
     (this plan is not linear; only the exact planner proves that no linear plan exists)."""
     names = [s.movable for s in segments]
@@ -362,12 +369,12 @@ def plan_class(segments) -> str:
     return "linear" if len(runs) == len(set(runs)) else "sequential"
 
 
-def merged(segments):
+def merged(segments: list[Segment]) -> list[Segment]:
     """Adjacent segments pushing the same movable joined into one."""
-    out = []
+    out: list[Segment] = []
     for s in segments:
         if out and out[-1].movable == s.movable and out[-1].end == s.begin and out[-1].kind == s.kind:
-            out[-1] = type(s)(s.movable, out[-1].begin, s.end, s.kind)
+            out[-1] = Segment(s.movable, out[-1].begin, s.end, s.kind)
         else:
             out.append(s)
     return out
