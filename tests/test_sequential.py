@@ -171,3 +171,46 @@ def test_sequential_agrees_with_exact_on_more_random_tiny_problems(seed):
 def test_auto_solves_random_sokoban_levels(seed):
     p = random_level(seed)
     solved(plan_problem(p, "auto"), p)
+
+
+# Found by a random search of the tiny generator (seed 8): ELPLAN-k finds no admissible perturbation,
+# the sequential planner pushes A and B past each other.
+BEYOND_ELPLAN_K = """
+; name: beyond_elplan_k
+[start]
+############
+#######   ##
+#   ### A ##
+#   ###   ##
+#   #### ###
+## ##### ###
+# B #### ###
+#         ##
+#   ###@  ##
+#######   ##
+############
+
+[goal]
+############
+#######   ##
+#   ###   ##
+#   ###   ##
+# @A####B###
+## ##### ###
+#   #### ###
+#         ##
+#   ###   ##
+#######   ##
+############
+"""
+
+
+def test_sequential_solves_a_problem_that_elplan_k_cannot():
+    from ppp_jax.io import parse_text
+
+    p = parse_text(BEYOND_ELPLAN_K, "beyond.txt")
+    assert plan_problem(p, "elplan-k", "reference").status == "unsolvable"
+    result = plan_problem(p, "sequential", "reference")
+    assert result.status == "solved" and replay(p, result.moves).ok
+    auto = plan_problem(p, "auto", "reference")
+    assert auto.status == "solved" and auto.counters["stage"] == AUTO_STAGES.index("sequential") + 1
