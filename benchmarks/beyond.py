@@ -28,7 +28,7 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-from ppp_jax import experiment
+from ppp_jax import pushing_task
 from ppp_jax.backends import Backend, get_backend
 from ppp_jax.errors import InputError
 from ppp_jax.planners import plan_problem
@@ -77,7 +77,7 @@ def part_tiny(args, backend: Backend) -> None:
         labelled = solvable = by_auto = by_elplan = wrong = 0
         auto_t, exact_t = [], []
         for index in range(count):
-            p = experiment.make_problem(cfg, n, index, backend)
+            p = pushing_task.make_problem(cfg, n, index, backend)
             if isinstance(p, str):
                 continue
             try:
@@ -116,7 +116,7 @@ def part_maze(args, backend: Backend) -> None:
         for index in range(int(cfg["experiment"]["problems_per_n"])):
             if len(rows) == args.maze_per_n:
                 break
-            p = experiment.make_problem(cfg, n, index, backend)
+            p = pushing_task.make_problem(cfg, n, index, backend)
             if isinstance(p, str):
                 continue
             prec, _ = build(p, p.start, backend)
