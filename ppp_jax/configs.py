@@ -16,7 +16,7 @@ import os
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any, Literal, get_args
+from typing import Any
 
 from .errors import InputError
 from .files import write_error
@@ -27,13 +27,7 @@ from .planners.exact import DEFAULT_STATE_BUDGET
 from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS
 from .planners.sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET
 from .queries import MAX_COST, Costs
-
-#: What a sweep does with the records already in ``out_dir``: ``check`` resumes them and refuses
-#: records of another config or an unreadable file; ``redo-corrupt`` re-runs unreadable files.
-Resume = Literal["check", "redo-corrupt"]
-RESUME_MODES: tuple[Resume, ...] = get_args(Resume)
-
-
+from .vocab import RESUME_MODES, Resume  # noqa: F401 - Resume re-exported for the schema's readers
 
 # ------------------------------------------------------------------------------------ checks
 

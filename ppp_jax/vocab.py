@@ -72,3 +72,8 @@ CONTACT_RULES: tuple[ContactRule, ...] = get_args(ContactRule)
 #: The stages of ``--planner auto``, in the order it tries them .
 AutoStage = Literal["elplan", "elplan-k", "sequential"]
 AUTO_STAGES: tuple[AutoStage, ...] = get_args(AutoStage)
+
+#: What a sweep does with the records already in ``out_dir``: ``check`` resumes them and refuses
+#: records of another config or an unreadable file; ``redo-corrupt`` re-runs unreadable files.
+Resume = Literal["check", "redo-corrupt"]
+RESUME_MODES: tuple[Resume, ...] = get_args(Resume)
