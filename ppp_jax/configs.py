@@ -27,7 +27,7 @@ from .planners.exact import DEFAULT_STATE_BUDGET
 from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS
 from .planners.sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET
 from .queries import MAX_COST, Costs
-from .vocab import RESUME_MODES, Resume  # noqa: F401 - Resume re-exported for the schema's readers
+from .vocab import RESUME_MODES
 
 # ------------------------------------------------------------------------------------ checks
 
