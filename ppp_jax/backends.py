@@ -17,6 +17,10 @@ from .queries import Costs, CPath, PushQuery
 from .world import Cell
 
 BACKENDS = ("jax", "numba", "reference")
+#: The methods of the :class:`Backend` protocol that answer a batch of queries (first argument), the
+#: ones a proxy (timing, counting) wraps.
+QUERY_METHODS = ("is_pushable", "cost_maps", "iter_cost_maps", "forward_maps", "reachable_contacts",
+                 "neighbourhoods", "push_c_paths")
 
 
 class Backend(Protocol):

@@ -12,7 +12,7 @@ from typing import TextIO
 
 import numpy as np
 
-from .backends import Backend
+from .backends import QUERY_METHODS, Backend
 from .queries import Costs, PushQuery
 
 #: Seconds between progress lines (the first comes after one period: short plans print nothing).
@@ -47,38 +47,11 @@ class CountingBackend:
             self.counts["is_pushable"] += len(parts[-1])
         return np.concatenate(parts) if parts else np.zeros(0, dtype=bool)
 
-    def cost_maps(self, queries, costs: Costs = Costs()):
-        return list(self.iter_cost_maps(queries, costs))
-
     def iter_cost_maps(self, queries, costs: Costs = Costs()) -> Iterator:
         self._batch("cost_maps", queries)
         for cmap in self.inner.iter_cost_maps(queries, costs):
             self.counts["cost_maps"] += 1
             yield cmap
-
-    def forward_maps(self, queries, costs: Costs = Costs()):
-        self._batch("forward_maps", queries)
-        out = self.inner.forward_maps(queries, costs)
-        self.counts["forward_maps"] += len(queries)
-        return out
-
-    def reachable_contacts(self, queries):
-        self._batch("reachable_contacts", queries)
-        out = self.inner.reachable_contacts(queries)
-        self.counts["reachable_contacts"] += len(queries)
-        return out
-
-    def neighbourhoods(self, queries, eps: float, costs: Costs = Costs()):
-        self._batch("neighbourhoods", queries)
-        out = self.inner.neighbourhoods(queries, eps, costs)
-        self.counts["neighbourhoods"] += len(queries)
-        return out
-
-    def push_c_paths(self, queries, costs: Costs = Costs()):
-        self._batch("push_c_paths", queries)
-        out = self.inner.push_c_paths(queries, costs)
-        self.counts["push_c_paths"] += len(queries)
-        return out
 
     def __getattr__(self, name: str):
         return getattr(self.inner, name)
@@ -88,6 +61,23 @@ class CountingBackend:
         parts = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items()))
         return f"ppp-jax: planning on {self.name}, {elapsed:.0f} s: {total} queries answered" + \
             (f" ({parts})" if parts else "") + f"; now {self.phase}"
+
+
+def _counted(kind: str):
+    """A query method of :class:`CountingBackend` that notes the batch and counts it once answered."""
+    def call(self: CountingBackend, queries, *args, **kwargs):
+        self._batch(kind, queries)
+        out = getattr(self.inner, kind)(queries, *args, **kwargs)
+        self.counts[kind] += len(queries)
+        return out
+
+    call.__name__ = kind
+    return call
+
+
+for _kind in QUERY_METHODS:  # the plain ones; is_pushable and iter_cost_maps are written out above
+    if _kind not in vars(CountingBackend):
+        setattr(CountingBackend, _kind, _counted(_kind))
 
 
 class Progress:

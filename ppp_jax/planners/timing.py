@@ -3,19 +3,16 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
-from ..backends import Backend
-
-#: The backend methods that answer queries (each call's wall time is added to ``seconds``).
-QUERIES = ("is_pushable", "cost_maps", "forward_maps", "reachable_contacts", "neighbourhoods", "push_c_paths")
+from ..backends import QUERY_METHODS, Backend
 
 
 class TimedBackend:
     """``inner`` with the wall time of every query method call summed in ``seconds`` (``kernel_s`` of
     the results: on the jax backend, kernel time plus the transfers; on the reference, the NumPy
-    searches). Everything else passes through."""
+    searches); a streamed ``iter_cost_maps`` is timed map by map. Everything else passes through."""
 
     def __init__(self, inner: Backend) -> None:
         self.inner = inner
@@ -24,9 +21,9 @@ class TimedBackend:
 
     def __getattr__(self, attr: str) -> Any:
         value = getattr(self.inner, attr)
-        if attr not in QUERIES:
+        if attr not in QUERY_METHODS:
             return value
-        return self._timed(value)
+        return self._streamed(value) if attr == "iter_cost_maps" else self._timed(value)
 
     def _timed(self, method: Callable[..., Any]) -> Callable[..., Any]:
         def call(*args: Any, **kwargs: Any) -> Any:
@@ -37,3 +34,15 @@ class TimedBackend:
                 self.seconds += time.perf_counter() - t0
 
         return call
+
+    def _streamed(self, method: Callable[..., Iterator[Any]]) -> Callable[..., Iterator[Any]]:
+        def call(*args: Any, **kwargs: Any) -> Iterator[Any]:
+            items = self._timed(method)(*args, **kwargs)
+            step = self._timed(lambda: next(items, _END))
+            while (item := step()) is not _END:
+                yield item
+
+        return call
+
+
+_END = object()
