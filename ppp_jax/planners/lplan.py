@@ -24,6 +24,17 @@ none). A cyclic graph is reported as not linear without a search.
 Beyond the paper, ``dead_ends`` memoizes failed subtrees: a Plan() node is determined by the movables
 left (the others sit at their goals, those left where the search found them) and the robot's free-
 space component (the robot walks anywhere in it), so a node whose whole subtree failed fails again.
+
+Also beyond the paper, ``learn`` adds ordering constraints the pairwise graphs miss (interactions of
+three or more movables: a goal that closes another's way only together with the movables left). When
+a Plan() node fails, each candidate movable X that had no push at all is asked again once per movable
+Y already at its goal, with Y's goal footprint removed (ONE IsPushable batch); every Y whose removal
+alone makes X pushable gives the learned edge "X before Y" (kept only if the graph stays acyclic),
+and the search restarts from the root with the grown graph (the contact memo makes the replayed
+prefix cheap; failed subtrees stay failed, since more edges only remove options). Learned edges are a
+heuristic, not a proof: when the search with them is exhausted, the plain search runs from the root
+with the original graph (and the Plan() calls left), so ``unsolvable`` keeps the meaning it has
+without learning. Plans are built from the same queries either way.
 """
 
 from __future__ import annotations
@@ -40,7 +51,7 @@ from scipy import ndimage
 from ..backends import Backend
 from ..queries import Costs, PushQuery
 from ..vocab import CONTACTS_MODES, ContactsMode, Failure
-from ..world import Cell, Config, Problem, freeze
+from ..world import Cell, Config, Problem, freeze, manhattan
 from .assemble import Leg, Push, join, realize, stays
 from .geometry import by_distance, free_contacts, others
 from .precedence import (
@@ -61,11 +72,13 @@ DEFAULT_DEAD_ENDS = True
 
 @dataclass(frozen=True)
 class SearchOptions:
-    """How Plan() branches: ``contacts`` (one of :data:`~ppp_jax.vocab.CONTACTS_MODES`) and whether
-    failed subtrees are memoized (``dead_ends``)."""
+    """How Plan() branches: ``contacts`` (one of :data:`~ppp_jax.vocab.CONTACTS_MODES`), whether
+    failed subtrees are memoized (``dead_ends``) and whether ordering constraints are learned from
+    failures (``learn``, off in both of the paper tables' modes; see the module docstring)."""
 
     contacts: ContactsMode = DEFAULT_CONTACTS
     dead_ends: bool = DEFAULT_DEAD_ENDS
+    learn: bool = False
 
     def __post_init__(self) -> None:
         if self.contacts not in CONTACTS_MODES:
@@ -99,6 +112,23 @@ class Outcome:
 
 class LimitReached(Exception):
     """Plan() was about to exceed its call limit."""
+
+
+class Nogood(NamedTuple):
+    """Learned (option ``learn``): movable ``movable`` cannot be pushed to its goal once every one of
+    ``blockers`` is at its goal, so it goes before the last of them."""
+
+    movable: int
+    blockers: frozenset[int]
+
+
+class Restart(Exception):
+    """Plan() learned new ordering constraints (option ``learn``): search again from the root."""
+
+
+class Locked(Exception):
+    """Option ``learn``: the movables ``args[0]`` (a frozenset of indices) lock each other, so no
+    linear plan exists (see :meth:`LinearSearch.locked_set`)."""
 
 
 #: A Plan() node up to the robot's place in its component: the movables left and the component's
@@ -152,6 +182,9 @@ class LinearSearch:
         self.options = options
         self.memo: dict[tuple, tuple[Cell, ...]] = {}
         self.dead: set[Node] = set()
+        self.nogoods: list[Nogood] = []  # option ``learn``: what was learned, in order
+        self.lock_checked: set[tuple[int, tuple[int, ...]]] = set()
+        self.restarts = 0
 
     def run(self, config: Config) -> Outcome:
         """Plan every movable from ``config``; ``solved`` with the choices, or why not."""
@@ -161,12 +194,32 @@ class LinearSearch:
         """:meth:`run` as a resumable search (its contact queries are requests)."""
         remaining = self.problem.placed  # movables without a goal stay where they are
         try:
-            choices = yield from self.plan(config, remaining)
+            choices = yield from (self.learning(config, remaining) if self.options.learn
+                                  else self.plan(config, remaining))
         except LimitReached:
             return Outcome("limit", reason=f"Plan() call limit of {self.max_calls} reached")
+        except Locked as lock:
+            names = ", ".join(repr(self.problem.names[i]) for i in sorted(lock.args[0]))
+            return Outcome("unsolvable", reason=f"no linear plan exists: movables {names} lock each other (none "
+                                                f"can be pushed to its goal while the others stand where they are)")
         if choices is None:
             return Outcome("unsolvable", reason="LPLAN found no linear plan")
         return Outcome("solved", tuple(choices))
+
+    def learning(self, config: Config, remaining: tuple[int, ...]) -> Steps[list[Choice] | None]:
+        """Option ``learn``: Plan() restarted from the root after each failure that taught an ordering
+        constraint; once exhausted with them, the plain Plan() on the original graph (its verdict)."""
+        while True:
+            try:
+                choices = yield from self.plan(config, remaining)
+                break
+            except Restart:
+                self.restarts += 1
+        if choices is not None or not self.nogoods:
+            return choices
+        self.dead = set()  # the nogoods are no proof: search again without them
+        self.options = replace(self.options, learn=False)
+        return (yield from self.plan(config, remaining))
 
     def plan(self, config: Config, remaining: tuple[int, ...]) -> Steps[list[Choice] | None]:
         """One Plan() call: push one of ``remaining`` to its goal and recurse; None on FAILURE."""
@@ -176,15 +229,19 @@ class LinearSearch:
         names = self.problem.names
         left = {names[i] for i in remaining}
         current = [i for i in remaining if not any(p in left for p in self.graph.predecessors(names[i]))]
+        if self.options.learn:
+            current = [i for i in current if self.allowed(i, remaining)]
+        stuck: list[int] = []  # option ``learn``: the candidates without any push
         for index in by_distance(self.problem, config, current):
             rest = tuple(i for i in remaining if i != index)
             branches = self.choices(config, index, rest)
-            item = resume(branches)
+            item, pushed = resume(branches), False
             while item is not None:
                 if not isinstance(item, Branch):  # a contact query: pass it up, hand its answer back
                     item = resume(branches, (yield item))
                     continue
                 choice, node = item
+                pushed = True
                 if not rest:
                     return [choice]
                 if node in self.dead:
@@ -199,8 +256,109 @@ class LinearSearch:
                     if self.options.dead_ends:
                         self.dead.add(node)
                 item = resume(branches)
+            if self.options.learn and not pushed:
+                stuck.append(index)
         self.counters.backtracks += 1
+        if stuck and (yield from self.learn(config, remaining, stuck)):
+            raise Restart
         return None
+
+    def learn(self, config: Config, remaining: tuple[int, ...], stuck: list[int]) -> Steps[bool]:
+        """Option ``learn``: for each of ``stuck`` (movables of ``remaining`` without any push from
+        ``config``), a minimal set of the movables already at their goals that blocks it
+        (:meth:`culprits`), learned as a :class:`Nogood`; when there is none (it is stuck even with
+        them lifted), whether a :meth:`locked_set` of the movables left holds it (raises
+        :class:`Locked`: no linear plan exists). True if a new nogood was learned."""
+        added = False
+        for x in stuck:
+            blockers = yield from self.culprits(config, remaining, x)
+            if blockers is None:
+                key = (x, remaining)
+                if key not in self.lock_checked:
+                    self.lock_checked.add(key)
+                    lock = yield from self.locked_set(config, remaining, x)
+                    if lock:
+                        raise Locked(lock)
+            elif Nogood(x, blockers) not in self.nogoods:
+                self.nogoods.append(Nogood(x, blockers))
+                added = True
+        return added
+
+    def stuck_anywhere(self, config: Config, index: int, present: list[int]) -> Steps[bool]:
+        """Whether movable ``index`` cannot be pushed to its goal with the walls and ``present`` (at
+        their anchors in ``config``) as the only obstacles, wherever the robot stands: one IsPushable
+        query per free-space component that touches a free contact of it (none when none does)."""
+        p = self.problem
+        m = p.movables[index]
+        grid = freeze(p, config, present)
+        labels, _ = component_ids(freeze(p, config, [*present, index]))
+        starts = {}
+        for contact in free_contacts(grid, m.shape, config.anchors[index]):
+            starts.setdefault(labels[contact], contact)
+        queries = [PushQuery(grid, m.shape, config.anchors[index], m.goal, cell) for cell in starts.values()]
+        if not queries:
+            return True
+        self.counters.is_pushable_calls += len(queries)
+        return not any((yield from ask("is_pushable", queries)))
+
+    def locked_set(self, config: Config, remaining: tuple[int, ...], x: int) -> Steps[frozenset[int] | None]:
+        """A set K of the movables of ``remaining`` holding ``x`` such that none of K can be pushed to
+        its goal with the rest of K where it stands, every other movable lifted and the robot
+        anywhere (:meth:`stuck_anywhere`); None if this finds none. Sound: the movables left have not
+        moved since the search's root, and a linear plan moves each once, so the first of K to move
+        would do so with the rest of K in place, in an environment with at least these obstacles.
+        K is ``x`` and a minimal set of its blockers (lifted one by one, farthest first), checked."""
+        p = self.problem
+        rest = [j for j in remaining if j != x]
+        if not (yield from self.stuck_anywhere(config, x, rest)):
+            return None
+        blockers = list(rest)
+        for j in sorted(rest, key=lambda j: -manhattan(config.anchors[j], config.anchors[x])):
+            fewer = [k for k in blockers if k != j]
+            if (yield from self.stuck_anywhere(config, x, fewer)):
+                blockers = fewer
+        lock = [x, *blockers]
+        for y in blockers:
+            if p.movables[y].goal == config.anchors[y] or \
+                    not (yield from self.stuck_anywhere(config, y, [k for k in lock if k != y])):
+                return None
+        return frozenset(lock)
+
+    def culprits(self, config: Config, remaining: tuple[int, ...], x: int) -> Steps[frozenset[int] | None]:
+        """The movables placed by the search whose goal footprints, all together, keep movable ``x``
+        from its goal in ``config`` (the others where they stand): None when ``x`` is stuck even
+        without them; else minimal (each one matters once the rest of the set is lifted), found by
+        putting the placed movables back one by one, farthest from ``x`` first (one IsPushable
+        query each)."""
+        p = self.problem
+        m = p.movables[x]
+        placed = [j for j in p.placed if j not in remaining]
+        goal = p.robot_goal if len(remaining) == 1 else None
+        keep = [j for j in range(len(p.movables)) if j != x and j not in placed]
+
+        def pushable(present: list[int]) -> Steps[bool]:
+            grid = freeze(p, config, [*keep, *present])
+            self.counters.is_pushable_calls += 1
+            return bool((yield from ask("is_pushable", [PushQuery(grid, m.shape, config.anchors[x], m.goal,
+                                                                  config.robot, goal)]))[0])
+
+        if not (yield from pushable([])):
+            return None
+        far = sorted(placed, key=lambda j: -manhattan(config.anchors[j], config.anchors[x]))
+        present: list[int] = []
+        blockers = []
+        for j in far:
+            if (yield from pushable([*present, j])):
+                present.append(j)
+            else:
+                blockers.append(j)
+        return frozenset(blockers)
+
+    def allowed(self, index: int, remaining: tuple[int, ...]) -> bool:
+        """Option ``learn``: pushing ``index`` now completes no learned nogood (a movable left whose
+        whole blocker set would then be at its goals)."""
+        return not any(index in ng.blockers and ng.movable in remaining and ng.movable != index
+                       and all(j == index or j not in remaining for j in ng.blockers) for ng in self.nogoods)
 
     def choices(self, config: Config, index: int, rest: tuple[int, ...]) -> Generator[Effect | Branch, Any, None]:
         """The pushes of movable ``index`` that Plan() recurses into, in order, each a :class:`Branch`
