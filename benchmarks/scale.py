@@ -1,7 +1,7 @@
 """The scale table (issue 15): many movables on big rooms-and-corridors maps, end to end.
 
     python benchmarks/scale.py [--n 10 16 32 64] [--sizes 32 48 64] [--seeds 0 1 2] [--timeout 60]
-                               [--backend numba] [--planner elplan] [--generator rooms64]
+                               [--backend numba] [--planner elplan] [--generator rooms64] [--no-learn]
 
 Problems come from ``conf/generator/<generator>.yaml`` (default ``rooms64``: movables in the rooms
 away from the corridors, goals near their starts, failing movables redrawn; see the file), resized
@@ -11,7 +11,8 @@ under a limit of ``--timeout`` CPU seconds for the whole process, imports includ
 status ``timeout``; ``--wall-factor`` times that in wall seconds, status ``wall limit``), in which
 it loads the backend (``load_s``, one tiny query), generates the problem (``gen_s``), builds its
 precedence graph once (``graph_s``: the n alone checks and 2n(n-1) pair checks, one batch),
-plans it (``plan_s``: the planner, which builds the graph again) and replays the plan in the
+plans it (``plan_s``: the planner, which builds the graph again; LPLAN and ELPLAN with Plan()'s
+option ``learn`` unless ``--no-learn``, see :mod:`ppp_jax.planners.lplan`) and replays the plan in the
 simulator (a plan that fails to replay stops the table). ``total_s = gen_s + plan_s + replay``; all
 times are CPU seconds (``time.process_time``), so they hold under load. ``peak`` is the process's
 peak RSS. ``status``: the planner's (solved, unsolvable, limit, error), ``no problem`` (the
@@ -57,12 +58,23 @@ def scaled(name: str, size: int, n: int) -> GeneratorConfig:
     return replace(generator_config(settings, n), height=size, width=size, rooms=(side, side))
 
 
-def cell(n: int, size: int, seed: int, backend_name: str, planner: str, generator: str,
+def planned(problem, planner: str, backend, learn: bool):
+    """``planner``'s result on ``problem``: LPLAN and ELPLAN with option ``learn`` when ``learn``."""
+    from ppp_jax.planners import plan_problem
+    from ppp_jax.planners.elplan import plan_elplan
+    from ppp_jax.planners.lplan import SearchOptions, plan_lplan
+
+    if learn and planner in ("elplan", "lplan"):
+        run = plan_elplan if planner == "elplan" else plan_lplan
+        return run(problem, backend, options=SearchOptions(learn=True))
+    return plan_problem(problem, planner=planner, backend=backend)
+
+
+def cell(n: int, size: int, seed: int, backend_name: str, planner: str, generator: str, learn: bool = True,
          emit: Callable[[dict], None] = lambda fields: None) -> dict:
     """One run, in this (fresh) process: load, generate, graph, plan, replay (see the module docstring);
     ``emit`` gets the fields measured so far after each step (what a run cut off leaves)."""
     from ppp_jax.backends import get_backend
-    from ppp_jax.planners import plan_problem
     from ppp_jax.planners.precedence import build
     from ppp_jax.queries import PushQuery
     from ppp_jax.simulate import replay
@@ -89,14 +101,14 @@ def cell(n: int, size: int, seed: int, backend_name: str, planner: str, generato
     out["graph_s"] = time.process_time() - t0
     emit(out)
     t0 = time.process_time()
-    result = plan_problem(problem, planner=planner, backend=backend)
+    result = planned(problem, planner, backend, learn)
     out["plan_s"] = time.process_time() - t0
     t0 = time.process_time()
     if result.status == "solved" and not replay(problem, result.moves).ok:
         raise SystemExit(f"n={n} size={size} seed={seed}: a plan failed to replay")
     out["total_s"] = out["gen_s"] + out["plan_s"] + time.process_time() - t0
     out.update(status=result.status, failure=result.failure or "", problem_class=result.problem_class,
-               moves=len(result.moves), peak_mib=peak_mib())
+               moves=len(result.moves), peak_mib=peak_mib(), reason=result.reason or "")
     return out
 
 
@@ -112,7 +124,7 @@ def run_cell(n: int, size: int, seed: int, args) -> dict:
         resource.setrlimit(resource.RLIMIT_CPU, (limit, limit + 5))
 
     cmd = [sys.executable, __file__, "--cell", str(n), str(size), str(seed), "--backend", args.backend,
-           "--planner", args.planner, "--generator", args.generator]
+           "--planner", args.planner, "--generator", args.generator] + ([] if args.learn else ["--no-learn"])
     base = {"n": n, "size": size, "seed": seed, "planner": args.planner}
     try:
         done = subprocess.run(cmd, capture_output=True, text=True, timeout=args.wall_factor * limit, preexec_fn=cap)
@@ -161,6 +173,8 @@ def main() -> None:
     ap.add_argument("--backend", default="numba")
     ap.add_argument("--planner", default="elplan")
     ap.add_argument("--generator", default="rooms64", help="a conf/generator/ file, resized")
+    ap.add_argument("--learn", action=argparse.BooleanOptionalAction, default=True,
+                    help="LPLAN/ELPLAN with Plan()'s option learn (--no-learn: chronological Plan())")
     ap.add_argument("--json", type=Path, help="also write every run's fields to this JSON file")
     ap.add_argument("--cell", nargs=3, type=int, metavar=("N", "SIZE", "SEED"), help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -168,9 +182,9 @@ def main() -> None:
         def emit(fields: dict) -> None:
             print(json.dumps(fields), flush=True)
 
-        emit(cell(*args.cell, args.backend, args.planner, args.generator, emit))
+        emit(cell(*args.cell, args.backend, args.planner, args.generator, args.learn, emit))
         return
-    print(f"# scale: {args.planner} on {args.backend}, generator {args.generator} (resized), "
+    print(f"# scale: {args.planner}{' (learn)' if args.learn else ''} on {args.backend}, generator {args.generator} (resized), "
           f"{args.timeout:g} CPU s per run; {time.strftime('%Y-%m-%d %H:%M')}")
     print("| " + " | ".join(h for _, h, _ in COLUMNS) + " |\n|" + "---|" * len(COLUMNS))
     cells = []

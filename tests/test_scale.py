@@ -14,7 +14,6 @@ import pytest
 from ppp_jax import experiment, generate, io
 from ppp_jax.backends import get_backend
 from ppp_jax.generate import NAMES, GeneratorConfig, movable_name, random_problem
-from ppp_jax.planners import plan_problem
 from ppp_jax.queries import PushQuery
 from ppp_jax.simulate import replay
 from ppp_jax.world import problem_errors
@@ -129,15 +128,19 @@ def test_a_scale_cell_plans_and_replays():
     assert out["queries"] == 8 + 2 * 8 * 7 and out["status"] in ("solved", "unsolvable", "limit")
     if out["status"] == "solved":  # cell() replays every plan; here again, for the test
         p = random_problem(scale.scaled("rooms64", 32, 8), 0, backend="numba")
-        assert replay(p, plan_problem(p, planner="elplan", backend="numba").moves).ok
+        assert replay(p, scale.planned(p, "elplan", get_backend("numba"), True).moves).ok
     assert out["total_s"] >= out["plan_s"] > 0
 
 
 @pytest.mark.slow
-def test_64_movables_on_64x64_end_in_60_s_with_the_graph_in_5_s():
+@pytest.mark.parametrize("seed", [0, 1])
+def test_64_movables_on_64x64_end_in_60_s_with_the_graph_in_5_s(seed):
+    """Seed 1 is solved; seed 0 has no linear plan (three movables lock each other), which ELPLAN's
+    learning Plan() proves at its first failure (chronological Plan() ran past 60 s)."""
     backend()
-    out = scale.cell(64, 64, 1, "numba", "elplan", "rooms64")  # seed 0 runs past 60 s in LPLAN's search
-    assert out["status"] == "solved" and out["total_s"] <= 60 and out["graph_s"] <= 5
+    out = scale.cell(64, 64, seed, "numba", "elplan", "rooms64")
+    assert out["total_s"] <= 60 and out["graph_s"] <= 5
+    assert out["status"] == "solved" if seed else "lock each other" in out["reason"]
 
 
 @pytest.mark.slow

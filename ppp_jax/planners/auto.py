@@ -1,7 +1,9 @@
 """``auto``: PPP's speed where PPP suffices, completeness where it does not.
 
 The stages of :data:`~ppp_jax.vocab.AUTO_STAGES` run in order until one solves the problem:
-ELPLAN (bounded by its Plan() call limit, n**3 by default), ELPLAN-k (bounded by its perturbation
+ELPLAN (bounded by its Plan() call limit, n**3 by default; its Plan() with option ``learn``, see
+:mod:`~ppp_jax.planners.lplan`: many movables fail a chronological Plan() on interactions of three
+or more movables that the pairwise graphs miss), ELPLAN-k (bounded by its perturbation
 budget), then the sequential planner. The budget split: the whole run has ``budget.seconds`` of wall
 time; ELPLAN cannot be interrupted, so its time is spent first; ELPLAN-k stops (``limit``) at its node
 budget or when it has spent :data:`ELPLAN_K_SHARE` of the seconds left (checked at each perturbation
@@ -53,8 +55,10 @@ def stages(limit: int | None = None, eps: float = DEFAULT_EPS, options: SearchOp
            bounds: Bounds = DEFAULT_BOUNDS) -> tuple[Stage, ...]:
     """The stages in AUTO_STAGES order."""
 
+    learning = replace(options, learn=True)
+
     def elplan(problem: Problem, backend: Backend, costs: Costs, budget: Budget) -> PlanResult:
-        return plan_elplan(problem, backend, costs, limit, False, eps, options)
+        return plan_elplan(problem, backend, costs, limit, False, eps, learning)
 
     def elplan_k(problem: Problem, backend: Backend, costs: Costs, budget: Budget) -> PlanResult:
         share = budget.seconds * ELPLAN_K_SHARE

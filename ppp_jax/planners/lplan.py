@@ -85,6 +85,13 @@ class SearchOptions:
             raise ValueError(f"contacts {self.contacts!r} is not one of {', '.join(CONTACTS_MODES)}")
 
 
+#: Option ``learn``: the first restart after RESTART_FIRST * n Plan() calls, each next one
+#: RESTART_GROWTH times later (so the search ends exhaustive: its verdict is Plan()'s); each failure
+#: bumps the movables involved by ACTIVITY_GROWTH times more than the one before (recent ones weigh more).
+RESTART_FIRST = 2
+RESTART_GROWTH = 1.5
+ACTIVITY_GROWTH = 1.1
+
 #: The default search: one recursion per component, failed subtrees memoized.
 DEFAULT_SEARCH = SearchOptions()
 #: The paper's search (every contact, no memo of failed subtrees).
@@ -184,6 +191,9 @@ class LinearSearch:
         self.dead: set[Node] = set()
         self.nogoods: list[Nogood] = []  # option ``learn``: what was learned, in order
         self.lock_checked: set[tuple[int, tuple[int, ...]]] = set()
+        self.activity = [0.0] * len(problem.movables)  # option ``learn``: bumped by failures
+        self.bump, self.bumped = 1.0, False
+        self.since, self.interval = 0, float(RESTART_FIRST * len(problem.movables))
         self.restarts = 0
 
     def run(self, config: Config) -> Outcome:
@@ -210,11 +220,13 @@ class LinearSearch:
         """Option ``learn``: Plan() restarted from the root after each failure that taught an ordering
         constraint; once exhausted with them, the plain Plan() on the original graph (its verdict)."""
         while True:
+            self.since = self.counters.plan_calls
             try:
                 choices = yield from self.plan(config, remaining)
                 break
             except Restart:
                 self.restarts += 1
+                self.interval *= RESTART_GROWTH
         if choices is not None or not self.nogoods:
             return choices
         self.dead = set()  # the nogoods are no proof: search again without them
@@ -225,14 +237,18 @@ class LinearSearch:
         """One Plan() call: push one of ``remaining`` to its goal and recurse; None on FAILURE."""
         if self.counters.plan_calls >= self.max_calls:
             raise LimitReached
+        if self.options.learn and self.bumped and self.counters.plan_calls - self.since >= self.interval:
+            self.bumped = False
+            raise Restart
         self.counters.plan_calls += 1
         names = self.problem.names
         left = {names[i] for i in remaining}
         current = [i for i in remaining if not any(p in left for p in self.graph.predecessors(names[i]))]
-        if self.options.learn:
-            current = [i for i in current if self.allowed(i, remaining)]
+        order = by_distance(self.problem, config, current)
+        if self.options.learn:  # the most active first (stable: by distance among equals)
+            order = sorted((i for i in order if self.allowed(i, remaining)), key=lambda i: -self.activity[i])
         stuck: list[int] = []  # option ``learn``: the candidates without any push
-        for index in by_distance(self.problem, config, current):
+        for index in order:
             rest = tuple(i for i in remaining if i != index)
             branches = self.choices(config, index, rest)
             item, pushed = resume(branches), False
@@ -272,16 +288,25 @@ class LinearSearch:
         added = False
         for x in stuck:
             blockers = yield from self.culprits(config, remaining, x)
+            involved = {x, *(blockers or ())}
             if blockers is None:
                 key = (x, remaining)
                 if key not in self.lock_checked:
                     self.lock_checked.add(key)
-                    lock = yield from self.locked_set(config, remaining, x)
+                    held, lock = yield from self.locked_set(config, remaining, x)
                     if lock:
                         raise Locked(lock)
-            elif Nogood(x, blockers) not in self.nogoods:
+                    involved.update(held)
+            elif blockers and Nogood(x, blockers) not in self.nogoods:
                 self.nogoods.append(Nogood(x, blockers))
                 added = True
+            for j in involved:
+                self.activity[j] += self.bump
+            self.bumped = True
+        self.bump *= ACTIVITY_GROWTH
+        if self.bump > 1e100:  # rescale, keeping the order
+            self.activity = [a / self.bump for a in self.activity]
+            self.bump = 1.0
         return added
 
     def stuck_anywhere(self, config: Config, index: int, present: list[int]) -> Steps[bool]:
@@ -301,8 +326,11 @@ class LinearSearch:
         self.counters.is_pushable_calls += len(queries)
         return not any((yield from ask("is_pushable", queries)))
 
-    def locked_set(self, config: Config, remaining: tuple[int, ...], x: int) -> Steps[frozenset[int] | None]:
-        """A set K of the movables of ``remaining`` holding ``x`` such that none of K can be pushed to
+    def locked_set(self, config: Config, remaining: tuple[int, ...],
+                   x: int) -> Steps[tuple[list[int], frozenset[int] | None]]:
+        """A minimal set of the movables of ``remaining`` that keep ``x`` from its goal with the robot
+        anywhere (empty when the robot's place is what matters), and a set K of them holding ``x``
+        such that none of K can be pushed to
         its goal with the rest of K where it stands, every other movable lifted and the robot
         anywhere (:meth:`stuck_anywhere`); None if this finds none. Sound: the movables left have not
         moved since the search's root, and a linear plan moves each once, so the first of K to move
@@ -311,7 +339,7 @@ class LinearSearch:
         p = self.problem
         rest = [j for j in remaining if j != x]
         if not (yield from self.stuck_anywhere(config, x, rest)):
-            return None
+            return [], None
         blockers = list(rest)
         for j in sorted(rest, key=lambda j: -manhattan(config.anchors[j], config.anchors[x])):
             fewer = [k for k in blockers if k != j]
@@ -321,8 +349,8 @@ class LinearSearch:
         for y in blockers:
             if p.movables[y].goal == config.anchors[y] or \
                     not (yield from self.stuck_anywhere(config, y, [k for k in lock if k != y])):
-                return None
-        return frozenset(lock)
+                return blockers, None
+        return blockers, frozenset(lock)
 
     def culprits(self, config: Config, remaining: tuple[int, ...], x: int) -> Steps[frozenset[int] | None]:
         """The movables placed by the search whose goal footprints, all together, keep movable ``x``

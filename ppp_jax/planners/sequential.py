@@ -41,6 +41,7 @@ from __future__ import annotations
 import heapq
 import itertools
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -64,6 +65,10 @@ DEFAULT_TIME_BUDGET = 60.0
 #: walk of equal f: on random Sokoban levels (seeds 0-5, 20 s each) weights 1, 3 and 5 ran out of
 #: budget on two to three of six, weight 10 solved all six in 4-27 expansions.
 DEFAULT_WEIGHT = 10.0
+
+#: The most forward-map bytes asked for in one batch (:func:`chunked_forward_maps`): 4 maps at
+#: 64x64, 10 at 48x48, 64 at 32x32 (one state's batch there is rarely larger).
+FORWARD_MAP_BYTES = 256 * 2**20
 
 #: 4-connectivity inside each plane of an ``(anchors, H, W)`` stack, none across planes.
 _PLANE_CROSS = np.zeros((3, 3, 3), dtype=bool)
@@ -259,6 +264,16 @@ def estimates(problem: Problem, backend: Backend, costs: Costs, stats: SearchSta
     return Estimates(pushes, alone, costs.push)
 
 
+def chunked_forward_maps(backend: Backend, queries: list[PushQuery], costs: Costs) -> Iterator[np.ndarray]:
+    """``backend.forward_maps`` of ``queries``, in order, asked in batches of at most
+    :data:`FORWARD_MAP_BYTES` of maps, so that a state's successors never hold more at once (a dense
+    ``(H, W, H, W)`` int32 map is 64 MiB at 64x64: 64 movables took 4.5 GiB in one batch)."""
+    h, w = queries[0].obstacles.shape if queries else (1, 1)
+    per = max(1, FORWARD_MAP_BYTES // (4 * (h * w) ** 2))
+    for k in range(0, len(queries), per):
+        yield from backend.forward_maps(queries[k:k + per], costs)
+
+
 def canonical(obstacles: np.ndarray, cell: Cell) -> Cell:
     """The smallest (row-major) cell of the free 4-connected component holding ``cell``."""
     labels, _ = ndimage.label(~obstacles)
@@ -338,7 +353,7 @@ class Search:
             return []
         self.stats.forward_map_queries += len(queries)
         out = []
-        for i, fmap in zip(movables, self.backend.forward_maps(queries, self.costs), strict=True):
+        for i, fmap in zip(movables, chunked_forward_maps(self.backend, queries, self.costs), strict=True):
             fmap = np.asarray(fmap)
             reached = fmap < INF
             anchors = np.argwhere(reached.any(axis=(2, 3)))

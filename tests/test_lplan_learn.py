@@ -1,0 +1,67 @@
+"""LPLAN's option ``learn`` (issue 15): the locked-set proof, nogoods with restarts, the paper modes untouched."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from ppp_jax.backends import get_backend
+from ppp_jax.io import parse_text
+from ppp_jax.planners import plan_problem
+from ppp_jax.planners.lplan import PAPER_SEARCH, LinearSearch, SearchOptions, plan_lplan
+from ppp_jax.planners.precedence import build, empty_graph, find_cycle
+from ppp_jax.planners.result import Counters
+from ppp_jax.simulate import replay
+
+#: S and V stand in a column with T beside them, T's goal where they stand: S and V cannot move
+#: while T is there (every push of theirs needs a cell of the other or of T), T's goal is theirs:
+#: none of the three can go first, so no linear plan exists, although every pair alone is fine
+#: (the graphs are acyclic). A plan that moves T aside and back exists.
+LOCK = """
+; name: lock
+[start]
+##########
+#        #
+#   ST   #
+#   VT   #
+#        #
+#        #
+#        #
+#@       #
+##########
+
+[goal]
+##########
+#        #
+#   T    #
+#   T    #
+#   S    #
+#        #
+#   V    #
+#@       #
+##########
+"""
+
+
+def backend():
+    pytest.importorskip("numba")
+    return get_backend("numba")
+
+
+def test_a_locked_set_is_proven_without_a_linear_plan_and_auto_plans_it():
+    be, p = backend(), parse_text(LOCK)
+    prec, _ = build(p, p.start, be)
+    assert find_cycle(prec.mpg) is None  # no pairwise edge sees it
+    learned = plan_lplan(p, be, options=SearchOptions(learn=True))
+    assert learned.status == "unsolvable" and "'S', 'T', 'V' lock each other" in learned.reason
+    # the verdict agrees with the exhaustive linear search: the null graph, every contact, no limit
+    plain = LinearSearch(p, be, empty_graph(p.names), math.inf, Counters(), PAPER_SEARCH).run(p.start)
+    assert plain.status == "unsolvable"
+    auto = plan_problem(p, "auto", be)
+    assert auto.status == "solved" and replay(p, auto.moves).ok and auto.problem_class != "linear"
+    assert auto.facts["elplan_solved"] is False  # auto's ELPLAN stage learns, proves, and hands on
+
+
+def test_learning_leaves_the_default_modes_alone():
+    assert not SearchOptions().learn and not PAPER_SEARCH.learn
