@@ -88,6 +88,12 @@ class SearchOptions:
 #: Option ``learn``: the first restart after RESTART_FIRST * n Plan() calls, each next one
 #: RESTART_GROWTH times later (so the search ends exhaustive: its verdict is Plan()'s); each failure
 #: bumps the movables involved by ACTIVITY_GROWTH times more than the one before (recent ones weigh more).
+#: Option ``learn``: the cluster of a stuck movable checked alone (:meth:`LinearSearch.cluster_check`):
+#: at most CLUSTER_SIZE movables within CLUSTER_RADIUS cells (Manhattan, starts and goals), searched
+#: with at most CLUSTER_CALLS Plan() calls.
+CLUSTER_SIZE = 8
+CLUSTER_RADIUS = 4
+CLUSTER_CALLS = 2000
 RESTART_FIRST = 2
 RESTART_GROWTH = 1.5
 ACTIVITY_GROWTH = 1.1
@@ -134,8 +140,9 @@ class Restart(Exception):
 
 
 class Locked(Exception):
-    """Option ``learn``: the movables ``args[0]`` (a frozenset of indices) lock each other, so no
-    linear plan exists (see :meth:`LinearSearch.locked_set`)."""
+    """Option ``learn``: no linear plan exists, since the movables ``args[0]`` (a frozenset of
+    indices) lock each other (:meth:`LinearSearch.locked_set`) or, when ``args[1]``, have no linear
+    plan alone (:meth:`LinearSearch.cluster_check`)."""
 
 
 #: A Plan() node up to the robot's place in its component: the movables left and the component's
@@ -191,6 +198,8 @@ class LinearSearch:
         self.dead: set[Node] = set()
         self.nogoods: list[Nogood] = []  # option ``learn``: what was learned, in order
         self.lock_checked: set[tuple[int, tuple[int, ...]]] = set()
+        self.clusters: set[frozenset[int]] = set()
+        self.root = problem.start
         self.activity = [0.0] * len(problem.movables)  # option ``learn``: bumped by failures
         self.bump, self.bumped = 1.0, False
         self.since, self.interval = 0, float(RESTART_FIRST * len(problem.movables))
@@ -203,15 +212,17 @@ class LinearSearch:
     def steps(self, config: Config) -> Steps[Outcome]:
         """:meth:`run` as a resumable search (its contact queries are requests)."""
         remaining = self.problem.placed  # movables without a goal stay where they are
+        self.root = config
         try:
             choices = yield from (self.learning(config, remaining) if self.options.learn
                                   else self.plan(config, remaining))
         except LimitReached:
             return Outcome("limit", reason=f"Plan() call limit of {self.max_calls} reached")
-        except Locked as lock:
-            names = ", ".join(repr(self.problem.names[i]) for i in sorted(lock.args[0]))
-            return Outcome("unsolvable", reason=f"no linear plan exists: movables {names} lock each other (none "
-                                                f"can be pushed to its goal while the others stand where they are)")
+        except Locked as proof:
+            names = ", ".join(repr(self.problem.names[i]) for i in sorted(proof.args[0]))
+            why = ("have no linear plan even alone (every other movable lifted)" if proof.args[1] else
+                   "lock each other (none can be pushed to its goal while the others stand where they are)")
+            return Outcome("unsolvable", reason=f"no linear plan exists: movables {names} {why}")
         if choices is None:
             return Outcome("unsolvable", reason="LPLAN found no linear plan")
         return Outcome("solved", tuple(choices))
@@ -295,11 +306,14 @@ class LinearSearch:
                     self.lock_checked.add(key)
                     held, lock = yield from self.locked_set(config, remaining, x)
                     if lock:
-                        raise Locked(lock)
+                        raise Locked(lock, False)
                     involved.update(held)
             elif blockers and Nogood(x, blockers) not in self.nogoods:
                 self.nogoods.append(Nogood(x, blockers))
                 added = True
+            proof = yield from self.cluster_check(x, involved)
+            if proof:
+                raise Locked(proof, True)
             for j in involved:
                 self.activity[j] += self.bump
             self.bumped = True
@@ -308,6 +322,32 @@ class LinearSearch:
             self.activity = [a / self.bump for a in self.activity]
             self.bump = 1.0
         return added
+
+    def cluster_check(self, x: int, involved: set[int]) -> Steps[frozenset[int] | None]:
+        """Option ``learn``: the movables near ``x`` (``involved`` first, then by distance from ``x``'s
+        start and goal, at most :data:`CLUSTER_SIZE`) if they alone, from the search's root
+        (the robot where it stood, every other movable lifted), have no linear plan by an exhaustive
+        Plan() of at most :data:`CLUSTER_CALLS` calls; else None. Sound: a linear plan of the whole
+        problem, restricted to them, is one of theirs (fewer obstacles, the same robot walks)."""
+        p, root = self.problem, self.root
+        here, goal = root.anchors[x], p.movables[x].goal
+
+        def near(j: int) -> int:
+            a, g = root.anchors[j], p.movables[j].goal or root.anchors[j]
+            return min(manhattan(a, here), manhattan(a, goal), manhattan(g, here), manhattan(g, goal))
+
+        pool = sorted((j for j in range(len(p.movables)) if j != x), key=lambda j: (j not in involved, near(j), j))
+        cluster = frozenset([x, *[j for j in pool if j in involved or near(j) <= CLUSTER_RADIUS][:CLUSTER_SIZE - 1]])
+        if len(cluster) < 2 or cluster in self.clusters:
+            return None
+        self.clusters.add(cluster)
+        members = sorted(cluster)
+        sub = Problem(f"{p.name}-cluster", p.walls, root.robot, None,
+                      tuple(replace(p.movables[j], start=root.anchors[j], group=None) for j in members))
+        search = LinearSearch(sub, None, empty_graph(sub.names), CLUSTER_CALLS, Counters(), DEFAULT_SEARCH)
+        outcome = yield from search.steps(sub.start)
+        self.counters.contact_queries += search.counters.contact_queries
+        return cluster if outcome.status == "unsolvable" else None
 
     def stuck_anywhere(self, config: Config, index: int, present: list[int]) -> Steps[bool]:
         """Whether movable ``index`` cannot be pushed to its goal with the walls and ``present`` (at
