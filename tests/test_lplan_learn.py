@@ -7,12 +7,16 @@ import math
 import pytest
 
 from ppp_jax.backends import get_backend
+from ppp_jax.generate import random_problem
 from ppp_jax.io import parse_text
 from ppp_jax.planners import plan_problem
+from ppp_jax.planners.elplan import plan_elplan
 from ppp_jax.planners.lplan import PAPER_SEARCH, LinearSearch, SearchOptions, plan_lplan
 from ppp_jax.planners.precedence import build, empty_graph, find_cycle
 from ppp_jax.planners.result import Counters
 from ppp_jax.simulate import replay
+
+from .test_scale import scale
 
 #: S and V stand in a column with T beside them, T's goal where they stand: S and V cannot move
 #: while T is there (every push of theirs needs a cell of the other or of T), T's goal is theirs:
@@ -65,3 +69,14 @@ def test_a_locked_set_is_proven_without_a_linear_plan_and_auto_plans_it():
 
 def test_learning_leaves_the_default_modes_alone():
     assert not SearchOptions().learn and not PAPER_SEARCH.learn
+
+
+def test_learning_solves_what_chronological_plan_cannot_within_its_limit():
+    """24 movables on a 32x32 rooms64 map (seed 0): chronological Plan() spends its 150 calls on the
+    orders of movables far from the few that interact; learning restarts with those first."""
+    be = backend()
+    p = random_problem(scale.scaled("rooms64", 32, 24), 0, backend=be)
+    assert plan_elplan(p, be, limit=150).status == "limit"
+    learned = plan_elplan(p, be, limit=150, options=SearchOptions(learn=True))
+    assert learned.status == "solved" and replay(p, learned.moves).ok
+    assert learned.counters["plan_calls"] < 150
