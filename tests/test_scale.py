@@ -149,3 +149,26 @@ def test_the_scale_table_runs_each_cell_in_its_own_process():
                            "--seeds", "0", "--timeout", "60"], capture_output=True, text=True, check=True, timeout=600)
     rows = [line for line in done.stdout.splitlines() if line.startswith(("| 6 | 32 |", "| 10 | 32 |"))]  # not the summary
     assert len(rows) == 2 and all("| solved |" in r or "| unsolvable |" in r for r in rows), done.stdout
+
+
+def test_the_sequential_planner_asks_forward_maps_in_capped_batches(monkeypatch):
+    """A state's successors at n = 64 on 64x64 once asked 64 dense 64 MiB maps in one batch (4.5 GiB):
+    the batches now hold at most FORWARD_MAP_BYTES of maps, and the maps are the same, in order."""
+    from ppp_jax.planners import sequential
+    from ppp_jax.world import Shape
+
+    be = get_backend("reference")
+    sizes = []
+
+    class Counting:
+        def forward_maps(self, queries, costs):
+            sizes.append(len(queries))
+            return be.forward_maps(queries, costs)
+
+    walls = np.ones((8, 8), bool)
+    walls[1:-1, 1:-1] = False
+    queries = [PushQuery(walls, Shape(((0, 0),)), (r, 3), (r, 3), (6, 6)) for r in (2, 3, 4, 5, 2)]
+    monkeypatch.setattr(sequential, "FORWARD_MAP_BYTES", 2 * 4 * (8 * 8) ** 2)  # two 8x8 maps
+    maps = list(sequential.chunked_forward_maps(Counting(), queries, sequential.Costs()))
+    assert sizes == [2, 2, 1]
+    assert all(np.array_equal(a, b) for a, b in zip(maps, be.forward_maps(queries), strict=True))
