@@ -1,10 +1,10 @@
 """``auto``: PPP's speed where PPP suffices, completeness where it does not.
 
 The stages of :data:`~ppp_jax.vocab.AUTO_STAGES` run in order until one solves the problem:
-ELPLAN (bounded by its Plan() call limit, n**3 by default; its Plan() with option ``learn``, see
-:mod:`~ppp_jax.planners.lplan`: many movables fail a chronological Plan() on interactions of three
-or more movables that the pairwise graphs miss), ELPLAN-k (bounded by its perturbation
-budget), then the sequential planner. The budget split: the whole run has ``budget.seconds`` of wall
+ELPLAN (bounded by its Plan() call limit, n**3 by default), ELPLAN-k (bounded by its perturbation
+budget), then the sequential planner; the Plan() of both ELPLANs with option ``learn`` (see
+:mod:`~ppp_jax.planners.lplan`: with many movables a chronological Plan() fails on interactions of
+three or more movables that the pairwise graphs miss, and cannot be interrupted). The budget split: the whole run has ``budget.seconds`` of wall
 time; ELPLAN cannot be interrupted, so its time is spent first; ELPLAN-k stops (``limit``) at its node
 budget or when it has spent :data:`ELPLAN_K_SHARE` of the seconds left (checked at each perturbation
 node), and the sequential stage gets the seconds left (and the full node budget); a stage is skipped
@@ -63,7 +63,7 @@ def stages(limit: int | None = None, eps: float = DEFAULT_EPS, options: SearchOp
     def elplan_k(problem: Problem, backend: Backend, costs: Costs, budget: Budget) -> PlanResult:
         share = budget.seconds * ELPLAN_K_SHARE
         capped = replace(bounds, seconds=share if bounds.seconds is None else min(bounds.seconds, share))
-        return plan_elplan_k(problem, backend, costs, limit, False, eps, options, capped)
+        return plan_elplan_k(problem, backend, costs, limit, False, eps, learning, capped)
 
     return (Stage("elplan", elplan), Stage("elplan-k", elplan_k), Stage("sequential", plan_sequential))
 
