@@ -80,3 +80,21 @@ def test_learning_solves_what_chronological_plan_cannot_within_its_limit():
     learned = plan_elplan(p, be, limit=150, options=SearchOptions(learn=True))
     assert learned.status == "solved" and replay(p, learned.moves).ok
     assert learned.counters["plan_calls"] < 150
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n", [10, 16])
+def test_learned_verdicts_equal_the_exhaustive_linear_search(n):
+    """On rooms64 problems at 32x32 (null graph, so learning meets every failure), learning's
+    verdict equals the exhaustive Plan()'s, and its proofs are among them (sound)."""
+    be = backend()
+    proofs = 0
+    for seed in range(12):
+        p = random_problem(scale.scaled("rooms64", 32, n), seed, backend=be)
+        plain = LinearSearch(p, be, empty_graph(p.names), 20_000, Counters(), SearchOptions()).run(p.start)
+        learned = plan_lplan(p, be, null_graph=True, limit=20_000, options=SearchOptions(learn=True))
+        assert plain.status in ("solved", "unsolvable") and learned.status == plain.status, seed
+        if learned.status == "solved":
+            assert replay(p, learned.moves).ok
+        proofs += "no linear plan exists" in (learned.reason or "")
+    assert proofs > 0
