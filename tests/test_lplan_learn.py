@@ -10,10 +10,11 @@ from ppp_jax.backends import get_backend
 from ppp_jax.generate import random_problem
 from ppp_jax.io import parse_text
 from ppp_jax.planners import plan_problem
-from ppp_jax.planners.elplan import plan_elplan
-from ppp_jax.planners.lplan import PAPER_SEARCH, LinearSearch, SearchOptions, plan_lplan
+from ppp_jax.planners.elplan import elplan_steps, plan_elplan
+from ppp_jax.planners.lplan import PAPER_SEARCH, LinearSearch, SearchOptions, lplan_steps, plan_lplan
 from ppp_jax.planners.precedence import build, empty_graph, find_cycle
 from ppp_jax.planners.result import Counters
+from ppp_jax.planners.scheduler import schedule
 from ppp_jax.simulate import replay
 
 from .test_scale import scale
@@ -80,6 +81,11 @@ def test_learning_solves_what_chronological_plan_cannot_within_its_limit():
     learned = plan_elplan(p, be, limit=150, options=SearchOptions(learn=True))
     assert learned.status == "solved" and replay(p, learned.moves).ok
     assert learned.counters["plan_calls"] < 150
+    # resumable as ever: scheduled beside another search, the same result
+    lock = parse_text(LOCK)
+    both = schedule([elplan_steps(p, be.name, limit=150, options=SearchOptions(learn=True)),
+                     lplan_steps(lock, be.name, options=SearchOptions(learn=True))], be)
+    assert both[0].value.moves == learned.moves and "lock each other" in both[1].value.reason
 
 
 @pytest.mark.slow
