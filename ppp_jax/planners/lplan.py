@@ -25,16 +25,24 @@ Beyond the paper, ``dead_ends`` memoizes failed subtrees: a Plan() node is deter
 left (the others sit at their goals, those left where the search found them) and the robot's free-
 space component (the robot walks anywhere in it), so a node whose whole subtree failed fails again.
 
-Also beyond the paper, ``learn`` adds ordering constraints the pairwise graphs miss (interactions of
-three or more movables: a goal that closes another's way only together with the movables left). When
-a Plan() node fails, each candidate movable X that had no push at all is asked again once per movable
-Y already at its goal, with Y's goal footprint removed (ONE IsPushable batch); every Y whose removal
-alone makes X pushable gives the learned edge "X before Y" (kept only if the graph stays acyclic),
-and the search restarts from the root with the grown graph (the contact memo makes the replayed
-prefix cheap; failed subtrees stay failed, since more edges only remove options). Learned edges are a
-heuristic, not a proof: when the search with them is exhausted, the plain search runs from the root
-with the original graph (and the Plan() calls left), so ``unsolvable`` keeps the meaning it has
-without learning. Plans are built from the same queries either way.
+Also beyond the paper, option ``learn`` (off by default and in the paper tables' modes) acts where a
+Plan() node fails, on each candidate that had no push at all ("stuck"); with many movables the
+pairwise graphs miss interactions of three or more, and chronological backtracking then tries the
+orders of movables far from the few that interact:
+
+- a minimal set of the movables already placed whose goal footprints keep it from its goal (all
+  lifted, then put back one by one) becomes a :class:`Nogood` (it goes before the last of them);
+- two sound proofs that no linear plan exists from the search's root end the search with
+  ``unsolvable`` (:class:`Locked`): when it is stuck even with those all lifted, a locked set of the
+  movables left (:meth:`LinearSearch.locked_set`); in any case, its cluster of nearby movables
+  without a linear plan even alone (:meth:`LinearSearch.cluster_check`, once per cluster);
+- the movables involved are bumped, candidates go by activity first, and the search restarts from
+  the root at growing intervals (the contact memo makes the replayed prefix cheap; failed nodes stay
+  failed, since nogoods only remove options).
+
+Nogoods are a heuristic, not a proof: when the search with them is exhausted, the plain search runs
+from the root (with the Plan() calls left), so its ``unsolvable`` keeps the meaning it has without
+learning. Plans are built from the same queries either way.
 """
 
 from __future__ import annotations
