@@ -14,7 +14,6 @@ import pytest
 from ppp_jax import experiment, generate, io
 from ppp_jax.backends import get_backend
 from ppp_jax.generate import NAMES, GeneratorConfig, movable_name, random_problem
-from ppp_jax.planners import plan_problem
 from ppp_jax.queries import PushQuery
 from ppp_jax.simulate import replay
 from ppp_jax.world import problem_errors
@@ -129,15 +128,19 @@ def test_a_scale_cell_plans_and_replays():
     assert out["queries"] == 8 + 2 * 8 * 7 and out["status"] in ("solved", "unsolvable", "limit")
     if out["status"] == "solved":  # cell() replays every plan; here again, for the test
         p = random_problem(scale.scaled("rooms64", 32, 8), 0, backend="numba")
-        assert replay(p, plan_problem(p, planner="elplan", backend="numba").moves).ok
+        assert replay(p, scale.planned(p, "elplan", get_backend("numba"), True).moves).ok
     assert out["total_s"] >= out["plan_s"] > 0
 
 
 @pytest.mark.slow
-def test_64_movables_on_64x64_end_in_60_s_with_the_graph_in_5_s():
+@pytest.mark.parametrize("seed", [0, 1])
+def test_64_movables_on_64x64_end_in_60_s_with_the_graph_in_5_s(seed):
+    """Seed 1 is solved; seed 0 has no linear plan (three movables lock each other), which ELPLAN's
+    learning Plan() proves at its first failure (chronological Plan() ran past 60 s)."""
     backend()
-    out = scale.cell(64, 64, 1, "numba", "elplan", "rooms64")  # seed 0 runs past 60 s in LPLAN's search
-    assert out["status"] == "solved" and out["total_s"] <= 60 and out["graph_s"] <= 5
+    out = scale.cell(64, 64, seed, "numba", "elplan", "rooms64")
+    assert out["total_s"] <= 60 and out["graph_s"] <= 5
+    assert out["status"] == "solved" if seed else "lock each other" in out["reason"]
 
 
 @pytest.mark.slow
@@ -146,3 +149,26 @@ def test_the_scale_table_runs_each_cell_in_its_own_process():
                            "--seeds", "0", "--timeout", "60"], capture_output=True, text=True, check=True, timeout=600)
     rows = [line for line in done.stdout.splitlines() if line.startswith(("| 6 | 32 |", "| 10 | 32 |"))]  # not the summary
     assert len(rows) == 2 and all("| solved |" in r or "| unsolvable |" in r for r in rows), done.stdout
+
+
+def test_the_sequential_planner_asks_forward_maps_in_capped_batches(monkeypatch):
+    """A state's successors at n = 64 on 64x64 once asked 64 dense 64 MiB maps in one batch (4.5 GiB):
+    the batches now hold at most FORWARD_MAP_BYTES of maps, and the maps are the same, in order."""
+    from ppp_jax.planners import sequential
+    from ppp_jax.world import Shape
+
+    be = get_backend("reference")
+    sizes = []
+
+    class Counting:
+        def forward_maps(self, queries, costs):
+            sizes.append(len(queries))
+            return be.forward_maps(queries, costs)
+
+    walls = np.ones((8, 8), bool)
+    walls[1:-1, 1:-1] = False
+    queries = [PushQuery(walls, Shape(((0, 0),)), (r, 3), (r, 3), (6, 6)) for r in (2, 3, 4, 5, 2)]
+    monkeypatch.setattr(sequential, "FORWARD_MAP_BYTES", 2 * 4 * (8 * 8) ** 2)  # two 8x8 maps
+    maps = list(sequential.chunked_forward_maps(Counting(), queries, sequential.Costs()))
+    assert sizes == [2, 2, 1]
+    assert all(np.array_equal(a, b) for a, b in zip(maps, be.forward_maps(queries), strict=True))
