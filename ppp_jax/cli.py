@@ -113,7 +113,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         with Progress(backend) if show else nullcontext():
             result = plan_problem(problem, planner=args.planner, backend=backend, costs=costs, limit=limit,
                                   null_graph=args.null_graph, eps=eps, state_budget=state_budget,
-                                  contacts=args.contacts, dead_ends=args.dead_ends,
+                                  contacts=args.contacts, dead_ends=args.dead_ends, learn=args.learn,
                                   k=configs.int_in(args.k, "--k", 1),
                                   perturbation_budget=configs.int_in(args.perturbation_budget,
                                                                      "--perturbation-budget", 1),
@@ -218,7 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .planners.elplan import DEFAULT_EPS
     from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
     from .planners.exact import DEFAULT_STATE_BUDGET
-    from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS
+    from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS, DEFAULT_LEARN
     from .planners.sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET
     from .vocab import CONTACTS_MODES
 
@@ -246,6 +246,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "free-space component; all: every reachable contact; literal: the paper's pseudo-code")
     p.add_argument("--dead-ends", action=argparse.BooleanOptionalAction, default=DEFAULT_DEAD_ENDS,
                    help="memoize Plan() nodes whose subtree failed (beyond the paper)")
+    p.add_argument("--learn", action=argparse.BooleanOptionalAction, default=DEFAULT_LEARN,
+                   help="lplan/elplan/elplan-k: learn ordering constraints from Plan()'s failures, with restarts "
+                        "and proofs that no linear plan exists (beyond the paper; auto always learns)")
     p.add_argument("--node-budget", type=int, default=DEFAULT_NODE_BUDGET,
                    help=f"sequential/auto: composite states expanded before giving up (default {DEFAULT_NODE_BUDGET})")
     p.add_argument("--time-budget", type=float, default=DEFAULT_TIME_BUDGET,

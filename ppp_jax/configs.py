@@ -24,7 +24,7 @@ from .generate import GeneratorConfig
 from .planners.elplan import DEFAULT_EPS
 from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
 from .planners.exact import DEFAULT_STATE_BUDGET
-from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS
+from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS, DEFAULT_LEARN
 from .planners.sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET
 from .queries import MAX_COST, Costs
 from .vocab import RESUME_MODES
@@ -143,6 +143,8 @@ class PlannerConf:
     contacts: str = DEFAULT_CONTACTS
     #: memoize Plan() nodes whose whole subtree failed (beyond the paper)
     dead_ends: bool = DEFAULT_DEAD_ENDS
+    #: learn ordering constraints from Plan()'s failures, restarts, no-linear-plan proofs (beyond the paper)
+    learn: bool = DEFAULT_LEARN
     #: ELPLAN-k: perturbations of one movable, and perturbation nodes per problem
     k: int = DEFAULT_K
     perturbation_budget: int = DEFAULT_BUDGET

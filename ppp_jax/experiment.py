@@ -25,6 +25,7 @@ from .backends import Backend, get_backend
 from .configs import normalize, validate, writable_dir
 from .errors import InputError
 from .generate import LATE_DEFAULTS
+from .planners.lplan import DEFAULT_LEARN
 
 #: Config keys that say which slice of the sweep a job runs; left out of the ``config`` column.
 SLICE_KEYS = ("n", "chunk")
@@ -33,6 +34,9 @@ RECORD_GROUPS = ("generator", "planner", "experiment")
 #: Experiment keys that only say how much of the sweep to run: changing them extends (or shrinks) a
 #: sweep, and a rerun resumes the records it shares with the earlier one.
 BOOKKEEPING_KEYS = ("n_values", "problems_per_n", "chunks", "modes")
+#: Planner settings added after sweeps first wrote records, at their do-nothing values (as
+#: :data:`~ppp_jax.generate.LATE_DEFAULTS` for the generator): older records keep their hash.
+LATE_PLANNER_DEFAULTS: dict[str, object] = {"learn": DEFAULT_LEARN}
 
 
 class ConfigMismatch(InputError):
@@ -61,8 +65,8 @@ def record_config(cfg: dict) -> dict:
     settings, the slice, nor the backend (both backends give identical records)."""
     body = normalize({g: cfg.get(g, {}) for g in RECORD_GROUPS}, strict=False)
     body["experiment"] = {k: v for k, v in body["experiment"].items() if k not in BOOKKEEPING_KEYS}
-    body["generator"] = {k: v for k, v in body["generator"].items()
-                         if not (k in LATE_DEFAULTS and v == LATE_DEFAULTS[k])}
+    for group, late in (("generator", LATE_DEFAULTS), ("planner", LATE_PLANNER_DEFAULTS)):
+        body[group] = {k: v for k, v in body[group].items() if not (k in late and v == late[k])}
     return body
 
 

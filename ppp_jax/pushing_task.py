@@ -80,6 +80,8 @@ COLUMNS: dict[str, str] = {
     "branches": "Int64",           # recursions Plan() made (push_c_path_calls counts every contact examined)
     "dead_end_skips": "Int64",     # recursions the dead-end memo saved
     "kernel_s": "float64",         # time in backend queries (a part of the four times above)
+    # added by issue 15
+    "learn": "boolean",            # Plan() learned ordering constraints from its failures (beyond the paper)
 }
 
 
@@ -208,11 +210,12 @@ def _result_row(problem: Problem, done: Finished[PlanResult]) -> dict:
 
 
 def _search_options(planner: dict) -> dict:
-    """The planner config's Plan() branching options (``contacts``, ``dead_ends``), defaults filled in."""
-    from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS
+    """The planner config's Plan() options (``contacts``, ``dead_ends``, ``learn``), defaults filled in."""
+    from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS, DEFAULT_LEARN
 
     return {"contacts": str(planner.get("contacts") or DEFAULT_CONTACTS),
-            "dead_ends": bool(planner.get("dead_ends", DEFAULT_DEAD_ENDS))}
+            "dead_ends": bool(planner.get("dead_ends", DEFAULT_DEAD_ENDS)),
+            "learn": bool(planner.get("learn", DEFAULT_LEARN))}
 
 
 def _exact_labels(problem: Problem, backend: Backend, cfg: dict) -> dict:

@@ -47,6 +47,20 @@ def test_plan_reports_an_unsolvable_problem_with_exit_one(tmp_path, capsys):
     assert json.loads(out_plan.read_text())["status"] == "unsolvable"
 
 
+def test_plan_learn_proves_no_linear_plan_and_auto_plans_it(tmp_path, capsys):
+    pytest.importorskip("numba")
+    from .test_lplan_learn import LOCK
+
+    lock = tmp_path / "lock.txt"
+    lock.write_text(LOCK)
+    code, out, _ = run(capsys, "plan", str(lock), "--planner", "lplan", "--learn", "--backend", "numba",
+                       "--out", str(tmp_path / "l.json"))
+    assert code == 1 and "no linear plan exists" in out and "'S'" in out
+    code, out, _ = run(capsys, "plan", str(lock), "--planner", "lplan", "--no-learn", "--backend", "numba",
+                       "--out", str(tmp_path / "n.json"))
+    assert code == 1 and "no linear plan exists" not in out
+
+
 def test_bad_input_is_one_line_with_position_and_exit_two(tmp_path, capsys):
     bad = tmp_path / "bad.txt"
     bad.write_text("[start]\n####\n#@*#\n####\n[goal]\n####\n#@ #\n####\n")

@@ -130,10 +130,11 @@ def test_the_record_hash_ignores_bookkeeping_and_follows_what_changes_a_record()
     for same in ({"out_dir": "./elsewhere"}, {"progress": False}, {"tables__bootstrap": 5, "tables__print": False},
                  {"experiment__n_values": [3, 4], "experiment__chunks": 5, "experiment__problems_per_n": 125},
                  {"backend__name": "reference"}, {"n": 3, "chunk": 0}, {"planner__eps": 3},
-                 {"experiment__modes": ["graph"]}, {"resume": "redo-corrupt"}):
+                 {"experiment__modes": ["graph"]}, {"resume": "redo-corrupt"}, {"planner__learn": False}):
         assert experiment.config_digest(edited(cfg, **same)) == base, same
     for other in ({"planner__eps": 4}, {"planner__push_cost": 2}, {"planner__limit": 50},
-                  {"generator__height": 40}, {"experiment__seed": 1}, {"planner__name": "lplan"}):
+                  {"generator__height": 40}, {"experiment__seed": 1}, {"planner__name": "lplan"},
+                  {"planner__learn": True}):
         assert experiment.config_digest(edited(cfg, **other)) != base, other
     assert experiment.config_digest(composed("generator=maze24")) != base
 
@@ -142,6 +143,7 @@ def test_resume_migrates_old_hashes_extends_refuses_a_change_and_redoes_a_corrup
     tiny = ["generator=tiny", "backend=reference", "progress=false", "experiment.problems_per_n=1",
             "experiment.n_values=[2]", "planner=lplan", f"out_dir={tmp_path / 'rec'}"]
     first = experiment.run(composed(*tiny))
+    assert (first["learn"] == False).all()  # noqa: E712 - a nullable boolean column
     path = tmp_path / "rec" / "n2" / "chunk0.parquet"
     df = records.read([path])
     old = records.config_hash({k: v for k, v in composed(*tiny).items() if k not in ("n", "chunk")})

@@ -76,6 +76,8 @@ from .scheduler import Effect, Recorded, Steps, ask, drive, resume, timed
 #: The default of option ``contacts``, and of the dead-end memo (both beyond the paper's counts).
 DEFAULT_CONTACTS: ContactsMode = "components"
 DEFAULT_DEAD_ENDS = True
+#: Option ``learn`` (beyond the paper; off in both of the paper tables' modes).
+DEFAULT_LEARN = False
 
 
 @dataclass(frozen=True)
@@ -86,7 +88,7 @@ class SearchOptions:
 
     contacts: ContactsMode = DEFAULT_CONTACTS
     dead_ends: bool = DEFAULT_DEAD_ENDS
-    learn: bool = False
+    learn: bool = DEFAULT_LEARN
 
     def __post_init__(self) -> None:
         if self.contacts not in CONTACTS_MODES:

@@ -13,7 +13,7 @@ from .elplan import DEFAULT_EPS, elplan_steps, plan_elplan
 from .elplan_k import DEFAULT_BUDGET, DEFAULT_K, Bounds, plan_elplan_k
 from .exact import DEFAULT_STATE_BUDGET, plan_exact
 from .flat import plan_flat
-from .lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS, SearchOptions, lplan_steps, plan_lplan
+from .lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS, DEFAULT_LEARN, SearchOptions, lplan_steps, plan_lplan
 from .result import PlanResult
 from .scheduler import Steps, Sync, drive
 from .sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET, Budget, plan_sequential
@@ -27,14 +27,16 @@ def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backe
                  eps: float = DEFAULT_EPS, state_budget: int = DEFAULT_STATE_BUDGET,
                  contacts: ContactsMode = DEFAULT_CONTACTS, dead_ends: bool = DEFAULT_DEAD_ENDS,
                  k: int = DEFAULT_K, perturbation_budget: int = DEFAULT_BUDGET,
-                 node_budget: int = DEFAULT_NODE_BUDGET, time_budget: float = DEFAULT_TIME_BUDGET) -> PlanResult:
+                 node_budget: int = DEFAULT_NODE_BUDGET, time_budget: float = DEFAULT_TIME_BUDGET,
+                 learn: bool = DEFAULT_LEARN) -> PlanResult:
     """Plan ``problem`` with ``planner`` (one of :data:`PLANNERS`) on ``backend``.
 
     ``limit`` caps Plan() calls (default n**3), ``null_graph`` searches without precedence, ``eps``
     is ELPLAN's neighbourhood and ``state_budget`` the exact planner's; ``k`` (perturbations per
     movable) and ``perturbation_budget`` (nodes) bound ELPLAN-k's search; ``contacts`` and ``dead_ends``
     say how Plan() branches (LPLAN, ELPLAN, and the exact planner's linear check; see
-    :mod:`~ppp_jax.planners.lplan`); ``node_budget`` (states expanded) and ``time_budget`` (wall
+    :mod:`~ppp_jax.planners.lplan`) and ``learn`` whether it learns ordering constraints from its
+    failures (LPLAN, ELPLAN, ELPLAN-k; auto always does); ``node_budget`` (states expanded) and ``time_budget`` (wall
     seconds) bound the sequential planner, and the whole of ``auto`` (see :mod:`.auto` for the
     split). The result's timings add ``kernel_s``, the time spent in backend queries. Bad input (a malformed
     problem, no movables, a bad argument, an exact instance above its budget) raises InputError;
@@ -43,7 +45,7 @@ def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backe
     check_arguments(problem, planner, limit, eps, contacts, k, perturbation_budget, node_budget, time_budget)
     be = TimedBackend(get_backend(backend) if isinstance(backend, str) else backend)
     result = drive(plan_steps(problem, planner, be.name, costs, limit, null_graph, eps, state_budget, contacts,
-                              dead_ends, k, perturbation_budget, node_budget, time_budget), be)
+                              dead_ends, k, perturbation_budget, node_budget, time_budget, learn), be)
     result.timings["kernel_s"] = be.seconds
     return result
 
@@ -53,13 +55,13 @@ def plan_steps(problem: Problem, planner: str = "elplan", backend_name: str = "r
                state_budget: int = DEFAULT_STATE_BUDGET, contacts: ContactsMode = DEFAULT_CONTACTS,
                dead_ends: bool = DEFAULT_DEAD_ENDS, k: int = DEFAULT_K, perturbation_budget: int = DEFAULT_BUDGET,
                node_budget: int = DEFAULT_NODE_BUDGET,
-               time_budget: float = DEFAULT_TIME_BUDGET) -> Steps[PlanResult]:
+               time_budget: float = DEFAULT_TIME_BUDGET, learn: bool = DEFAULT_LEARN) -> Steps[PlanResult]:
     """:func:`plan_problem` as a resumable search for :func:`~.scheduler.schedule` (its result without
     ``kernel_s``, which the scheduler measures): LPLAN and ELPLAN are resumed query by query, the
     other planners run as one :class:`~.scheduler.Sync` effect. Bad input raises InputError when
     the search starts; any other exception becomes status ``error``."""
     check_arguments(problem, planner, limit, eps, contacts, k, perturbation_budget, node_budget, time_budget)
-    options = SearchOptions(contacts, bool(dead_ends))
+    options = SearchOptions(contacts, bool(dead_ends), bool(learn))
     try:
         if planner == "lplan":
             return (yield from lplan_steps(problem, backend_name, costs, limit, null_graph, options))
