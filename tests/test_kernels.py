@@ -55,7 +55,7 @@ def test_port_connectivity_equals_connected_components_of_the_free_space(backend
     import jax
 
     from ppp_jax.kernels import bits, ports
-    from ppp_jax.kernels.batch import TABLE_KEYS, bucket_of, pack
+    from ppp_jax.kernels.batch import TABLE_KEYS, bucket_of, pack, padded_grid
     from ppp_jax.kernels.tables import PortTables
 
     rng = np.random.default_rng(7)
@@ -65,8 +65,10 @@ def test_port_connectivity_equals_connected_components_of_the_free_space(backend
         h, w = int(rng.integers(6, 15)), int(rng.integers(6, 15))
         walls = rng.random((h, w)) < rng.uniform(0.1, 0.45)
         q = PushQuery(walls, shape, (0, 0), (0, 0))
-        packed = pack([q], bucket_of(q), 1)
-        graph = jax.jit(lambda *t: ports.PortGraph(PortTables(*t)).conn)(*(packed[k][0] for k in TABLE_KEYS))
+        packed = pack([(padded_grid(q, bucket_of(q)), shape)], bucket_of(q), 1)
+        slot_conn = jax.jit(lambda *t: ports.port_planes(PortTables(*t)).slot_conn)(*(packed[k][0] for k in TABLE_KEYS))
+        slot = packed["port_slot"][0]
+        graph = slot_conn[slot[:, None], slot[None, :]]  # by port
         conn = np.asarray(bits.unpack(graph, packed["obst"].shape[2]))
         offsets = [o for _, o in shape.pusher_offsets]
         for ar, ac in np.argwhere(ref.valid_anchors(walls, shape)):

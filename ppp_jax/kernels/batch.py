@@ -12,7 +12,7 @@ compiles each kernel once per grid size and chunk size. Results return to NumPy 
 
 from __future__ import annotations
 
-from collections import Counter, defaultdict, deque
+from collections import Counter, OrderedDict, defaultdict, deque
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import TypeVar
@@ -22,8 +22,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..queries import PushQuery
+from ..world import Shape
+from . import ports
 from .config import ensure_configured, env_int
-from .tables import PortTables, grid_bucket, obstacle_labels, shape_tables
+from .ports import PortPlanes
+from .tables import PortTables, SearchTables, grid_bucket, obstacle_labels, shape_tables
 
 #: Queries per vmapped call; a batch is cut into chunks of this size (the last one padded). On a
 #: CPU a vmapped ``while_loop`` waits for its slowest member, so small chunks are fastest (measured
@@ -120,24 +123,50 @@ def _cell(cell, default=(0, 0)) -> tuple[int, int]:
     return default if cell is None else (int(cell[0]), int(cell[1]))
 
 
-def pack(queries: Sequence[PushQuery], bucket: Bucket, size: int) -> dict[str, np.ndarray]:
-    """Stack ``queries`` (padded to ``size`` with copies of the first) into kernel inputs."""
-    rows = list(queries) + [queries[0]] * (size - len(queries))
-    obst = np.ones((size, bucket.height, bucket.width), dtype=bool)
-    tables = [shape_tables(q.shape, bucket.sizes) for q in rows]
-    for i, q in enumerate(rows):
-        h, w = q.obstacles.shape
-        obst[i, :h, :w] = q.obstacles
+def padded_grid(query: PushQuery, bucket: Bucket) -> np.ndarray:
+    """``(height, width) bool``: the query's obstacles padded with walls up to the bucket."""
+    obst = np.ones((bucket.height, bucket.width), dtype=bool)
+    h, w = query.obstacles.shape
+    obst[:h, :w] = query.obstacles
+    return obst
+
+
+def _slotted(tables: list, name: str) -> np.ndarray:
+    """The stacked per-port table ``name`` of ``tables`` in slot order."""
+    slot = np.stack([t.slot_port for t in tables])
+    arr = np.stack([getattr(t, name) for t in tables])
+    return np.take_along_axis(arr, slot[..., None] if arr.ndim == 3 else slot, axis=1)
+
+
+def pack(grids: Sequence[tuple[np.ndarray, Shape]], bucket: Bucket, size: int) -> dict[str, np.ndarray]:
+    """Stack ``(padded grid, shape)`` pairs (padded to ``size`` with copies of the first) into the
+    inputs of :func:`~.ports.port_planes` (:class:`~.tables.PortTables` fields)."""
+    rows = list(grids) + [grids[0]] * (size - len(grids))
+    tables = [shape_tables(shape, bucket.sizes) for _, shape in rows]
     stack = lambda name: np.stack([getattr(t, name) for t in tables])  # noqa: E731
-    slot = stack("slot_port")
-    by_slot = lambda name: np.take_along_axis(stack(name), slot, axis=1)  # noqa: E731
+    obst = np.stack([g for g, _ in rows])
     return {
         "obst": obst, "labels": np.stack([obstacle_labels(o, bucket.margin) for o in obst]),
         "foot": stack("foot"), "foot_mask": stack("foot_mask"), "walk": stack("walk"),
         "walk_len": np.array([t.walk_len for t in tables], np.int32),
-        "port_off": np.take_along_axis(stack("port_off"), slot[..., None], axis=1),
-        "port_mask": by_slot("port_mask"), "port_rank": by_slot("port_rank"), "rank_walk": stack("rank_walk"),
+        "port_off": _slotted(tables, "port_off"), "port_mask": _slotted(tables, "port_mask"),
+        "port_rank": _slotted(tables, "port_rank"), "rank_walk": stack("rank_walk"),
         "port_slot": stack("port_slot"),
+    }
+
+
+def pack_queries(queries: Sequence[PushQuery], grids: Sequence[np.ndarray], planes: Sequence[PortPlanes],
+                 bucket: Bucket, size: int) -> dict[str, np.ndarray]:
+    """Stack ``queries`` with their padded grids and port planes (padded to ``size`` with copies of
+    the first) into the search kernels' inputs: :data:`SEARCH_KEYS` and the query fields."""
+    pad = size - len(queries)
+    rows, grids, planes = (list(x) + [x[0]] * pad for x in (queries, grids, planes))
+    tables = [shape_tables(q.shape, bucket.sizes) for q in rows]
+    return {
+        "valid": np.stack([p.valid for p in planes]), "port_ok": np.stack([p.port_ok for p in planes]),
+        "slot_conn": np.stack([p.slot_conn for p in planes]), "obst": np.stack(grids),
+        "foot": np.stack([t.foot for t in tables]), "foot_mask": np.stack([t.foot_mask for t in tables]),
+        "port_off": _slotted(tables, "port_off"), "port_slot": np.stack([t.port_slot for t in tables]),
         "start": np.array([q.start for q in rows], np.int32),
         "goal": np.array([q.goal for q in rows], np.int32),
         "robot": np.array([_cell(q.robot_start, (-1, -1)) for q in rows], np.int32),
@@ -148,6 +177,89 @@ def pack(queries: Sequence[PushQuery], bucket: Bucket, size: int) -> dict[str, n
 
 
 TABLE_KEYS = PortTables._fields
+#: The search kernels' leading inputs: a grid's port planes, then the query's search tables.
+SEARCH_KEYS = PortPlanes._fields + SearchTables._fields
+
+
+class GraphCache:
+    """Least-recently-used port planes (:class:`~.ports.PortPlanes` of NumPy arrays) by
+    ``(bucket, shape, padded grid bytes)``: the queries of a precedence batch share a few grids
+    (walls plus one frozen partner), and later batches of a planner run meet the same grids again."""
+
+    def __init__(self, maxsize: int) -> None:
+        self.maxsize = maxsize
+        self.hits = self.misses = 0
+        self._entries: OrderedDict[tuple, PortPlanes] = OrderedDict()
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def __contains__(self, key: tuple) -> bool:
+        return key in self._entries
+
+    def get(self, key: tuple) -> PortPlanes | None:
+        planes = self._entries.get(key)
+        if planes is None:
+            self.misses += 1
+            return None
+        self.hits += 1
+        self._entries.move_to_end(key)
+        return planes
+
+    def put(self, key: tuple, planes: PortPlanes) -> None:
+        self._entries[key] = planes
+        self._entries.move_to_end(key)
+        while len(self._entries) > self.maxsize:
+            self._entries.popitem(last=False)
+
+    def clear(self) -> None:
+        self._entries.clear()
+        self.hits = self.misses = 0
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the cached planes."""
+        return sum(a.nbytes for planes in self._entries.values() for a in planes)
+
+
+#: Port graphs kept between calls (``PPP_JAX_GRAPH_CACHE`` entries; 28 KiB each at 48x48 with up
+#: to 8 ports, 37 KiB at 64x64).
+GRAPHS = GraphCache(env_int("PPP_JAX_GRAPH_CACHE", 256))
+#: Distinct port graphs per vmapped build call: no ``while_loop``, so lanes cost no waiting.
+GRAPH_CHUNK = env_int("PPP_JAX_GRAPH_CHUNK", 8)
+
+
+def _chunks(idx: list[int], chunk: int) -> list[tuple[int, list[int]]]:
+    """``(padded size, indices)`` cutting ``idx`` into chunks; a short remainder runs one by one."""
+    alone = len(idx) % chunk if len(idx) % chunk <= REMAINDER_ALONE else 0
+    full = len(idx) - alone
+    return [(chunk, idx[lo : lo + chunk]) for lo in range(0, full, chunk)] + [(1, [i]) for i in idx[full:]]
+
+
+def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> tuple[list, list]:
+    """The padded grid and :class:`~.ports.PortPlanes` of each query: from :data:`GRAPHS`, the
+    missing ones built once per distinct ``(grid, shape)``, vmapped in chunks of GRAPH_CHUNK."""
+    grids = [padded_grid(q, bucket) for q in queries]
+    keys = [(bucket, q.shape, g.tobytes()) for q, g in zip(queries, grids, strict=True)]
+    todo: dict[tuple, int] = {}
+    for i, key in enumerate(keys):
+        if key not in todo and GRAPHS.get(key) is None:
+            todo[key] = i
+    built: dict[tuple, PortPlanes] = {}
+    chunks = _chunks(list(todo.values()), GRAPH_CHUNK)
+    fn = _compiled_graph(cached)
+
+    def launch(chunk, device):
+        size, part = chunk
+        packed = pack([(grids[i], queries[i].shape) for i in part], bucket, size)
+        return fn(*(_placed(packed[k], device) for k in TABLE_KEYS))
+
+    for (_, part), out in pipelined(chunks, launch):
+        for j, i in enumerate(part):  # copies: an entry must not hold its whole chunk alive
+            built[keys[i]] = PortPlanes(*(np.array(a[j]) for a in out))
+    for key, planes in built.items():
+        GRAPHS.put(key, planes)
+    return grids, [built.get(key) or GRAPHS.get(key) for key in keys]
 
 
 def pipelined(items: Iterable[T], launch: Callable[[T, jax.Device], object]) -> Iterator[tuple[T, object]]:
@@ -173,35 +285,38 @@ def pipelined(items: Iterable[T], launch: Callable[[T, jax.Device], object]) -> 
 
 def run_batched(name: str, kernel: Callable, keys: Sequence[str], queries: Sequence[PushQuery],
                 cached: dict) -> list:
-    """Apply ``kernel`` (one query's function of ``tables, *keys``) to every query, batched.
+    """Apply ``kernel`` (one query's function of ``planes, search_tables, *keys``) to every query,
+    batched: the port planes come from :func:`port_graphs` (once per distinct grid), the kernel
+    only searches.
 
     Returns one result (a tuple of NumPy arrays, or one array) per query, in order.
     """
     results: list = [None] * len(queries)
     chunks = []
     for bucket, idx in group(queries).items():
+        grids, planes = port_graphs([queries[i] for i in idx], bucket, cached)
+        at = dict(zip(idx, zip(grids, planes, strict=True), strict=True))
         # similar queries side by side: a vmapped while_loop runs as long as its slowest member
         idx = sorted(idx, key=lambda i: _difficulty(queries[i]))
-        alone = len(idx) % CHUNK if len(idx) % CHUNK <= REMAINDER_ALONE else 0
-        full = len(idx) - alone
-        chunks += [(bucket, CHUNK, idx[lo : lo + CHUNK]) for lo in range(0, full, CHUNK)]
-        chunks += [(bucket, 1, [i]) for i in idx[full:]]
-
-    ensure_configured()  # before JAX's first computation fixes the device count
-    single = len(jax.local_devices()) == 1
+        chunks += [(bucket, size, part, [at[i] for i in part]) for size, part in _chunks(idx, CHUNK)]
 
     def launch(chunk, device):
-        bucket, size, part = chunk
-        packed = pack([queries[i] for i in part], bucket, size)
-        if not single:  # one device: the jitted call takes NumPy itself; device_put of every array cost more
-            packed = jax.device_put(packed, device)
-        return _compiled(name, kernel, keys, size, cached)(*(packed[k] for k in TABLE_KEYS),
-                                                           *(packed[k] for k in keys))
+        bucket, size, part, graph = chunk
+        packed = pack_queries([queries[i] for i in part], [g for g, _ in graph], [p for _, p in graph],
+                              bucket, size)
+        fn = _compiled(name, kernel, keys, size, cached)
+        return fn(*(_placed(packed[k], device) for k in (*SEARCH_KEYS, *keys)))
 
-    for (_, _, part), out in pipelined(chunks, launch):
+    for (_, _, part, _), out in pipelined(chunks, launch):
         for j, i in enumerate(part):
             results[i] = tuple(o[j] for o in out) if isinstance(out, tuple) else out[j]
     return results
+
+
+def _placed(array: np.ndarray, device: jax.Device):
+    """``array`` on ``device``; with one device the jitted call takes NumPy itself (a
+    ``device_put`` of every array cost more)."""
+    return array if len(jax.local_devices()) == 1 else jax.device_put(array, device)
 
 
 def _difficulty(query: PushQuery) -> int:
@@ -212,15 +327,38 @@ def _difficulty(query: PushQuery) -> int:
 def _compiled(name: str, kernel: Callable, keys: Sequence[str], size: int, cached: dict) -> Callable:
     key = (name, size)
     if key not in cached:
+        n_planes, n_search = len(PortPlanes._fields), len(SearchTables._fields)
+
         def one(*args):
-            return kernel(PortTables(*args[: len(TABLE_KEYS)]), *args[len(TABLE_KEYS) :])
+            planes, search = PortPlanes(*args[:n_planes]), SearchTables(*args[n_planes : n_planes + n_search])
+            return kernel(planes, search, *args[n_planes + n_search :])
 
-        if size == 1:
-            def single(*args):
-                out = one(*(a[0] for a in args))
-                return jax.tree_util.tree_map(lambda x: jnp.expand_dims(x, 0), out)
-
-            cached[key] = jit_kernel(name, single, sizes=lambda *a: (1,))
-        else:
-            cached[key] = jit_kernel(name, one, vmapped=True, sizes=lambda *a: (size,))
+        cached[key] = _jit_sized(name, one, size)
     return cached[key]
+
+
+def _compiled_graph(cached: dict) -> Callable:
+    """The jitted :func:`~.ports.port_planes` by chunk size (one compile per bucket and size)."""
+    if "port_graph" not in cached:
+        fns: dict[int, Callable] = {}
+
+        def call(*args):
+            size = args[0].shape[0]
+            if size not in fns:
+                fns[size] = _jit_sized("port_graph", lambda *t: ports.port_planes(PortTables(*t)), size)
+            return fns[size](*args)
+
+        cached["port_graph"] = call
+    return cached["port_graph"]
+
+
+def _jit_sized(name: str, one: Callable, size: int) -> Callable:
+    """``one`` (a function of one query's arrays) jitted over a leading axis of ``size``: vmapped,
+    or called on the only row when ``size`` is 1 (no vmap of a single lane)."""
+    if size == 1:
+        def single(*args):
+            out = one(*(a[0] for a in args))
+            return jax.tree_util.tree_map(lambda x: jnp.expand_dims(x, 0), out)
+
+        return jit_kernel(name, single, sizes=lambda *a: (1,))
+    return jit_kernel(name, one, vmapped=True, sizes=lambda *a: (size,))

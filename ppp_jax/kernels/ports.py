@@ -14,12 +14,13 @@ Arrays: ``obst (H, W) bool``; anchors range over the same ``(H, W)`` grid.
 from __future__ import annotations
 
 import functools
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
 
 from . import bits
-from .tables import PortTables
+from .tables import PortTables, SearchTables
 
 
 def window(grid: jax.Array, off: jax.Array, h: int, w: int) -> jax.Array:
@@ -89,36 +90,47 @@ def port_separations(bits: jax.Array, walk_len: jax.Array, rank_walk: jax.Array)
     return jnp.stack(out)
 
 
-class PortGraph:
-    """Per-query port graph as packed bit planes (built inside the jitted function).
+class PortPlanes(NamedTuple):
+    """A grid's port graph for one shape as packed bit planes: the per-grid half of the kernels,
+    built once per ``(grid, shape)`` by :func:`port_planes` and shared by every query on that grid.
 
     ``valid (H, NW)``: valid anchors; ``port_ok (P, H, NW)``: port p usable at the anchor (free);
-    ``conn (P, P, H, NW)``: transit joins ports p and q at the anchor.
+    ``slot_conn (P, P, H, NW)``: transit joins the ports in slots p and q at the anchor.
     """
 
-    def __init__(self, tables: PortTables) -> None:
-        t = tables
-        h, w = t.obst.shape
-        self.h, self.w = h, w
-        self.obst = t.obst
-        self.foot, self.foot_mask = t.foot, t.foot_mask
-        self.port_off, self.port_slot = t.port_off, t.port_slot
-        valid = valid_anchors(t.labels, t.foot, t.foot_mask, h, w)
-        port_ok = (windows(t.labels, t.port_off, h, w) < 0) & valid[None] & t.port_mask[:, None, None]
-        self.valid = bits.pack(valid)
-        self.port_ok = bits.pack(port_ok)  # (P, H, NW)
-        sep = port_separations(walk_bits(windows(t.labels, t.walk, h, w), t.walk_len), t.walk_len, t.rank_walk)
-        sep = bits.pack(jax.lax.optimization_barrier(sep))  # fused into the packing it ran 2x slower
-        lo = jnp.minimum(t.port_rank[:, None], t.port_rank[None, :])
-        gap = jnp.abs(t.port_rank[:, None] - t.port_rank[None, :])
-        conn = ~sep[gap, lo]  # (P, P, H, NW) by slot: a gather of tiny packed planes
-        self.slot_conn = conn & self.port_ok[:, None] & self.port_ok[None, :]
-        self.valid_bool = valid
+    valid: jax.Array
+    port_ok: jax.Array
+    slot_conn: jax.Array
 
-    @property
-    def conn(self) -> jax.Array:
-        """``(P, P, H, NW)``: transit joins ports p and q at the anchor (port order)."""
-        return self.slot_conn[self.port_slot[:, None], self.port_slot[None, :]]
+
+def port_planes(tables: PortTables) -> PortPlanes:
+    """The port graph of one grid and shape (no start or goal: cached per grid by :mod:`.batch`)."""
+    t = tables
+    h, w = t.obst.shape
+    valid = valid_anchors(t.labels, t.foot, t.foot_mask, h, w)
+    port_ok = bits.pack((windows(t.labels, t.port_off, h, w) < 0) & valid[None] & t.port_mask[:, None, None])
+    sep = port_separations(walk_bits(windows(t.labels, t.walk, h, w), t.walk_len), t.walk_len, t.rank_walk)
+    sep = bits.pack(jax.lax.optimization_barrier(sep))  # fused into the packing it ran 2x slower
+    lo = jnp.minimum(t.port_rank[:, None], t.port_rank[None, :])
+    gap = jnp.abs(t.port_rank[:, None] - t.port_rank[None, :])
+    conn = ~sep[gap, lo]  # (P, P, H, NW) by slot: a gather of tiny packed planes
+    return PortPlanes(bits.pack(valid), port_ok, conn & port_ok[:, None] & port_ok[None, :])
+
+
+class PortGraph:
+    """One query's view of a grid's :class:`PortPlanes` plus the shape geometry the searches use
+    (``search``: :class:`~.tables.SearchTables`; ``w``: the grid's width, the planes hold words)."""
+
+    def __init__(self, planes: PortPlanes, search: SearchTables) -> None:
+        self.valid, self.port_ok, self.slot_conn = planes
+        self.h, self.w = search.obst.shape
+        self.obst = search.obst
+        self.foot, self.foot_mask = search.foot, search.foot_mask
+        self.port_off, self.port_slot = search.port_off, search.port_slot
+
+    def valid_at(self, anchor: jax.Array) -> jax.Array:
+        """Whether ``anchor`` is a valid anchor."""
+        return bits.test_bit(self.valid, anchor[0], anchor[1])
 
     def close(self, reach: jax.Array) -> jax.Array:
         """Join every port reached at an anchor with the ports transit connects it to."""
@@ -197,21 +209,21 @@ class PortGraph:
         return out
 
 
-def is_pushable(tables, start, goal):
+def is_pushable(planes, search, start, goal):
     """IsPushable of one query: some push plan takes the movable from ``start`` to ``goal``."""
-    graph = PortGraph(tables)
+    graph = PortGraph(planes, search)
     reach = graph.search(graph.start_ports(start, None), goal, stop_at_goal=True)
-    same = jnp.all(start == goal) & graph.valid_bool[start[0], start[1]]
+    same = jnp.all(start == goal) & graph.valid_at(start)
     return same | jnp.any(graph.reached(reach, goal))
 
 
-def goal_contacts(tables, start, goal, robot, robot_goal, goal_known, robot_known):
+def goal_contacts(planes, search, start, goal, robot, robot_goal, goal_known, robot_known):
     """From the robot at ``robot`` (anywhere unless ``robot_known``) and the movable at ``start``:
     ``(P,)`` ports at ``goal`` the robot can end in (port order), and whether it can end at ``robot_goal`` (False
     unless ``goal_known``)."""
-    graph = PortGraph(tables)
+    graph = PortGraph(planes, search)
     region = jnp.where(robot_known, graph.robot_region(start, robot), graph.footprint_free(start))
-    region = jnp.where(graph.valid_bool[start[0], start[1]], region, jnp.uint32(0))  # no state at all
+    region = jnp.where(graph.valid_at(start), region, jnp.uint32(0))  # no state at all
     reach = graph.search(graph.start_ports(start, region), goal, stop_at_goal=False)
     at_goal = graph.reached(reach, goal)
     pr, pc = graph.port_cells(goal)
