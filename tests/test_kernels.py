@@ -192,7 +192,7 @@ def test_each_kernel_compiles_once_per_grid_size_across_a_batch_run(backend):
     from ppp_jax.kernels.batch import traces
 
     fresh = jax_backend()
-    first = [query_from(s, "2x2") for s in range(100, 140)]
+    first = [query_from(s, "2x2" if s % 2 else "1x1") for s in range(100, 140)]  # two table buckets
     first = [q for q in first if q.obstacles.shape[0] <= 16 and q.obstacles.shape[1] <= 16]
     fresh.is_pushable(first)
     fresh.reachable_contacts(first)

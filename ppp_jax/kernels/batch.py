@@ -15,6 +15,7 @@ from __future__ import annotations
 from collections import Counter, OrderedDict, defaultdict, deque
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import TypeVar
 
 import jax
@@ -37,9 +38,10 @@ CHUNK = env_int("PPP_JAX_CHUNK", 4)
 #: chunk sample: 2 queries in a padded chunk of 4 take 4.5 ms a query, alone 3.0). On a GPU, where
 #: lanes are cheap, lower it to 1 (``PPP_JAX_REMAINDER_ALONE``).
 REMAINDER_ALONE = env_int("PPP_JAX_REMAINDER_ALONE", 3)
-#: Smallest table sizes (footprint cells, boundary walk, ports): 1x1 to 2x2 shapes, bars and
-#: small L/T shapes all share one compiled kernel.
-MIN_SIZES = (8, 16, 8)
+#: Smallest table sizes (footprint cells, boundary walk, ports): 1x1 shapes (4 ports, a walk of 8)
+#: get their own small kernel (the port planes and the search scale with ports^2); 1x2 to 2x2
+#: shapes, bars and small L/T shapes share one.
+MIN_SIZES = (8, 8, 4)
 
 #: Kernel calls in flight per device: the host prepares and unpacks neighbours while they run.
 DEPTH = 2
@@ -155,30 +157,35 @@ def pack(grids: Sequence[tuple[np.ndarray, Shape]], bucket: Bucket, size: int) -
     }
 
 
+@lru_cache(maxsize=256)
+def _search_tables(shape: Shape, sizes: tuple[int, int, int]) -> tuple[np.ndarray, ...]:
+    """The shape's fields of :class:`~.tables.SearchTables` (all but ``obst``), ports by slot."""
+    t = shape_tables(shape, sizes)
+    return t.foot, t.foot_mask, _slotted([t], "port_off")[0], t.port_slot
+
+
 def pack_queries(queries: Sequence[PushQuery], grids: Sequence[np.ndarray], planes: Sequence[PortPlanes],
-                 bucket: Bucket, size: int) -> dict[str, np.ndarray]:
+                 bucket: Bucket, size: int, keys: Sequence[str]) -> dict:
     """Stack ``queries`` with their padded grids and port planes (padded to ``size`` with copies of
-    the first) into the search kernels' inputs: :data:`SEARCH_KEYS` and the query fields."""
+    the first) into the search kernels' inputs named by ``keys``: ``planes`` (a
+    :class:`~.ports.PortPlanes`), ``search`` (a :class:`~.tables.SearchTables`) and query fields."""
     pad = size - len(queries)
     rows, grids, planes = (list(x) + [x[0]] * pad for x in (queries, grids, planes))
-    tables = [shape_tables(q.shape, bucket.sizes) for q in rows]
-    return {
-        "valid": np.stack([p.valid for p in planes]), "port_ok": np.stack([p.port_ok for p in planes]),
-        "slot_conn": np.stack([p.slot_conn for p in planes]), "obst": np.stack(grids),
-        "foot": np.stack([t.foot for t in tables]), "foot_mask": np.stack([t.foot_mask for t in tables]),
-        "port_off": _slotted(tables, "port_off"), "port_slot": np.stack([t.port_slot for t in tables]),
-        "start": np.array([q.start for q in rows], np.int32),
-        "goal": np.array([q.goal for q in rows], np.int32),
-        "robot": np.array([_cell(q.robot_start, (-1, -1)) for q in rows], np.int32),
-        "robot_goal": np.array([_cell(q.robot_goal, (-1, -1)) for q in rows], np.int32),
-        "goal_known": np.array([q.robot_goal is not None for q in rows], bool),
-        "robot_known": np.array([q.robot_start is not None for q in rows], bool),
+    fields: dict[str, Callable[[], object]] = {
+        "planes": lambda: PortPlanes(*(np.stack(a) for a in zip(*planes, strict=True))),
+        "search": lambda: SearchTables(np.stack(grids), *(np.stack(a) for a in zip(
+            *(_search_tables(q.shape, bucket.sizes) for q in rows), strict=True))),
+        "start": lambda: np.array([q.start for q in rows], np.int32),
+        "goal": lambda: np.array([q.goal for q in rows], np.int32),
+        "robot": lambda: np.array([_cell(q.robot_start, (-1, -1)) for q in rows], np.int32),
+        "robot_goal": lambda: np.array([_cell(q.robot_goal, (-1, -1)) for q in rows], np.int32),
+        "goal_known": lambda: np.array([q.robot_goal is not None for q in rows], bool),
+        "robot_known": lambda: np.array([q.robot_start is not None for q in rows], bool),
     }
+    return {k: fields[k]() for k in keys}
 
 
 TABLE_KEYS = PortTables._fields
-#: The search kernels' leading inputs: a grid's port planes, then the query's search tables.
-SEARCH_KEYS = PortPlanes._fields + SearchTables._fields
 
 
 class GraphCache:
@@ -285,9 +292,9 @@ def pipelined(items: Iterable[T], launch: Callable[[T, jax.Device], object]) -> 
 
 def run_batched(name: str, kernel: Callable, keys: Sequence[str], queries: Sequence[PushQuery],
                 cached: dict) -> list:
-    """Apply ``kernel`` (one query's function of ``planes, search_tables, *keys``) to every query,
-    batched: the port planes come from :func:`port_graphs` (once per distinct grid), the kernel
-    only searches.
+    """Apply ``kernel`` (one query's function of the inputs named by ``keys``, see
+    :func:`pack_queries`) to every query, batched: the port planes come from :func:`port_graphs`
+    (once per distinct grid), the kernel only searches.
 
     Returns one result (a tuple of NumPy arrays, or one array) per query, in order.
     """
@@ -303,9 +310,8 @@ def run_batched(name: str, kernel: Callable, keys: Sequence[str], queries: Seque
     def launch(chunk, device):
         bucket, size, part, graph = chunk
         packed = pack_queries([queries[i] for i in part], [g for g, _ in graph], [p for _, p in graph],
-                              bucket, size)
-        fn = _compiled(name, kernel, keys, size, cached)
-        return fn(*(_placed(packed[k], device) for k in (*SEARCH_KEYS, *keys)))
+                              bucket, size, keys)
+        return _compiled(name, kernel, size, cached)(*(_placed(packed[k], device) for k in keys))
 
     for (_, _, part, _), out in pipelined(chunks, launch):
         for j, i in enumerate(part):
@@ -313,9 +319,9 @@ def run_batched(name: str, kernel: Callable, keys: Sequence[str], queries: Seque
     return results
 
 
-def _placed(array: np.ndarray, device: jax.Device):
-    """``array`` on ``device``; with one device the jitted call takes NumPy itself (a
-    ``device_put`` of every array cost more)."""
+def _placed(array, device: jax.Device):
+    """``array`` (or a tuple of arrays) on ``device``; with one device the jitted call takes NumPy
+    itself (a ``device_put`` of every array cost more)."""
     return array if len(jax.local_devices()) == 1 else jax.device_put(array, device)
 
 
@@ -324,16 +330,10 @@ def _difficulty(query: PushQuery) -> int:
     return abs(query.start[0] - query.goal[0]) + abs(query.start[1] - query.goal[1])
 
 
-def _compiled(name: str, kernel: Callable, keys: Sequence[str], size: int, cached: dict) -> Callable:
+def _compiled(name: str, kernel: Callable, size: int, cached: dict) -> Callable:
     key = (name, size)
     if key not in cached:
-        n_planes, n_search = len(PortPlanes._fields), len(SearchTables._fields)
-
-        def one(*args):
-            planes, search = PortPlanes(*args[:n_planes]), SearchTables(*args[n_planes : n_planes + n_search])
-            return kernel(planes, search, *args[n_planes + n_search :])
-
-        cached[key] = _jit_sized(name, one, size)
+        cached[key] = _jit_sized(name, kernel, size)
     return cached[key]
 
 
@@ -357,7 +357,7 @@ def _jit_sized(name: str, one: Callable, size: int) -> Callable:
     or called on the only row when ``size`` is 1 (no vmap of a single lane)."""
     if size == 1:
         def single(*args):
-            out = one(*(a[0] for a in args))
+            out = one(*jax.tree_util.tree_map(lambda a: a[0], args))
             return jax.tree_util.tree_map(lambda x: jnp.expand_dims(x, 0), out)
 
         return jit_kernel(name, single, sizes=lambda *a: (1,))

@@ -18,6 +18,7 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from . import bits
 from .tables import PortTables, SearchTables
@@ -57,8 +58,9 @@ def walk_bits(lab: jax.Array, walk_len: jax.Array) -> jax.Array:
 
 
 def port_separations(bits: jax.Array, walk_len: jax.Array, rank_walk: jax.Array) -> jax.Array:
-    """``(P, P, H, W) bool``: entry ``[L, a]`` says a component separates the ports of ranks ``a``
-    and ``a + L`` (walk order) at each anchor; False where ``a + L >= P`` and for ``L = 0``.
+    """``(P (P - 1) / 2 + 1, H, W) bool``: entry ``pair_index(P)[L, a]`` says a component separates
+    the ports of ranks ``a`` and ``a + L`` (walk order) at each anchor, for ``L >= 1`` and
+    ``a + L < P``; the last plane (where every other pair points) is False.
 
     Ports are separated exactly when one obstacle component touches the footprint on both walk
     ranges between them (the port cells themselves are free, so closed and open ranges agree, and
@@ -80,14 +82,25 @@ def port_separations(bits: jax.Array, walk_len: jax.Array, rank_walk: jax.Array)
     before = jnp.concatenate([jnp.zeros_like(pieces[:, :1]), incl[:, :-1]], axis=1)  # pieces < a
     after = jax.lax.associative_scan(jnp.bitwise_or, pieces, axis=1, reverse=True)  # pieces >= b
     run = pieces[:, : p - 1]  # run[a]: pieces a .. a + L - 1
-    out = [jnp.zeros((p, h, w), bool)]
+    out = []  # only the pairs that exist: half the planes of a (P, P) table, so half the packing
     for length in range(1, p):
         if length > 1:
             run = run[:, :-1] | pieces[:, length - 1 : p - 1]
         shared = run & (after[:, length:] | before[:, : p - length])
-        sep = functools.reduce(jnp.logical_or, [shared[k] != 0 for k in range(nb)])
-        out.append(jnp.concatenate([sep, jnp.zeros((length, h, w), bool)]))
-    return jnp.stack(out)
+        out.append(functools.reduce(jnp.logical_or, [shared[k] != 0 for k in range(nb)]))
+    return jnp.concatenate([*out, jnp.zeros((1, h, w), bool)])
+
+
+def pair_index(p: int) -> np.ndarray:
+    """``(P, P) int32``: the plane of :func:`port_separations` for ranks ``a`` and ``a + L`` at
+    ``[L, a]`` (the False plane where ``L = 0`` or ``a + L >= P``)."""
+    n = p * (p - 1) // 2
+    out = np.full((p, p), n, np.int32)
+    at = 0
+    for length in range(1, p):
+        out[length, : p - length] = np.arange(at, at + p - length)
+        at += p - length
+    return out
 
 
 class PortPlanes(NamedTuple):
@@ -113,20 +126,23 @@ def port_planes(tables: PortTables) -> PortPlanes:
     sep = bits.pack(jax.lax.optimization_barrier(sep))  # fused into the packing it ran 2x slower
     lo = jnp.minimum(t.port_rank[:, None], t.port_rank[None, :])
     gap = jnp.abs(t.port_rank[:, None] - t.port_rank[None, :])
-    conn = ~sep[gap, lo]  # (P, P, H, NW) by slot: a gather of tiny packed planes
+    conn = ~sep[jnp.asarray(pair_index(len(t.port_rank)))[gap, lo]]  # (P, P, H, NW) by slot: a gather of packed planes
     return PortPlanes(bits.pack(valid), port_ok, conn & port_ok[:, None] & port_ok[None, :])
 
 
 class PortGraph:
-    """One query's view of a grid's :class:`PortPlanes` plus the shape geometry the searches use
-    (``search``: :class:`~.tables.SearchTables`; ``w``: the grid's width, the planes hold words)."""
+    """One query's view of a grid's :class:`PortPlanes`, with the grid and shape geometry
+    (:class:`~.tables.SearchTables`) where the search needs the robot's own cells (contacts).
+    Without them the width is the planes' words' (``32 NW``): cells past the grid are never valid."""
 
-    def __init__(self, planes: PortPlanes, search: SearchTables) -> None:
+    def __init__(self, planes: PortPlanes, search: SearchTables | None = None) -> None:
         self.valid, self.port_ok, self.slot_conn = planes
-        self.h, self.w = search.obst.shape
-        self.obst = search.obst
-        self.foot, self.foot_mask = search.foot, search.foot_mask
-        self.port_off, self.port_slot = search.port_off, search.port_slot
+        self.h = self.valid.shape[-2]
+        self.w = search.obst.shape[1] if search is not None else bits.WORD * self.valid.shape[-1]
+        if search is not None:
+            self.obst = search.obst
+            self.foot, self.foot_mask = search.foot, search.foot_mask
+            self.port_off, self.port_slot = search.port_off, search.port_slot
 
     def valid_at(self, anchor: jax.Array) -> jax.Array:
         """Whether ``anchor`` is a valid anchor."""
@@ -209,9 +225,9 @@ class PortGraph:
         return out
 
 
-def is_pushable(planes, search, start, goal):
+def is_pushable(planes, start, goal):
     """IsPushable of one query: some push plan takes the movable from ``start`` to ``goal``."""
-    graph = PortGraph(planes, search)
+    graph = PortGraph(planes)
     reach = graph.search(graph.start_ports(start, None), goal, stop_at_goal=True)
     same = jnp.all(start == goal) & graph.valid_at(start)
     return same | jnp.any(graph.reached(reach, goal))

@@ -121,7 +121,7 @@ class ShapeTables:
 
     @property
     def sizes(self) -> tuple[int, int, int]:
-        return (len(self.foot), len(self.walk) // 2, len(self.port_off))
+        return (len(self.foot), len(self.walk), len(self.port_off))
 
 
 class PortTables(NamedTuple):
