@@ -316,3 +316,67 @@ def test_port_slots_shared_port_cells_and_wide_margins_equal_the_reference(backe
     assert 0 < sum(want) < len(want)  # both answers occur
     assert backend.is_pushable(queries).tolist() == want
     assert backend.reachable_contacts(queries) == [ref.reachable_contacts(q) for q in queries]
+
+
+def _grid_queries(grids, shapes, seed: int, per_pair: int = 3) -> list[PushQuery]:
+    """``per_pair`` random queries for every (grid, shape) pair, robot cells random or unknown."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for walls in grids:
+        free = np.argwhere(~walls)
+        for shape in shapes:
+            ok = np.argwhere(ref.valid_anchors(walls, shape))
+            for k in range(per_pair):
+                i, j = rng.choice(len(ok), 2, replace=False)
+                robot = tuple(int(v) for v in free[rng.integers(len(free))]) if k % 3 else None
+                robot_goal = tuple(int(v) for v in free[rng.integers(len(free))]) if k % 3 == 2 else None
+                out.append(PushQuery(walls, shape, tuple(int(v) for v in ok[i]), tuple(int(v) for v in ok[j]),
+                                     robot, robot_goal))
+    return out
+
+
+def test_port_graphs_are_built_once_per_grid_and_shape_and_reused_by_later_calls(backend, monkeypatch):
+    """A batch mixing grids, shapes and grid buckets builds one port graph per distinct (grid,
+    shape); a later call on the same grids with other starts and goals builds none (cache hits);
+    a 4x4 movable (a boundary walk of 20 cells, its own table bucket) runs too; answers equal the
+    reference on both calls."""
+    from ppp_jax.kernels import batch
+
+    monkeypatch.setattr(batch, "GRAPHS", batch.GraphCache(64))
+    rng = np.random.default_rng(21)
+    grids = [random_walls(rng, 12, 13, 0.12), random_walls(rng, 12, 13, 0.12), random_walls(rng, 14, 11, 0.1)]
+    shapes = [ALL_SHAPES["1x1"], ALL_SHAPES["2x2"], ALL_SHAPES["L"]]
+    big = Shape(tuple((r, c) for r in range(4) for c in range(4)))
+    open_grid = random_walls(rng, 12, 12, 0.0)
+    first = _grid_queries(grids, shapes, 1) + _grid_queries([open_grid], [big], 1, per_pair=2)
+    assert backend.is_pushable(first).tolist() == [ref.is_pushable(q) for q in first]
+    assert len(batch.GRAPHS) == batch.GRAPHS.misses == 3 * 3 + 1  # 30 queries, 10 (grid, shape) pairs
+    assert backend.reachable_contacts(first) == [ref.reachable_contacts(q) for q in first]
+    assert batch.GRAPHS.misses == 10
+    again = _grid_queries(grids, shapes, 2)  # other starts and goals on the same grids
+    assert {(q.start, q.goal) for q in again} != {(q.start, q.goal) for q in first[: len(again)]}
+    assert backend.is_pushable(again).tolist() == [ref.is_pushable(q) for q in again]
+    assert backend.reachable_contacts(again) == [ref.reachable_contacts(q) for q in again]
+    assert batch.GRAPHS.misses == 10 and batch.GRAPHS.hits == 10 + 9 + 9
+
+
+def test_the_port_graph_cache_evicts_the_least_recently_used_and_answers_stay_exact(backend, monkeypatch):
+    from ppp_jax.kernels import batch
+
+    cache = batch.GraphCache(2)
+    planes = [batch.PortPlanes(*(np.full(3, k, np.uint32) for _ in range(3))) for k in range(3)]
+    cache.put(("a",), planes[0])
+    cache.put(("b",), planes[1])
+    assert cache.get(("a",)) is planes[0]  # now b is the least recently used
+    cache.put(("c",), planes[2])
+    assert ("b",) not in cache and ("a",) in cache and ("c",) in cache and len(cache) == 2
+    assert cache.get(("b",)) is None and (cache.hits, cache.misses) == (1, 1)
+    # a batch of 6 distinct graphs through a cache of 1: entries evicted within the call still serve it
+    monkeypatch.setattr(batch, "GRAPHS", batch.GraphCache(1))
+    rng = np.random.default_rng(4)
+    grids = [random_walls(rng, 12, 13, 0.12) for _ in range(3)]
+    queries = _grid_queries(grids, [ALL_SHAPES["1x1"], ALL_SHAPES["2x2"]], 5, per_pair=2)
+    for _ in range(2):
+        assert backend.is_pushable(queries).tolist() == [ref.is_pushable(q) for q in queries]
+        assert backend.reachable_contacts(queries) == [ref.reachable_contacts(q) for q in queries]
+    assert len(batch.GRAPHS) == 1 and batch.GRAPHS.misses >= 4 * 6

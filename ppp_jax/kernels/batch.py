@@ -225,8 +225,8 @@ class GraphCache:
 
     @property
     def nbytes(self) -> int:
-        """Bytes held by the cached planes."""
-        return sum(a.nbytes for planes in self._entries.values() for a in planes)
+        """Bytes held by the cached planes and their keys' grids."""
+        return sum(len(key[-1]) + sum(a.nbytes for a in planes) for key, planes in self._entries.items())
 
 
 #: Port graphs kept between calls (``PPP_JAX_GRAPH_CACHE`` entries; 28 KiB each at 48x48 with up
@@ -248,12 +248,14 @@ def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> t
     missing ones built once per distinct ``(grid, shape)``, vmapped in chunks of GRAPH_CHUNK."""
     grids = [padded_grid(q, bucket) for q in queries]
     keys = [(bucket, q.shape, g.tobytes()) for q, g in zip(queries, grids, strict=True)]
-    todo: dict[tuple, int] = {}
+    found: dict[tuple, PortPlanes | None] = {}  # held here: building the rest may evict them
+    todo: list[int] = []
     for i, key in enumerate(keys):
-        if key not in todo and GRAPHS.get(key) is None:
-            todo[key] = i
-    built: dict[tuple, PortPlanes] = {}
-    chunks = _chunks(list(todo.values()), GRAPH_CHUNK)
+        if key not in found:
+            found[key] = GRAPHS.get(key)
+            if found[key] is None:
+                todo.append(i)
+    chunks = _chunks(todo, GRAPH_CHUNK)
     fn = _compiled_graph(cached)
 
     def launch(chunk, device):
@@ -263,10 +265,9 @@ def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> t
 
     for (_, part), out in pipelined(chunks, launch):
         for j, i in enumerate(part):  # copies: an entry must not hold its whole chunk alive
-            built[keys[i]] = PortPlanes(*(np.array(a[j]) for a in out))
-    for key, planes in built.items():
-        GRAPHS.put(key, planes)
-    return grids, [built.get(key) or GRAPHS.get(key) for key in keys]
+            found[keys[i]] = PortPlanes(*(np.array(a[j]) for a in out))
+            GRAPHS.put(keys[i], found[keys[i]])
+    return grids, [found[key] for key in keys]
 
 
 def pipelined(items: Iterable[T], launch: Callable[[T, jax.Device], object]) -> Iterator[tuple[T, object]]:
