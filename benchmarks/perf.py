@@ -10,7 +10,10 @@ which the backends take turns (interleaved), so a load change hits all of them a
    graph queries (n alone checks and 2n(n-1) pair checks) of random rooms-and-corridors problems
    with ``--movables`` movables; IsPushable and backward cost maps. Every answer of JAX and numba
    is checked equal on every query, and against the reference on the reference's sample
-   (``--ref-sample`` queries: it is 100x slower).
+   (``--ref-sample`` queries: it is 100x slower). The JAX backend keeps per-grid work (obstacle
+   labels, port graphs) in caches, so its timed IsPushable runs reuse what the first, untimed call
+   built (column ``jax``, as a planner that meets the same grids again); column ``jax cold`` clears
+   those caches before every run (every grid new, as numba, which caches nothing).
 2. Batched vs one problem at a time: ``--problems`` problems at n = 6..10 (a fifth at each n) of
    the sweep's default config planned by ELPLAN in both modes, each n's problems in ONE schedule
    (every search side by side, each backend call carrying the queries of all of them: what a sweep
@@ -23,8 +26,8 @@ which the backends take turns (interleaved), so a load change hits all of them a
    total CPU time, peak memory and status (a plan is replayed by the simulator).
 
 The last line is ``jax_time_over_numba is_pushable=<a> cost_map=<b> batched_speedup=<c>``: a and
-b the largest JAX/numba time ratio over 32x32 and 48x48 (both shapes), c the one-at-a-time time
-over the batched time of section 2 (JAX).
+b the largest JAX/numba time ratio over 32x32 and 48x48 (both shapes; for IsPushable the cold
+one), c the one-at-a-time time over the batched time of section 2 (JAX).
 """
 
 from __future__ import annotations
@@ -51,6 +54,7 @@ kernels.configure(devices=1)
 
 from ppp_jax.backends import Backend, get_backend  # noqa: E402
 from ppp_jax.generate import GeneratorConfig, random_problem  # noqa: E402
+from ppp_jax.kernels.batch import clear_grid_caches  # noqa: E402
 from ppp_jax.planners.precedence import graph_queries  # noqa: E402
 from ppp_jax.queries import PushQuery  # noqa: E402
 
@@ -99,8 +103,8 @@ def check_equal(what: str, answers: dict[str, Sequence], sample: int) -> None:
 def query_times(backends: dict[str, Backend], sizes: Sequence[int], args) -> dict[tuple, dict[str, float]]:
     """Section 1: per-query CPU ms, by (kernel, size, shape)."""
     print(f"\n## Per query, one core (CPU ms, median of {args.repeats} interleaved runs)")
-    print(f"{'kernel':11} {'grid':6} {'shape':5} {'queries':>7} | {'jax':>8} {'numba':>8} {'ref':>8} | "
-          f"{'jax/numba':>9} {'ref/numba':>9} {'jax compile s':>13}")
+    print(f"{'kernel':11} {'grid':6} {'shape':5} {'queries':>7} | {'jax':>8} {'jax cold':>8} {'numba':>8} "
+          f"{'ref':>8} | {'jax/numba':>9} {'cold/numba':>10} {'ref/numba':>9} {'jax compile s':>13}")
     out = {}
     for size in sizes:
         for shape in ("1x1", "2x2"):
@@ -117,12 +121,16 @@ def query_times(backends: dict[str, Backend], sizes: Sequence[int], args) -> dic
                 del answers
                 fns = {k: (lambda be=be, q=(sample if k == "reference" else qs), call=call: call(be, q))
                        for k, be in backends.items()}
+                if kernel == "is_pushable":
+                    fns["jax_cold"] = lambda q=qs, call=call: (clear_grid_caches(), call(backends["jax"], q))
                 med = interleaved(fns, args.repeats)
                 ms = {k: 1e3 * med[k] / len(sample if k == "reference" else qs) for k in med}
                 out[(kernel, size, shape)] = ms
-                print(f"{kernel:11} {size}x{size:<3} {shape:5} {len(qs):7d} | {ms['jax']:8.3f} {ms['numba']:8.3f} "
-                      f"{ms['reference']:8.2f} | {ms['jax'] / ms['numba']:9.1f} {ms['reference'] / ms['numba']:9.0f} "
-                      f"{compile_s:13.1f}", flush=True)
+                cold, cold_ratio = (f"{ms['jax_cold']:8.3f}", f"{ms['jax_cold'] / ms['numba']:10.1f}") \
+                    if "jax_cold" in ms else (f"{'-':>8}", f"{'-':>10}")
+                print(f"{kernel:11} {size}x{size:<3} {shape:5} {len(qs):7d} | {ms['jax']:8.3f} {cold} "
+                      f"{ms['numba']:8.3f} {ms['reference']:8.2f} | {ms['jax'] / ms['numba']:9.1f} {cold_ratio} "
+                      f"{ms['reference'] / ms['numba']:9.0f} {compile_s:13.1f}", flush=True)
     return out
 
 
@@ -202,8 +210,8 @@ def main() -> None:
     generator_shortcuts("numba", args.repeats)
     if args.scale:
         scale_table(args)
-    ratio = {k: max((v["jax"] / v["numba"] for (kk, s, _), v in ms.items() if kk == k and s in (32, 48)),
-                    default=float("nan")) for k in ("is_pushable", "cost_map")}
+    ratio = {k: max((v.get("jax_cold", v["jax"]) / v["numba"] for (kk, s, _), v in ms.items()
+                     if kk == k and s in (32, 48)), default=float("nan")) for k in ("is_pushable", "cost_map")}
     print(f"jax_time_over_numba is_pushable={ratio['is_pushable']:.1f} cost_map={ratio['cost_map']:.1f} "
           f"batched_speedup={c:.2f}")
 

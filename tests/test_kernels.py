@@ -188,15 +188,18 @@ def test_footprints_that_are_not_disks_fall_back_to_the_reference(backend):
         assert backend.is_pushable([q])[0] == ref.is_pushable(q)
 
 
-def test_each_kernel_compiles_once_per_grid_size_across_a_batch_run(backend):
+def test_each_kernel_compiles_once_per_grid_size_across_a_batch_run(backend, monkeypatch):
+    from ppp_jax.kernels import batch
     from ppp_jax.kernels.batch import traces
 
+    monkeypatch.setattr(batch, "GRAPHS", batch.GraphCache(256))
+    start = dict(batch.TRACES)
     fresh = jax_backend()
     first = [query_from(s, "2x2" if s % 2 else "1x1") for s in range(100, 140)]  # two table buckets
     first = [q for q in first if q.obstacles.shape[0] <= 16 and q.obstacles.shape[1] <= 16]
     fresh.is_pushable(first)
     fresh.reachable_contacts(first)
-    before = {name: traces(name) for name in ("is_pushable", "goal_contacts")}
+    before = {name: traces(name) for name in ("is_pushable", "goal_contacts", "port_graph")}
     for seed in (200, 300, 400):  # more batches on the same grid bucket: no new compile
         more = [query_from(s, "1x1") for s in range(seed, seed + 60)]
         more = [q for q in more if q.obstacles.shape[0] <= 16 and q.obstacles.shape[1] <= 16]
@@ -204,6 +207,10 @@ def test_each_kernel_compiles_once_per_grid_size_across_a_batch_run(backend):
         fresh.reachable_contacts(more)
     assert traces("is_pushable") == before["is_pushable"] > 0
     assert traces("goal_contacts") == before["goal_contacts"] > 0
+    # which chunk sizes the port graphs need depends on how many grids are new; each (chunk size,
+    # grid and table sizes) compiles at most once
+    assert traces("port_graph") > 0
+    assert all(n - start.get(k, 0) <= 1 for k, n in batch.TRACES.items() if k[0] == "port_graph")
 
 
 def test_cost_maps_compile_once_per_grid_size_and_anchor_cap(backend):

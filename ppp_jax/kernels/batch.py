@@ -3,7 +3,10 @@
 :func:`jit_kernel` compiles every kernel of the package (ports, cost maps, the tabletop tables),
 counting its traces in the one :data:`TRACES` counter and applying :func:`~.config.configure`'s
 settings before the first call. :func:`run_batched` packs port-graph queries into padded buckets,
-runs a kernel per chunk and unpacks.
+runs a kernel per chunk and unpacks. Port-graph queries run in two phases: :func:`port_graphs`
+builds the port planes once per distinct ``(grid, shape)`` of a call (vmapped, no ``while_loop``)
+and keeps them in the :data:`GRAPHS` cache for later calls; the IsPushable and contacts kernels
+then only search.
 
 Grids are padded with walls up to multiples of :data:`~.tables.GRID_QUANTUM`, shape tables to
 fixed minimum sizes, and batches to chunks of :data:`CHUNK` (a single query runs alone), so a sweep
@@ -27,7 +30,7 @@ from ..world import Shape
 from . import ports
 from .config import ensure_configured, env_int
 from .ports import PortPlanes
-from .tables import PortTables, SearchTables, grid_bucket, obstacle_labels, shape_tables
+from .tables import PortTables, SearchTables, clear_labels, grid_bucket, obstacle_labels, shape_tables
 
 #: Queries per vmapped call; a batch is cut into chunks of this size (the last one padded). On a
 #: CPU a vmapped ``while_loop`` waits for its slowest member, so small chunks are fastest (measured
@@ -229,9 +232,15 @@ class GraphCache:
         return sum(len(key[-1]) + sum(a.nbytes for a in planes) for key, planes in self._entries.items())
 
 
-#: Port graphs kept between calls (``PPP_JAX_GRAPH_CACHE`` entries; 28 KiB each at 48x48 with up
-#: to 8 ports, 37 KiB at 64x64).
+#: Port graphs kept between calls (``PPP_JAX_GRAPH_CACHE`` entries; with its key's grid an entry
+#: is 3 KiB for 1x1 shapes at 32x32, 30 KiB for 8 ports at 48x48, 42 KiB at 64x64).
 GRAPHS = GraphCache(env_int("PPP_JAX_GRAPH_CACHE", 256))
+def clear_grid_caches() -> None:
+    """Forget every per-grid result (port graphs and obstacle labels), e.g. to time new grids."""
+    GRAPHS.clear()
+    clear_labels()
+
+
 #: Distinct port graphs per vmapped build call: no ``while_loop``, so lanes cost no waiting.
 GRAPH_CHUNK = env_int("PPP_JAX_GRAPH_CHUNK", 8)
 
@@ -256,11 +265,11 @@ def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> t
             if found[key] is None:
                 todo.append(i)
     chunks = _chunks(todo, GRAPH_CHUNK)
-    fn = _compiled_graph(cached)
 
     def launch(chunk, device):
         size, part = chunk
         packed = pack([(grids[i], queries[i].shape) for i in part], bucket, size)
+        fn = _compiled("port_graph", lambda *t: ports.port_planes(PortTables(*t)), size, cached)
         return fn(*(_placed(packed[k], device) for k in TABLE_KEYS))
 
     for (_, part), out in pipelined(chunks, launch):
@@ -338,21 +347,6 @@ def _compiled(name: str, kernel: Callable, size: int, cached: dict) -> Callable:
     return cached[key]
 
 
-def _compiled_graph(cached: dict) -> Callable:
-    """The jitted :func:`~.ports.port_planes` by chunk size (one compile per bucket and size)."""
-    if "port_graph" not in cached:
-        fns: dict[int, Callable] = {}
-
-        def call(*args):
-            size = args[0].shape[0]
-            if size not in fns:
-                fns[size] = _jit_sized("port_graph", lambda *t: ports.port_planes(PortTables(*t)), size)
-            return fns[size](*args)
-
-        cached["port_graph"] = call
-    return cached["port_graph"]
-
-
 def _jit_sized(name: str, one: Callable, size: int) -> Callable:
     """``one`` (a function of one query's arrays) jitted over a leading axis of ``size``: vmapped,
     or called on the only row when ``size`` is 1 (no vmap of a single lane)."""
@@ -361,5 +355,10 @@ def _jit_sized(name: str, one: Callable, size: int) -> Callable:
             out = one(*jax.tree_util.tree_map(lambda a: a[0], args))
             return jax.tree_util.tree_map(lambda x: jnp.expand_dims(x, 0), out)
 
-        return jit_kernel(name, single, sizes=lambda *a: (1,))
-    return jit_kernel(name, one, vmapped=True, sizes=lambda *a: (size,))
+        return jit_kernel(name, single, sizes=lambda *a: (1, *_shapes(a)))
+    return jit_kernel(name, one, vmapped=True, sizes=lambda *a: (size, *_shapes(a)))
+
+
+def _shapes(args) -> tuple:
+    """The shapes of every array in ``args``: a trace's key tells its grid and table sizes apart."""
+    return tuple(x.shape for x in jax.tree_util.tree_leaves(args))

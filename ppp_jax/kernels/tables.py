@@ -219,6 +219,11 @@ def _labels(key: bytes, shape: tuple[int, int], margin: int) -> np.ndarray:
     return labels
 
 
+def clear_labels() -> None:
+    """Forget the cached obstacle labels (see :func:`obstacle_labels`)."""
+    _labels.cache_clear()
+
+
 def contacts_of_ports(query: PushQuery, at_goal, robot_ok: bool) -> tuple[Cell, ...]:
     """The reachable contacts of ``query`` from the ports reached at its goal (``at_goal[p]`` truthy
     for port p, in :attr:`Shape.pusher_offsets` order), in the reference's order; with a
