@@ -208,7 +208,10 @@ class PortGraph:
         return bits.test_bit(reach, anchor[0], anchor[1])
 
     def search(self, reach: jax.Array, goal: jax.Array, stop_at_goal: bool) -> jax.Array:
-        """Alternate transit closure and push runs until nothing changes (or the goal is met)."""
+        """Alternate transit closure and push runs until nothing changes, or until the goal is met
+        (``stop_at_goal``: some port there reached) or cannot gain more (every usable port there
+        reached: the contacts need no more)."""
+        usable = bits.test_bit(self.port_ok, goal[0], goal[1])
 
         def body(state):
             cur, _ = state
@@ -217,9 +220,8 @@ class PortGraph:
 
         def cond(state):
             cur, changed = state
-            if stop_at_goal:
-                return changed & ~jnp.any(self.reached(cur, goal))
-            return changed
+            at_goal = self.reached(cur, goal)
+            return changed & ~(jnp.any(at_goal) if stop_at_goal else jnp.all(at_goal == usable))
 
         out, _ = jax.lax.while_loop(cond, body, (self.close(reach), jnp.bool_(True)))
         return out
@@ -238,13 +240,20 @@ def goal_contacts(planes, search, start, goal, robot, robot_goal, goal_known, ro
     ``(P,)`` ports at ``goal`` the robot can end in (port order), and whether it can end at ``robot_goal`` (False
     unless ``goal_known``)."""
     graph = PortGraph(planes, search)
-    region = jnp.where(robot_known, graph.robot_region(start, robot), graph.footprint_free(start))
+    # conds, not selects: a call of one query (a planner's usual contacts call) skips the flood it
+    # does not need; vmapped, they turn into selects as before
+    region = jax.lax.cond(robot_known, lambda: graph.robot_region(start, robot),
+                          lambda: graph.footprint_free(start))
     region = jnp.where(graph.valid_at(start), region, jnp.uint32(0))  # no state at all
     reach = graph.search(graph.start_ports(start, region), goal, stop_at_goal=False)
     at_goal = graph.reached(reach, goal)
-    pr, pc = graph.port_cells(goal)
-    seeds = graph.cell_bits(pr, pc, at_goal)
-    seeds = seeds | jnp.where(jnp.all(start == goal), region, jnp.uint32(0))
-    final = bits.flood(seeds, graph.footprint_free(goal), graph.h, graph.w)
-    robot_ok = goal_known & graph.test_cells(final, robot_goal[0:1], robot_goal[1:2])[0]
+
+    def robot_ends_at_goal():
+        pr, pc = graph.port_cells(goal)
+        seeds = graph.cell_bits(pr, pc, at_goal)
+        seeds = seeds | jnp.where(jnp.all(start == goal), region, jnp.uint32(0))
+        final = bits.flood(seeds, graph.footprint_free(goal), graph.h, graph.w)
+        return graph.test_cells(final, robot_goal[0:1], robot_goal[1:2])[0]
+
+    robot_ok = jax.lax.cond(goal_known, robot_ends_at_goal, lambda: jnp.bool_(False))
     return at_goal[graph.port_slot], robot_ok
