@@ -17,12 +17,17 @@ def n_words(width: int) -> int:
 
 
 def pack(plane: jax.Array) -> jax.Array:
-    """``(..., H, W) bool`` to ``(..., H, NW) uint32``."""
+    """``(..., H, W) bool`` to ``(..., H, NW) uint32``.
+
+    One word's columns at a time: padding a 48-wide plane to 64 and reshaping it made XLA copy
+    it through a slow layout change (5x the whole port graph's packing time at 48x48)."""
     w = plane.shape[-1]
-    nw = n_words(w)
-    pad = [(0, 0)] * (plane.ndim - 1) + [(0, nw * WORD - w)]
-    bits = jnp.pad(plane, pad).reshape(*plane.shape[:-1], nw, WORD).astype(jnp.uint32)
-    return jnp.sum(bits << jnp.arange(WORD, dtype=jnp.uint32), axis=-1, dtype=jnp.uint32)
+    words = []
+    for lo in range(0, w, WORD):
+        cols = plane[..., lo : lo + WORD].astype(jnp.uint32)
+        shifts = jnp.arange(cols.shape[-1], dtype=jnp.uint32)
+        words.append(jnp.sum(cols << shifts, axis=-1, dtype=jnp.uint32))
+    return jnp.stack(words, axis=-1)
 
 
 def unpack(words: jax.Array, width: int) -> jax.Array:
