@@ -55,7 +55,7 @@ def test_port_connectivity_equals_connected_components_of_the_free_space(backend
     import jax
 
     from ppp_jax.kernels import bits, ports
-    from ppp_jax.kernels.batch import TABLE_KEYS, bucket_of, pack
+    from ppp_jax.kernels.batch import TABLE_KEYS, bucket_of, pack, padded_grid
     from ppp_jax.kernels.tables import PortTables
 
     rng = np.random.default_rng(7)
@@ -65,8 +65,10 @@ def test_port_connectivity_equals_connected_components_of_the_free_space(backend
         h, w = int(rng.integers(6, 15)), int(rng.integers(6, 15))
         walls = rng.random((h, w)) < rng.uniform(0.1, 0.45)
         q = PushQuery(walls, shape, (0, 0), (0, 0))
-        packed = pack([q], bucket_of(q), 1)
-        graph = jax.jit(lambda *t: ports.PortGraph(PortTables(*t)).conn)(*(packed[k][0] for k in TABLE_KEYS))
+        packed = pack([(padded_grid(q, bucket_of(q)), shape)], bucket_of(q), 1)
+        slot_conn = jax.jit(lambda *t: ports.port_planes(PortTables(*t)).slot_conn)(*(packed[k][0] for k in TABLE_KEYS))
+        slot = packed["port_slot"][0]
+        graph = slot_conn[slot[:, None], slot[None, :]]  # by port
         conn = np.asarray(bits.unpack(graph, packed["obst"].shape[2]))
         offsets = [o for _, o in shape.pusher_offsets]
         for ar, ac in np.argwhere(ref.valid_anchors(walls, shape)):
@@ -186,15 +188,18 @@ def test_footprints_that_are_not_disks_fall_back_to_the_reference(backend):
         assert backend.is_pushable([q])[0] == ref.is_pushable(q)
 
 
-def test_each_kernel_compiles_once_per_grid_size_across_a_batch_run(backend):
+def test_each_kernel_compiles_once_per_grid_size_across_a_batch_run(backend, monkeypatch):
+    from ppp_jax.kernels import batch
     from ppp_jax.kernels.batch import traces
 
+    monkeypatch.setattr(batch, "GRAPHS", batch.GraphCache(256))
+    start = dict(batch.TRACES)
     fresh = jax_backend()
-    first = [query_from(s, "2x2") for s in range(100, 140)]
+    first = [query_from(s, "2x2" if s % 2 else "1x1") for s in range(100, 140)]  # two table buckets
     first = [q for q in first if q.obstacles.shape[0] <= 16 and q.obstacles.shape[1] <= 16]
     fresh.is_pushable(first)
     fresh.reachable_contacts(first)
-    before = {name: traces(name) for name in ("is_pushable", "goal_contacts")}
+    before = {name: traces(name) for name in ("is_pushable", "goal_contacts", "port_graph")}
     for seed in (200, 300, 400):  # more batches on the same grid bucket: no new compile
         more = [query_from(s, "1x1") for s in range(seed, seed + 60)]
         more = [q for q in more if q.obstacles.shape[0] <= 16 and q.obstacles.shape[1] <= 16]
@@ -202,6 +207,10 @@ def test_each_kernel_compiles_once_per_grid_size_across_a_batch_run(backend):
         fresh.reachable_contacts(more)
     assert traces("is_pushable") == before["is_pushable"] > 0
     assert traces("goal_contacts") == before["goal_contacts"] > 0
+    # which chunk sizes the port graphs need depends on how many grids are new; each (chunk size,
+    # grid and table sizes) compiles at most once
+    assert traces("port_graph") > 0
+    assert all(n - start.get(k, 0) <= 1 for k, n in batch.TRACES.items() if k[0] == "port_graph")
 
 
 def test_cost_maps_compile_once_per_grid_size_and_anchor_cap(backend):
@@ -314,3 +323,67 @@ def test_port_slots_shared_port_cells_and_wide_margins_equal_the_reference(backe
     assert 0 < sum(want) < len(want)  # both answers occur
     assert backend.is_pushable(queries).tolist() == want
     assert backend.reachable_contacts(queries) == [ref.reachable_contacts(q) for q in queries]
+
+
+def _grid_queries(grids, shapes, seed: int, per_pair: int = 3) -> list[PushQuery]:
+    """``per_pair`` random queries for every (grid, shape) pair, robot cells random or unknown."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for walls in grids:
+        free = np.argwhere(~walls)
+        for shape in shapes:
+            ok = np.argwhere(ref.valid_anchors(walls, shape))
+            for k in range(per_pair):
+                i, j = rng.choice(len(ok), 2, replace=False)
+                robot = tuple(int(v) for v in free[rng.integers(len(free))]) if k % 3 else None
+                robot_goal = tuple(int(v) for v in free[rng.integers(len(free))]) if k % 3 == 2 else None
+                out.append(PushQuery(walls, shape, tuple(int(v) for v in ok[i]), tuple(int(v) for v in ok[j]),
+                                     robot, robot_goal))
+    return out
+
+
+def test_port_graphs_are_built_once_per_grid_and_shape_and_reused_by_later_calls(backend, monkeypatch):
+    """A batch mixing grids, shapes and grid buckets builds one port graph per distinct (grid,
+    shape); a later call on the same grids with other starts and goals builds none (cache hits);
+    a 4x4 movable (a boundary walk of 20 cells, its own table bucket) runs too; answers equal the
+    reference on both calls."""
+    from ppp_jax.kernels import batch
+
+    monkeypatch.setattr(batch, "GRAPHS", batch.GraphCache(64))
+    rng = np.random.default_rng(21)
+    grids = [random_walls(rng, 12, 13, 0.12), random_walls(rng, 12, 13, 0.12), random_walls(rng, 14, 11, 0.1)]
+    shapes = [ALL_SHAPES["1x1"], ALL_SHAPES["2x2"], ALL_SHAPES["L"]]
+    big = Shape(tuple((r, c) for r in range(4) for c in range(4)))
+    open_grid = random_walls(rng, 12, 12, 0.0)
+    first = _grid_queries(grids, shapes, 1) + _grid_queries([open_grid], [big], 1, per_pair=2)
+    assert backend.is_pushable(first).tolist() == [ref.is_pushable(q) for q in first]
+    assert len(batch.GRAPHS) == batch.GRAPHS.misses == 3 * 3 + 1  # 30 queries, 10 (grid, shape) pairs
+    assert backend.reachable_contacts(first) == [ref.reachable_contacts(q) for q in first]
+    assert batch.GRAPHS.misses == 10
+    again = _grid_queries(grids, shapes, 2)  # other starts and goals on the same grids
+    assert {(q.start, q.goal) for q in again} != {(q.start, q.goal) for q in first[: len(again)]}
+    assert backend.is_pushable(again).tolist() == [ref.is_pushable(q) for q in again]
+    assert backend.reachable_contacts(again) == [ref.reachable_contacts(q) for q in again]
+    assert batch.GRAPHS.misses == 10 and batch.GRAPHS.hits == 10 + 9 + 9
+
+
+def test_the_port_graph_cache_evicts_the_least_recently_used_and_answers_stay_exact(backend, monkeypatch):
+    from ppp_jax.kernels import batch
+
+    cache = batch.GraphCache(2)
+    planes = [batch.PortPlanes(*(np.full(3, k, np.uint32) for _ in range(3))) for k in range(3)]
+    cache.put(("a",), planes[0])
+    cache.put(("b",), planes[1])
+    assert cache.get(("a",)) is planes[0]  # now b is the least recently used
+    cache.put(("c",), planes[2])
+    assert ("b",) not in cache and ("a",) in cache and ("c",) in cache and len(cache) == 2
+    assert cache.get(("b",)) is None and (cache.hits, cache.misses) == (1, 1)
+    # a batch of 6 distinct graphs through a cache of 1: entries evicted within the call still serve it
+    monkeypatch.setattr(batch, "GRAPHS", batch.GraphCache(1))
+    rng = np.random.default_rng(4)
+    grids = [random_walls(rng, 12, 13, 0.12) for _ in range(3)]
+    queries = _grid_queries(grids, [ALL_SHAPES["1x1"], ALL_SHAPES["2x2"]], 5, per_pair=2)
+    for _ in range(2):
+        assert backend.is_pushable(queries).tolist() == [ref.is_pushable(q) for q in queries]
+        assert backend.reachable_contacts(queries) == [ref.reachable_contacts(q) for q in queries]
+    assert len(batch.GRAPHS) == 1 and batch.GRAPHS.misses >= 4 * 6

@@ -3,7 +3,10 @@
 :func:`jit_kernel` compiles every kernel of the package (ports, cost maps, the tabletop tables),
 counting its traces in the one :data:`TRACES` counter and applying :func:`~.config.configure`'s
 settings before the first call. :func:`run_batched` packs port-graph queries into padded buckets,
-runs a kernel per chunk and unpacks.
+runs a kernel per chunk and unpacks. Port-graph queries run in two phases: :func:`port_graphs`
+builds the port planes once per distinct ``(grid, shape)`` of a call (vmapped, no ``while_loop``)
+and keeps them in the :data:`GRAPHS` cache for later calls; the IsPushable and contacts kernels
+then only search.
 
 Grids are padded with walls up to multiples of :data:`~.tables.GRID_QUANTUM`, shape tables to
 fixed minimum sizes, and batches to chunks of :data:`CHUNK` (a single query runs alone), so a sweep
@@ -12,9 +15,10 @@ compiles each kernel once per grid size and chunk size. Results return to NumPy 
 
 from __future__ import annotations
 
-from collections import Counter, defaultdict, deque
+from collections import Counter, OrderedDict, defaultdict, deque
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import TypeVar
 
 import jax
@@ -22,8 +26,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..queries import PushQuery
+from ..world import Shape
+from . import ports
 from .config import ensure_configured, env_int
-from .tables import PortTables, grid_bucket, obstacle_labels, shape_tables
+from .ports import PortPlanes
+from .tables import PortTables, SearchTables, clear_labels, grid_bucket, obstacle_labels, shape_tables
 
 #: Queries per vmapped call; a batch is cut into chunks of this size (the last one padded). On a
 #: CPU a vmapped ``while_loop`` waits for its slowest member, so small chunks are fastest (measured
@@ -34,9 +41,10 @@ CHUNK = env_int("PPP_JAX_CHUNK", 4)
 #: chunk sample: 2 queries in a padded chunk of 4 take 4.5 ms a query, alone 3.0). On a GPU, where
 #: lanes are cheap, lower it to 1 (``PPP_JAX_REMAINDER_ALONE``).
 REMAINDER_ALONE = env_int("PPP_JAX_REMAINDER_ALONE", 3)
-#: Smallest table sizes (footprint cells, boundary walk, ports): 1x1 to 2x2 shapes, bars and
-#: small L/T shapes all share one compiled kernel.
-MIN_SIZES = (8, 16, 8)
+#: Smallest table sizes (footprint cells, boundary walk, ports): 1x1 shapes (4 ports, a walk of 8)
+#: get their own small kernel (the port planes and the search scale with ports^2); 1x2 to 2x2
+#: shapes, bars and small L/T shapes share one.
+MIN_SIZES = (8, 8, 4)
 
 #: Kernel calls in flight per device: the host prepares and unpacks neighbours while they run.
 DEPTH = 2
@@ -120,34 +128,155 @@ def _cell(cell, default=(0, 0)) -> tuple[int, int]:
     return default if cell is None else (int(cell[0]), int(cell[1]))
 
 
-def pack(queries: Sequence[PushQuery], bucket: Bucket, size: int) -> dict[str, np.ndarray]:
-    """Stack ``queries`` (padded to ``size`` with copies of the first) into kernel inputs."""
-    rows = list(queries) + [queries[0]] * (size - len(queries))
-    obst = np.ones((size, bucket.height, bucket.width), dtype=bool)
-    tables = [shape_tables(q.shape, bucket.sizes) for q in rows]
-    for i, q in enumerate(rows):
-        h, w = q.obstacles.shape
-        obst[i, :h, :w] = q.obstacles
+def padded_grid(query: PushQuery, bucket: Bucket) -> np.ndarray:
+    """``(height, width) bool``: the query's obstacles padded with walls up to the bucket."""
+    obst = np.ones((bucket.height, bucket.width), dtype=bool)
+    h, w = query.obstacles.shape
+    obst[:h, :w] = query.obstacles
+    return obst
+
+
+def _slotted(tables: list, name: str) -> np.ndarray:
+    """The stacked per-port table ``name`` of ``tables`` in slot order."""
+    slot = np.stack([t.slot_port for t in tables])
+    arr = np.stack([getattr(t, name) for t in tables])
+    return np.take_along_axis(arr, slot[..., None] if arr.ndim == 3 else slot, axis=1)
+
+
+def pack(grids: Sequence[tuple[np.ndarray, Shape]], bucket: Bucket, size: int) -> dict[str, np.ndarray]:
+    """Stack ``(padded grid, shape)`` pairs (padded to ``size`` with copies of the first) into the
+    inputs of :func:`~.ports.port_planes` (:class:`~.tables.PortTables` fields)."""
+    rows = list(grids) + [grids[0]] * (size - len(grids))
+    tables = [shape_tables(shape, bucket.sizes) for _, shape in rows]
     stack = lambda name: np.stack([getattr(t, name) for t in tables])  # noqa: E731
-    slot = stack("slot_port")
-    by_slot = lambda name: np.take_along_axis(stack(name), slot, axis=1)  # noqa: E731
+    obst = np.stack([g for g, _ in rows])
     return {
         "obst": obst, "labels": np.stack([obstacle_labels(o, bucket.margin) for o in obst]),
         "foot": stack("foot"), "foot_mask": stack("foot_mask"), "walk": stack("walk"),
         "walk_len": np.array([t.walk_len for t in tables], np.int32),
-        "port_off": np.take_along_axis(stack("port_off"), slot[..., None], axis=1),
-        "port_mask": by_slot("port_mask"), "port_rank": by_slot("port_rank"), "rank_walk": stack("rank_walk"),
+        "port_off": _slotted(tables, "port_off"), "port_mask": _slotted(tables, "port_mask"),
+        "port_rank": _slotted(tables, "port_rank"), "rank_walk": stack("rank_walk"),
         "port_slot": stack("port_slot"),
-        "start": np.array([q.start for q in rows], np.int32),
-        "goal": np.array([q.goal for q in rows], np.int32),
-        "robot": np.array([_cell(q.robot_start, (-1, -1)) for q in rows], np.int32),
-        "robot_goal": np.array([_cell(q.robot_goal, (-1, -1)) for q in rows], np.int32),
-        "goal_known": np.array([q.robot_goal is not None for q in rows], bool),
-        "robot_known": np.array([q.robot_start is not None for q in rows], bool),
     }
 
 
+@lru_cache(maxsize=256)
+def _search_tables(shape: Shape, sizes: tuple[int, int, int]) -> tuple[np.ndarray, ...]:
+    """The shape's fields of :class:`~.tables.SearchTables` (all but ``obst``), ports by slot."""
+    t = shape_tables(shape, sizes)
+    return t.foot, t.foot_mask, _slotted([t], "port_off")[0], t.port_slot
+
+
+def pack_queries(queries: Sequence[PushQuery], grids: Sequence[np.ndarray], planes: Sequence[PortPlanes],
+                 bucket: Bucket, size: int, keys: Sequence[str]) -> dict:
+    """Stack ``queries`` with their padded grids and port planes (padded to ``size`` with copies of
+    the first) into the search kernels' inputs named by ``keys``: ``planes`` (a
+    :class:`~.ports.PortPlanes`), ``search`` (a :class:`~.tables.SearchTables`) and query fields."""
+    pad = size - len(queries)
+    rows, grids, planes = (list(x) + [x[0]] * pad for x in (queries, grids, planes))
+    fields: dict[str, Callable[[], object]] = {
+        "planes": lambda: PortPlanes(*(np.stack(a) for a in zip(*planes, strict=True))),
+        "search": lambda: SearchTables(np.stack(grids), *(np.stack(a) for a in zip(
+            *(_search_tables(q.shape, bucket.sizes) for q in rows), strict=True))),
+        "start": lambda: np.array([q.start for q in rows], np.int32),
+        "goal": lambda: np.array([q.goal for q in rows], np.int32),
+        "robot": lambda: np.array([_cell(q.robot_start, (-1, -1)) for q in rows], np.int32),
+        "robot_goal": lambda: np.array([_cell(q.robot_goal, (-1, -1)) for q in rows], np.int32),
+        "goal_known": lambda: np.array([q.robot_goal is not None for q in rows], bool),
+        "robot_known": lambda: np.array([q.robot_start is not None for q in rows], bool),
+    }
+    return {k: fields[k]() for k in keys}
+
+
 TABLE_KEYS = PortTables._fields
+
+
+class GraphCache:
+    """Least-recently-used port planes (:class:`~.ports.PortPlanes` of NumPy arrays) by
+    ``(bucket, shape, padded grid bytes)``: the queries of a precedence batch share a few grids
+    (walls plus one frozen partner), and later batches of a planner run meet the same grids again."""
+
+    def __init__(self, maxsize: int) -> None:
+        self.maxsize = maxsize
+        self.hits = self.misses = 0
+        self._entries: OrderedDict[tuple, PortPlanes] = OrderedDict()
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def __contains__(self, key: tuple) -> bool:
+        return key in self._entries
+
+    def get(self, key: tuple) -> PortPlanes | None:
+        planes = self._entries.get(key)
+        if planes is None:
+            self.misses += 1
+            return None
+        self.hits += 1
+        self._entries.move_to_end(key)
+        return planes
+
+    def put(self, key: tuple, planes: PortPlanes) -> None:
+        self._entries[key] = planes
+        self._entries.move_to_end(key)
+        while len(self._entries) > self.maxsize:
+            self._entries.popitem(last=False)
+
+    def clear(self) -> None:
+        self._entries.clear()
+        self.hits = self.misses = 0
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the cached planes and their keys' grids."""
+        return sum(len(key[-1]) + sum(a.nbytes for a in planes) for key, planes in self._entries.items())
+
+
+#: Port graphs kept between calls (``PPP_JAX_GRAPH_CACHE`` entries; with its key's grid an entry
+#: is 3 KiB for 1x1 shapes at 32x32, 30 KiB for 8 ports at 48x48, 42 KiB at 64x64).
+GRAPHS = GraphCache(env_int("PPP_JAX_GRAPH_CACHE", 256))
+def clear_grid_caches() -> None:
+    """Forget every per-grid result (port graphs and obstacle labels), e.g. to time new grids."""
+    GRAPHS.clear()
+    clear_labels()
+
+
+#: Distinct port graphs per vmapped build call: no ``while_loop``, so lanes cost no waiting.
+GRAPH_CHUNK = env_int("PPP_JAX_GRAPH_CHUNK", 8)
+
+
+def _chunks(idx: list[int], chunk: int) -> list[tuple[int, list[int]]]:
+    """``(padded size, indices)`` cutting ``idx`` into chunks; a short remainder runs one by one."""
+    alone = len(idx) % chunk if len(idx) % chunk <= REMAINDER_ALONE else 0
+    full = len(idx) - alone
+    return [(chunk, idx[lo : lo + chunk]) for lo in range(0, full, chunk)] + [(1, [i]) for i in idx[full:]]
+
+
+def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> tuple[list, list]:
+    """The padded grid and :class:`~.ports.PortPlanes` of each query: from :data:`GRAPHS`, the
+    missing ones built once per distinct ``(grid, shape)``, vmapped in chunks of GRAPH_CHUNK."""
+    grids = [padded_grid(q, bucket) for q in queries]
+    keys = [(bucket, q.shape, g.tobytes()) for q, g in zip(queries, grids, strict=True)]
+    found: dict[tuple, PortPlanes | None] = {}  # held here: building the rest may evict them
+    todo: list[int] = []
+    for i, key in enumerate(keys):
+        if key not in found:
+            found[key] = GRAPHS.get(key)
+            if found[key] is None:
+                todo.append(i)
+    chunks = _chunks(todo, GRAPH_CHUNK)
+
+    def launch(chunk, device):
+        size, part = chunk
+        packed = pack([(grids[i], queries[i].shape) for i in part], bucket, size)
+        fn = _compiled("port_graph", lambda *t: ports.port_planes(PortTables(*t)), size, cached)
+        return fn(*(_placed(packed[k], device) for k in TABLE_KEYS))
+
+    for (_, part), out in pipelined(chunks, launch):
+        for j, i in enumerate(part):  # copies: an entry must not hold its whole chunk alive
+            found[keys[i]] = PortPlanes(*(np.array(a[j]) for a in out))
+            GRAPHS.put(keys[i], found[keys[i]])
+    return grids, [found[key] for key in keys]
 
 
 def pipelined(items: Iterable[T], launch: Callable[[T, jax.Device], object]) -> Iterator[tuple[T, object]]:
@@ -173,35 +302,37 @@ def pipelined(items: Iterable[T], launch: Callable[[T, jax.Device], object]) -> 
 
 def run_batched(name: str, kernel: Callable, keys: Sequence[str], queries: Sequence[PushQuery],
                 cached: dict) -> list:
-    """Apply ``kernel`` (one query's function of ``tables, *keys``) to every query, batched.
+    """Apply ``kernel`` (one query's function of the inputs named by ``keys``, see
+    :func:`pack_queries`) to every query, batched: the port planes come from :func:`port_graphs`
+    (once per distinct grid), the kernel only searches.
 
     Returns one result (a tuple of NumPy arrays, or one array) per query, in order.
     """
     results: list = [None] * len(queries)
     chunks = []
     for bucket, idx in group(queries).items():
+        grids, planes = port_graphs([queries[i] for i in idx], bucket, cached)
+        at = dict(zip(idx, zip(grids, planes, strict=True), strict=True))
         # similar queries side by side: a vmapped while_loop runs as long as its slowest member
         idx = sorted(idx, key=lambda i: _difficulty(queries[i]))
-        alone = len(idx) % CHUNK if len(idx) % CHUNK <= REMAINDER_ALONE else 0
-        full = len(idx) - alone
-        chunks += [(bucket, CHUNK, idx[lo : lo + CHUNK]) for lo in range(0, full, CHUNK)]
-        chunks += [(bucket, 1, [i]) for i in idx[full:]]
-
-    ensure_configured()  # before JAX's first computation fixes the device count
-    single = len(jax.local_devices()) == 1
+        chunks += [(bucket, size, part, [at[i] for i in part]) for size, part in _chunks(idx, CHUNK)]
 
     def launch(chunk, device):
-        bucket, size, part = chunk
-        packed = pack([queries[i] for i in part], bucket, size)
-        if not single:  # one device: the jitted call takes NumPy itself; device_put of every array cost more
-            packed = jax.device_put(packed, device)
-        return _compiled(name, kernel, keys, size, cached)(*(packed[k] for k in TABLE_KEYS),
-                                                           *(packed[k] for k in keys))
+        bucket, size, part, graph = chunk
+        packed = pack_queries([queries[i] for i in part], [g for g, _ in graph], [p for _, p in graph],
+                              bucket, size, keys)
+        return _compiled(name, kernel, size, cached)(*(_placed(packed[k], device) for k in keys))
 
-    for (_, _, part), out in pipelined(chunks, launch):
+    for (_, _, part, _), out in pipelined(chunks, launch):
         for j, i in enumerate(part):
             results[i] = tuple(o[j] for o in out) if isinstance(out, tuple) else out[j]
     return results
+
+
+def _placed(array, device: jax.Device):
+    """``array`` (or a tuple of arrays) on ``device``; with one device the jitted call takes NumPy
+    itself (a ``device_put`` of every array cost more)."""
+    return array if len(jax.local_devices()) == 1 else jax.device_put(array, device)
 
 
 def _difficulty(query: PushQuery) -> int:
@@ -209,18 +340,25 @@ def _difficulty(query: PushQuery) -> int:
     return abs(query.start[0] - query.goal[0]) + abs(query.start[1] - query.goal[1])
 
 
-def _compiled(name: str, kernel: Callable, keys: Sequence[str], size: int, cached: dict) -> Callable:
+def _compiled(name: str, kernel: Callable, size: int, cached: dict) -> Callable:
     key = (name, size)
     if key not in cached:
-        def one(*args):
-            return kernel(PortTables(*args[: len(TABLE_KEYS)]), *args[len(TABLE_KEYS) :])
-
-        if size == 1:
-            def single(*args):
-                out = one(*(a[0] for a in args))
-                return jax.tree_util.tree_map(lambda x: jnp.expand_dims(x, 0), out)
-
-            cached[key] = jit_kernel(name, single, sizes=lambda *a: (1,))
-        else:
-            cached[key] = jit_kernel(name, one, vmapped=True, sizes=lambda *a: (size,))
+        cached[key] = _jit_sized(name, kernel, size)
     return cached[key]
+
+
+def _jit_sized(name: str, one: Callable, size: int) -> Callable:
+    """``one`` (a function of one query's arrays) jitted over a leading axis of ``size``: vmapped,
+    or called on the only row when ``size`` is 1 (no vmap of a single lane)."""
+    if size == 1:
+        def single(*args):
+            out = one(*jax.tree_util.tree_map(lambda a: a[0], args))
+            return jax.tree_util.tree_map(lambda x: jnp.expand_dims(x, 0), out)
+
+        return jit_kernel(name, single, sizes=lambda *a: (1, *_shapes(a)))
+    return jit_kernel(name, one, vmapped=True, sizes=lambda *a: (size, *_shapes(a)))
+
+
+def _shapes(args) -> tuple:
+    """The shapes of every array in ``args``: a trace's key tells its grid and table sizes apart."""
+    return tuple(x.shape for x in jax.tree_util.tree_leaves(args))

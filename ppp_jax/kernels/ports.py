@@ -14,12 +14,14 @@ Arrays: ``obst (H, W) bool``; anchors range over the same ``(H, W)`` grid.
 from __future__ import annotations
 
 import functools
+from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from . import bits
-from .tables import PortTables
+from .tables import PortTables, SearchTables
 
 
 def window(grid: jax.Array, off: jax.Array, h: int, w: int) -> jax.Array:
@@ -56,8 +58,9 @@ def walk_bits(lab: jax.Array, walk_len: jax.Array) -> jax.Array:
 
 
 def port_separations(bits: jax.Array, walk_len: jax.Array, rank_walk: jax.Array) -> jax.Array:
-    """``(P, P, H, W) bool``: entry ``[L, a]`` says a component separates the ports of ranks ``a``
-    and ``a + L`` (walk order) at each anchor; False where ``a + L >= P`` and for ``L = 0``.
+    """``(P (P - 1) / 2 + 1, H, W) bool``: entry ``pair_index(P)[L, a]`` says a component separates
+    the ports of ranks ``a`` and ``a + L`` (walk order) at each anchor, for ``L >= 1`` and
+    ``a + L < P``; the last plane (where every other pair points) is False.
 
     Ports are separated exactly when one obstacle component touches the footprint on both walk
     ranges between them (the port cells themselves are free, so closed and open ranges agree, and
@@ -79,46 +82,71 @@ def port_separations(bits: jax.Array, walk_len: jax.Array, rank_walk: jax.Array)
     before = jnp.concatenate([jnp.zeros_like(pieces[:, :1]), incl[:, :-1]], axis=1)  # pieces < a
     after = jax.lax.associative_scan(jnp.bitwise_or, pieces, axis=1, reverse=True)  # pieces >= b
     run = pieces[:, : p - 1]  # run[a]: pieces a .. a + L - 1
-    out = [jnp.zeros((p, h, w), bool)]
+    out = []  # only the pairs that exist: half the planes of a (P, P) table, so half the packing
     for length in range(1, p):
         if length > 1:
             run = run[:, :-1] | pieces[:, length - 1 : p - 1]
         shared = run & (after[:, length:] | before[:, : p - length])
-        sep = functools.reduce(jnp.logical_or, [shared[k] != 0 for k in range(nb)])
-        out.append(jnp.concatenate([sep, jnp.zeros((length, h, w), bool)]))
-    return jnp.stack(out)
+        out.append(functools.reduce(jnp.logical_or, [shared[k] != 0 for k in range(nb)]))
+    return jnp.concatenate([*out, jnp.zeros((1, h, w), bool)])
+
+
+def pair_index(p: int) -> np.ndarray:
+    """``(P, P) int32``: the plane of :func:`port_separations` for ranks ``a`` and ``a + L`` at
+    ``[L, a]`` (the False plane where ``L = 0`` or ``a + L >= P``)."""
+    n = p * (p - 1) // 2
+    out = np.full((p, p), n, np.int32)
+    at = 0
+    for length in range(1, p):
+        out[length, : p - length] = np.arange(at, at + p - length)
+        at += p - length
+    return out
+
+
+class PortPlanes(NamedTuple):
+    """A grid's port graph for one shape as packed bit planes: the per-grid half of the kernels,
+    built once per ``(grid, shape)`` by :func:`port_planes` and shared by every query on that grid.
+
+    ``valid (H, NW)``: valid anchors; ``port_ok (P, H, NW)``: port p usable at the anchor (free);
+    ``slot_conn (P, P, H, NW)``: transit joins the ports in slots p and q at the anchor.
+    """
+
+    valid: jax.Array
+    port_ok: jax.Array
+    slot_conn: jax.Array
+
+
+def port_planes(tables: PortTables) -> PortPlanes:
+    """The port graph of one grid and shape (no start or goal: cached per grid by :mod:`.batch`)."""
+    t = tables
+    h, w = t.obst.shape
+    valid = valid_anchors(t.labels, t.foot, t.foot_mask, h, w)
+    port_ok = bits.pack((windows(t.labels, t.port_off, h, w) < 0) & valid[None] & t.port_mask[:, None, None])
+    sep = port_separations(walk_bits(windows(t.labels, t.walk, h, w), t.walk_len), t.walk_len, t.rank_walk)
+    sep = bits.pack(jax.lax.optimization_barrier(sep))  # fused into the packing it ran 2x slower
+    lo = jnp.minimum(t.port_rank[:, None], t.port_rank[None, :])
+    gap = jnp.abs(t.port_rank[:, None] - t.port_rank[None, :])
+    conn = ~sep[jnp.asarray(pair_index(len(t.port_rank)))[gap, lo]]  # (P, P, H, NW) by slot: a gather of packed planes
+    return PortPlanes(bits.pack(valid), port_ok, conn & port_ok[:, None] & port_ok[None, :])
 
 
 class PortGraph:
-    """Per-query port graph as packed bit planes (built inside the jitted function).
+    """One query's view of a grid's :class:`PortPlanes`, with the grid and shape geometry
+    (:class:`~.tables.SearchTables`) where the search needs the robot's own cells (contacts).
+    Without them the width is the planes' words' (``32 NW``): cells past the grid are never valid."""
 
-    ``valid (H, NW)``: valid anchors; ``port_ok (P, H, NW)``: port p usable at the anchor (free);
-    ``conn (P, P, H, NW)``: transit joins ports p and q at the anchor.
-    """
+    def __init__(self, planes: PortPlanes, search: SearchTables | None = None) -> None:
+        self.valid, self.port_ok, self.slot_conn = planes
+        self.h = self.valid.shape[-2]
+        self.w = search.obst.shape[1] if search is not None else bits.WORD * self.valid.shape[-1]
+        if search is not None:
+            self.obst = search.obst
+            self.foot, self.foot_mask = search.foot, search.foot_mask
+            self.port_off, self.port_slot = search.port_off, search.port_slot
 
-    def __init__(self, tables: PortTables) -> None:
-        t = tables
-        h, w = t.obst.shape
-        self.h, self.w = h, w
-        self.obst = t.obst
-        self.foot, self.foot_mask = t.foot, t.foot_mask
-        self.port_off, self.port_slot = t.port_off, t.port_slot
-        valid = valid_anchors(t.labels, t.foot, t.foot_mask, h, w)
-        port_ok = (windows(t.labels, t.port_off, h, w) < 0) & valid[None] & t.port_mask[:, None, None]
-        self.valid = bits.pack(valid)
-        self.port_ok = bits.pack(port_ok)  # (P, H, NW)
-        sep = port_separations(walk_bits(windows(t.labels, t.walk, h, w), t.walk_len), t.walk_len, t.rank_walk)
-        sep = bits.pack(jax.lax.optimization_barrier(sep))  # fused into the packing it ran 2x slower
-        lo = jnp.minimum(t.port_rank[:, None], t.port_rank[None, :])
-        gap = jnp.abs(t.port_rank[:, None] - t.port_rank[None, :])
-        conn = ~sep[gap, lo]  # (P, P, H, NW) by slot: a gather of tiny packed planes
-        self.slot_conn = conn & self.port_ok[:, None] & self.port_ok[None, :]
-        self.valid_bool = valid
-
-    @property
-    def conn(self) -> jax.Array:
-        """``(P, P, H, NW)``: transit joins ports p and q at the anchor (port order)."""
-        return self.slot_conn[self.port_slot[:, None], self.port_slot[None, :]]
+    def valid_at(self, anchor: jax.Array) -> jax.Array:
+        """Whether ``anchor`` is a valid anchor."""
+        return bits.test_bit(self.valid, anchor[0], anchor[1])
 
     def close(self, reach: jax.Array) -> jax.Array:
         """Join every port reached at an anchor with the ports transit connects it to."""
@@ -180,7 +208,10 @@ class PortGraph:
         return bits.test_bit(reach, anchor[0], anchor[1])
 
     def search(self, reach: jax.Array, goal: jax.Array, stop_at_goal: bool) -> jax.Array:
-        """Alternate transit closure and push runs until nothing changes (or the goal is met)."""
+        """Alternate transit closure and push runs until nothing changes, or until the goal is met
+        (``stop_at_goal``: some port there reached) or cannot gain more (every usable port there
+        reached: the contacts need no more)."""
+        usable = bits.test_bit(self.port_ok, goal[0], goal[1])
 
         def body(state):
             cur, _ = state
@@ -189,34 +220,40 @@ class PortGraph:
 
         def cond(state):
             cur, changed = state
-            if stop_at_goal:
-                return changed & ~jnp.any(self.reached(cur, goal))
-            return changed
+            at_goal = self.reached(cur, goal)
+            return changed & ~(jnp.any(at_goal) if stop_at_goal else jnp.all(at_goal == usable))
 
         out, _ = jax.lax.while_loop(cond, body, (self.close(reach), jnp.bool_(True)))
         return out
 
 
-def is_pushable(tables, start, goal):
+def is_pushable(planes, start, goal):
     """IsPushable of one query: some push plan takes the movable from ``start`` to ``goal``."""
-    graph = PortGraph(tables)
+    graph = PortGraph(planes)
     reach = graph.search(graph.start_ports(start, None), goal, stop_at_goal=True)
-    same = jnp.all(start == goal) & graph.valid_bool[start[0], start[1]]
+    same = jnp.all(start == goal) & graph.valid_at(start)
     return same | jnp.any(graph.reached(reach, goal))
 
 
-def goal_contacts(tables, start, goal, robot, robot_goal, goal_known, robot_known):
+def goal_contacts(planes, search, start, goal, robot, robot_goal, goal_known, robot_known):
     """From the robot at ``robot`` (anywhere unless ``robot_known``) and the movable at ``start``:
     ``(P,)`` ports at ``goal`` the robot can end in (port order), and whether it can end at ``robot_goal`` (False
     unless ``goal_known``)."""
-    graph = PortGraph(tables)
-    region = jnp.where(robot_known, graph.robot_region(start, robot), graph.footprint_free(start))
-    region = jnp.where(graph.valid_bool[start[0], start[1]], region, jnp.uint32(0))  # no state at all
+    graph = PortGraph(planes, search)
+    # conds, not selects: a call of one query (a planner's usual contacts call) skips the flood it
+    # does not need; vmapped, they turn into selects as before
+    region = jax.lax.cond(robot_known, lambda: graph.robot_region(start, robot),
+                          lambda: graph.footprint_free(start))
+    region = jnp.where(graph.valid_at(start), region, jnp.uint32(0))  # no state at all
     reach = graph.search(graph.start_ports(start, region), goal, stop_at_goal=False)
     at_goal = graph.reached(reach, goal)
-    pr, pc = graph.port_cells(goal)
-    seeds = graph.cell_bits(pr, pc, at_goal)
-    seeds = seeds | jnp.where(jnp.all(start == goal), region, jnp.uint32(0))
-    final = bits.flood(seeds, graph.footprint_free(goal), graph.h, graph.w)
-    robot_ok = goal_known & graph.test_cells(final, robot_goal[0:1], robot_goal[1:2])[0]
+
+    def robot_ends_at_goal():
+        pr, pc = graph.port_cells(goal)
+        seeds = graph.cell_bits(pr, pc, at_goal)
+        seeds = seeds | jnp.where(jnp.all(start == goal), region, jnp.uint32(0))
+        final = bits.flood(seeds, graph.footprint_free(goal), graph.h, graph.w)
+        return graph.test_cells(final, robot_goal[0:1], robot_goal[1:2])[0]
+
+    robot_ok = jax.lax.cond(goal_known, robot_ends_at_goal, lambda: jnp.bool_(False))
     return at_goal[graph.port_slot], robot_ok

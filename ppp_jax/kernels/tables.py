@@ -121,7 +121,7 @@ class ShapeTables:
 
     @property
     def sizes(self) -> tuple[int, int, int]:
-        return (len(self.foot), len(self.walk) // 2, len(self.port_off))
+        return (len(self.foot), len(self.walk), len(self.port_off))
 
 
 class PortTables(NamedTuple):
@@ -139,6 +139,17 @@ class PortTables(NamedTuple):
     port_rank: Any   # (P,) int32 rank of each port in walk order
     rank_walk: Any   # (P,) int32 walk position of each rank
     port_slot: Any   # (P,) int32 slot of each port; port_off, port_mask and port_rank are by slot
+
+
+class SearchTables(NamedTuple):
+    """The per-query inputs of the port searches besides a grid's port planes (see
+    :class:`~.ports.PortPlanes`): the grid and the shape geometry, by slot like :class:`PortTables`."""
+
+    obst: Any        # (H, W) bool
+    foot: Any        # (K, 2) int32
+    foot_mask: Any   # (K,) bool
+    port_off: Any    # (P, 2) int32, by slot
+    port_slot: Any   # (P,) int32
 
 
 @lru_cache(maxsize=256)
@@ -206,6 +217,11 @@ def _labels(key: bytes, shape: tuple[int, int], margin: int) -> np.ndarray:
     labels = np.pad(labels.astype(np.int32) - 1, margin - 1, constant_values=labels[0, 0] - 1)
     labels.flags.writeable = False
     return labels
+
+
+def clear_labels() -> None:
+    """Forget the cached obstacle labels (see :func:`obstacle_labels`)."""
+    _labels.cache_clear()
 
 
 def contacts_of_ports(query: PushQuery, at_goal, robot_ok: bool) -> tuple[Cell, ...]:
