@@ -180,3 +180,22 @@ def test_a_chunk_gives_the_same_records_as_its_problems_one_by_one(golden):
         run = pushing_task.runner(cfg, 3, 0, "digest", backend, range(2))
         rows[batched] = [without_times(r) for i in range(2) for r in run(i)]
     assert len(rows[True]) == 4 and rows[True] == rows[False]
+
+
+def test_contacts_asked_ahead_change_no_result_and_save_backend_calls(golden, monkeypatch):
+    """LPLAN asks the other candidates' first contact queries in one request once a node's first
+    candidate fails: on searches that backtrack, fewer backend calls, the same plans and counters."""
+    from ppp_jax.planners.lplan import LinearSearch
+
+    cases = [(p, job) for p, job, want in golden if want["counters"]["backtracks"] > 0][:6]
+    assert cases
+    ahead, plain = CallCounter(), CallCounter()
+    with_ahead = [plan_problem(p, backend=ahead, **job) for p, job in cases]
+
+    def nothing_ahead(self, config, indices, remaining):
+        return (yield from ())
+
+    monkeypatch.setattr(LinearSearch, "prefetch", nothing_ahead)
+    without = [plan_problem(p, backend=plain, **job) for p, job in cases]
+    assert [same(r) for r in with_ahead] == [same(r) for r in without]
+    assert ahead.calls < plain.calls

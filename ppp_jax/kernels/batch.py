@@ -34,6 +34,12 @@ CHUNK = env_int("PPP_JAX_CHUNK", 4)
 #: chunk sample: 2 queries in a padded chunk of 4 take 4.5 ms a query, alone 3.0). On a GPU, where
 #: lanes are cheap, lower it to 1 (``PPP_JAX_REMAINDER_ALONE``).
 REMAINDER_ALONE = env_int("PPP_JAX_REMAINDER_ALONE", 3)
+#: Queries per vmapped call in a long batch (``PPP_JAX_BIG_CHUNK``; 0 or at most CHUNK: never): a bucket of
+#: at least twice this many queries runs in chunks of this size first (the rest as above). Wider lanes
+#: amortize the per-call dispatch and packing; on one CPU core, over the chunk sample's real queries
+#: sorted by difficulty (benchmarks/sweep.py ``--chunks``): IsPushable 0.43 ms a query in chunks of 4,
+#: 0.32 in chunks of 8, 0.30 in 16; contacts 0.44, 0.40, 0.43 (one query per call: 0.70 and 1.5).
+BIG_CHUNK = env_int("PPP_JAX_BIG_CHUNK", 8)
 #: Smallest table sizes (footprint cells, boundary walk, ports): 1x1 to 2x2 shapes, bars and
 #: small L/T shapes all share one compiled kernel.
 MIN_SIZES = (8, 16, 8)
@@ -182,10 +188,10 @@ def run_batched(name: str, kernel: Callable, keys: Sequence[str], queries: Seque
     for bucket, idx in group(queries).items():
         # similar queries side by side: a vmapped while_loop runs as long as its slowest member
         idx = sorted(idx, key=lambda i: _difficulty(queries[i]))
-        alone = len(idx) % CHUNK if len(idx) % CHUNK <= REMAINDER_ALONE else 0
-        full = len(idx) - alone
-        chunks += [(bucket, CHUNK, idx[lo : lo + CHUNK]) for lo in range(0, full, CHUNK)]
-        chunks += [(bucket, 1, [i]) for i in idx[full:]]
+        at = 0
+        for size in chunk_sizes(len(idx)):
+            chunks.append((bucket, size, idx[at : at + size]))
+            at += size
 
     ensure_configured()  # before JAX's first computation fixes the device count
     single = len(jax.local_devices()) == 1
@@ -202,6 +208,17 @@ def run_batched(name: str, kernel: Callable, keys: Sequence[str], queries: Seque
         for j, i in enumerate(part):
             results[i] = tuple(o[j] for o in out) if isinstance(out, tuple) else out[j]
     return results
+
+
+def chunk_sizes(count: int) -> list[int]:
+    """The vmapped chunk sizes (one of 1, :data:`CHUNK`, :data:`BIG_CHUNK`) that run ``count`` queries of one
+    bucket, in order; a chunk may hold fewer queries than its size (padded). Few fixed sizes: a sweep
+    compiles each kernel at most three times per bucket."""
+    big = BIG_CHUNK if BIG_CHUNK > CHUNK and count >= 2 * BIG_CHUNK else 0
+    sizes = [big] * (count // big) if big else []
+    rest = count - sum(sizes)
+    alone = rest % CHUNK if rest % CHUNK <= REMAINDER_ALONE else 0
+    return sizes + [CHUNK] * -(-(rest - alone) // CHUNK) + [1] * alone
 
 
 def _difficulty(query: PushQuery) -> int:

@@ -139,7 +139,11 @@ class LinearSearch:
     :meth:`run` asks ``backend``; :meth:`steps` is the same search resumable (``backend`` may be None).
 
     Reachable contacts are memoized by (movable, configuration, robot cell, environment), since
-    backtracking asks the same questions again; the memo does not change the paper's counts.
+    backtracking asks the same questions again; the memo does not change the paper's counts. When a
+    node's first candidate fails, the first contact query of each other candidate is asked ahead in
+    ONE request (:meth:`prefetch`; a failing node asks them all anyway): one backend call instead of
+    one per candidate. Answers asked ahead are counted when the search reads them, so the counters
+    and the plan are those of the search without it.
     """
 
     def __init__(self, problem: Problem, backend: Backend | None, graph: nx.DiGraph, max_calls: float,
@@ -152,6 +156,7 @@ class LinearSearch:
         self.options = options
         self.memo: dict[tuple, tuple[Cell, ...]] = {}
         self.dead: set[Node] = set()
+        self.ahead: dict[tuple, tuple[Cell, ...]] = {}  # contact answers asked ahead, not yet read
 
     def run(self, config: Config) -> Outcome:
         """Plan every movable from ``config``; ``solved`` with the choices, or why not."""
@@ -176,7 +181,10 @@ class LinearSearch:
         names = self.problem.names
         left = {names[i] for i in remaining}
         current = [i for i in remaining if not any(p in left for p in self.graph.predecessors(names[i]))]
-        for index in by_distance(self.problem, config, current):
+        order = by_distance(self.problem, config, current)
+        for k, index in enumerate(order):
+            if k == 1:  # the first candidate failed: ask the others' first contact queries at once
+                yield from self.prefetch(config, order[1:], remaining)
             rest = tuple(i for i in remaining if i != index)
             branches = self.choices(config, index, rest)
             item = resume(branches)
@@ -210,7 +218,7 @@ class LinearSearch:
         anchor, counters = config.anchors[index], self.counters
         grid = freeze(p, config, others(p, index))  # I_tmp: every other movable where it stands
         if not rest and p.robot_goal is not None:  # the last leg ends at the robot's goal
-            query = PushQuery(grid, m.shape, anchor, m.goal, config.robot, p.robot_goal)
+            query = self.first_query(config, index, rest, grid)
             counters.push_c_path_calls += 1
             if (yield from self.reachable(config, index, rest, query, False)):
                 yield Branch(Choice(index, p.robot_goal, query), ((), p.robot_goal))
@@ -227,7 +235,7 @@ class LinearSearch:
             counters.push_c_path_calls += 1
             yield Branch(Choice(index, config.robot, PushQuery(grid, m.shape, anchor, anchor, config.robot,
                                                                config.robot)), node(config.robot))
-        query = PushQuery(grid, m.shape, anchor, m.goal, config.robot)
+        query = self.first_query(config, index, rest, grid)
         literal, seen = False, {own}
         for contact in free_contacts(grid, m.shape, m.goal):
             counters.push_c_path_calls += 1
@@ -243,16 +251,45 @@ class LinearSearch:
                 lit = freeze(p, Config(config.robot, tuple(after)), [*done, index])
                 query = PushQuery(lit, m.shape, anchor, m.goal, config.robot)
 
+    def first_query(self, config: Config, index: int, rest: tuple[int, ...], grid=None) -> PushQuery:
+        """The first contact query :meth:`choices` asks for movable ``index`` (``grid``: I_tmp, every
+        other movable frozen where it stands, when the caller has it)."""
+        p, m = self.problem, self.problem.movables[index]
+        if grid is None:
+            grid = freeze(p, config, others(p, index))
+        robot_goal = p.robot_goal if not rest else None
+        return PushQuery(grid, m.shape, config.anchors[index], m.goal, config.robot, robot_goal)
+
+    def prefetch(self, config: Config, indices: list[int], remaining: tuple[int, ...]) -> Steps[None]:
+        """Ask the first contact queries of candidates ``indices`` at ``config`` that are not known yet,
+        in one request; :meth:`reachable` reads (and counts) them when the search gets there."""
+        keys, queries = [], []
+        for index in indices:
+            rest = tuple(i for i in remaining if i != index)
+            query = self.first_query(config, index, rest)
+            key = self.key(config, index, rest, query, False)
+            if not stays(query) and key not in self.memo and key not in self.ahead and key not in keys:
+                keys.append(key)
+                queries.append(query)
+        for key, contacts in zip(keys, (yield from ask("reachable_contacts", queries)), strict=True):
+            self.ahead[key] = tuple(contacts)
+
+    @staticmethod
+    def key(config: Config, index: int, rest: tuple[int, ...], query: PushQuery, literal: bool) -> tuple:
+        """The memo key of a contact query (``literal``: asked in the literal mode's refrozen environment)."""
+        return (index, rest if literal else (), config.anchors, config.robot, query.robot_goal, literal)
+
     def reachable(self, config: Config, index: int, rest: tuple[int, ...], query: PushQuery,
                   literal: bool) -> Steps[tuple[Cell, ...]]:
         """``backend.reachable_contacts`` of ``query``, memoized (the robot's own cell when nothing moves);
         ``literal``: ``query`` is asked in the refrozen environment of the literal mode."""
         if stays(query):
             return (config.robot,)
-        key = (index, rest if literal else (), config.anchors, config.robot, query.robot_goal, literal)
+        key = self.key(config, index, rest, query, literal)
         if key not in self.memo:
             self.counters.contact_queries += 1
-            self.memo[key] = tuple((yield from ask("reachable_contacts", [query]))[0])
+            ahead = self.ahead.pop(key, None)
+            self.memo[key] = ahead if ahead is not None else tuple((yield from ask("reachable_contacts", [query]))[0])
         return self.memo[key]
 
 
