@@ -1,7 +1,7 @@
 """Time the sweeps: batched-across-problems vs one problem at a time, and the full reproduction.
 
     python benchmarks/sweep.py [--n 6 7 8 9 10] [--problems 8] [--repeats 5] [--backend jax] [--jobs]
-                               [--full | --full-only] [--override ...] [--keep DIR]
+                               [--chunks] [--full | --full-only] [--override ...] [--keep DIR]
 
 The chunk sample (the issue's figure): for each n, ``--problems`` problems of the sweep's default
 config are generated once, then planned (ELPLAN, both modes) in two ways that take turns: the whole
@@ -11,7 +11,9 @@ and problem by problem (the same code with a chunk of one). The process runs on 
 one CPU device); times are CPU seconds, medians of the interleaved runs; the records of both ways
 are checked equal (times aside). It also prints how many backend calls and queries each way made
 and how the backend time splits per call and per query (a least-squares fit over the methods'
-calls). ``--jobs`` also times whole sweep jobs (generation included) each way. ``--full`` first runs
+calls) and how much of each way's time is outside the backend (planners, scheduler, replays). ``--chunks``
+(JAX) also times the port kernels per query against their vmapped chunk size, on the sample's own
+IsPushable and contact queries (what :data:`ppp_jax.kernels.batch.BIG_CHUNK` rests on). ``--jobs`` also times whole sweep jobs (generation included) each way. ``--full`` first runs
 the paper's setup, ``python experiments/sweep.py experiment=paper_tables`` (1000 problems, both
 modes; its jobs on one process per core, ``--override hydra/launcher=basic`` for one process), on
 every core (before this process pins itself to one), and reports its wall time, the CPU time of
@@ -112,7 +114,7 @@ def chunk_sample(backend_name: str, n_values: list[int], problems: int, repeats:
                 rows += [r for i in group for r in out[i]]
         return rows
 
-    first = {b: plan(b) for b in (True, False)}  # warm: JAX compiles here
+    first = {b: plan(b) for b in (True, False)}  # warm: JAX compiles here (every chunk size)
     stable = [{k: v for k, v in r.items() if not k.endswith("_s") and k not in UNSTABLE} for r in first[True]]
     if stable != [{k: v for k, v in r.items() if not k.endswith("_s") and k not in UNSTABLE} for r in first[False]]:
         raise SystemExit("batched and one-at-a-time records differ")
@@ -141,8 +143,73 @@ def chunk_sample(backend_name: str, n_values: list[int], problems: int, repeats:
         print(f"{method:19} | {tb.calls[method]:8d} {t1.calls[method]:8d} | {t1.queries[method]:8d} | "
               f"{tb.seconds[method]:11.2f} {t1.seconds[method]:11.2f} | {per_call:9.3f} {per_query:10.3f}")
     print("(one more run each, CPU s inside the backend; ms/call and ms/query: least-squares fit over the one-at-a-time "
-          "calls of each method)", flush=True)
+          "calls of each method)")
+    inside = {way: sum(t.seconds.values()) for way, t in tallies.items()}
+    print(f"outside the backend (planners, scheduler, records, replays): batched {b - inside[True]:.2f} s, "
+          f"one at a time {o - inside[False]:.2f} s (medians above minus the backend's CPU s)", flush=True)
     return o / b
+
+
+def chunk_table(n_values: list[int], problems: int, repeats: int, sizes=(1, 2, 4, 8, 16)) -> None:
+    """JAX's port kernels per query against the vmapped chunk size, on the IsPushable and contact
+    queries of one batched run of the chunk sample (at most 1000 of each, a fixed shuffle), each
+    size timed as one long batch (its queries sorted by difficulty, as always)."""
+    import random
+
+    from ppp_jax import pushing_task
+    from ppp_jax.backends import MemoBackend, get_backend
+    from ppp_jax.kernels import batch
+
+    backend = get_backend("jax")
+    asked: dict[str, list] = {"is_pushable": [], "reachable_contacts": []}
+
+    class Recorder:
+        name = backend.name
+
+        def __getattr__(self, attr: str):
+            method = getattr(backend, attr)
+            if attr not in asked:
+                return method
+            return lambda queries, *args: asked[attr].extend(queries) or method(queries, *args)
+
+    for n in n_values:
+        cfg = config(tempfile.gettempdir(), n, problems, True, "jax")
+        made = {i: pushing_task.make_problem(cfg, n, i, backend) for i in range(problems)}
+        pushing_task.plan_chunk(cfg, n, 0, "sample", MemoBackend(Recorder()), made)
+    saved = batch.CHUNK, batch.REMAINDER_ALONE, batch.BIG_CHUNK
+    print(f"# port kernels, JAX, one core: CPU ms per query against the vmapped chunk size (min of {repeats}); "
+          f"'a call each': one backend call per query")
+    print(f"{'method':19} {'queries':>7} | " + " ".join(f"{s:>7d}" for s in sizes) + " | a call each")
+    try:
+        for method, queries in asked.items():
+            queries = queries[:]
+            random.Random(0).shuffle(queries)
+            queries = queries[:1000]
+            fn = getattr(backend, method)
+            fn(queries)  # warm the host-side caches (obstacle labels per grid) for every size alike
+            row = []
+            for size in sizes:
+                batch.CHUNK, batch.REMAINDER_ALONE, batch.BIG_CHUNK = size, 0, 0
+                fn(queries[: 2 * size])  # compile
+                row.append(min(_cpu(fn, queries) for _ in range(repeats)) / len(queries))
+            batch.CHUNK, batch.REMAINDER_ALONE, batch.BIG_CHUNK = saved
+            each = min(_cpu(_one_by_one, fn, queries[:300]) for _ in range(repeats)) / 300
+            print(f"{method:19} {len(queries):7d} | " + " ".join(f"{1e3 * t:7.3f}" for t in row) + f" | {1e3 * each:7.3f}",
+                  flush=True)
+    finally:
+        batch.CHUNK, batch.REMAINDER_ALONE, batch.BIG_CHUNK = saved
+
+
+def _cpu(fn, *args) -> float:
+    """CPU seconds of ``fn(*args)``."""
+    t0 = time.process_time()
+    fn(*args)
+    return time.process_time() - t0
+
+
+def _one_by_one(fn, queries: list) -> None:
+    for q in queries:
+        fn([q])
 
 
 def sample(args) -> None:
@@ -241,6 +308,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--backend", default="jax")
     ap.add_argument("--jobs", action="store_true", help="also time whole sweep jobs each way")
+    ap.add_argument("--chunks", action="store_true", help="also time the port kernels against the chunk size (JAX)")
     ap.add_argument("--full", action="store_true")
     ap.add_argument("--full-only", action="store_true", help="--full without the sample")
     ap.add_argument("--override", nargs="*", default=[], help="--full: overrides of its command")
@@ -251,6 +319,8 @@ def main() -> None:
     if not args.full_only:
         one_core()
         chunk_sample(args.backend, args.n, args.problems, args.repeats)
+        if args.chunks:
+            chunk_table(args.n, args.problems, args.repeats)
         if args.jobs:
             sample(args)
 

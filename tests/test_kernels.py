@@ -187,14 +187,14 @@ def test_footprints_that_are_not_disks_fall_back_to_the_reference(backend):
 
 
 def test_long_batches_run_in_wide_chunks_with_the_reference_answers(backend):
-    """A bucket of at least 2 * BIG_CHUNK queries runs in chunks of BIG_CHUNK first, the rest as before;
+    """A bucket of at least BIG_CHUNK queries runs in chunks of BIG_CHUNK first, the rest as before;
     every count is covered exactly by the fixed sizes, and the answers are the reference's."""
     from ppp_jax.kernels.batch import BIG_CHUNK, CHUNK, chunk_sizes, group
 
     for count in range(60):
         sizes = chunk_sizes(count)
         assert set(sizes) <= {1, CHUNK, BIG_CHUNK} and 0 <= sum(sizes) - count < CHUNK
-        assert (BIG_CHUNK in sizes) == (count >= 2 * BIG_CHUNK > 2 * CHUNK)
+        assert (BIG_CHUNK in sizes) == (count >= BIG_CHUNK > CHUNK)
     queries = [q for q in (query_from(s, "2x2") for s in range(500, 600))
                if 8 < q.obstacles.shape[0] <= 16 and 8 < q.obstacles.shape[1] <= 16][: 2 * BIG_CHUNK + 3]
     assert [len(idx) for idx in group(queries).values()] == [2 * BIG_CHUNK + 3]  # one bucket: wide chunks

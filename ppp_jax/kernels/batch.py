@@ -30,15 +30,15 @@ from .tables import PortTables, grid_bucket, obstacle_labels, shape_tables
 #: in benchmarks/kernels.py); on a GPU raise it (environment variable ``PPP_JAX_CHUNK``).
 CHUNK = env_int("PPP_JAX_CHUNK", 4)
 #: A batch's last chunk, when it has at most this many queries, runs one query per call instead of
-#: padded: on a CPU a padded lane costs as much as a real one (measured in benchmarks/sweep.py's
-#: chunk sample: 2 queries in a padded chunk of 4 take 4.5 ms a query, alone 3.0). On a GPU, where
-#: lanes are cheap, lower it to 1 (``PPP_JAX_REMAINDER_ALONE``).
-REMAINDER_ALONE = env_int("PPP_JAX_REMAINDER_ALONE", 3)
+#: padded: on a CPU a padded lane costs about as much as a real one. On a GPU, where lanes are
+#: cheap, lower it to 1 (``PPP_JAX_REMAINDER_ALONE``). 2: with the redesigned kernels a chunk of 4
+#: costs about 2.1 single calls (below), so 3 queries run padded, 2 alone.
+REMAINDER_ALONE = env_int("PPP_JAX_REMAINDER_ALONE", 2)
 #: Queries per vmapped call in a long batch (``PPP_JAX_BIG_CHUNK``; 0 or at most CHUNK: never): a bucket of
-#: at least twice this many queries runs in chunks of this size first (the rest as above). Wider lanes
-#: amortize the per-call dispatch and packing; on one CPU core, over the chunk sample's real queries
-#: sorted by difficulty (benchmarks/sweep.py ``--chunks``): IsPushable 0.43 ms a query in chunks of 4,
-#: 0.32 in chunks of 8, 0.30 in 16; contacts 0.44, 0.40, 0.43 (one query per call: 0.70 and 1.5).
+#: at least this many queries runs in chunks of this size first (the rest as above). On one CPU core,
+#: over the chunk sample's real queries sorted by difficulty (``benchmarks/sweep.py --chunks``, load
+#: 2-5), CPU ms a query in chunks of 1 / 4 / 8 / 16: IsPushable 0.73-0.94 / 0.39-0.46 / 0.31-0.33 /
+#: 0.30, contacts 0.86-0.96 / 0.44-0.53 / 0.40-0.46 / 0.43: a chunk of 8 costs about 3.7 single calls.
 BIG_CHUNK = env_int("PPP_JAX_BIG_CHUNK", 8)
 #: Smallest table sizes (footprint cells, boundary walk, ports): 1x1 to 2x2 shapes, bars and
 #: small L/T shapes all share one compiled kernel.
@@ -214,7 +214,7 @@ def chunk_sizes(count: int) -> list[int]:
     """The vmapped chunk sizes (one of 1, :data:`CHUNK`, :data:`BIG_CHUNK`) that run ``count`` queries of one
     bucket, in order; a chunk may hold fewer queries than its size (padded). Few fixed sizes: a sweep
     compiles each kernel at most three times per bucket."""
-    big = BIG_CHUNK if BIG_CHUNK > CHUNK and count >= 2 * BIG_CHUNK else 0
+    big = BIG_CHUNK if BIG_CHUNK > CHUNK and count >= BIG_CHUNK else 0
     sizes = [big] * (count // big) if big else []
     rest = count - sum(sizes)
     alone = rest % CHUNK if rest % CHUNK <= REMAINDER_ALONE else 0
