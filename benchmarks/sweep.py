@@ -128,8 +128,11 @@ def chunk_sample(backend_name: str, n_values: list[int], problems: int, repeats:
             times[batched].append(time.process_time() - t0)
     b, o = statistics.median(times[True]), statistics.median(times[False])
     tallies = {b: Tally(backend) for b in (True, False)}
+    tally_s = {}
     for batched, tally in tallies.items():
+        t0 = time.process_time()
         plan(batched, tally)
+        tally_s[batched] = time.process_time() - t0
     statuses = Counter(r["status"] for r in first[True])
     print(f"# chunk sample: {problems} problems per n at n = {', '.join(map(str, n_values))} "
           f"({problems * len(n_values)} problems, ELPLAN, both modes; {dict(statuses)}), backend {backend_name}, "
@@ -144,9 +147,9 @@ def chunk_sample(backend_name: str, n_values: list[int], problems: int, repeats:
               f"{tb.seconds[method]:11.2f} {t1.seconds[method]:11.2f} | {per_call:9.3f} {per_query:10.3f}")
     print("(one more run each, CPU s inside the backend; ms/call and ms/query: least-squares fit over the one-at-a-time "
           "calls of each method)")
-    inside = {way: sum(t.seconds.values()) for way, t in tallies.items()}
-    print(f"outside the backend (planners, scheduler, records, replays): batched {b - inside[True]:.2f} s, "
-          f"one at a time {o - inside[False]:.2f} s (medians above minus the backend's CPU s)", flush=True)
+    outside = {way: tally_s[way] - sum(t.seconds.values()) for way, t in tallies.items()}
+    print(f"in that run, outside the backend (planners, scheduler, records, replays): batched {outside[True]:.2f} s "
+          f"of {tally_s[True]:.2f}, one at a time {outside[False]:.2f} s of {tally_s[False]:.2f}", flush=True)
     return o / b
 
 
