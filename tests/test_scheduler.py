@@ -195,7 +195,15 @@ def test_contacts_asked_ahead_change_no_result_and_save_backend_calls(golden, mo
     def nothing_ahead(self, config, indices, remaining):
         return (yield from ())
 
+    class NoneAhead(CallCounter):  # fails every contact request of more than one query: those asked ahead
+        def __getattr__(self, attr):
+            method = super().__getattr__(attr)
+            if attr != "reachable_contacts":
+                return method
+            return lambda queries: method(queries) if len(queries) == 1 else 1 / 0
+
+    failing_ahead = [plan_problem(p, backend=NoneAhead(), **job) for p, job in cases]
     monkeypatch.setattr(LinearSearch, "prefetch", nothing_ahead)
     without = [plan_problem(p, backend=plain, **job) for p, job in cases]
-    assert [same(r) for r in with_ahead] == [same(r) for r in without]
+    assert [same(r) for r in with_ahead] == [same(r) for r in without] == [same(r) for r in failing_ahead]
     assert ahead.calls < plain.calls

@@ -262,7 +262,8 @@ class LinearSearch:
 
     def prefetch(self, config: Config, indices: list[int], remaining: tuple[int, ...]) -> Steps[None]:
         """Ask the first contact queries of candidates ``indices`` at ``config`` that are not known yet,
-        in one request; :meth:`reachable` reads (and counts) them when the search gets there."""
+        in one request; :meth:`reachable` reads (and counts) them when the search gets there. A failing
+        call is ignored here: the search meets the error where it would have without asking ahead."""
         keys, queries = [], []
         for index in indices:
             rest = tuple(i for i in remaining if i != index)
@@ -271,7 +272,11 @@ class LinearSearch:
             if not stays(query) and key not in self.memo and key not in self.ahead and key not in keys:
                 keys.append(key)
                 queries.append(query)
-        for key, contacts in zip(keys, (yield from ask("reachable_contacts", queries)), strict=True):
+        try:
+            answers = yield from ask("reachable_contacts", queries)
+        except Exception:  # noqa: BLE001 - asked again, and raised, when the search needs it
+            return
+        for key, contacts in zip(keys, answers, strict=True):
             self.ahead[key] = tuple(contacts)
 
     @staticmethod
