@@ -37,8 +37,9 @@ REMAINDER_ALONE = env_int("PPP_JAX_REMAINDER_ALONE", 2)
 #: Queries per vmapped call in a long batch (``PPP_JAX_BIG_CHUNK``; 0 or at most CHUNK: never): a bucket of
 #: at least this many queries runs in chunks of this size first (the rest as above). On one CPU core,
 #: over the chunk sample's real queries sorted by difficulty (``benchmarks/sweep.py --chunks``, load
-#: 2-5), CPU ms a query in chunks of 1 / 4 / 8 / 16: IsPushable 0.73-0.94 / 0.39-0.46 / 0.31-0.33 /
-#: 0.30, contacts 0.86-0.96 / 0.44-0.53 / 0.40-0.46 / 0.43: a chunk of 8 costs about 3.7 single calls.
+#: 0.5-5), CPU ms a query in chunks of 1 / 4 / 8 / 16: IsPushable 0.67-0.94 / 0.34-0.46 / 0.31-0.33 /
+#: 0.29-0.30, contacts 0.86-0.96 / 0.44-0.53 / 0.40-0.46 / 0.38-0.43: a chunk of 8 costs about 3.7
+#: single calls. (16 is a little cheaper still; 8 keeps a short batch's padding small.)
 BIG_CHUNK = env_int("PPP_JAX_BIG_CHUNK", 8)
 #: Smallest table sizes (footprint cells, boundary walk, ports): 1x1 to 2x2 shapes, bars and
 #: small L/T shapes all share one compiled kernel.
