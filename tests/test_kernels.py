@@ -188,12 +188,29 @@ def test_footprints_that_are_not_disks_fall_back_to_the_reference(backend):
         assert backend.is_pushable([q])[0] == ref.is_pushable(q)
 
 
+def test_long_batches_run_in_wide_chunks_with_the_reference_answers(backend):
+    """A bucket of at least BIG_CHUNK queries runs in chunks of BIG_CHUNK first, the rest as before;
+    every count is covered exactly by the fixed sizes, and the answers are the reference's."""
+    from ppp_jax.kernels.batch import BIG_CHUNK, CHUNK, chunk_sizes, group
+
+    for count in range(60):
+        sizes = chunk_sizes(count)
+        assert set(sizes) <= {1, CHUNK, BIG_CHUNK} and 0 <= sum(sizes) - count < CHUNK
+        assert (BIG_CHUNK in sizes) == (count >= BIG_CHUNK > CHUNK)
+    queries = [q for q in (query_from(s, "2x2") for s in range(500, 600))
+               if 8 < q.obstacles.shape[0] <= 16 and 8 < q.obstacles.shape[1] <= 16][: 2 * BIG_CHUNK + 3]
+    assert [len(idx) for idx in group(queries).values()] == [2 * BIG_CHUNK + 3]  # one bucket: wide chunks
+    assert backend.is_pushable(queries).tolist() == [ref.is_pushable(q) for q in queries]
+    assert backend.reachable_contacts(queries) == [ref.reachable_contacts(q) for q in queries]
+
+
 def test_each_kernel_compiles_once_per_grid_size_across_a_batch_run(backend, monkeypatch):
     from ppp_jax.kernels import batch
     from ppp_jax.kernels.batch import traces
 
     monkeypatch.setattr(batch, "GRAPHS", batch.GraphCache(256))
     start = dict(batch.TRACES)
+    start_total = {name: traces(name) for name in ("is_pushable", "goal_contacts", "port_graph")}
     fresh = jax_backend()
     first = [query_from(s, "2x2" if s % 2 else "1x1") for s in range(100, 140)]  # two table buckets
     first = [q for q in first if q.obstacles.shape[0] <= 16 and q.obstacles.shape[1] <= 16]
@@ -205,12 +222,12 @@ def test_each_kernel_compiles_once_per_grid_size_across_a_batch_run(backend, mon
         more = [q for q in more if q.obstacles.shape[0] <= 16 and q.obstacles.shape[1] <= 16]
         fresh.is_pushable(more)
         fresh.reachable_contacts(more)
-    assert traces("is_pushable") == before["is_pushable"] > 0
-    assert traces("goal_contacts") == before["goal_contacts"] > 0
-    # which chunk sizes the port graphs need depends on how many grids are new; each (chunk size,
-    # grid and table sizes) compiles at most once
-    assert traces("port_graph") > 0
-    assert all(n - start.get(k, 0) <= 1 for k, n in batch.TRACES.items() if k[0] == "port_graph")
+    # which chunk sizes (1, CHUNK, BIG_CHUNK) a batch needs depends on its length, and the port graphs'
+    # on how many grids are new: each (kernel, chunk size, grid and table sizes) compiles at most once
+    for name in ("is_pushable", "goal_contacts", "port_graph"):
+        assert before[name] > 0 and traces(name) - start_total[name] <= 3 * 2, name  # 3 sizes x 2 buckets
+    assert all(n - start.get(k, 0) <= 1 for k, n in batch.TRACES.items()
+               if k[0] in ("is_pushable", "goal_contacts", "port_graph"))
 
 
 def test_cost_maps_compile_once_per_grid_size_and_anchor_cap(backend):

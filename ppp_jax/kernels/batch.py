@@ -37,10 +37,17 @@ from .tables import PortTables, SearchTables, clear_labels, grid_bucket, obstacl
 #: in benchmarks/kernels.py); on a GPU raise it (environment variable ``PPP_JAX_CHUNK``).
 CHUNK = env_int("PPP_JAX_CHUNK", 4)
 #: A batch's last chunk, when it has at most this many queries, runs one query per call instead of
-#: padded: on a CPU a padded lane costs as much as a real one (measured in benchmarks/sweep.py's
-#: chunk sample: 2 queries in a padded chunk of 4 take 4.5 ms a query, alone 3.0). On a GPU, where
-#: lanes are cheap, lower it to 1 (``PPP_JAX_REMAINDER_ALONE``).
-REMAINDER_ALONE = env_int("PPP_JAX_REMAINDER_ALONE", 3)
+#: padded: on a CPU a padded lane costs about as much as a real one. On a GPU, where lanes are
+#: cheap, lower it to 1 (``PPP_JAX_REMAINDER_ALONE``). 2: with the redesigned kernels a chunk of 4
+#: costs about 2.1 single calls (below), so 3 queries run padded, 2 alone.
+REMAINDER_ALONE = env_int("PPP_JAX_REMAINDER_ALONE", 2)
+#: Queries per vmapped call in a long batch (``PPP_JAX_BIG_CHUNK``; 0 or at most CHUNK: never): a bucket of
+#: at least this many queries runs in chunks of this size first (the rest as above). On one CPU core,
+#: over the chunk sample's real queries sorted by difficulty (``benchmarks/sweep.py --chunks``, load
+#: 0.5-5), CPU ms a query in chunks of 1 / 4 / 8 / 16: IsPushable 0.67-0.94 / 0.34-0.46 / 0.31-0.33 /
+#: 0.29-0.30, contacts 0.86-0.96 / 0.44-0.53 / 0.40-0.46 / 0.38-0.43: a chunk of 8 costs about 3.7
+#: single calls. (16 is a little cheaper still; 8 keeps a short batch's padding small.)
+BIG_CHUNK = env_int("PPP_JAX_BIG_CHUNK", 8)
 #: Smallest table sizes (footprint cells, boundary walk, ports): 1x1 shapes (4 ports, a walk of 8)
 #: get their own small kernel (the port planes and the search scale with ports^2); 1x2 to 2x2
 #: shapes, bars and small L/T shapes share one.
@@ -235,6 +242,8 @@ class GraphCache:
 #: Port graphs kept between calls (``PPP_JAX_GRAPH_CACHE`` entries; with its key's grid an entry
 #: is 3 KiB for 1x1 shapes at 32x32, 30 KiB for 8 ports at 48x48, 42 KiB at 64x64).
 GRAPHS = GraphCache(env_int("PPP_JAX_GRAPH_CACHE", 256))
+
+
 def clear_grid_caches() -> None:
     """Forget every per-grid result (port graphs and obstacle labels), e.g. to time new grids."""
     GRAPHS.clear()
@@ -243,13 +252,6 @@ def clear_grid_caches() -> None:
 
 #: Distinct port graphs per vmapped build call: no ``while_loop``, so lanes cost no waiting.
 GRAPH_CHUNK = env_int("PPP_JAX_GRAPH_CHUNK", 8)
-
-
-def _chunks(idx: list[int], chunk: int) -> list[tuple[int, list[int]]]:
-    """``(padded size, indices)`` cutting ``idx`` into chunks; a short remainder runs one by one."""
-    alone = len(idx) % chunk if len(idx) % chunk <= REMAINDER_ALONE else 0
-    full = len(idx) - alone
-    return [(chunk, idx[lo : lo + chunk]) for lo in range(0, full, chunk)] + [(1, [i]) for i in idx[full:]]
 
 
 def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> tuple[list, list]:
@@ -264,7 +266,7 @@ def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> t
             found[key] = GRAPHS.get(key)
             if found[key] is None:
                 todo.append(i)
-    chunks = _chunks(todo, GRAPH_CHUNK)
+    chunks = cut(todo, chunk_sizes(len(todo), big=0, chunk=GRAPH_CHUNK))
 
     def launch(chunk, device):
         size, part = chunk
@@ -315,7 +317,7 @@ def run_batched(name: str, kernel: Callable, keys: Sequence[str], queries: Seque
         at = dict(zip(idx, zip(grids, planes, strict=True), strict=True))
         # similar queries side by side: a vmapped while_loop runs as long as its slowest member
         idx = sorted(idx, key=lambda i: _difficulty(queries[i]))
-        chunks += [(bucket, size, part, [at[i] for i in part]) for size, part in _chunks(idx, CHUNK)]
+        chunks += [(bucket, size, part, [at[i] for i in part]) for size, part in cut(idx, chunk_sizes(len(idx)))]
 
     def launch(chunk, device):
         bucket, size, part, graph = chunk
@@ -333,6 +335,26 @@ def _placed(array, device: jax.Device):
     """``array`` (or a tuple of arrays) on ``device``; with one device the jitted call takes NumPy
     itself (a ``device_put`` of every array cost more)."""
     return array if len(jax.local_devices()) == 1 else jax.device_put(array, device)
+
+
+def cut(idx: list[int], sizes: list[int]) -> list[tuple[int, list[int]]]:
+    """``(size, indices)`` chunks of ``idx`` by :func:`chunk_sizes` (a chunk's last may be short)."""
+    out, lo = [], 0
+    for size in sizes:
+        out.append((size, idx[lo : lo + size]))
+        lo += size
+    return out
+
+
+def chunk_sizes(count: int, big: int = BIG_CHUNK, chunk: int = CHUNK) -> list[int]:
+    """The vmapped chunk sizes (one of 1, ``chunk``, ``big``) that run ``count`` queries of one
+    bucket, in order; a chunk may hold fewer queries than its size (padded). Few fixed sizes: a sweep
+    compiles each kernel at most three times per bucket."""
+    big = big if big > chunk and count >= big else 0
+    sizes = [big] * (count // big) if big else []
+    rest = count - sum(sizes)
+    alone = rest % chunk if rest % chunk <= REMAINDER_ALONE else 0
+    return sizes + [chunk] * -(-(rest - alone) // chunk) + [1] * alone
 
 
 def _difficulty(query: PushQuery) -> int:
