@@ -107,6 +107,65 @@ def test_paths_and_neighbourhoods_equal_the_reference(backend):
     assert backend.neighbourhoods(queries, 2.5) == [ref.neighbourhood(q, 2.5) for q in queries]
 
 
+def c_path_cases() -> list[PushQuery]:
+    """C-path queries for the early exit: an open grid (many tied descents, the first in u d l r
+    order wins), a goal behind a wall (unreachable), goal = start (with the robot's goal, elsewhere
+    and anywhere), and robot starts on the movable, on a wall and outside the grid."""
+    open_grid = np.zeros((14, 14), bool)
+    open_grid[0, :] = open_grid[-1, :] = open_grid[:, 0] = open_grid[:, -1] = True
+    split = open_grid.copy()
+    split[:, 7] = True
+    sq, dot = SHAPES["2x2"], SHAPES["1x1"]
+    return [PushQuery(open_grid, sq, (3, 3), (8, 9), (1, 1), (7, 9)),    # ties: a long descent
+            PushQuery(open_grid, sq, (5, 5), (7, 5), (4, 6), None),      # goal near: the search stops early
+            PushQuery(open_grid, dot, (6, 6), (6, 8), (12, 12), (6, 9)),
+            PushQuery(split, sq, (3, 2), (3, 9), (3, 1)),                 # unreachable: None
+            PushQuery(open_grid, sq, (4, 4), (4, 4), (3, 4), (3, 4)),     # goal = start: no step
+            PushQuery(open_grid, sq, (4, 4), (4, 4), (3, 4), None),
+            PushQuery(open_grid, sq, (4, 4), (4, 4), (3, 4), (10, 10)),  # goal = start, robot elsewhere
+            PushQuery(open_grid, sq, (4, 4), (8, 8), (4, 5)),             # robot on the movable: None
+            PushQuery(open_grid, sq, (4, 4), (8, 8), (0, 3)),             # robot on a wall: None
+            PushQuery(open_grid, sq, (4, 4), (8, 8), (3, 20))]            # robot outside: None
+
+
+def ties_on(query: PushQuery, costs: Costs) -> int:
+    """The states of the reference's path from which more than one move descends (ties)."""
+    from ppp_jax.world import DIR_LETTERS, Config, Movable, Problem
+
+    cmap, path = ref.cost_map(query, costs), ref.push_c_path(query, costs)
+    world = Problem("q", query.obstacles, query.robot_start, None, (Movable("M", query.shape, query.start, query.goal),))
+    ties, (anchor, robot), cost = 0, (query.start, query.robot_start), path.cost
+    for step in path.steps:
+        down = 0
+        for letter in DIR_LETTERS:
+            nxt = ref.successor(world, Config(robot, (anchor,)), letter)
+            if nxt is not None:
+                (r, (a,)), pushed = (nxt[0].robot, nxt[0].anchors), nxt[1]
+                down += int(cmap[a[0], a[1], r[0], r[1]]) == cost - (costs.push if pushed else costs.transit)
+        ties += down > 1
+        anchor, robot, cost = step.anchor, step.robot, int(cmap[step.anchor + step.robot])
+    return ties
+
+
+def test_c_paths_stop_early_and_equal_the_reference_with_ties_and_edge_cases(backend):
+    """The C-path kernel (map searched up to the start's block, descent in the kernel) returns the
+    reference's path on every case and cost pair, and its search really stops early."""
+    import jax
+
+    from ppp_jax.kernels.costmap import cost_map_kernel, inputs_of
+
+    cases = c_path_cases()
+    for costs in (Costs(), Costs(1, 2)):  # the other tests' costs: no extra compiles
+        want = [ref.push_c_path(q, costs) for q in cases]
+        assert backend.push_c_paths(cases, costs) == want
+        assert [p is None for p in want] == [False] * 3 + [True] + [False] * 3 + [True] * 3
+        assert want[4].steps == want[5].steps == () and want[6].steps and all(st.letter.islower() for st in want[6].steps)
+    assert ties_on(cases[0], Costs()) > 0
+    levels = jax.jit(lambda x: cost_map_kernel(x, transit=1, push=1)[1])
+    near = cases[1]
+    assert int(levels(inputs_of(near, 16, 16, True, stop_at_start=True))) < int(levels(inputs_of(near, 16, 16, True)))
+
+
 def test_cost_maps_of_grids_33_to_64_cells_wide_equal_the_reference(backend):
     """Buckets 48 and 64 cells wide run on one 64-bit word a row (traced under x64): every map
     direction, a stop state and the streamed order on low, wide grids (cheap for the reference)."""

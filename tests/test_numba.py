@@ -16,7 +16,7 @@ from ppp_jax.queries import Costs, PushQuery
 from ppp_jax.world import Shape
 
 from .brute import SHAPES, random_walls
-from .test_kernels import ALL_SHAPES, query_from
+from .test_kernels import ALL_SHAPES, c_path_cases, query_from
 from .test_reference import random_query
 
 pytest.importorskip("numba")
@@ -51,6 +51,26 @@ def test_paths_and_neighbourhoods_equal_the_reference():
     assert BACKEND.push_c_paths(queries, Costs(1, 2)) == [ref.push_c_path(q, Costs(1, 2)) for q in queries]
     assert BACKEND.neighbourhoods(queries, 2.5) == [ref.neighbourhood(q, 2.5) for q in queries]
     assert any(p is not None and p.steps for p in BACKEND.push_c_paths(queries))
+
+
+def test_c_paths_stop_early_and_equal_the_reference_with_ties_and_edge_cases():
+    """The compiled C-path (search stopped at the start, descent compiled, no dense map) returns the
+    reference's path on every case and cost pair, and settles fewer states than the whole map."""
+    from ppp_jax.compiled import states
+    from ppp_jax.compiled.backend import shape_arrays, state_map
+
+    cases = c_path_cases()
+    for costs in (Costs(), Costs(1, 3), Costs(2, 1)):
+        assert BACKEND.push_c_paths(cases, costs) == [ref.push_c_path(q, costs) for q in cases]
+    near = cases[1]
+    arr, (h, w) = shape_arrays(near.shape), near.obstacles.shape
+    touched = np.zeros((h * w, h * w), np.int32)
+    total, moves = states.c_path_moves(near.obstacles, arr.lut, arr.lo[0], arr.lo[1], arr.port_off, arr.port_dir,
+                                       ref.valid_anchors(near.obstacles, near.shape), np.array(near.goal),
+                                       np.array([-1, -1]), np.array(near.start), np.array(near.robot_start),
+                                       1, 1, touched)
+    assert total == ref.push_c_path(near).cost and len(moves) == total
+    assert 0 < np.count_nonzero(touched) < np.count_nonzero(state_map(near, Costs(), True) < ref.INF) // 2
 
 
 def test_footprints_that_are_not_disks_use_the_state_search_and_equal_the_reference():

@@ -9,7 +9,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import reference
-from ..kernels.tables import contacts_of_ports, shape_tables, supports_ports
+from ..kernels.tables import c_path_of_moves, contacts_of_ports, shape_tables, supports_ports
 from ..queries import INF, Costs, CPath, PushQuery
 from ..world import DIR_LETTERS, Cell, Shape
 from . import ports, states
@@ -82,6 +82,24 @@ def state_map(query: PushQuery, costs: Costs, backward: bool, eps: float | None 
     return cost.reshape(h, w, h, w)
 
 
+def c_path(query: PushQuery, costs: Costs) -> CPath | None:
+    """PushCPath of one query (``robot_start`` set), equal to :func:`ppp_jax.reference.push_c_path`,
+    the search stopped at the start and the descent compiled: no dense map is built."""
+    if not all(_inside(query, c) for c in (query.goal, query.robot_goal, query.start, query.robot_start)):
+        return None
+    h, w = query.obstacles.shape
+    arr = shape_arrays(query.shape)
+    total, moves = states.c_path_moves(query.obstacles, arr.lut, arr.lo[0], arr.lo[1], arr.port_off, arr.port_dir,
+                                       ports.valid_anchors(query.obstacles, arr.foot), _cell(query.goal),
+                                       _cell(query.robot_goal), _cell(query.start), _cell(query.robot_start),
+                                       costs.transit, costs.push, np.zeros((h * w, h * w), np.int32))
+    if total >= INF:
+        return None
+    if moves is None:  # pragma: no cover - a consistent cost map always has a descending move
+        raise RuntimeError("cost map is inconsistent: no descending move")
+    return c_path_of_moves(query, moves, total)
+
+
 def is_pushable(query: PushQuery) -> bool:
     """IsPushable of one query (the robot starts and ends anywhere)."""
     if not (_inside(query, query.start) and _inside(query, query.goal)):
@@ -138,5 +156,4 @@ class NumbaBackend:
         for q in queries:
             if q.robot_start is None:
                 raise ValueError("push_c_path needs the robot's start cell")
-        return [reference.restore(q, state_map(q, costs, True, stop=(q.start, q.robot_start)), costs)
-                for q in queries]
+        return [c_path(q, costs) for q in queries]

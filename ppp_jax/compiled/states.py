@@ -32,6 +32,20 @@ def _pack(ar, ac, rr, rc):
 
 
 @njit(cache=True)
+def _get(cost, a, t, lazy):
+    """State ``(a, t)``'s cost; a ``lazy`` array holds cost + 1, 0 where unreached."""
+    v = cost[a, t]
+    if lazy:
+        return _INF if v == 0 else v - 1
+    return v
+
+
+@njit(cache=True)
+def _put(cost, a, t, v, lazy):
+    cost[a, t] = v + 1 if lazy else v
+
+
+@njit(cache=True)
 def state_costs(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, robot, backward,
                 transit, push, stop_anchor, stop_robot):
     """``(H*W, H*W) int32`` least costs from (forward) or to (backward) the source states.
@@ -41,11 +55,21 @@ def state_costs(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, ro
     the anchor ``stop_anchor`` (flat, -1 for none) and the robot at ``stop_robot`` (flat, -1 for any)
     is settled: every cost below its cost is then final.
     """
-    h, w = obst.shape
-    n = h * w
+    n = obst.shape[0] * obst.shape[1]
     cost = np.full((n, n), _INF, np.int32)
+    _settle(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, robot, backward, transit, push,
+            stop_anchor, stop_robot, cost, False)
+    return cost
+
+
+@njit(cache=True)
+def _settle(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, robot, backward,
+            transit, push, stop_anchor, stop_robot, cost, lazy):
+    """:func:`state_costs` into ``cost`` (``(H*W, H*W)`` int32: INF everywhere, or zeros when
+    ``lazy``: costs + 1 are written, so a lazily zeroed array is touched only where reached)."""
+    h, w = obst.shape
     if not anchor_ok[source[0], source[1]]:
-        return cost
+        return
     free = ~obst
     n_free = 0
     for r in range(h):
@@ -72,7 +96,7 @@ def state_costs(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, ro
             if robot[0] >= 0 and (rr != robot[0] or rc != robot[1]):
                 continue
             if free[rr, rc] and not _in_foot(lut, lo_r, lo_c, ar0, ac0, rr, rc):
-                cost[ar0 * w + ac0, rr * w + rc] = 0
+                _put(cost, ar0 * w + ac0, rr * w + rc, 0, lazy)
                 queue0[tail0] = _pack(ar0, ac0, rr, rc)
                 keys0[tail0] = 0
                 tail0 += 1
@@ -88,7 +112,7 @@ def state_costs(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, ro
             head1 += 1
         ar, ac, rr, rc = (state >> 48) & mask, (state >> 32) & mask, (state >> 16) & mask, state & mask
         a = ar * w + ac
-        if key > cost[a, rr * w + rc]:
+        if key > _get(cost, a, rr * w + rc, lazy):
             continue  # stale: settled cheaper through the other queue
         if a == stop_anchor and (stop_robot < 0 or rr * w + rc == stop_robot):
             break
@@ -97,8 +121,8 @@ def state_costs(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, ro
             r2, c2 = rr + DR[d], rc + DC[d]
             if not (0 <= r2 < h and 0 <= c2 < w and free[r2, c2]) or _in_foot(lut, lo_r, lo_c, ar, ac, r2, c2):
                 continue
-            if nxt < cost[a, r2 * w + c2]:
-                cost[a, r2 * w + c2] = nxt
+            if nxt < _get(cost, a, r2 * w + c2, lazy):
+                _put(cost, a, r2 * w + c2, nxt, lazy)
                 queue0[tail0] = _pack(ar, ac, r2, c2)
                 keys0[tail0] = nxt
                 tail0 += 1
@@ -116,8 +140,8 @@ def state_costs(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, ro
             if not (0 <= tr < h and 0 <= tc < w and free[tr, tc]):
                 continue  # backward: the robot's cell before the push must be free
             b, t = br * w + bc, tr * w + tc
-            if nxt < cost[b, t]:
-                cost[b, t] = nxt
+            if nxt < _get(cost, b, t, lazy):
+                _put(cost, b, t, nxt, lazy)
                 if split:
                     queue1[tail1] = _pack(br, bc, tr, tc)
                     keys1[tail1] = nxt
@@ -126,4 +150,54 @@ def state_costs(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, ro
                     queue0[tail0] = _pack(br, bc, tr, tc)
                     keys0[tail0] = nxt
                     tail0 += 1
-    return cost
+
+
+@njit(cache=True)
+def c_path_moves(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, goal, robot_goal, start, robot_start,
+                 transit, push, cost):
+    """PushCPath from ``(start, robot_start)`` to ``(goal, robot_goal)``: the start's cost and the
+    moves (int8: direction 0..3 = u d l r, plus 4 for a push; None with no descending move).
+
+    The backward search ends once the start is settled (every state costing less is then final, any
+    other holds at least its cost), then :func:`ppp_jax.reference.restore`'s steepest descent: at
+    each state the first direction in the order u d l r whose move (a transit into a free cell, else a
+    push from a port of that direction to a valid anchor, else none) reaches a state costing exactly
+    the move's cost less. ``cost``: a zeroed ``(H*W, H*W)`` int32 array (NumPy's large zeros are
+    mapped lazily: only the pages of reached states are touched).
+    """
+    h, w = obst.shape
+    ar, ac, rr, rc = start[0], start[1], robot_start[0], robot_start[1]
+    _settle(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, goal, robot_goal, True, transit, push,
+            ar * w + ac, rr * w + rc, cost, True)
+    total = _get(cost, ar * w + ac, rr * w + rc, True)
+    moves = np.empty(0 if total >= _INF else total // min(transit, push), np.int8)
+    if total >= _INF:
+        return total, moves
+    left, n = total, 0
+    while left > 0:
+        found = False
+        for d in range(4):
+            r2, c2 = rr + DR[d], rc + DC[d]
+            if not (0 <= r2 < h and 0 <= c2 < w) or obst[r2, c2]:
+                continue
+            if not _in_foot(lut, lo_r, lo_c, ar, ac, r2, c2):  # a transit
+                if _get(cost, ar * w + ac, r2 * w + c2, True) == left - transit:
+                    rr, rc, left, found = r2, c2, left - transit, True
+                    moves[n] = d
+                    break
+                continue
+            b_r, b_c = ar + DR[d], ac + DC[d]
+            port = False
+            for p in range(port_off.shape[0]):
+                if port_dir[p] == d and port_off[p, 0] == rr - ar and port_off[p, 1] == rc - ac:
+                    port = True
+            if not port or not (0 <= b_r < h and 0 <= b_c < w) or not anchor_ok[b_r, b_c]:
+                continue
+            if _get(cost, b_r * w + b_c, r2 * w + c2, True) == left - push:
+                ar, ac, rr, rc, left, found = b_r, b_c, r2, c2, left - push, True
+                moves[n] = d + 4
+                break
+        if not found:
+            return total, None
+        n += 1
+    return total, moves[:n]

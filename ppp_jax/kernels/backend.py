@@ -77,7 +77,6 @@ class JaxBackend:
         for q in queries:
             if q.robot_start is None:
                 raise ValueError("push_c_path needs the robot's start cell")
-        from .costmap import iter_cost_maps
+        from .costmap import c_paths
 
-        maps = iter_cost_maps(queries, costs, backward=True, cached=self._compiled, stop_at_start=True)
-        return [reference.restore(q, m, costs) for q, m in zip(queries, maps, strict=True)]
+        return c_paths(queries, costs, self._compiled)

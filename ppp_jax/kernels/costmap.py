@@ -10,11 +10,17 @@ the same offset from the anchor, so pushes are computed on the port bits alone: 
 scatter back into a plane. A layer is then a few passes over the planes; whole-plane pushes with
 row gathers cost 4x more on a CPU.
 
-Costs are written as 16 bit planes (the low 4 from the layer within a block of 16, the high 12 from
-the block's newly reached set) and decoded, with the dense ``(H*W, H, W)`` scatter of the anchors,
-in one fused pass at the end. A block's layers are written into a stack that the loop only writes
-(one slice a layer) and turned into the low planes once per block; the frontier ring is a tuple of
-planes (XLA copies a carried stack that it also reads). Queries run one jitted call each,
+Costs are written as 16 bit planes: each layer ORs its new states into the 4 low planes its number
+within a block of 16 selects (a stack of the block's layers, ORed once per block, cost 1.2-1.5x
+more: XLA zeroes or copies it every block), the high 12 come from each block's newly reached set.
+The frontier ring is a tuple of planes (XLA copies a carried stack that it also reads). The planes
+are decoded into ``(A, H, W)`` int32 costs of the compacted anchors in one fused pass; the host
+spreads them over the ``(H*W, H, W)`` map with one ``np.take`` (an XLA gather fused into the decode
+recomputed it for every anchor cell: 2-3x the whole decode at 48x48).
+
+A C-path never leaves the kernel (:func:`c_path_kernel`): the backward search stops with the
+block in which the start is reached, and the reference's steepest descent runs on the bit planes
+in a second ``while_loop``; only the moves come back. Queries run one jitted call each,
 dispatched asynchronously round-robin over the local devices (:func:`~.batch.pipelined`): a dense
 map is large, and ``vmap`` of a ``while_loop`` would make every query wait for the slowest.
 """
@@ -33,14 +39,14 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse import csgraph
 
-from ..queries import INF, Costs, PushQuery
+from ..queries import INF, Costs, CPath, PushQuery
 from ..reference import valid_anchors as np_valid_anchors
 from ..reference import within_radius
 from ..world import DIR_LETTERS, DIRECTIONS, Cell
 from . import bits
 from .batch import DEPTH, jit_kernel, pipelined
 from .config import env_int
-from .tables import grid_bucket, padded
+from .tables import c_path_of_moves, grid_bucket, padded
 
 #: Layers per block; the low LOW bits of a cost come from the layer within its block.
 LOW = 4
@@ -68,6 +74,7 @@ class CostMapInputs(NamedTuple):
     cell_bit: np.ndarray   # (A, Q) words: its bit in that word
     push_word: np.ndarray  # (R, A, Q) int32: word of the port cell whose bit a push brings here
     push_bit: np.ndarray   # (R, A, Q) words: its bit
+    push_dir: np.ndarray   # (R, Q) int32: the direction (0..3 = u d l r) of each push slot, -1 if none
     source: np.int32       # index of the source anchor
     robot: np.ndarray      # (2,) the source's robot cell, if robot_known
     robot_known: np.bool_
@@ -76,19 +83,26 @@ class CostMapInputs(NamedTuple):
     cell_anchor: np.ndarray  # (H*W,) int32: the compacted anchor at each grid cell (the dump if none)
 
 
-def cost_map_kernel(inputs: CostMapInputs, *, transit: int, push: int) -> tuple[jax.Array, jax.Array]:
-    """``(H*W, H, W) int32`` costs, indexed by anchor cell then robot cell (INF where unreached or
-    invalid), and the number of layers run.
+class Searched(NamedTuple):
+    """The costs of one query's search as bit planes (``(A, H, NW)`` words each)."""
+
+    planes: tuple  # PLANES planes: bit b of every reached state's cost
+    visited: jax.Array  # the reached states
+    levels: jax.Array  # int32: the layers run (a multiple of BLOCK)
+
+
+def search(inputs: CostMapInputs, *, transit: int, push: int) -> Searched:
+    """The layered BFS of one query.
 
     The direction (backward to the source, or forward from it) lives in ``push_word``/``push_bit``.
-    With ``stop >= 0`` the search ends once the state (anchor ``stop``, robot ``stop_cell``) is
-    reached: every cost below its cost is then final (enough for a restoration).
+    With ``stop >= 0`` the search ends with the block in which the state (anchor ``stop``, robot
+    ``stop_cell``) is reached: every cost below its cost is then final and every state not reached
+    costs more (enough for a restoration).
     """
     free, cell_word, cell_bit = inputs.free, inputs.cell_word, inputs.cell_bit
     n_anchors, h, nw = free.shape
     word = free.dtype.itemsize * 8
     assert word == bits.WORD or nw == 1, "64-bit words only one to a row (bits.shift carries 32 bits)"
-    width = nw * word
 
     def transits(state):
         out = bits.shift(state, 0)
@@ -115,24 +129,19 @@ def cost_map_kernel(inputs: CostMapInputs, *, transit: int, push: int) -> tuple[
     zero = jnp.zeros_like(free)
     depth = max(transit, push)
 
-    # the ring is a tuple of planes (XLA would copy a stack it reads from every layer); the layers of
-    # a block go into a stack that the loop only writes, one slice a layer
+    # the ring is a tuple of planes (XLA would copy a stack it reads from every layer); each layer
+    # ORs its states into the low planes its number within the block selects
     def layer(level, carry):
-        unseen, ring, news = carry
+        unseen, ring, low = carry
         new = step(ring[transit - 1], ring[push - 1]) & unseen
-        news = jax.lax.dynamic_update_index_in_dim(news, new, level % BLOCK, 0)
-        return unseen & ~new, (new,) + ring[:-1], news  # unseen: free states not reached yet
-
-    def record(low, news):
-        """The low planes of a block's layers, from its stack: bit b of the layer within the block."""
-        return tuple(functools.reduce(operator.or_, [news[j] for j in range(BLOCK) if (j >> b) & 1], p)
-                     for b, p in enumerate(low))
+        low = tuple(p | (new & jnp.where((level >> b) & 1 == 1, ~jnp.zeros((), free.dtype), 0).astype(free.dtype))
+                    for b, p in enumerate(low))
+        return unseen & ~new, (new,) + ring[:-1], low  # unseen: free states not reached yet
 
     def block(carry):
         unseen, ring, planes, level, _ = carry
         before = unseen
-        unseen, ring, news = jax.lax.fori_loop(level, level + BLOCK, layer, (unseen, ring, stack))
-        low = record(planes[:LOW], news)
+        unseen, ring, low = jax.lax.fori_loop(level, level + BLOCK, layer, (unseen, ring, planes[:LOW]))
         fresh = before & ~unseen
         number = level // BLOCK  # high bits: the block's number
         # a high plane changes only in blocks whose number has its bit set (rarely the top ones)
@@ -152,26 +161,113 @@ def cost_map_kernel(inputs: CostMapInputs, *, transit: int, push: int) -> tuple[
 
     # block 0 runs before the loop, its layer 0 being the source itself (with a stop state at the
     # source it computes up to 15 layers more, all exact)
-    stack = jnp.zeros((BLOCK,) + free.shape, free.dtype)
-    unseen, ring, news = jax.lax.fori_loop(
-        1, BLOCK, layer, (free & ~source_state, (source_state,) + (zero,) * (depth - 1), stack))
-    low = record((zero,) * LOW, news)
+    unseen, ring, low = jax.lax.fori_loop(
+        1, BLOCK, layer, (free & ~source_state, (source_state,) + (zero,) * (depth - 1), (zero,) * LOW))
     init = (unseen, ring, low + (zero,) * (PLANES - LOW), jnp.int32(BLOCK), jnp.bool_(True))
     unseen, _, planes, levels, _ = jax.lax.while_loop(going, block, init)
-    visited = free & ~unseen
-    shifts = jnp.arange(word, dtype=free.dtype)
+    return Searched(planes, free & ~unseen, levels)
+
+
+def cost_map_kernel(inputs: CostMapInputs, *, transit: int, push: int) -> tuple[jax.Array, jax.Array]:
+    """``(A, H, W) int32`` costs of the compacted anchors' states (INF where unreached or invalid;
+    the host spreads them over the ``H*W`` anchor cells, a copy NumPy makes 1.5x faster than an
+    XLA gather), and the number of layers run."""
+    found = search(inputs, transit=transit, push=push)
+    n_anchors, h, nw = inputs.free.shape
+    word = inputs.free.dtype.itemsize * 8
+    shifts = jnp.arange(word, dtype=inputs.free.dtype)
 
     def decode(n: int) -> jax.Array:  # one fused pass: bit planes -> int32, INF where unreached
-        cost = jnp.zeros(free.shape + (word,), jnp.uint32)
+        cost = jnp.zeros(inputs.free.shape + (word,), jnp.uint32)
         for b in range(n):
-            cost = cost | (((planes[b][..., None] >> shifts) & 1).astype(jnp.uint32) << b)
-        reached = ((visited[..., None] >> shifts) & 1) == 1
+            cost = cost | (((found.planes[b][..., None] >> shifts) & 1).astype(jnp.uint32) << b)
+        reached = ((found.visited[..., None] >> shifts) & 1) == 1
         # the bucket's own width (48 of a 64-bit word): a smaller output, contiguous on the host
-        out = jnp.where(reached, cost.astype(jnp.int32), INF).reshape(n_anchors, h, width)
+        out = jnp.where(reached, cost.astype(jnp.int32), INF).reshape(n_anchors, h, nw * word)
         return out[:, :, : inputs.cell_anchor.shape[0] // h]
 
-    cost = jax.lax.cond(levels <= 256, lambda: decode(8), lambda: decode(PLANES))
-    return cost[inputs.cell_anchor], levels
+    return jax.lax.cond(found.levels <= 256, lambda: decode(8), lambda: decode(PLANES)), found.levels
+
+
+#: Steps a C-path kernel can write: every step costs at least 1 and costs stay below 2**PLANES.
+MAX_STEPS = 1 << PLANES
+
+
+class PathSteps(NamedTuple):
+    """One C-path as the kernel writes it."""
+
+    moves: jax.Array  # (MAX_STEPS,) int8: direction (0..3 = u d l r) + 4 for a push; the first n count
+    n: jax.Array      # int32 steps
+    total: jax.Array  # int32 the start's cost (INF: unreachable)
+    stuck: jax.Array  # bool: no descending move somewhere (an inconsistent map; never expected)
+
+
+def c_path_kernel(inputs: CostMapInputs, *, transit: int, push: int) -> PathSteps:
+    """PushCPath of one query, the map never leaving the kernel: the backward search stopped at the
+    start (``inputs.stop``, ``inputs.stop_cell``), then :func:`ppp_jax.reference.restore`'s
+    steepest descent on its bit planes: at each state the first direction in the order u d l r
+    whose move (a transit when the cell is free, else a push from a port of that direction, else
+    none) reaches a state costing exactly the move's cost less. Every state it reads costs less
+    than the start or was never reached (INF), so the search's early stop changes no step."""
+    found = search(inputs, transit=transit, push=push)
+    free = inputs.free
+    n_anchors, h, nw = free.shape
+    word = free.dtype.itemsize * 8
+    width = nw * word
+    flat_free = free.reshape(-1)
+    flat_planes = [p.reshape(-1) for p in found.planes]
+    flat_seen = found.visited.reshape(-1)
+
+    def bit_of(words, w, b):
+        return ((words[w] >> b.astype(free.dtype)) & 1).astype(jnp.int32)
+
+    def cost_at(w, b):
+        cost = functools.reduce(operator.or_, [bit_of(p, w, b) << i for i, p in enumerate(flat_planes)])
+        return jnp.where(bit_of(flat_seen, w, b) == 1, cost, INF)
+
+    def move(a, r, c, w, b, d):
+        """``(ok, pushed, word, bit)`` of the state one move in direction ``d`` away."""
+        dr, dc = DIRECTIONS[d][1]
+        r2, c2 = r + dr, c + dc
+        inside = (r2 >= 0) & (r2 < h) & (c2 >= 0) & (c2 < width)
+        tw = (a * h + jnp.clip(r2, 0, h - 1)) * nw + jnp.clip(c2, 0, width - 1) // word
+        tb = jnp.clip(c2, 0, width - 1) % word
+        transit_ok = inside & (bit_of(flat_free, tw, tb) == 1)
+        at_port = (inputs.cell_word[a] == w) & (inputs.cell_bit[a] == b.astype(free.dtype))  # (Q,)
+        pw, pb, pushed = jnp.int32(0), jnp.int32(0), jnp.bool_(False)
+        for j in range(inputs.push_word.shape[0]):
+            hit = at_port & (inputs.push_dir[j] == d)
+            pw = pw + jnp.sum(jnp.where(hit, inputs.push_word[j, a], 0))
+            pb = pb + jnp.sum(jnp.where(hit, inputs.push_bit[j, a].astype(jnp.int32), 0))
+            pushed = pushed | jnp.any(hit)
+        pushed = ~transit_ok & pushed
+        i32 = lambda x: x.astype(jnp.int32)  # noqa: E731 (x64 traces widen sums to 64 bits)
+        return transit_ok | pushed, pushed, i32(jnp.where(pushed, pw, tw)), i32(jnp.where(pushed, pb, tb))
+
+    def descend(carry):
+        w, b, cost, n, moves, _ = carry
+        a, r, c = w // (h * nw), (w // nw) % h, (w % nw) * word + b
+        found_d, nxt = jnp.int32(-1), (w, b, cost)
+        for d in reversed(range(4)):  # the first matching direction wins: assigned last
+            ok, pushed, w2, b2 = move(a, r, c, w, b, d)
+            want = cost - jnp.where(pushed, push, transit)
+            hit = ok & (cost_at(w2, b2) == want)
+            found_d = jnp.where(hit, d + 4 * pushed.astype(jnp.int32), found_d)
+            nxt = tuple(jnp.where(hit, x, y) for x, y in zip((w2, b2, want), nxt, strict=True))
+        moves = moves.at[n].set(found_d.astype(jnp.int8))
+        return (*(x.astype(jnp.int32) for x in nxt), n + 1, moves, found_d < 0)
+
+    def going(carry):
+        _, _, cost, n, _, stuck = carry
+        return (cost > 0) & ~stuck & (n < MAX_STEPS)
+
+    r0, c0 = inputs.stop_cell
+    w0 = (jnp.maximum(inputs.stop, 0) * h + r0) * nw + c0 // word
+    b0 = c0 % word
+    total = jnp.where(inputs.stop >= 0, cost_at(w0, b0), INF)
+    init = (w0, b0, jnp.where(total < INF, total, 0), jnp.int32(0), jnp.zeros(MAX_STEPS, jnp.int8), jnp.bool_(False))
+    _, _, _, n, moves, stuck = jax.lax.while_loop(going, descend, init)
+    return PathSteps(moves, n, total, stuck)
 
 
 class _Anchors(NamedTuple):
@@ -270,12 +366,14 @@ def inputs_of(query: PushQuery, height: int, width: int, backward: bool, within=
     cell_bit = np.zeros((cap + 1, q_size), word)
     push_word = np.full((r_size, cap, q_size), dump, np.int32)
     push_bit = np.zeros((r_size, cap, q_size), word)
+    push_dir = np.full((r_size, q_size), -1, np.int32)
     for k, ((dr, dc), ds) in enumerate(zip(cells, dirs, strict=True)):
         r, c = at.anchors[:, 0] + dr, at.anchors[:, 1] + dc
         ok = (r >= 0) & (r < height) & (c >= 0) & (c < width)
         cell_word[:n, k] = np.where(ok, (rows * height + r) * nw + c // size, dump)
         cell_bit[:n, k] = np.where(ok, c % size, 0)
         for j, d in enumerate(ds):  # backward: a push from here lands on the neighbour's same port
+            push_dir[j, k] = d
             sign = 1 if backward else -1  # forward: the push came from the opposite neighbour
             dr2, dc2 = (sign * v for v in DIRECTIONS[d][1])
             nbr = at.index[at.anchors[:, 0] + dr2 + 1, at.anchors[:, 1] + dc2 + 1]
@@ -284,7 +382,7 @@ def inputs_of(query: PushQuery, height: int, width: int, backward: bool, within=
     cell_word, cell_bit = cell_word[:cap], cell_bit[:cap]
     stop = _index(at, query.start, query) if stop_at_start and query.robot_start is not None else cap
     stop = stop if stop < n else -1
-    return CostMapInputs(free, cell_word, cell_bit, push_word, push_bit, np.int32(source),
+    return CostMapInputs(free, cell_word, cell_bit, push_word, push_bit, push_dir, np.int32(source),
                          np.array(cell if cell is not None else (0, 0), np.int32), np.bool_(cell is not None),
                          np.int32(stop), np.array(query.robot_start if stop >= 0 else (0, 0), np.int32),
                          np.minimum(at.index[1:-1, 1:-1], cap - 1).reshape(-1))
@@ -318,7 +416,7 @@ def iter_cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, c
     if chunk == 1:  # build each query's inputs while the previous ones run
         def launch(query: PushQuery, device):
             built = build(query)
-            return None if built is None else _call(fn, built, device)
+            return None if built is None else (_call(fn, built, device)[0], built.cell_anchor)
 
         for q, cost in pipelined(queries, launch):
             yield _dense(q, cost)
@@ -326,7 +424,7 @@ def iter_cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, c
 
     def launch_chunk(call: tuple[list[int], list[CostMapInputs]], device):
         rows = call[1] + [call[1][0]] * (chunk - len(call[1]))  # padded with copies of the first
-        return _call(fn, jax.tree_util.tree_map(lambda *xs: np.stack(xs), *rows), device)
+        return _call(fn, jax.tree_util.tree_map(lambda *xs: np.stack(xs), *rows), device)[0]
 
     window = chunk * DEPTH * len(jax.local_devices())
     for lo in range(0, len(queries), window):
@@ -338,31 +436,60 @@ def iter_cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, c
                 groups.setdefault(tuple(np.shape(x) for x in b), []).append(i)
         calls = [(idx[k : k + chunk], [built[i] for i in idx[k : k + chunk]])
                  for idx in groups.values() for k in range(0, len(idx), chunk)]
-        costs_of: dict[int, np.ndarray] = {}
+        costs_of: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         for (idx, _), cost in pipelined(calls, launch_chunk):
-            costs_of.update({i: cost[j] for j, i in enumerate(idx)})
+            costs_of.update({i: (cost[j], built[i].cell_anchor) for j, i in enumerate(idx)})
         for i, q in enumerate(part):
             yield _dense(q, costs_of.get(i))
 
 
-def _call(fn, inputs: CostMapInputs, device) -> jax.Array:
-    """``fn``'s costs on ``inputs``: 64-bit words are put on the device and traced under x64 (outside
-    it JAX would narrow them to 32 bits)."""
+def _call(fn, inputs: CostMapInputs, device):
+    """``fn``'s outputs on ``inputs``: 64-bit words are put on the device and traced under x64
+    (outside it JAX would narrow them to 32 bits)."""
     with jax.enable_x64(inputs.free.dtype == np.uint64):
-        return fn(jax.device_put(inputs, device))[0]
+        return fn(jax.device_put(inputs, device))
 
 
-def _dense(query: PushQuery, cost: np.ndarray | None) -> np.ndarray:
-    """The ``(H, W, H, W)`` map of one query from the kernel's bucket-sized output (None: all INF)."""
+def _dense(query: PushQuery, out: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
+    """The ``(H, W, H, W)`` map of one query from the kernel's ``(A, H, W)`` costs of the compacted
+    anchors and the anchor index of each bucket cell (None: all INF)."""
     h, w = query.obstacles.shape
-    if cost is None:
+    if out is None:
         return np.full((h, w, h, w), INF, np.int32)
+    cost, cell_anchor = out
     height, width = grid_bucket(h, w)
-    # a copy when the bucket is larger: a view would keep the whole bucket-sized output alive
-    return np.ascontiguousarray(cost.reshape(height, width, height, -1)[:h, :w, :h, :w])
+    cells = cell_anchor.reshape(height, width)[:h, :w].reshape(-1)
+    return np.take(cost[:, :h, :w], cells, axis=0).reshape(h, w, h, w)
 
 
 def cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, cached: dict,
               eps: float | None = None, stop_at_start: bool = False) -> list[np.ndarray]:
     """All of :func:`iter_cost_maps` as a list."""
     return list(iter_cost_maps(queries, costs, backward, cached, eps, stop_at_start))
+
+
+def c_paths(queries: Sequence[PushQuery], costs: Costs, cached: dict) -> list[CPath | None]:
+    """PushCPath of each query (``robot_start`` set), equal to :func:`ppp_jax.reference.push_c_path`:
+    one :func:`c_path_kernel` call each, pipelined; only the moves come back, not the map."""
+    key = ("c_path", costs.transit, costs.push)
+    if key not in cached:
+        one = partial(c_path_kernel, transit=costs.transit, push=costs.push)
+        cached[key] = jit_kernel("c_path", one, sizes=lambda inputs: inputs.free.shape)
+    fn = cached[key]
+
+    def launch(query: PushQuery, device):
+        h, w = query.obstacles.shape
+        inside = all(0 <= x[0] < h and 0 <= x[1] < w for x in (query.start, query.robot_start))
+        built = inputs_of(query, *grid_bucket(h, w), True, stop_at_start=True) if inside else None
+        return None if built is None else _call(fn, built, device)
+
+    return [None if out is None else _path(q, PathSteps(*out)) for q, out in pipelined(queries, launch)]
+
+
+def _path(query: PushQuery, out: PathSteps) -> CPath | None:
+    """The C-path of the kernel's moves (None when the start is unreachable)."""
+    if int(out.total) >= INF:
+        return None
+    if bool(out.stuck):  # pragma: no cover - a consistent cost map always has a descending move
+        raise RuntimeError("cost map is inconsistent: no descending move")
+    return c_path_of_moves(query, out.moves[: int(out.n)], int(out.total))

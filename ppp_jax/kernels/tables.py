@@ -18,8 +18,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from scipy import ndimage
 
-from ..queries import PushQuery, contact_cells
-from ..world import DIR_LETTERS, Cell, Shape
+from ..queries import CPath, PushQuery, Step, contact_cells
+from ..world import DIR_LETTERS, DIRECTIONS, Cell, Shape
 
 #: Grid sizes are padded up to a multiple of this, so a sweep compiles each kernel once per size.
 GRID_QUANTUM = 16
@@ -217,3 +217,17 @@ def contacts_of_ports(query: PushQuery, at_goal, robot_ok: bool) -> tuple[Cell, 
     reached = {(query.goal[0] + o[0], query.goal[1] + o[1])
                for (_, o), hit in zip(query.shape.pusher_offsets, at_goal, strict=False) if hit}
     return tuple(c for c in contact_cells(query.shape, query.goal) if c in reached)
+
+
+def c_path_of_moves(query: PushQuery, moves, total: int) -> CPath:
+    """The C-path from ``(robot_start, start)`` of ``moves`` (codes: direction 0..3 = u d l r, plus
+    4 for a push), as :func:`ppp_jax.reference.restore` writes it; shared by the compiled backends."""
+    (ar, ac), (rr, rc) = query.start, query.robot_start
+    steps = []
+    for code in (int(m) for m in moves):
+        letter, (dr, dc) = DIRECTIONS[code & 3]
+        rr, rc = rr + dr, rc + dc
+        if code >= 4:
+            ar, ac = ar + dr, ac + dc
+        steps.append(Step(letter.upper() if code >= 4 else letter, (ar, ac), (rr, rc)))
+    return CPath(query.start, query.robot_start, tuple(steps), int(total))
