@@ -194,6 +194,17 @@ def test_cost_maps_of_grids_33_to_64_cells_wide_equal_the_reference(backend):
     assert backend.neighbourhoods(queries, 3.0, costs) == [ref.neighbourhood(q, 3.0, costs) for q in queries]
 
 
+def test_large_dense_maps_spread_on_the_device_equal_the_reference(backend, monkeypatch):
+    """Maps above SPREAD_ON_HOST bytes are spread by a jitted gather instead of ``np.take``."""
+    from ppp_jax.kernels import costmap
+
+    monkeypatch.setattr(costmap, "SPREAD_ON_HOST", 0)
+    queries = [q for q in (query_from(s, "2x2") for s in range(40, 60))][:4]
+    for got, want in zip(backend.iter_cost_maps(queries, Costs(1, 2)), (ref.cost_map(q, Costs(1, 2)) for q in queries),
+                         strict=True):
+        assert np.array_equal(got, want)
+
+
 def test_cost_maps_of_footprints_that_are_not_disks_equal_the_reference(backend):
     """The cost-map kernel needs no boundary walk: holes and corner-only joints run in JAX too."""
     diagonal = Shape(((0, 0), (1, 1)))

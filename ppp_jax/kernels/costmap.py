@@ -16,7 +16,9 @@ more: XLA zeroes or copies it every block), the high 12 come from each block's n
 The frontier ring is a tuple of planes (XLA copies a carried stack that it also reads). The planes
 are decoded into ``(A, H, W)`` int32 costs of the compacted anchors in one fused pass; the host
 spreads them over the ``(H*W, H, W)`` map with one ``np.take`` (an XLA gather fused into the decode
-recomputed it for every anchor cell: 2-3x the whole decode at 48x48).
+recomputed it for every anchor cell: 2-3x the whole decode at 48x48); maps above
+:data:`SPREAD_ON_HOST` bytes (64x64) by a separate jitted gather, whose pooled buffers avoid the
+fresh pages a large NumPy array costs.
 
 A C-path never leaves the kernel (:func:`c_path_kernel`): the backward search stops with the
 block in which the start is reached, and the reference's steepest descent runs on the bit planes
@@ -459,7 +461,18 @@ def _dense(query: PushQuery, out: tuple[np.ndarray, np.ndarray] | None) -> np.nd
     cost, cell_anchor = out
     height, width = grid_bucket(h, w)
     cells = cell_anchor.reshape(height, width)[:h, :w].reshape(-1)
-    return np.take(cost[:, :h, :w], cells, axis=0).reshape(h, w, h, w)
+    if 4 * (h * w) ** 2 <= SPREAD_ON_HOST:
+        return np.take(cost[:, :h, :w], cells, axis=0).reshape(h, w, h, w)
+    return np.asarray(_spread(cost, cells.astype(np.int32))[:, :h, :w]).reshape(h, w, h, w)
+
+
+#: Dense maps up to this many bytes are spread on the host (``np.take``: 2.8 ms against XLA's 7.5
+#: for a 48x48 map); larger ones by a jitted gather. Above glibc's largest mmap threshold (32 MiB)
+#: every NumPy map is a fresh mapping, and first-touch page faults on this machine's VM made one
+#: 64 MiB ``np.take`` take 15 ms or 900 ms by turns; XLA's pooled buffers took 40-60 ms every time.
+SPREAD_ON_HOST = 32 << 20
+_spread = jit_kernel("dense_map", lambda cost, cells: jnp.take(cost, cells, axis=0),
+                     sizes=lambda cost, cells: cost.shape)
 
 
 def cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, cached: dict,
