@@ -32,7 +32,7 @@ class Backend(Protocol):
 
     def cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
         """Backward cost maps, each ``(H, W, H, W)`` int32 (see :mod:`ppp_jax.reference`); treat
-        them as read-only (the ``jax`` backend's are views of the kernel's output)."""
+        them as read-only (a backend may hand out arrays it shares or caches)."""
         ...
 
     def iter_cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> Iterator[np.ndarray]:
