@@ -61,13 +61,8 @@ def scaled(name: str, size: int, n: int) -> GeneratorConfig:
 def planned(problem, planner: str, backend, learn: bool):
     """``planner``'s result on ``problem``: LPLAN and ELPLAN with option ``learn`` when ``learn``."""
     from ppp_jax.planners import plan_problem
-    from ppp_jax.planners.elplan import plan_elplan
-    from ppp_jax.planners.lplan import SearchOptions, plan_lplan
 
-    if learn and planner in ("elplan", "lplan"):
-        run = plan_elplan if planner == "elplan" else plan_lplan
-        return run(problem, backend, options=SearchOptions(learn=True))
-    return plan_problem(problem, planner=planner, backend=backend)
+    return plan_problem(problem, planner=planner, backend=backend, learn=learn and planner in ("elplan", "lplan"))
 
 
 def cell(n: int, size: int, seed: int, backend_name: str, planner: str, generator: str, learn: bool = True,
