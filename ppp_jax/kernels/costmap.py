@@ -38,15 +38,13 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 import numpy as np
-from scipy import sparse
-from scipy.sparse import csgraph
 
 from ..queries import INF, Costs, CPath, PushQuery
 from ..reference import valid_anchors as np_valid_anchors
 from ..reference import within_radius
-from ..world import DIR_LETTERS, DIRECTIONS, Cell
+from ..world import DIR_LETTERS, DIRECTIONS, Cell, Shape
 from . import bits
-from .batch import DEPTH, jit_kernel, pipelined
+from .batch import DEPTH, _placed, jit_kernel, pipelined
 from .config import env_int
 from .tables import c_path_of_moves, grid_bucket, padded
 
@@ -300,27 +298,73 @@ def _anchors(query: PushQuery, height: int, width: int, within=None, source: Cel
 
 def _pushable_to(query: PushQuery, valid: np.ndarray, source: Cell, backward: bool) -> np.ndarray:
     """``(H, W)`` bool: the anchors of ``valid`` joined to ``source`` by pushes, each one needing its
-    pushing contact free and its target anchor valid (a BFS over at most H*W anchors)."""
+    pushing contact free and its target anchor valid.
+
+    A bit-parallel BFS on Python integers (bit ``r * (W + 1) + c`` is cell ``(r, c)``; a zero guard
+    column ends each row, so a one-column shift never wraps into the next row): per direction, the
+    anchors whose push of that direction is possible, then rounds that extend the set along each
+    direction by a doubling (Kogge-Stone) fill until nothing changes; a few big-integer operations a
+    round instead of a sparse graph per query (5x faster at 32x32)."""
     h, w = valid.shape
-    anchors = np.argwhere(valid)
-    index = np.full((h, w), -1, np.int64)
-    index[anchors[:, 0], anchors[:, 1]] = np.arange(len(anchors))
-    step = dict(DIRECTIONS)
-    src, dst = [], []
+    stride = w + 1
+    free = ~np.asarray(query.obstacles, dtype=bool)
+    pusher = {}  # direction -> (H, W) anchors with a free pushing contact of that direction
     for letter, off in query.shape.pusher_offsets:
-        robot, target = anchors + off, anchors + step[letter]
-        ok = ((robot >= 0) & (robot < (h, w))).all(1) & ((target >= 0) & (target < (h, w))).all(1)
-        ok[ok] = ~query.obstacles[robot[ok, 0], robot[ok, 1]] & valid[target[ok, 0], target[ok, 1]]
-        src.append(index[anchors[ok, 0], anchors[ok, 1]])
-        dst.append(index[target[ok, 0], target[ok, 1]])
-    n = len(anchors)
-    src_all, dst_all = np.concatenate(src), np.concatenate(dst)
-    graph = sparse.csr_matrix((np.ones(len(src_all), np.int8), (dst_all, src_all) if backward else (src_all, dst_all)),
-                              shape=(n, n))
-    order = csgraph.breadth_first_order(graph, int(index[source]), directed=True, return_predecessors=False)
-    out = np.zeros_like(valid)
-    out[anchors[order, 0], anchors[order, 1]] = True
+        pusher[letter] = pusher.get(letter, False) | _shifted(free, off)
+    fills = []
+    for letter, step in DIRECTIONS:
+        if letter not in pusher:
+            continue
+        shift = step[0] * stride + step[1]
+        # backward: a joins when a + step has joined; forward: t joins when t - step has
+        can = valid & (pusher[letter] if backward else _shifted(pusher[letter], (-step[0], -step[1])))
+        fills.append((_bits(can), shift if backward else -shift))
+    reached = 1 << (source[0] * stride + source[1])
+    while True:
+        before = reached
+        for can, shift in fills:
+            reached = _fill(reached, can, shift, max(h, w))
+        if reached == before:
+            return _unbits(reached, h, w)
+
+
+def _shifted(mask: np.ndarray, off: Cell) -> np.ndarray:
+    """``(H, W)`` bool: ``mask`` at each cell plus ``off`` (False outside the grid)."""
+    h, w = mask.shape
+    dr, dc = off
+    out = np.zeros_like(mask)
+    r0, r1, c0, c1 = max(0, -dr), min(h, h - dr), max(0, -dc), min(w, w - dc)
+    if r0 < r1 and c0 < c1:
+        out[r0:r1, c0:c1] = mask[r0 + dr : r1 + dr, c0 + dc : c1 + dc]
     return out
+
+
+def _bits(mask: np.ndarray) -> int:
+    """``(H, W)`` bool as an integer: bit ``r * (W + 1) + c`` (a zero guard column ends each row)."""
+    h, w = mask.shape
+    guarded = np.zeros((h, w + 1), bool)
+    guarded[:, :w] = mask
+    return int.from_bytes(np.packbits(guarded, bitorder="little").tobytes(), "little")
+
+
+def _unbits(x: int, h: int, w: int) -> np.ndarray:
+    """The ``(H, W)`` bool mask of :func:`_bits`."""
+    n = h * (w + 1)
+    raw = np.frombuffer(x.to_bytes(-(-n // 8), "little"), np.uint8)
+    return np.unpackbits(raw, count=n, bitorder="little").reshape(h, w + 1)[:, :w].astype(bool)
+
+
+def _fill(x: int, can: int, shift: int, length: int) -> int:
+    """``x`` plus every bit of ``can`` joined to it by a chain of ``can`` bits ``shift`` apart (bit
+    ``i`` joins when bit ``i + shift`` has), up to ``length`` links (at least one): a doubling fill."""
+    span = 1
+    while True:
+        x |= can & (x >> shift if shift > 0 else x << -shift)
+        span *= 2
+        if span >= length or not can:
+            return x
+        can &= can >> shift if shift > 0 else can << -shift
+        shift *= 2
 
 
 def word_type(width: int) -> type[np.unsignedinteger]:
@@ -358,29 +402,28 @@ def inputs_of(query: PushQuery, height: int, width: int, backward: bool, within=
     for dr, dc in query.shape.cells:  # the movable's own cells are not free for the robot
         r, c = at.anchors[:, 0] + dr, at.anchors[:, 1] + dc
         free[rows, r, c // size] &= ~(word(1) << (c % size).astype(word))
-    ports = [(off, DIR_LETTERS.index(letter)) for letter, off in query.shape.pusher_offsets]
-    cells = list(dict.fromkeys(off for off, _ in ports))
-    q_size = padded(len(cells))
-    dirs = [[d for off, d in ports if off == c] for c in cells]
-    r_size = next(k for k in DIRS_PER_CELL if k >= max(map(len, dirs), default=1))
+    cells, dirs = _port_cells(query.shape)
+    q_size, r_size = padded(len(cells)), dirs.shape[0]
     dump = (cap - 1) * height * nw  # a word of the last (never valid) anchor: always masked off
     cell_word = np.full((cap + 1, q_size), dump, np.int32)  # row cap: "no anchor"
     cell_bit = np.zeros((cap + 1, q_size), word)
     push_word = np.full((r_size, cap, q_size), dump, np.int32)
     push_bit = np.zeros((r_size, cap, q_size), word)
     push_dir = np.full((r_size, q_size), -1, np.int32)
-    for k, ((dr, dc), ds) in enumerate(zip(cells, dirs, strict=True)):
-        r, c = at.anchors[:, 0] + dr, at.anchors[:, 1] + dc
-        ok = (r >= 0) & (r < height) & (c >= 0) & (c < width)
-        cell_word[:n, k] = np.where(ok, (rows * height + r) * nw + c // size, dump)
-        cell_bit[:n, k] = np.where(ok, c % size, 0)
-        for j, d in enumerate(ds):  # backward: a push from here lands on the neighbour's same port
-            push_dir[j, k] = d
-            sign = 1 if backward else -1  # forward: the push came from the opposite neighbour
-            dr2, dc2 = (sign * v for v in DIRECTIONS[d][1])
-            nbr = at.index[at.anchors[:, 0] + dr2 + 1, at.anchors[:, 1] + dc2 + 1]
-            push_word[j, :n, k] = cell_word[nbr, k]
-            push_bit[j, :n, k] = cell_bit[nbr, k]
+    nq = len(cells)
+    push_dir[:, :nq] = dirs
+    q = np.arange(nq)
+    r, c = at.anchors[:, :1] + cells[:, 0], at.anchors[:, 1:] + cells[:, 1]  # (n, Q) port cells
+    ok = (r >= 0) & (r < height) & (c >= 0) & (c < width)
+    cell_word[:n, :nq] = np.where(ok, (rows[:, None] * height + r) * nw + c // size, dump)
+    cell_bit[:n, :nq] = np.where(ok, c % size, 0)
+    sign = 1 if backward else -1  # backward: a push from here lands on the neighbour's same port;
+    for j in range(r_size):       # forward: the push came from the opposite neighbour
+        step = sign * _STEPS[dirs[j]]  # (Q, 2), zero for no direction (masked below)
+        nbr = at.index[at.anchors[:, :1] + step[:, 0] + 1, at.anchors[:, 1:] + step[:, 1] + 1]
+        nbr[:, dirs[j] < 0] = cap
+        push_word[j, :n, :nq] = cell_word[nbr, q]
+        push_bit[j, :n, :nq] = cell_bit[nbr, q]
     cell_word, cell_bit = cell_word[:cap], cell_bit[:cap]
     stop = _index(at, query.start, query) if stop_at_start and query.robot_start is not None else cap
     stop = stop if stop < n else -1
@@ -388,6 +431,25 @@ def inputs_of(query: PushQuery, height: int, width: int, backward: bool, within=
                          np.array(cell if cell is not None else (0, 0), np.int32), np.bool_(cell is not None),
                          np.int32(stop), np.array(query.robot_start if stop >= 0 else (0, 0), np.int32),
                          np.minimum(at.index[1:-1, 1:-1], cap - 1).reshape(-1))
+
+
+#: ``(5, 2)``: the step of each direction 0..3 (u d l r), then a zero step for "no direction" (-1).
+_STEPS = np.array([step for _, step in DIRECTIONS] + [(0, 0)], np.int64)
+
+
+@functools.lru_cache(maxsize=256)
+def _port_cells(shape: Shape) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct port cells of ``shape`` (``(Q, 2)`` offsets, in :attr:`Shape.pusher_offsets`
+    order) and the directions of each (``(R, Q)``: the ``j``-th direction of port cell ``q``, -1
+    where it has fewer; ``R`` padded to one of :data:`DIRS_PER_CELL`)."""
+    ports = [(off, DIR_LETTERS.index(letter)) for letter, off in shape.pusher_offsets]
+    cells = list(dict.fromkeys(off for off, _ in ports))
+    dirs = [[d for off, d in ports if off == c] for c in cells]
+    r_size = next(k for k in DIRS_PER_CELL if k >= max(map(len, dirs), default=1))
+    table = np.full((r_size, len(cells)), -1, np.int32)
+    for k, ds in enumerate(dirs):
+        table[: len(ds), k] = ds
+    return np.array(cells, np.int64).reshape(-1, 2), table
 
 
 def _index(at: _Anchors, cell, query: PushQuery) -> int:
@@ -446,10 +508,11 @@ def iter_cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, c
 
 
 def _call(fn, inputs: CostMapInputs, device):
-    """``fn``'s outputs on ``inputs``: 64-bit words are put on the device and traced under x64
-    (outside it JAX would narrow them to 32 bits)."""
+    """``fn``'s outputs on ``inputs`` (put on ``device`` only when there are several: the jitted
+    call takes NumPy itself, 0.3 ms a query cheaper); 64-bit words are traced under x64 (outside it
+    JAX would narrow them to 32 bits)."""
     with jax.enable_x64(inputs.free.dtype == np.uint64):
-        return fn(jax.device_put(inputs, device))
+        return fn(_placed(inputs, device))
 
 
 def _dense(query: PushQuery, out: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
