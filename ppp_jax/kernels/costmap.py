@@ -194,21 +194,34 @@ MAX_STEPS = 1 << PLANES
 
 
 class PathSteps(NamedTuple):
-    """One C-path as the kernel writes it."""
+    """One C-path as the kernel finds it."""
 
-    moves: jax.Array  # (MAX_STEPS,) int8: direction (0..3 = u d l r) + 4 for a push; the first n count
-    n: jax.Array      # int32 steps
-    total: jax.Array  # int32 the start's cost (INF: unreachable)
-    stuck: jax.Array  # bool: no descending move somewhere (an inconsistent map; never expected)
+    moves: np.ndarray  # (n,) int8: direction (0..3 = u d l r) + 4 for a push
+    total: int         # the start's cost (INF: unreachable)
+    stuck: bool        # no descending move somewhere (an inconsistent map; never expected)
+
+    @staticmethod
+    def packed(moves: jax.Array, n: jax.Array, total: jax.Array, stuck: jax.Array) -> jax.Array:
+        """``(3 + MAX_STEPS // 4,) int32``: ``n, total, stuck``, then the ``(MAX_STEPS,) int8`` moves
+        four to a word: one output array (each output of a call costs the host about 15 us)."""
+        head = jnp.stack([n.astype(jnp.int32), total.astype(jnp.int32), stuck.astype(jnp.int32)])
+        return jnp.concatenate([head, jax.lax.bitcast_convert_type(moves.reshape(-1, 4), jnp.int32)])
+
+    @classmethod
+    def unpacked(cls, out: np.ndarray) -> PathSteps:
+        """The path of a :meth:`packed` array fetched to the host."""
+        n, total, stuck = (int(x) for x in out[:3])
+        return cls(np.ascontiguousarray(out[3:]).view(np.int8)[:n], total, bool(stuck))
 
 
-def c_path_kernel(inputs: CostMapInputs, *, transit: int, push: int) -> PathSteps:
+def c_path_kernel(inputs: CostMapInputs, *, transit: int, push: int) -> jax.Array:
     """PushCPath of one query, the map never leaving the kernel: the backward search stopped at the
     start (``inputs.stop``, ``inputs.stop_cell``), then :func:`ppp_jax.reference.restore`'s
     steepest descent on its bit planes: at each state the first direction in the order u d l r
     whose move (a transit when the cell is free, else a push from a port of that direction, else
     none) reaches a state costing exactly the move's cost less. Every state it reads costs less
-    than the start or was never reached (INF), so the search's early stop changes no step."""
+    than the start or was never reached (INF), so the search's early stop changes no step.
+    Returns :meth:`PathSteps.packed`."""
     found = search(inputs, transit=transit, push=push)
     free = inputs.free
     n_anchors, h, nw = free.shape
@@ -267,7 +280,7 @@ def c_path_kernel(inputs: CostMapInputs, *, transit: int, push: int) -> PathStep
     total = jnp.where(inputs.stop >= 0, cost_at(w0, b0), INF)
     init = (w0, b0, jnp.where(total < INF, total, 0), jnp.int32(0), jnp.zeros(MAX_STEPS, jnp.int8), jnp.bool_(False))
     _, _, _, n, moves, stuck = jax.lax.while_loop(going, descend, init)
-    return PathSteps(moves, n, total, stuck)
+    return PathSteps.packed(moves, n, total, stuck)
 
 
 class _Anchors(NamedTuple):
@@ -559,13 +572,13 @@ def c_paths(queries: Sequence[PushQuery], costs: Costs, cached: dict) -> list[CP
         built = inputs_of(query, *grid_bucket(h, w), True, stop_at_start=True) if inside else None
         return None if built is None else _call(fn, built, device)
 
-    return [None if out is None else _path(q, PathSteps(*out)) for q, out in pipelined(queries, launch)]
+    return [None if out is None else _path(q, PathSteps.unpacked(out)) for q, out in pipelined(queries, launch)]
 
 
 def _path(query: PushQuery, out: PathSteps) -> CPath | None:
     """The C-path of the kernel's moves (None when the start is unreachable)."""
-    if int(out.total) >= INF:
+    if out.total >= INF:
         return None
-    if bool(out.stuck):  # pragma: no cover - a consistent cost map always has a descending move
+    if out.stuck:  # pragma: no cover - a consistent cost map always has a descending move
         raise RuntimeError("cost map is inconsistent: no descending move")
-    return c_path_of_moves(query, out.moves[: int(out.n)], int(out.total))
+    return c_path_of_moves(query, out.moves, out.total)

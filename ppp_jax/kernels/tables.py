@@ -237,13 +237,13 @@ def contacts_of_ports(query: PushQuery, at_goal, robot_ok: bool) -> tuple[Cell, 
 
 def c_path_of_moves(query: PushQuery, moves, total: int) -> CPath:
     """The C-path from ``(robot_start, start)`` of ``moves`` (codes: direction 0..3 = u d l r, plus
-    4 for a push), as :func:`ppp_jax.reference.restore` writes it; shared by the compiled backends."""
-    (ar, ac), (rr, rc) = query.start, query.robot_start
-    steps = []
-    for code in (int(m) for m in moves):
-        letter, (dr, dc) = DIRECTIONS[code & 3]
-        rr, rc = rr + dr, rc + dc
-        if code >= 4:
-            ar, ac = ar + dr, ac + dc
-        steps.append(Step(letter.upper() if code >= 4 else letter, (ar, ac), (rr, rc)))
-    return CPath(query.start, query.robot_start, tuple(steps), int(total))
+    4 for a push), as :func:`ppp_jax.reference.restore` writes it; shared by the compiled backends.
+    The states are running sums of the steps (NumPy), only the :class:`Step` records are Python."""
+    codes = np.asarray(moves, np.int64).reshape(-1)
+    step = np.array([off for _, off in DIRECTIONS], np.int64)[codes & 3]  # (n, 2)
+    robot = (np.asarray(query.robot_start, np.int64) + np.cumsum(step, axis=0)).tolist()
+    anchor = (np.asarray(query.start, np.int64) + np.cumsum(step * (codes[:, None] >= 4), axis=0)).tolist()
+    letters = [letter for letter, _ in DIRECTIONS] + [letter.upper() for letter, _ in DIRECTIONS]
+    steps = tuple(Step(letters[code], (a[0], a[1]), (r[0], r[1]))
+                  for code, a, r in zip(codes.tolist(), anchor, robot, strict=True))
+    return CPath(query.start, query.robot_start, steps, int(total))
