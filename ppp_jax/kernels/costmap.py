@@ -332,7 +332,7 @@ def _pushable_to(query: PushQuery, valid: np.ndarray, source: Cell, backward: bo
         # backward: a joins when a + step has joined; forward: t joins when t - step has
         can = valid & (pusher[letter] if backward else _shifted(pusher[letter], (-step[0], -step[1])))
         fills.append((_bits(can), shift if backward else -shift))
-    reached = 1 << (source[0] * stride + source[1])
+    reached = 1 << int(source[0] * stride + source[1])
     while True:
         before = reached
         for can, shift in fills:
