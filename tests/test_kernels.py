@@ -55,7 +55,7 @@ def test_port_connectivity_equals_connected_components_of_the_free_space(backend
     import jax
 
     from ppp_jax.kernels import bits, ports
-    from ppp_jax.kernels.batch import TABLE_KEYS, bucket_of, pack, padded_grid
+    from ppp_jax.kernels.batch import TABLE_KEYS, bucket_of, pack
     from ppp_jax.kernels.tables import PortTables
 
     rng = np.random.default_rng(7)
@@ -65,7 +65,7 @@ def test_port_connectivity_equals_connected_components_of_the_free_space(backend
         h, w = int(rng.integers(6, 15)), int(rng.integers(6, 15))
         walls = rng.random((h, w)) < rng.uniform(0.1, 0.45)
         q = PushQuery(walls, shape, (0, 0), (0, 0))
-        packed = pack([(padded_grid(q, bucket_of(q)), shape)], bucket_of(q), 1)
+        packed = pack([(walls, shape)], bucket_of(q), 1)
         slot_conn = jax.jit(lambda *t: ports.port_planes(PortTables(*t)).slot_conn)(*(packed[k][0] for k in TABLE_KEYS))
         slot = packed["port_slot"][0]
         graph = slot_conn[slot[:, None], slot[None, :]]  # by port
@@ -274,6 +274,33 @@ def test_long_batches_run_in_wide_chunks_with_the_reference_answers(backend):
     assert backend.reachable_contacts(queries) == [ref.reachable_contacts(q) for q in queries]
 
 
+def test_graph_chunks_are_powers_of_two_and_stacked_labels_equal_labelling_each_grid():
+    """Port graphs build in chunks of GRAPH_CHUNK, the rest in the next power of two; one labelling
+    call over a stack of grids (walls around, padding rows all walls) labels each grid as SciPy does
+    alone: the same partition of its obstacle cells, with the outside and the margin one component."""
+    from ppp_jax.kernels.batch import GRAPH_CHUNK, graph_chunk_sizes
+    from ppp_jax.kernels.tables import obstacle_labels
+
+    for count in range(40):
+        sizes = graph_chunk_sizes(count)
+        assert set(sizes) <= {1, 2, 4, 8, GRAPH_CHUNK} and 0 <= sum(sizes) - count < max(1, count)
+        assert sizes[:-1] == [GRAPH_CHUNK] * (len(sizes) - 1)
+        assert not sizes or sizes[-1] < 2 * (count - GRAPH_CHUNK * (len(sizes) - 1))
+    rng = np.random.default_rng(3)
+    grids = [rng.random((int(rng.integers(3, 17)), int(rng.integers(3, 17)))) < 0.4 for _ in range(5)]
+    obst, labels = obstacle_labels(grids, 16, 16, 4, 7)
+    assert obst.shape == (7, 16, 16) and labels.shape == (7, 24, 24) and labels.dtype == np.int32
+    assert obst[5:].all() and (labels[5:] >= 0).all()
+    for k, grid in enumerate(grids):
+        ring = np.ones((24, 24), bool)
+        ring[4 : 4 + grid.shape[0], 4 : 4 + grid.shape[1]] = grid
+        alone, _ = ndimage.label(ring, structure=np.ones((3, 3), bool))
+        assert np.array_equal(obst[k], ring[4:20, 4:20]) and np.array_equal(labels[k] < 0, ~ring)
+        pairs = set(zip(alone[ring].tolist(), labels[k][ring].tolist(), strict=True))
+        assert len(pairs) == len({a for a, _ in pairs}) == len({b for _, b in pairs})  # one-to-one
+    assert not set(labels[0][labels[0] >= 0].tolist()) & set(labels[1][labels[1] >= 0].tolist())
+
+
 def test_each_kernel_compiles_once_per_grid_size_across_a_batch_run(backend, monkeypatch):
     from ppp_jax.kernels import batch
     from ppp_jax.kernels.batch import traces
@@ -293,9 +320,10 @@ def test_each_kernel_compiles_once_per_grid_size_across_a_batch_run(backend, mon
         fresh.is_pushable(more)
         fresh.reachable_contacts(more)
     # which chunk sizes (1, CHUNK, BIG_CHUNK) a batch needs depends on its length, and the port graphs'
-    # on how many grids are new: each (kernel, chunk size, grid and table sizes) compiles at most once
-    for name in ("is_pushable", "goal_contacts", "port_graph"):
-        assert before[name] > 0 and traces(name) - start_total[name] <= 3 * 2, name  # 3 sizes x 2 buckets
+    # (1, 2, 4, 8) on how many grids are new: each (kernel, chunk size, grid and table sizes) compiles
+    # at most once
+    for name, sizes in (("is_pushable", 3), ("goal_contacts", 3), ("port_graph", 4)):
+        assert before[name] > 0 and traces(name) - start_total[name] <= sizes * 2, name  # x 2 buckets
     assert all(n - start.get(k, 0) <= 1 for k, n in batch.TRACES.items()
                if k[0] in ("is_pushable", "goal_contacts", "port_graph"))
 

@@ -30,7 +30,15 @@ from ..world import Shape
 from . import ports
 from .config import ensure_configured, env_int
 from .ports import PortPlanes
-from .tables import PortTables, SearchTables, clear_labels, grid_bucket, obstacle_labels, shape_tables
+from .tables import (
+    PortTables,
+    SearchTables,
+    grid_bucket,
+    obstacle_labels,
+    padded_grids,
+    shape_tables,
+    table_stack,
+)
 
 #: Queries per vmapped call; a batch is cut into chunks of this size (the last one padded). On a
 #: CPU a vmapped ``while_loop`` waits for its slowest member, so small chunks are fastest (measured
@@ -117,8 +125,13 @@ MIN_MARGIN = 4
 
 
 def bucket_of(query: PushQuery) -> Bucket:
-    h, w = grid_bucket(*query.obstacles.shape)
-    t = shape_tables(query.shape)
+    return _bucket(query.obstacles.shape, query.shape)
+
+
+@lru_cache(maxsize=1024)
+def _bucket(grid_shape: tuple[int, int], shape: Shape) -> Bucket:
+    h, w = grid_bucket(*grid_shape)
+    t = shape_tables(shape)
     sizes = tuple(max(a, b) for a, b in zip(t.sizes, MIN_SIZES, strict=True))
     return Bucket(h, w, sizes, max(MIN_MARGIN, 1 << (t.margin - 1).bit_length()))
 
@@ -135,56 +148,32 @@ def _cell(cell, default=(0, 0)) -> tuple[int, int]:
     return default if cell is None else (int(cell[0]), int(cell[1]))
 
 
-def padded_grid(query: PushQuery, bucket: Bucket) -> np.ndarray:
-    """``(height, width) bool``: the query's obstacles padded with walls up to the bucket."""
-    obst = np.ones((bucket.height, bucket.width), dtype=bool)
-    h, w = query.obstacles.shape
-    obst[:h, :w] = query.obstacles
-    return obst
-
-
-def _slotted(tables: list, name: str) -> np.ndarray:
-    """The stacked per-port table ``name`` of ``tables`` in slot order."""
-    slot = np.stack([t.slot_port for t in tables])
-    arr = np.stack([getattr(t, name) for t in tables])
-    return np.take_along_axis(arr, slot[..., None] if arr.ndim == 3 else slot, axis=1)
-
-
 def pack(grids: Sequence[tuple[np.ndarray, Shape]], bucket: Bucket, size: int) -> dict[str, np.ndarray]:
-    """Stack ``(padded grid, shape)`` pairs (padded to ``size`` with copies of the first) into the
-    inputs of :func:`~.ports.port_planes` (:class:`~.tables.PortTables` fields)."""
-    rows = list(grids) + [grids[0]] * (size - len(grids))
-    tables = [shape_tables(shape, bucket.sizes) for _, shape in rows]
-    stack = lambda name: np.stack([getattr(t, name) for t in tables])  # noqa: E731
-    obst = np.stack([g for g, _ in rows])
-    return {
-        "obst": obst, "labels": np.stack([obstacle_labels(o, bucket.margin) for o in obst]),
-        "foot": stack("foot"), "foot_mask": stack("foot_mask"), "walk": stack("walk"),
-        "walk_len": np.array([t.walk_len for t in tables], np.int32),
-        "port_off": _slotted(tables, "port_off"), "port_mask": _slotted(tables, "port_mask"),
-        "port_rank": _slotted(tables, "port_rank"), "rank_walk": stack("rank_walk"),
-        "port_slot": stack("port_slot"),
-    }
+    """Stack ``(grid, shape)`` pairs (grids at most the bucket's size, padded with walls) into the
+    inputs of :func:`~.ports.port_planes` (:class:`~.tables.PortTables` fields), ``size`` rows: the
+    rows past ``len(grids)`` (padding lanes) are all walls with the first row's shape."""
+    obst, labels = obstacle_labels([g for g, _ in grids], bucket.height, bucket.width, bucket.margin, size)
+    shapes = [shape for _, shape in grids]
+    tables = table_stack(bucket.sizes).rows(shapes + [shapes[0]] * (size - len(shapes)))
+    return {"obst": obst, "labels": labels, **tables}
 
 
-@lru_cache(maxsize=256)
-def _search_tables(shape: Shape, sizes: tuple[int, int, int]) -> tuple[np.ndarray, ...]:
-    """The shape's fields of :class:`~.tables.SearchTables` (all but ``obst``), ports by slot."""
-    t = shape_tables(shape, sizes)
-    return t.foot, t.foot_mask, _slotted([t], "port_off")[0], t.port_slot
-
-
-def pack_queries(queries: Sequence[PushQuery], grids: Sequence[np.ndarray], planes: Sequence[PortPlanes],
-                 bucket: Bucket, size: int, keys: Sequence[str]) -> dict:
-    """Stack ``queries`` with their padded grids and port planes (padded to ``size`` with copies of
-    the first) into the search kernels' inputs named by ``keys``: ``planes`` (a
-    :class:`~.ports.PortPlanes`), ``search`` (a :class:`~.tables.SearchTables`) and query fields."""
+def pack_queries(queries: Sequence[PushQuery], planes: Sequence[PortPlanes], bucket: Bucket, size: int,
+                 keys: Sequence[str]) -> dict:
+    """Stack ``queries`` with their port planes (padded to ``size`` with copies of the first) into the
+    search kernels' inputs named by ``keys``: ``planes`` (a :class:`~.ports.PortPlanes`), ``search``
+    (a :class:`~.tables.SearchTables`: padded grids and shape tables) and query fields."""
     pad = size - len(queries)
-    rows, grids, planes = (list(x) + [x[0]] * pad for x in (queries, grids, planes))
+    rows, planes = (list(x) + [x[0]] * pad for x in (queries, planes))
+
+    def search() -> SearchTables:
+        obst = padded_grids([q.obstacles for q in queries], bucket.height, bucket.width, size=size)
+        t = table_stack(bucket.sizes).rows([q.shape for q in rows])
+        return SearchTables(obst, t["foot"], t["foot_mask"], t["port_off"], t["port_slot"])
+
     fields: dict[str, Callable[[], object]] = {
         "planes": lambda: PortPlanes(*(np.stack(a) for a in zip(*planes, strict=True))),
-        "search": lambda: SearchTables(np.stack(grids), *(np.stack(a) for a in zip(
-            *(_search_tables(q.shape, bucket.sizes) for q in rows), strict=True))),
+        "search": search,
         "start": lambda: np.array([q.start for q in rows], np.int32),
         "goal": lambda: np.array([q.goal for q in rows], np.int32),
         "robot": lambda: np.array([_cell(q.robot_start, (-1, -1)) for q in rows], np.int32),
@@ -200,7 +189,7 @@ TABLE_KEYS = PortTables._fields
 
 class GraphCache:
     """Least-recently-used port planes (:class:`~.ports.PortPlanes` of NumPy arrays) by
-    ``(bucket, shape, padded grid bytes)``: the queries of a precedence batch share a few grids
+    ``(bucket, shape, grid size, grid bytes)``: the queries of a precedence batch share a few grids
     (walls plus one frozen partner), and later batches of a planner run meet the same grids again."""
 
     def __init__(self, maxsize: int) -> None:
@@ -245,20 +234,18 @@ GRAPHS = GraphCache(env_int("PPP_JAX_GRAPH_CACHE", 256))
 
 
 def clear_grid_caches() -> None:
-    """Forget every per-grid result (port graphs and obstacle labels), e.g. to time new grids."""
+    """Forget every per-grid result (the port graphs), e.g. to time new grids."""
     GRAPHS.clear()
-    clear_labels()
 
 
 #: Distinct port graphs per vmapped build call: no ``while_loop``, so lanes cost no waiting.
 GRAPH_CHUNK = env_int("PPP_JAX_GRAPH_CHUNK", 8)
 
 
-def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> tuple[list, list]:
-    """The padded grid and :class:`~.ports.PortPlanes` of each query: from :data:`GRAPHS`, the
-    missing ones built once per distinct ``(grid, shape)``, vmapped in chunks of GRAPH_CHUNK."""
-    grids = [padded_grid(q, bucket) for q in queries]
-    keys = [(bucket, q.shape, g.tobytes()) for q, g in zip(queries, grids, strict=True)]
+def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> list[PortPlanes]:
+    """The :class:`~.ports.PortPlanes` of each query: from :data:`GRAPHS`, the missing ones built
+    once per distinct ``(grid, shape)``, vmapped in chunks of :func:`graph_chunk_sizes`."""
+    keys = [(bucket, q.shape, q.obstacles.shape, q.obstacles.tobytes()) for q in queries]
     found: dict[tuple, PortPlanes | None] = {}  # held here: building the rest may evict them
     todo: list[int] = []
     for i, key in enumerate(keys):
@@ -266,19 +253,19 @@ def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> t
             found[key] = GRAPHS.get(key)
             if found[key] is None:
                 todo.append(i)
-    chunks = cut(todo, chunk_sizes(len(todo), big=0, chunk=GRAPH_CHUNK))
+    chunks = cut(todo, graph_chunk_sizes(len(todo)))
 
     def launch(chunk, device):
         size, part = chunk
-        packed = pack([(grids[i], queries[i].shape) for i in part], bucket, size)
+        packed = pack([(queries[i].obstacles, queries[i].shape) for i in part], bucket, size)
         fn = _compiled("port_graph", lambda *t: ports.port_planes(PortTables(*t)), size, cached)
         return fn(*(_placed(packed[k], device) for k in TABLE_KEYS))
 
-    for (_, part), out in pipelined(chunks, launch):
+    for (size, part), out in pipelined(chunks, launch):
         for j, i in enumerate(part):  # copies: an entry must not hold its whole chunk alive
-            found[keys[i]] = PortPlanes(*(np.array(a[j]) for a in out))
+            found[keys[i]] = PortPlanes(*(a[j] if size == 1 else np.array(a[j]) for a in out))
             GRAPHS.put(keys[i], found[keys[i]])
-    return grids, [found[key] for key in keys]
+    return [found[key] for key in keys]
 
 
 def pipelined(items: Iterable[T], launch: Callable[[T, jax.Device], object]) -> Iterator[tuple[T, object]]:
@@ -296,10 +283,20 @@ def pipelined(items: Iterable[T], launch: Callable[[T, jax.Device], object]) -> 
         pending.append((item, launch(item, devices[k % len(devices)])))
         if len(pending) > DEPTH * len(devices):
             done, out = pending.popleft()
-            yield done, jax.device_get(out)
+            yield done, fetched(out)
     while pending:
         done, out = pending.popleft()
-        yield done, jax.device_get(out)
+        yield done, fetched(out)
+
+
+def fetched(out):
+    """``out`` (a pytree of arrays) as NumPy: ``np.asarray`` of each leaf, which waits for it.
+    ``jax.device_get`` does the same with 40 microseconds more per call (its tree and async copies)."""
+    if isinstance(out, tuple) and not hasattr(out, "_fields"):
+        return tuple(np.asarray(x) for x in out)
+    if isinstance(out, jax.Array):
+        return np.asarray(out)
+    return jax.tree_util.tree_map(np.asarray, out)
 
 
 def run_batched(name: str, kernel: Callable, keys: Sequence[str], queries: Sequence[PushQuery],
@@ -311,21 +308,20 @@ def run_batched(name: str, kernel: Callable, keys: Sequence[str], queries: Seque
     Returns one result (a tuple of NumPy arrays, or one array) per query, in order.
     """
     results: list = [None] * len(queries)
+    planes: dict[int, PortPlanes] = {}
     chunks = []
     for bucket, idx in group(queries).items():
-        grids, planes = port_graphs([queries[i] for i in idx], bucket, cached)
-        at = dict(zip(idx, zip(grids, planes, strict=True), strict=True))
+        planes.update(zip(idx, port_graphs([queries[i] for i in idx], bucket, cached), strict=True))
         # similar queries side by side: a vmapped while_loop runs as long as its slowest member
         idx = sorted(idx, key=lambda i: _difficulty(queries[i]))
-        chunks += [(bucket, size, part, [at[i] for i in part]) for size, part in cut(idx, chunk_sizes(len(idx)))]
+        chunks += [(bucket, size, part) for size, part in cut(idx, chunk_sizes(len(idx)))]
 
     def launch(chunk, device):
-        bucket, size, part, graph = chunk
-        packed = pack_queries([queries[i] for i in part], [g for g, _ in graph], [p for _, p in graph],
-                              bucket, size, keys)
+        bucket, size, part = chunk
+        packed = pack_queries([queries[i] for i in part], [planes[i] for i in part], bucket, size, keys)
         return _compiled(name, kernel, size, cached)(*(_placed(packed[k], device) for k in keys))
 
-    for (_, _, part, _), out in pipelined(chunks, launch):
+    for (_, _, part), out in pipelined(chunks, launch):
         for j, i in enumerate(part):
             results[i] = tuple(o[j] for o in out) if isinstance(out, tuple) else out[j]
     return results
@@ -344,6 +340,18 @@ def cut(idx: list[int], sizes: list[int]) -> list[tuple[int, list[int]]]:
         out.append((size, idx[lo : lo + size]))
         lo += size
     return out
+
+
+def graph_chunk_sizes(count: int) -> list[int]:
+    """The vmapped chunk sizes that build ``count`` port graphs: chunks of :data:`GRAPH_CHUNK`, the
+    rest in one chunk of the next power of two (at most GRAPH_CHUNK). The build has no
+    ``while_loop``, so a lane costs its share of the call alone, and a call's fixed cost is most of
+    a small chunk's (CPU ms a call at 32x32, chunks of 1 / 2 / 4 / 8: 0.39 / 0.37 / 0.60 / 0.94):
+    so 2 graphs run as one chunk of 2, 3 as a chunk of 4. Sizes 1, 2, 4, 8: a sweep compiles the
+    build at most four times per bucket."""
+    sizes = [GRAPH_CHUNK] * (count // GRAPH_CHUNK)
+    rest = count % GRAPH_CHUNK
+    return sizes + ([min(1 << (rest - 1).bit_length(), GRAPH_CHUNK)] if rest else [])
 
 
 def chunk_sizes(count: int, big: int = BIG_CHUNK, chunk: int = CHUNK) -> list[int]:

@@ -11,6 +11,7 @@ the pushing contacts of every anchor costs a few bit operations per anchor inste
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any, NamedTuple
@@ -200,28 +201,83 @@ def shape_tables(shape: Shape, sizes: tuple[int, int, int] | None = None) -> Sha
                        rank_walk, slot_port, port_slot, margin)
 
 
-def obstacle_labels(obst: np.ndarray, margin: int) -> np.ndarray:
-    """``(H + 2 margin, W + 2 margin) int32``: 8-connected components of ``obst`` with everything
-    outside the grid one obstacle component; ``-1`` on free cells. Only equality of labels counts.
+#: Structure of :func:`obstacle_labels`: 8-connected within each grid, nothing across the stack.
+_PLANAR = np.zeros((3, 3, 3), bool)
+_PLANAR[1] = True
 
-    Host-side (SciPy, tens of microseconds) and cached by grid: the queries of a precedence batch
-    share a few grids (walls plus one frozen partner), and a JAX labelling loop cost a millisecond.
+
+def padded_grids(grids: Sequence[np.ndarray], height: int, width: int, margin: int = 0,
+                 size: int | None = None) -> np.ndarray:
+    """``(S, height + 2 margin, width + 2 margin) bool``: each ``(h, w)`` grid (``h <= height, w <=
+    width``) at ``(margin, margin)`` amid walls; ``S = size`` (default ``len(grids)``), the rows past
+    ``len(grids)`` all walls."""
+    size = len(grids) if size is None else size
+    out = np.ones((size, height + 2 * margin, width + 2 * margin), bool)
+    for k, grid in enumerate(grids):
+        out[k, margin : margin + grid.shape[0], margin : margin + grid.shape[1]] = grid
+    return out
+
+
+def obstacle_labels(grids: Sequence[np.ndarray], height: int, width: int, margin: int,
+                    size: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The padded grids and obstacle labels of a stack of grids, in one SciPy labelling call.
+
+    Returns ``obst (S, height, width) bool`` (each grid, ``(h, w)`` with ``h <= height, w <=
+    width``, padded with walls) and ``labels (S, height + 2 margin, width + 2 margin) int32``: the
+    8-connected obstacle components of each padded grid, with everything outside it one obstacle
+    component; ``-1`` on free cells. Only equality of labels within one grid counts. ``S = size``
+    (default ``len(grids)``); rows past ``len(grids)`` are all walls (padding lanes, never read).
+    Host-side: one call labels a whole chunk (tens of microseconds); a JAX labelling loop cost a
+    millisecond a grid.
     """
-    return _labels(np.ascontiguousarray(obst, dtype=bool).tobytes(), obst.shape, margin)
+    ring = padded_grids(grids, height, width, margin, size)
+    labels = np.ones(ring.shape, np.int32)  # padding rows: one obstacle component (0 below)
+    ndimage.label(ring[: len(grids)], structure=_PLANAR, output=labels[: len(grids)])
+    labels -= 1
+    return ring[:, margin : margin + height, margin : margin + width], labels
 
 
-@lru_cache(maxsize=512)
-def _labels(key: bytes, shape: tuple[int, int], margin: int) -> np.ndarray:
-    ring = np.pad(np.frombuffer(key, dtype=bool).reshape(shape), 1, constant_values=True)
-    labels, _ = ndimage.label(ring, structure=np.ones((3, 3), bool))
-    labels = np.pad(labels.astype(np.int32) - 1, margin - 1, constant_values=labels[0, 0] - 1)
-    labels.flags.writeable = False
-    return labels
+#: The fields of :class:`ShapeTables` a kernel reads (those of :class:`PortTables` past the grid),
+#: and those stored by slot rather than by port.
+KERNEL_FIELDS = ("foot", "foot_mask", "walk", "walk_len", "port_off", "port_mask", "port_rank", "rank_walk",
+                 "port_slot")
+_BY_SLOT = ("port_off", "port_mask", "port_rank")
 
 
-def clear_labels() -> None:
-    """Forget the cached obstacle labels (see :func:`obstacle_labels`)."""
-    _labels.cache_clear()
+class TableStack:
+    """The kernel tables (:data:`KERNEL_FIELDS`) of every shape met so far at one padded size,
+    stacked, so that a chunk's tables cost one fancy index a field instead of a stack of per-shape
+    arrays (the table of a new shape is added once)."""
+
+    def __init__(self, sizes: tuple[int, int, int]) -> None:
+        self.sizes = sizes
+        self._row: dict[Shape, int] = {}
+        self._rows: list[dict[str, np.ndarray]] = []
+        self._fields: dict[str, np.ndarray] = {}
+
+    def rows(self, shapes: Sequence[Shape]) -> dict[str, np.ndarray]:
+        """``{field: (len(shapes), ...) array}``: the shapes' tables, ports by slot."""
+        idx = np.array([self._index(s) for s in shapes], np.intp)
+        return {name: arr[idx] for name, arr in self._fields.items()}
+
+    def _index(self, shape: Shape) -> int:
+        row = self._row.get(shape)
+        if row is None:
+            t = shape_tables(shape, self.sizes)
+            fields = {name: np.asarray(getattr(t, name)) for name in KERNEL_FIELDS}
+            fields["walk_len"] = np.int32(t.walk_len)
+            for name in _BY_SLOT:
+                fields[name] = fields[name][t.slot_port]
+            row = self._row[shape] = len(self._rows)
+            self._rows.append(fields)
+            self._fields = {name: np.stack([r[name] for r in self._rows]) for name in KERNEL_FIELDS}
+        return row
+
+
+@lru_cache(maxsize=64)
+def table_stack(sizes: tuple[int, int, int]) -> TableStack:
+    """The one :class:`TableStack` of ``sizes``."""
+    return TableStack(sizes)
 
 
 def contacts_of_ports(query: PushQuery, at_goal, robot_ok: bool) -> tuple[Cell, ...]:
