@@ -172,7 +172,8 @@ def pack_queries(queries: Sequence[PushQuery], planes: Sequence[PortPlanes], buc
         return SearchTables(obst, t["foot"], t["foot_mask"], t["port_off"], t["port_slot"])
 
     fields: dict[str, Callable[[], object]] = {
-        "planes": lambda: PortPlanes(*(np.stack(a) for a in zip(*planes, strict=True))),
+        "planes": lambda: PortPlanes(*(a[None] for a in planes[0])) if size == 1 else PortPlanes(
+            *(np.stack(a) for a in zip(*planes, strict=True))),
         "search": search,
         "start": lambda: np.array([q.start for q in rows], np.int32),
         "goal": lambda: np.array([q.goal for q in rows], np.int32),
@@ -292,8 +293,9 @@ def pipelined(items: Iterable[T], launch: Callable[[T, jax.Device], object]) -> 
 def fetched(out):
     """``out`` (a pytree of arrays) as NumPy: ``np.asarray`` of each leaf, which waits for it.
     ``jax.device_get`` does the same with 40 microseconds more per call (its tree and async copies)."""
-    if isinstance(out, tuple) and not hasattr(out, "_fields"):
-        return tuple(np.asarray(x) for x in out)
+    if isinstance(out, tuple) and all(isinstance(x, jax.Array) for x in out):  # a NamedTuple keeps its type
+        arrays = [np.asarray(x) for x in out]
+        return type(out)(*arrays) if hasattr(out, "_fields") else tuple(arrays)
     if isinstance(out, jax.Array):
         return np.asarray(out)
     return jax.tree_util.tree_map(np.asarray, out)
