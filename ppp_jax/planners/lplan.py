@@ -108,6 +108,12 @@ RESTART_FIRST = 2
 RESTART_GROWTH = 1.5
 ACTIVITY_GROWTH = 1.1
 
+#: Asking ahead (:meth:`LinearSearch.speculate`): once the search has backtracked SPECULATE_AFTER
+#: times, every Plan() node asks the first contact queries of its candidates and of the nodes below it
+#: down to SPECULATE_DEPTH levels (0: only the prefetch of a node's other candidates).
+SPECULATE_DEPTH = 2
+SPECULATE_AFTER = 1
+
 #: The default search: one recursion per component, failed subtrees memoized.
 DEFAULT_SEARCH = SearchOptions()
 #: The paper's search (every contact, no memo of failed subtrees).
@@ -267,12 +273,10 @@ class LinearSearch:
             self.bumped = False
             raise Restart
         self.counters.plan_calls += 1
-        names = self.problem.names
-        left = {names[i] for i in remaining}
-        current = [i for i in remaining if not any(p in left for p in self.graph.predecessors(names[i]))]
-        order = by_distance(self.problem, config, current)
-        if self.options.learn:  # the most active first (stable: by distance among equals)
-            order = sorted((i for i in order if self.allowed(i, remaining)), key=lambda i: -self.activity[i])
+        order = self.candidates(config, remaining)
+        if SPECULATE_DEPTH and order and self.counters.backtracks >= SPECULATE_AFTER and \
+                self.known(config, order[0], tuple(i for i in remaining if i != order[0])) is None:
+            yield from self.speculate(config, remaining, SPECULATE_DEPTH)
         stuck: list[int] = []  # option ``learn``: the candidates without any push
         for k, index in enumerate(order):
             if k == 1:  # the first candidate failed: ask the others' first contact queries at once
@@ -306,6 +310,16 @@ class LinearSearch:
         if stuck and (yield from self.learn(config, remaining, stuck)):
             raise Restart
         return None
+
+    def candidates(self, config: Config, remaining: tuple[int, ...]) -> list[int]:
+        """The candidates of the Plan() node (``config``, ``remaining``) in the order Plan() tries them."""
+        names = self.problem.names
+        left = {names[i] for i in remaining}
+        current = [i for i in remaining if not any(p in left for p in self.graph.predecessors(names[i]))]
+        order = by_distance(self.problem, config, current)
+        if self.options.learn:  # the most active first (stable: by distance among equals)
+            order = sorted((i for i in order if self.allowed(i, remaining)), key=lambda i: -self.activity[i])
+        return order
 
     def learn(self, config: Config, remaining: tuple[int, ...], stuck: list[int]) -> Steps[bool]:
         """Option ``learn``: for each of ``stuck`` (movables of ``remaining`` without any push from
@@ -497,11 +511,16 @@ class LinearSearch:
 
     def prefetch(self, config: Config, indices: list[int], remaining: tuple[int, ...]) -> Steps[None]:
         """Ask the first contact queries of candidates ``indices`` at ``config`` that are not known yet,
-        in one request; :meth:`reachable` reads (and counts) them when the search gets there. A failing
-        call is ignored here: the search meets the error where it would have without asking ahead."""
+        in one request (:meth:`ask_ahead`)."""
+        yield from self.ask_ahead([(config, index, tuple(i for i in remaining if i != index)) for index in indices])
+
+    def ask_ahead(self, items: list[tuple[Config, int, tuple[int, ...]]]) -> Steps[None]:
+        """Ask the first contact queries of ``items`` (configuration, candidate, the movables left after
+        it) that are not known yet, in one request; :meth:`reachable` reads (and counts) them when the
+        search gets there. A failing call is ignored here: the search meets the error where it would
+        have without asking ahead."""
         keys, queries = [], []
-        for index in indices:
-            rest = tuple(i for i in remaining if i != index)
+        for config, index, rest in items:
             query = self.first_query(config, index, rest)
             key = self.key(config, index, rest, query, False)
             if not stays(query) and key not in self.memo and key not in self.ahead and key not in keys:
@@ -513,6 +532,59 @@ class LinearSearch:
             return
         for key, contacts in zip(keys, answers, strict=True):
             self.ahead[key] = tuple(contacts)
+
+    def known(self, config: Config, index: int, rest: tuple[int, ...]) -> tuple[Cell, ...] | None:
+        """The answer of candidate ``index``'s first contact query at ``config`` if it is known (read
+        or asked ahead), without counting it; None if not."""
+        query = self.first_query(config, index, rest)
+        if stays(query):
+            return (config.robot,)
+        key = self.key(config, index, rest, query, False)
+        return self.memo.get(key, self.ahead.get(key))
+
+    def children(self, config: Config, index: int, rest: tuple[int, ...],
+                 reach: tuple[Cell, ...]) -> list[tuple[Node, Config]]:
+        """The nodes (and their configurations) :meth:`choices` would recurse into for candidate
+        ``index`` at ``config``, its first contact query answered ``reach``; in literal mode only the
+        first (the others need the refrozen environment's queries). None on the last level."""
+        p, m = self.problem, self.problem.movables[index]
+        if not rest:
+            return []
+        anchor = config.anchors[index]
+        after = list(config.anchors)
+        after[index] = m.goal
+        labels, first = component_ids(freeze(p, Config(config.robot, tuple(after)), range(len(p.movables))))
+        own = labels[config.robot] if anchor == m.goal else -1
+        cells = [config.robot] if anchor == m.goal else []
+        seen = {own}
+        for contact in free_contacts(freeze(p, config, others(p, index)), m.shape, m.goal):
+            if contact not in reach or labels[contact] == own or \
+                    (self.options.contacts == "components" and labels[contact] in seen):
+                continue
+            seen.add(labels[contact])
+            cells.append(contact)
+        if self.options.contacts == "literal":
+            cells = cells[:1 + (anchor == m.goal)]
+        return [((rest, divmod(int(first[labels[c]]), labels.shape[1])), Config(c, tuple(after))) for c in cells]
+
+    def speculate(self, config: Config, remaining: tuple[int, ...], depth: int) -> Steps[None]:
+        """Ask ahead, level by level (one request per level, ``depth`` levels), the first contact
+        queries of every candidate of the node (``config``, ``remaining``) and of the nodes below it
+        that the search may visit (known answers only, dead ends skipped): a failing subtree asks them
+        all, but one level of its nodes per round instead of one node."""
+        frontier, visited = [(config, remaining)], set()
+        for level in range(depth):
+            items = [(c, i, tuple(j for j in rem if j != i)) for c, rem in frontier for i in self.candidates(c, rem)]
+            yield from self.ask_ahead(items)
+            if level + 1 == depth:
+                return
+            frontier = []
+            for c, i, rest in items:
+                reach = self.known(c, i, rest)
+                for node, child in self.children(c, i, rest, reach) if reach is not None else ():
+                    if node not in self.dead and node not in visited:
+                        visited.add(node)
+                        frontier.append((child, rest))
 
     @staticmethod
     def key(config: Config, index: int, rest: tuple[int, ...], query: PushQuery, literal: bool) -> tuple:
