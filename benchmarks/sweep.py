@@ -33,6 +33,7 @@ import tempfile
 import time
 from collections import Counter
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from omegaconf import OmegaConf
@@ -95,28 +96,63 @@ def split_time(samples: list[tuple[str, int, float]], method: str) -> tuple[floa
     return 1e3 * per_call, 1e3 * per_query
 
 
-def chunk_sample(backend_name: str, n_values: list[int], problems: int, repeats: int) -> float:
-    """The chunk sample (see the module docstring); returns one-at-a-time CPU time over batched."""
+class Sample(NamedTuple):
+    """The chunk sample: per n its config and its problems (index -> problem, or why none was made)."""
+
+    backend: object
+    n_values: list[int]
+    cfgs: dict[int, dict]
+    made: dict[int, dict]
+
+
+def make_sample(backend_name: str, n_values: list[int], problems: int) -> Sample:
     from ppp_jax import pushing_task
-    from ppp_jax.backends import MemoBackend, get_backend
+    from ppp_jax.backends import get_backend
 
     backend = get_backend(backend_name)
     cfgs = {n: config(tempfile.gettempdir(), n, problems, True, backend_name) for n in n_values}
     made = {n: {i: pushing_task.make_problem(cfgs[n], n, i, backend) for i in range(problems)} for n in n_values}
+    return Sample(backend, n_values, cfgs, made)
+
+
+def plan_sample(sample: Sample, way: str, backend=None) -> list[dict]:
+    """The sample's records planned ``way``: ``batched`` (each n's problems in ONE schedule, as a sweep
+    job), ``one`` (problem by problem, the same code with a chunk of one) or ``all`` (every problem of
+    every n in ONE schedule); with ``backend`` (default: the sample's) under a
+    :class:`~ppp_jax.backends.MemoBackend` per schedule's job, as a sweep job: IsPushable answers shared."""
+    from ppp_jax import pushing_task
+    from ppp_jax.backends import MemoBackend
+
+    inner = backend or sample.backend
+    if way == "all":
+        chunks = [pushing_task.Chunk(sample.cfgs[n], n, 0, "sample", sample.made[n]) for n in sample.n_values]
+        outs = pushing_task.plan_chunks(chunks, MemoBackend(inner))
+        return [r for c, out in zip(chunks, outs, strict=True) for i in c.problems for r in out[i]]
+    rows = []
+    for n in sample.n_values:
+        memo = MemoBackend(inner)
+        made = sample.made[n]
+        for group in ([made] if way == "batched" else [{i: p} for i, p in made.items()]):
+            out = pushing_task.plan_chunk(sample.cfgs[n], n, 0, "sample", memo, group)
+            rows += [r for i in group for r in out[i]]
+    return rows
+
+
+def stable(rows: list[dict]) -> list[dict]:
+    """``rows`` without the columns that differ between runs (times, the config)."""
+    return [{k: v for k, v in r.items() if not k.endswith("_s") and k not in UNSTABLE} for r in rows]
+
+
+def chunk_sample(backend_name: str, n_values: list[int], problems: int, repeats: int) -> float:
+    """The chunk sample (see the module docstring); returns one-at-a-time CPU time over batched."""
+    sample = make_sample(backend_name, n_values, problems)
+    backend = sample.backend
 
     def plan(batched: bool, tally: Tally | None = None) -> list[dict]:
-        rows = []
-        for n in n_values:
-            memo = MemoBackend(tally or backend)  # as a sweep job: IsPushable answers shared by the chunk
-            groups = [made[n]] if batched else [{i: p} for i, p in made[n].items()]
-            for group in groups:
-                out = pushing_task.plan_chunk(cfgs[n], n, 0, "sample", memo, group)
-                rows += [r for i in group for r in out[i]]
-        return rows
+        return plan_sample(sample, "batched" if batched else "one", tally)
 
     first = {b: plan(b) for b in (True, False)}  # warm: JAX compiles here (every chunk size)
-    stable = [{k: v for k, v in r.items() if not k.endswith("_s") and k not in UNSTABLE} for r in first[True]]
-    if stable != [{k: v for k, v in r.items() if not k.endswith("_s") and k not in UNSTABLE} for r in first[False]]:
+    if stable(first[True]) != stable(first[False]):
         raise SystemExit("batched and one-at-a-time records differ")
     if not all(r["plan_valid"] for r in first[True] if r["status"] == "solved"):
         raise SystemExit("a plan failed to replay")
@@ -153,6 +189,105 @@ def chunk_sample(backend_name: str, n_values: list[int], problems: int, repeats:
     return o / b
 
 
+class Recorder:
+    """``inner`` with the calls of its query methods recorded: ``calls`` holds (method, queries, args)."""
+
+    def __init__(self, inner) -> None:
+        self.inner = inner
+        self.name = inner.name
+        self.calls: list[tuple[str, list, tuple]] = []
+
+    def __getattr__(self, attr: str):
+        from ppp_jax.backends import QUERY_METHODS
+
+        method = getattr(self.inner, attr)
+        if attr not in QUERY_METHODS:
+            return method
+
+        def call(queries, *args):
+            self.calls.append((attr, list(queries), args))
+            return method(queries, *args)
+
+        return call
+
+
+def clear_caches(backend_name: str) -> None:
+    """Forget the backend's per-grid results (JAX's port graphs and obstacle labels; numba keeps none)."""
+    if backend_name == "jax":
+        from ppp_jax.kernels import batch
+
+        batch.clear_grid_caches()
+
+
+def ceiling(backend_name: str, n_values: list[int], problems: int, repeats: int) -> None:
+    """The bound of batching on this machine: per query method, the CPU time of the chunk sample's
+    queries answered as the batched way asked them, as the one-at-a-time way asked them, and all of
+    them in ONE call (per set of extra arguments; cost-map methods in pieces of
+    :data:`~ppp_jax.planners.scheduler.MAP_PIECE`, as the scheduler asks them), the backend's caches
+    cleared before each, medians of ``repeats`` interleaved runs; then the whole sample planned with
+    every problem of every n in ONE schedule, against one schedule per n and problem by problem."""
+    from ppp_jax.backends import QUERY_METHODS
+    from ppp_jax.planners.scheduler import MAP_METHODS, MAP_PIECE
+
+    sample = make_sample(backend_name, n_values, problems)
+    backend = sample.backend
+    calls = {}
+    for way in ("batched", "one"):
+        recorder = Recorder(backend)
+        plan_sample(sample, way, recorder)
+        calls[way] = recorder.calls
+    print(f"# ceiling: the chunk sample's queries ({problems * len(n_values)} problems), backend {backend_name}, one core, "
+          f"CPU s, caches cleared before each, median of {repeats} interleaved runs")
+    print(f"{'method':19} | {'queries b':>9} {'queries 1':>9} | {'calls b':>7} {'calls 1':>7} {'calls all':>9} | "
+          f"{'batched':>8} {'one':>8} {'one call':>8} | {'one/call':>8} {'b/call':>6}")
+    for method in QUERY_METHODS:
+        asked = {way: [(qs, args) for m, qs, args in calls[way] if m == method] for way in calls}
+        if not asked["one"]:
+            continue
+        fn = getattr(backend, method)
+        merged: dict[tuple, list] = {}  # extra arguments -> every query the one-at-a-time way asked with them
+        for qs, args in asked["one"]:
+            merged.setdefault(args, []).extend(qs)
+        piece = MAP_PIECE if method in MAP_METHODS else max(len(qs) for qs in merged.values())
+        whole = [(qs[lo : lo + piece], args) for args, qs in merged.items() for lo in range(0, len(qs), piece)]
+
+        runs = {"batched": asked["batched"], "one": asked["one"], "call": whole}
+        _replay(fn, whole, backend_name)  # warm: compile every chunk size once
+        times: dict[str, list[float]] = {k: [] for k in runs}
+        for r in range(repeats):
+            for k in (list(runs) if r % 2 == 0 else list(runs)[::-1]):
+                times[k].append(_replay(fn, runs[k], backend_name))
+        t = {k: statistics.median(v) for k, v in times.items()}
+        print(f"{method:19} | {sum(len(q) for q, _ in asked['batched']):9d} {sum(len(q) for q, _ in asked['one']):9d} | "
+              f"{len(asked['batched']):7d} {len(asked['one']):7d} {len(whole):9d} | "
+              f"{t['batched']:8.3f} {t['one']:8.3f} {t['call']:8.3f} | {t['one'] / t['call']:8.2f} "
+              f"{t['batched'] / t['call']:6.2f}", flush=True)
+    ways = ("all", "batched", "one")
+    if stable(plan_sample(sample, "all")) != stable(plan_sample(sample, "batched")):
+        raise SystemExit("one schedule of the whole sample and one per n give different records")
+    times = {way: [] for way in ways}
+    for r in range(repeats):
+        for way in (ways if r % 2 == 0 else ways[::-1]):
+            t0 = time.process_time()
+            plan_sample(sample, way)
+            times[way].append(time.process_time() - t0)
+    t = {way: statistics.median(v) for way, v in times.items()}
+    tally = Tally(backend)
+    plan_sample(sample, "all", tally)
+    print(f"whole sample in ONE schedule: {t['all']:.2f} s (contacts {tally.calls['reachable_contacts']} calls), one "
+          f"schedule per n {t['batched']:.2f} s, problem by problem {t['one']:.2f} s; one-at-a-time / one schedule "
+          f"{t['one'] / t['all']:.2f}", flush=True)
+
+
+def _replay(fn, batches: list[tuple[list, tuple]], backend_name: str) -> float:
+    """CPU seconds of ``fn(queries, *args)`` for each of ``batches``, the backend's caches cleared first."""
+    clear_caches(backend_name)
+    t0 = time.process_time()
+    for queries, args in batches:
+        fn(queries, *args)
+    return time.process_time() - t0
+
+
 def chunk_table(n_values: list[int], problems: int, repeats: int, sizes=(1, 2, 4, 8, 16)) -> None:
     """JAX's port kernels per query against the vmapped chunk size, on the IsPushable and contact
     queries of one batched run of the chunk sample (at most 1000 of each, a fixed shuffle), each
@@ -164,21 +299,13 @@ def chunk_table(n_values: list[int], problems: int, repeats: int, sizes=(1, 2, 4
     from ppp_jax.kernels import batch
 
     backend = get_backend("jax")
-    asked: dict[str, list] = {"is_pushable": [], "reachable_contacts": []}
-
-    class Recorder:
-        name = backend.name
-
-        def __getattr__(self, attr: str):
-            method = getattr(backend, attr)
-            if attr not in asked:
-                return method
-            return lambda queries, *args: asked[attr].extend(queries) or method(queries, *args)
-
+    recorder = Recorder(backend)
     for n in n_values:
         cfg = config(tempfile.gettempdir(), n, problems, True, "jax")
         made = {i: pushing_task.make_problem(cfg, n, i, backend) for i in range(problems)}
-        pushing_task.plan_chunk(cfg, n, 0, "sample", MemoBackend(Recorder()), made)
+        pushing_task.plan_chunk(cfg, n, 0, "sample", MemoBackend(recorder), made)
+    asked = {m: [q for method, qs, _ in recorder.calls if method == m for q in qs]
+             for m in ("is_pushable", "reachable_contacts")}
     saved = batch.CHUNK, batch.REMAINDER_ALONE, batch.BIG_CHUNK
     print(f"# port kernels, JAX, one core: CPU ms per query against the vmapped chunk size (min of {repeats}); "
           f"'a call each': one backend call per query")
@@ -312,6 +439,9 @@ def main() -> None:
     ap.add_argument("--backend", default="jax")
     ap.add_argument("--jobs", action="store_true", help="also time whole sweep jobs each way")
     ap.add_argument("--chunks", action="store_true", help="also time the port kernels against the chunk size (JAX)")
+    ap.add_argument("--ceiling", action="store_true",
+                    help="also time the sample's queries as each way asked them and all in one call, and the whole "
+                         "sample in one schedule")
     ap.add_argument("--full", action="store_true")
     ap.add_argument("--full-only", action="store_true", help="--full without the sample")
     ap.add_argument("--override", nargs="*", default=[], help="--full: overrides of its command")
@@ -322,6 +452,8 @@ def main() -> None:
     if not args.full_only:
         one_core()
         chunk_sample(args.backend, args.n, args.problems, args.repeats)
+        if args.ceiling:
+            ceiling(args.backend, args.n, args.problems, args.repeats)
         if args.chunks:
             chunk_table(args.n, args.problems, args.repeats)
         if args.jobs:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import fields
+from typing import NamedTuple
 
 import pandas as pd
 
@@ -146,24 +147,44 @@ def plan_chunk(cfg: dict, n: int, chunk: int, digest: str, backend: Backend,
 
     The records do not depend on which problems share the chunk, except for their times.
     """
-    exp = cfg["experiment"]
-    out: dict[int, list[dict]] = {}
+    return plan_chunks([Chunk(cfg, n, chunk, digest, problems)], backend)[0]
+
+
+class Chunk(NamedTuple):
+    """The problems of one chunk of a job (:func:`plan_chunk`'s arguments but the backend)."""
+
+    cfg: dict
+    n: int
+    chunk: int
+    digest: str
+    problems: Mapping[int, Problem | str]
+
+
+def plan_chunks(chunks: Sequence[Chunk], backend: Backend) -> list[dict[int, list[dict]]]:
+    """:func:`plan_chunk` of each of ``chunks``, every search of all of them in ONE schedule (each
+    backend call carries the queries of every chunk's active searches); the records do not depend
+    on how the problems are grouped, except for their times."""
+    outs: list[dict[int, list[dict]]] = []
     heads, searches = [], []
-    for index, problem in problems.items():
-        base = base_row(cfg, COLUMNS, n, chunk, index, int(exp["seed"]) + index, digest)
-        if cfg["planner"].get("name") in ("lplan", "elplan"):
-            base.update(_search_options(cfg["planner"]))
-        if isinstance(problem, str):
-            out[index] = [{**base, "mode": mode, "status": "error", "reason": problem} for mode in exp["modes"]]
-            continue
-        labels = _exact_labels(problem, backend, cfg) if exp.get("exact_labels") else {}
-        out[index] = []
-        for mode in exp["modes"]:
-            heads.append((index, {**base, **labels, **_row_head(problem, mode, cfg)}))
-            searches.append(_plan_search(problem, mode, cfg, backend.name))
-    for (index, head), done in zip(heads, schedule(searches, backend), strict=True):
-        out[index].append({**head, **_result_row(problems[index], done)})
-    return out
+    for cfg, n, chunk, digest, problems in chunks:
+        exp = cfg["experiment"]
+        out: dict[int, list[dict]] = {}
+        outs.append(out)
+        for index, problem in problems.items():
+            base = base_row(cfg, COLUMNS, n, chunk, index, int(exp["seed"]) + index, digest)
+            if cfg["planner"].get("name") in ("lplan", "elplan"):
+                base.update(_search_options(cfg["planner"]))
+            if isinstance(problem, str):
+                out[index] = [{**base, "mode": mode, "status": "error", "reason": problem} for mode in exp["modes"]]
+                continue
+            labels = _exact_labels(problem, backend, cfg) if exp.get("exact_labels") else {}
+            out[index] = []
+            for mode in exp["modes"]:
+                heads.append((out, problem, index, {**base, **labels, **_row_head(problem, mode, cfg)}))
+                searches.append(_plan_search(problem, mode, cfg, backend.name))
+    for (out, problem, index, head), done in zip(heads, schedule(searches, backend), strict=True):
+        out[index].append({**head, **_result_row(problem, done)})
+    return outs
 
 
 def _row_head(problem: Problem, mode: str, cfg: dict) -> dict:
