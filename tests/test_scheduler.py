@@ -152,13 +152,17 @@ def without_times(row: dict) -> dict:
     return {k: v for k, v in row.items() if not k.endswith("_s") and k != "config"}
 
 
-def test_a_chunk_gives_the_same_records_as_its_problems_one_by_one(golden):
+def tiny_config() -> dict:
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         composed = compose("config", overrides=["generator=tiny", "experiment.problems_per_n=2", "backend=reference",
                                                 "n=3", "chunk=0", "progress=false"])
     plain = OmegaConf.to_container(composed, resolve=False)
     plain.pop("hydra", None)
-    cfg = OmegaConf.to_container(OmegaConf.create(plain), resolve=True)
+    return OmegaConf.to_container(OmegaConf.create(plain), resolve=True)
+
+
+def test_a_chunk_gives_the_same_records_as_its_problems_one_by_one(golden):
+    cfg = tiny_config()
     assert list(cfg["experiment"]["modes"]) == ["graph", "null"] and cfg["planner"]["name"] == "elplan"
     backend = get_backend("reference")
     # the golden problems of n = 3 (solved, unsolvable, perturbed) and one that could not be made
@@ -182,17 +186,37 @@ def test_a_chunk_gives_the_same_records_as_its_problems_one_by_one(golden):
     assert len(rows[True]) == 4 and rows[True] == rows[False]
 
 
-def test_contacts_asked_ahead_change_no_result_and_save_backend_calls(golden, monkeypatch):
-    """LPLAN asks the other candidates' first contact queries in one request once a node's first
-    candidate fails: on searches that backtrack, fewer backend calls, the same plans and counters."""
-    from ppp_jax.planners.lplan import LinearSearch
+def test_several_chunks_in_one_schedule_give_each_chunks_records(golden):
+    """pushing_task.plan_chunks: the searches of chunks of two n in ONE schedule, fewer backend calls
+    than a schedule per chunk, the same records."""
+    cfg = tiny_config()
+    by_n = {n: dict(enumerate(dict.fromkeys(p for p, _, _ in golden if len(p.movables) == n))) for n in (3, 4)}
+    chunks = [pushing_task.Chunk(cfg, n, n, "digest", problems) for n, problems in by_n.items()]
+    apart, together = CallCounter(), CallCounter()
+    each = [pushing_task.plan_chunk(cfg, n, chunk, digest, apart, problems) for cfg, n, chunk, digest, problems in chunks]
+    both = pushing_task.plan_chunks(chunks, together)
+    assert [{i: [without_times(r) for r in rows] for i, rows in out.items()} for out in both] == \
+        [{i: [without_times(r) for r in rows] for i, rows in out.items()} for out in each]
+    assert {r["n"] for out in both for rows in out.values() for r in rows} == {3, 4}
+    assert together.calls < apart.calls
 
-    cases = [(p, job) for p, job, want in golden if want["counters"]["backtracks"] > 0][:6]
+
+@pytest.mark.parametrize("depth, after", [(0, 0), (2, 1), (4, 0)])
+def test_contacts_asked_ahead_change_no_result_and_save_backend_calls(golden, monkeypatch, depth, after):
+    """LPLAN asks the other candidates' first contact queries in one request once a node's first
+    candidate fails, and (SPECULATE_DEPTH levels, once it has backtracked SPECULATE_AFTER times) those
+    of the nodes below: on searches that backtrack, fewer backend calls, the same plans and counters,
+    also when every request asked ahead fails."""
+    from ppp_jax.planners import lplan
+
+    monkeypatch.setattr(lplan, "SPECULATE_DEPTH", depth)
+    monkeypatch.setattr(lplan, "SPECULATE_AFTER", after)
+    cases = [(p, job, want) for p, job, want in golden if want["counters"]["backtracks"] > 0][:6]
     assert cases
     ahead, plain = CallCounter(), CallCounter()
-    with_ahead = [plan_problem(p, backend=ahead, **job) for p, job in cases]
+    with_ahead = [plan_problem(p, backend=ahead, **job) for p, job, _ in cases]
 
-    def nothing_ahead(self, config, indices, remaining):
+    def nothing_ahead(self, items):
         return (yield from ())
 
     class NoneAhead(CallCounter):  # fails every contact request of more than one query: those asked ahead
@@ -202,8 +226,29 @@ def test_contacts_asked_ahead_change_no_result_and_save_backend_calls(golden, mo
                 return method
             return lambda queries: method(queries) if len(queries) == 1 else 1 / 0
 
-    failing_ahead = [plan_problem(p, backend=NoneAhead(), **job) for p, job in cases]
-    monkeypatch.setattr(LinearSearch, "prefetch", nothing_ahead)
-    without = [plan_problem(p, backend=plain, **job) for p, job in cases]
+    failing_ahead = [plan_problem(p, backend=NoneAhead(), **job) for p, job, _ in cases]
+    monkeypatch.setattr(lplan.LinearSearch, "ask_ahead", nothing_ahead)
+    without = [plan_problem(p, backend=plain, **job) for p, job, _ in cases]
     assert [same(r) for r in with_ahead] == [same(r) for r in without] == [same(r) for r in failing_ahead]
+    for (p, _, want), r in zip(cases, with_ahead, strict=True):
+        assert recorded(r) == {k: want[k] for k in recorded(r)}
+        assert r.status != "solved" or replay(p, r.moves).ok
     assert ahead.calls < plain.calls
+
+
+def test_deeper_speculation_asks_fewer_rounds_on_a_search_that_backtracks(golden, monkeypatch):
+    """Asking the nodes below ahead (SPECULATE_DEPTH) takes fewer backend calls than asking one node
+    at a time on the golden search that backtracks most, with the recorded result either way."""
+    from ppp_jax.planners import lplan
+
+    p, job, want = max(golden, key=lambda c: c[2]["counters"]["backtracks"])
+    assert want["counters"]["backtracks"] >= 5
+    calls = {}
+    monkeypatch.setattr(lplan, "SPECULATE_AFTER", 0)
+    for depth in (0, 3):
+        monkeypatch.setattr(lplan, "SPECULATE_DEPTH", depth)
+        backend = CallCounter()
+        result = plan_problem(p, backend=backend, **job)
+        assert recorded(result) == {k: want[k] for k in recorded(result)}
+        calls[depth] = backend.calls
+    assert calls[3] < calls[0]
