@@ -111,7 +111,7 @@ ACTIVITY_GROWTH = 1.1
 #: Asking ahead (:meth:`LinearSearch.speculate`): once the search has backtracked SPECULATE_AFTER
 #: times, every Plan() node asks the first contact queries of its candidates and of the nodes below it
 #: down to SPECULATE_DEPTH levels (0: only the prefetch of a node's other candidates).
-SPECULATE_DEPTH = 2
+SPECULATE_DEPTH = 3
 SPECULATE_AFTER = 1
 
 #: The default search: one recursion per component, failed subtrees memoized.
