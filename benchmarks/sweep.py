@@ -1,7 +1,7 @@
 """Time the sweeps: batched-across-problems vs one problem at a time, and the full reproduction.
 
     python benchmarks/sweep.py [--n 6 7 8 9 10] [--problems 8] [--repeats 5] [--backend jax] [--jobs]
-                               [--chunks] [--full | --full-only] [--override ...] [--keep DIR]
+                               [--chunks] [--ceiling] [--full | --full-only] [--override ...] [--keep DIR]
 
 The chunk sample (the issue's figure): for each n, ``--problems`` problems of the sweep's default
 config are generated once, then planned (ELPLAN, both modes) in two ways that take turns: the whole
@@ -13,7 +13,10 @@ are checked equal (times aside). It also prints how many backend calls and queri
 and how the backend time splits per call and per query (a least-squares fit over the methods'
 calls) and how much of each way's time is outside the backend (planners, scheduler, replays). ``--chunks``
 (JAX) also times the port kernels per query against their vmapped chunk size, on the sample's own
-IsPushable and contact queries (what :data:`ppp_jax.kernels.batch.BIG_CHUNK` rests on). ``--jobs`` also times whole sweep jobs (generation included) each way. ``--full`` first runs
+IsPushable and contact queries (what :data:`ppp_jax.kernels.batch.BIG_CHUNK` rests on). ``--ceiling``
+also gives the bound of batching on this machine (:func:`ceiling`): per query method, the sample's
+queries answered as the batched way asked them, as the one-at-a-time way asked them and all in ONE
+call, and the whole sample (every n) planned in ONE schedule. ``--jobs`` also times whole sweep jobs (generation included) each way. ``--full`` first runs
 the paper's setup, ``python experiments/sweep.py experiment=paper_tables`` (1000 problems, both
 modes; its jobs on one process per core, ``--override hydra/launcher=basic`` for one process), on
 every core (before this process pins itself to one), and reports its wall time, the CPU time of
