@@ -202,8 +202,12 @@ class LinearSearch:
     backtracking asks the same questions again; the memo does not change the paper's counts. When a
     node's first candidate fails, the first contact query of each other candidate is asked ahead in
     ONE request (:meth:`prefetch`; a failing node asks them all anyway): one backend call instead of
-    one per candidate. Answers asked ahead are counted when the search reads them, so the counters
-    and the plan are those of the search without it.
+    one per candidate. Once the search has backtracked (:data:`SPECULATE_AFTER`), a node whose
+    candidates are not known yet asks theirs and those of the nodes below it, one request per level
+    (:meth:`speculate`, :data:`SPECULATE_DEPTH` levels): a failing subtree then takes a round per level
+    instead of two per node, so a batch carries more of the long searches' queries. Answers asked
+    ahead are counted when the search reads them, so the counters and the plan are those of the
+    search without it.
     """
 
     def __init__(self, problem: Problem, backend: Backend | None, graph: nx.DiGraph, max_calls: float,
@@ -546,7 +550,7 @@ class LinearSearch:
                  reach: tuple[Cell, ...]) -> list[tuple[Node, Config]]:
         """The nodes (and their configurations) :meth:`choices` would recurse into for candidate
         ``index`` at ``config``, its first contact query answered ``reach``; in literal mode only the
-        first (the others need the refrozen environment's queries). None on the last level."""
+        first (the others need the refrozen environment's queries); none on the last level."""
         p, m = self.problem, self.problem.movables[index]
         if not rest:
             return []
