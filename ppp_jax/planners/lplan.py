@@ -510,8 +510,19 @@ class LinearSearch:
         p, m = self.problem, self.problem.movables[index]
         if grid is None:
             grid = freeze(p, config, others(p, index))
-        robot_goal = p.robot_goal if not rest else None
-        return PushQuery(grid, m.shape, config.anchors[index], m.goal, config.robot, robot_goal)
+        return PushQuery(grid, m.shape, config.anchors[index], m.goal, config.robot, self.robot_goal(rest))
+
+    def robot_goal(self, rest: tuple[int, ...]) -> Cell | None:
+        """Where the robot must end the leg of a candidate after which ``rest`` are left."""
+        return self.problem.robot_goal if not rest else None
+
+    def first_key(self, config: Config, index: int, rest: tuple[int, ...]) -> tuple | None:
+        """The memo key of :meth:`first_query` (without freezing its grid); None when the query
+        :func:`~.assemble.stays` (nothing to ask)."""
+        goal = self.robot_goal(rest)
+        if config.anchors[index] == self.problem.movables[index].goal and goal == config.robot:
+            return None
+        return self.key(config, index, rest, goal, False)
 
     def prefetch(self, config: Config, indices: list[int], remaining: tuple[int, ...]) -> Steps[None]:
         """Ask the first contact queries of candidates ``indices`` at ``config`` that are not known yet,
@@ -525,11 +536,10 @@ class LinearSearch:
         have without asking ahead."""
         keys, queries = [], []
         for config, index, rest in items:
-            query = self.first_query(config, index, rest)
-            key = self.key(config, index, rest, query, False)
-            if not stays(query) and key not in self.memo and key not in self.ahead and key not in keys:
+            key = self.first_key(config, index, rest)
+            if key is not None and key not in self.memo and key not in self.ahead and key not in keys:
                 keys.append(key)
-                queries.append(query)
+                queries.append(self.first_query(config, index, rest))
         try:
             answers = yield from ask("reachable_contacts", queries)
         except Exception:  # noqa: BLE001 - asked again, and raised, when the search needs it
@@ -540,10 +550,9 @@ class LinearSearch:
     def known(self, config: Config, index: int, rest: tuple[int, ...]) -> tuple[Cell, ...] | None:
         """The answer of candidate ``index``'s first contact query at ``config`` if it is known (read
         or asked ahead), without counting it; None if not."""
-        query = self.first_query(config, index, rest)
-        if stays(query):
+        key = self.first_key(config, index, rest)
+        if key is None:
             return (config.robot,)
-        key = self.key(config, index, rest, query, False)
         return self.memo.get(key, self.ahead.get(key))
 
     def children(self, config: Config, index: int, rest: tuple[int, ...],
@@ -591,9 +600,10 @@ class LinearSearch:
                         frontier.append((child, rest))
 
     @staticmethod
-    def key(config: Config, index: int, rest: tuple[int, ...], query: PushQuery, literal: bool) -> tuple:
-        """The memo key of a contact query (``literal``: asked in the literal mode's refrozen environment)."""
-        return (index, rest if literal else (), config.anchors, config.robot, query.robot_goal, literal)
+    def key(config: Config, index: int, rest: tuple[int, ...], robot_goal: Cell | None, literal: bool) -> tuple:
+        """The memo key of a contact query ending at ``robot_goal`` (``literal``: asked in the literal
+        mode's refrozen environment)."""
+        return (index, rest if literal else (), config.anchors, config.robot, robot_goal, literal)
 
     def reachable(self, config: Config, index: int, rest: tuple[int, ...], query: PushQuery,
                   literal: bool) -> Steps[tuple[Cell, ...]]:
@@ -601,7 +611,7 @@ class LinearSearch:
         ``literal``: ``query`` is asked in the refrozen environment of the literal mode."""
         if stays(query):
             return (config.robot,)
-        key = self.key(config, index, rest, query, literal)
+        key = self.key(config, index, rest, query.robot_goal, literal)
         if key not in self.memo:
             self.counters.contact_queries += 1
             ahead = self.ahead.pop(key, None)
