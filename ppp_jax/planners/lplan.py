@@ -110,8 +110,11 @@ ACTIVITY_GROWTH = 1.1
 
 #: Asking ahead (:meth:`LinearSearch.speculate`): once the search has backtracked SPECULATE_AFTER
 #: times, every Plan() node asks the first contact queries of its candidates and of the nodes below it
-#: down to SPECULATE_DEPTH levels (0: only the prefetch of a node's other candidates).
-SPECULATE_DEPTH = 3
+#: down to SPECULATE_DEPTH levels (0: only the prefetch of a node's other candidates). Off: on the
+#: chunk sample (benchmarks/sweep.py) three levels halve the contact calls both ways (657 -> 291
+#: batched, 1553 -> 853 one at a time) for 23% more queries, which makes the one-at-a-time way 10%
+#: faster on JAX, the batched way no faster, and both 6% slower on numba.
+SPECULATE_DEPTH = 0
 SPECULATE_AFTER = 1
 
 #: The default search: one recursion per component, failed subtrees memoized.
@@ -202,7 +205,8 @@ class LinearSearch:
     backtracking asks the same questions again; the memo does not change the paper's counts. When a
     node's first candidate fails, the first contact query of each other candidate is asked ahead in
     ONE request (:meth:`prefetch`; a failing node asks them all anyway): one backend call instead of
-    one per candidate. Once the search has backtracked (:data:`SPECULATE_AFTER`), a node whose
+    one per candidate. With :data:`SPECULATE_DEPTH` > 0 (off by default), once the search has
+    backtracked (:data:`SPECULATE_AFTER`), a node whose
     candidates are not known yet asks theirs and those of the nodes below it, one request per level
     (:meth:`speculate`, :data:`SPECULATE_DEPTH` levels): a failing subtree then takes a round per level
     instead of two per node, so a batch carries more of the long searches' queries. Answers asked
