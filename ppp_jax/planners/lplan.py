@@ -108,6 +108,15 @@ RESTART_FIRST = 2
 RESTART_GROWTH = 1.5
 ACTIVITY_GROWTH = 1.1
 
+#: Asking ahead (:meth:`LinearSearch.speculate`): once the search has backtracked SPECULATE_AFTER
+#: times, every Plan() node asks the first contact queries of its candidates and of the nodes below it
+#: down to SPECULATE_DEPTH levels (0: only the prefetch of a node's other candidates). Off: on the
+#: chunk sample (benchmarks/sweep.py) three levels halve the contact calls both ways (657 -> 291
+#: batched, 1553 -> 853 one at a time) for 23% more queries, which makes the one-at-a-time way 10%
+#: faster on JAX, the batched way no faster, and both 6% slower on numba.
+SPECULATE_DEPTH = 0
+SPECULATE_AFTER = 1
+
 #: The default search: one recursion per component, failed subtrees memoized.
 DEFAULT_SEARCH = SearchOptions()
 #: The paper's search (every contact, no memo of failed subtrees).
@@ -196,8 +205,13 @@ class LinearSearch:
     backtracking asks the same questions again; the memo does not change the paper's counts. When a
     node's first candidate fails, the first contact query of each other candidate is asked ahead in
     ONE request (:meth:`prefetch`; a failing node asks them all anyway): one backend call instead of
-    one per candidate. Answers asked ahead are counted when the search reads them, so the counters
-    and the plan are those of the search without it.
+    one per candidate. With :data:`SPECULATE_DEPTH` > 0 (off by default), once the search has
+    backtracked (:data:`SPECULATE_AFTER`), a node whose
+    candidates are not known yet asks theirs and those of the nodes below it, one request per level
+    (:meth:`speculate`, :data:`SPECULATE_DEPTH` levels): a failing subtree then takes a round per level
+    instead of two per node, so a batch carries more of the long searches' queries. Answers asked
+    ahead are counted when the search reads them, so the counters and the plan are those of the
+    search without it.
     """
 
     def __init__(self, problem: Problem, backend: Backend | None, graph: nx.DiGraph, max_calls: float,
@@ -267,12 +281,10 @@ class LinearSearch:
             self.bumped = False
             raise Restart
         self.counters.plan_calls += 1
-        names = self.problem.names
-        left = {names[i] for i in remaining}
-        current = [i for i in remaining if not any(p in left for p in self.graph.predecessors(names[i]))]
-        order = by_distance(self.problem, config, current)
-        if self.options.learn:  # the most active first (stable: by distance among equals)
-            order = sorted((i for i in order if self.allowed(i, remaining)), key=lambda i: -self.activity[i])
+        order = self.candidates(config, remaining)
+        if SPECULATE_DEPTH and order and self.counters.backtracks >= SPECULATE_AFTER and \
+                self.known(config, order[0], tuple(i for i in remaining if i != order[0])) is None:
+            yield from self.speculate(config, remaining, SPECULATE_DEPTH)
         stuck: list[int] = []  # option ``learn``: the candidates without any push
         for k, index in enumerate(order):
             if k == 1:  # the first candidate failed: ask the others' first contact queries at once
@@ -306,6 +318,16 @@ class LinearSearch:
         if stuck and (yield from self.learn(config, remaining, stuck)):
             raise Restart
         return None
+
+    def candidates(self, config: Config, remaining: tuple[int, ...]) -> list[int]:
+        """The candidates of the Plan() node (``config``, ``remaining``) in the order Plan() tries them."""
+        names = self.problem.names
+        left = {names[i] for i in remaining}
+        current = [i for i in remaining if not any(p in left for p in self.graph.predecessors(names[i]))]
+        order = by_distance(self.problem, config, current)
+        if self.options.learn:  # the most active first (stable: by distance among equals)
+            order = sorted((i for i in order if self.allowed(i, remaining)), key=lambda i: -self.activity[i])
+        return order
 
     def learn(self, config: Config, remaining: tuple[int, ...], stuck: list[int]) -> Steps[bool]:
         """Option ``learn``: for each of ``stuck`` (movables of ``remaining`` without any push from
@@ -492,21 +514,36 @@ class LinearSearch:
         p, m = self.problem, self.problem.movables[index]
         if grid is None:
             grid = freeze(p, config, others(p, index))
-        robot_goal = p.robot_goal if not rest else None
-        return PushQuery(grid, m.shape, config.anchors[index], m.goal, config.robot, robot_goal)
+        return PushQuery(grid, m.shape, config.anchors[index], m.goal, config.robot, self.robot_goal(rest))
+
+    def robot_goal(self, rest: tuple[int, ...]) -> Cell | None:
+        """Where the robot must end the leg of a candidate after which ``rest`` are left."""
+        return self.problem.robot_goal if not rest else None
+
+    def first_key(self, config: Config, index: int, rest: tuple[int, ...]) -> tuple | None:
+        """The memo key of :meth:`first_query` (without freezing its grid); None when the query
+        :func:`~.assemble.stays` (nothing to ask)."""
+        goal = self.robot_goal(rest)
+        if config.anchors[index] == self.problem.movables[index].goal and goal == config.robot:
+            return None
+        return self.key(config, index, rest, goal, False)
 
     def prefetch(self, config: Config, indices: list[int], remaining: tuple[int, ...]) -> Steps[None]:
         """Ask the first contact queries of candidates ``indices`` at ``config`` that are not known yet,
-        in one request; :meth:`reachable` reads (and counts) them when the search gets there. A failing
-        call is ignored here: the search meets the error where it would have without asking ahead."""
+        in one request (:meth:`ask_ahead`)."""
+        yield from self.ask_ahead([(config, index, tuple(i for i in remaining if i != index)) for index in indices])
+
+    def ask_ahead(self, items: list[tuple[Config, int, tuple[int, ...]]]) -> Steps[None]:
+        """Ask the first contact queries of ``items`` (configuration, candidate, the movables left after
+        it) that are not known yet, in one request; :meth:`reachable` reads (and counts) them when the
+        search gets there. A failing call is ignored here: the search meets the error where it would
+        have without asking ahead."""
         keys, queries = [], []
-        for index in indices:
-            rest = tuple(i for i in remaining if i != index)
-            query = self.first_query(config, index, rest)
-            key = self.key(config, index, rest, query, False)
-            if not stays(query) and key not in self.memo and key not in self.ahead and key not in keys:
+        for config, index, rest in items:
+            key = self.first_key(config, index, rest)
+            if key is not None and key not in self.memo and key not in self.ahead and key not in keys:
                 keys.append(key)
-                queries.append(query)
+                queries.append(self.first_query(config, index, rest))
         try:
             answers = yield from ask("reachable_contacts", queries)
         except Exception:  # noqa: BLE001 - asked again, and raised, when the search needs it
@@ -514,10 +551,63 @@ class LinearSearch:
         for key, contacts in zip(keys, answers, strict=True):
             self.ahead[key] = tuple(contacts)
 
+    def known(self, config: Config, index: int, rest: tuple[int, ...]) -> tuple[Cell, ...] | None:
+        """The answer of candidate ``index``'s first contact query at ``config`` if it is known (read
+        or asked ahead), without counting it; None if not."""
+        key = self.first_key(config, index, rest)
+        if key is None:
+            return (config.robot,)
+        return self.memo.get(key, self.ahead.get(key))
+
+    def children(self, config: Config, index: int, rest: tuple[int, ...],
+                 reach: tuple[Cell, ...]) -> list[tuple[Node, Config]]:
+        """The nodes (and their configurations) :meth:`choices` would recurse into for candidate
+        ``index`` at ``config``, its first contact query answered ``reach``; in literal mode only the
+        first (the others need the refrozen environment's queries); none on the last level."""
+        p, m = self.problem, self.problem.movables[index]
+        if not rest:
+            return []
+        anchor = config.anchors[index]
+        after = list(config.anchors)
+        after[index] = m.goal
+        labels, first = component_ids(freeze(p, Config(config.robot, tuple(after)), range(len(p.movables))))
+        own = labels[config.robot] if anchor == m.goal else -1
+        cells = [config.robot] if anchor == m.goal else []
+        seen = {own}
+        for contact in free_contacts(freeze(p, config, others(p, index)), m.shape, m.goal):
+            if contact not in reach or labels[contact] == own or \
+                    (self.options.contacts == "components" and labels[contact] in seen):
+                continue
+            seen.add(labels[contact])
+            cells.append(contact)
+        if self.options.contacts == "literal":
+            cells = cells[:1 + (anchor == m.goal)]
+        return [((rest, divmod(int(first[labels[c]]), labels.shape[1])), Config(c, tuple(after))) for c in cells]
+
+    def speculate(self, config: Config, remaining: tuple[int, ...], depth: int) -> Steps[None]:
+        """Ask ahead, level by level (one request per level, ``depth`` levels), the first contact
+        queries of every candidate of the node (``config``, ``remaining``) and of the nodes below it
+        that the search may visit (known answers only, dead ends skipped): a failing subtree asks them
+        all, but one level of its nodes per round instead of one node."""
+        frontier, visited = [(config, remaining)], set()
+        for level in range(depth):
+            items = [(c, i, tuple(j for j in rem if j != i)) for c, rem in frontier for i in self.candidates(c, rem)]
+            yield from self.ask_ahead(items)
+            if level + 1 == depth:
+                return
+            frontier = []
+            for c, i, rest in items:
+                reach = self.known(c, i, rest)
+                for node, child in self.children(c, i, rest, reach) if reach is not None else ():
+                    if node not in self.dead and node not in visited:
+                        visited.add(node)
+                        frontier.append((child, rest))
+
     @staticmethod
-    def key(config: Config, index: int, rest: tuple[int, ...], query: PushQuery, literal: bool) -> tuple:
-        """The memo key of a contact query (``literal``: asked in the literal mode's refrozen environment)."""
-        return (index, rest if literal else (), config.anchors, config.robot, query.robot_goal, literal)
+    def key(config: Config, index: int, rest: tuple[int, ...], robot_goal: Cell | None, literal: bool) -> tuple:
+        """The memo key of a contact query ending at ``robot_goal`` (``literal``: asked in the literal
+        mode's refrozen environment)."""
+        return (index, rest if literal else (), config.anchors, config.robot, robot_goal, literal)
 
     def reachable(self, config: Config, index: int, rest: tuple[int, ...], query: PushQuery,
                   literal: bool) -> Steps[tuple[Cell, ...]]:
@@ -525,7 +615,7 @@ class LinearSearch:
         ``literal``: ``query`` is asked in the refrozen environment of the literal mode."""
         if stays(query):
             return (config.robot,)
-        key = self.key(config, index, rest, query, literal)
+        key = self.key(config, index, rest, query.robot_goal, literal)
         if key not in self.memo:
             self.counters.contact_queries += 1
             ahead = self.ahead.pop(key, None)
