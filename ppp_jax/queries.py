@@ -56,15 +56,27 @@ class PushQuery:
     robot_goal: Cell | None = None
 
     def __post_init__(self) -> None:
-        grid = np.array(self.obstacles, dtype=bool)
-        grid.setflags(write=False)
-        object.__setattr__(self, "obstacles", grid)
-        object.__setattr__(self, "start", (int(self.start[0]), int(self.start[1])))
-        object.__setattr__(self, "goal", (int(self.goal[0]), int(self.goal[1])))
-        for name in ("robot_start", "robot_goal"):
+        # On the planners' hot path (tens of thousands a run): a grid that is already a private
+        # read-only bool array (another query's, as ``dataclasses.replace`` passes it) is shared, not copied.
+        grid = self.obstacles
+        if not _frozen_grid(grid):
+            grid = np.array(grid, dtype=bool)
+            grid.setflags(write=False)
+            object.__setattr__(self, "obstacles", grid)
+        for name in ("start", "goal", "robot_start", "robot_goal"):
             cell = getattr(self, name)
-            if cell is not None:
+            if cell is not None and not _plain_cell(cell):
                 object.__setattr__(self, name, (int(cell[0]), int(cell[1])))
+
+
+def _frozen_grid(grid: object) -> bool:
+    """Whether ``grid`` is a bool ndarray that owns its read-only data (nobody can change it)."""
+    return type(grid) is np.ndarray and grid.dtype == np.bool_ and grid.base is None and not grid.flags.writeable
+
+
+def _plain_cell(cell: object) -> bool:
+    """Whether ``cell`` is already a pair of Python ints (what :class:`PushQuery` stores)."""
+    return type(cell) is tuple and len(cell) == 2 and type(cell[0]) is int and type(cell[1]) is int
 
 
 def contact_cells(shape: Shape, anchor: Cell) -> tuple[Cell, ...]:

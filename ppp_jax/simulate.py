@@ -94,19 +94,26 @@ def replay(problem: Problem, moves: str, start: Config | None = None, require_go
     """Replay ``moves`` from ``start`` (default: the problem's start) and judge the result.
 
     Linear in ``len(moves)``: the occupancy grid is built once and a push updates only the cells of
-    the movable it moves (a move costs the same on any map size).
+    the movable it moves (a move costs the same on any map size). A move is first tried by
+    :func:`_valid_step`, which only accepts, with the configuration :func:`apply_move` gives, what
+    :func:`apply_move` accepts; anything else (and every invalid move) goes to :func:`apply_move`.
     """
     config = problem.start if start is None else start
     configs = [config]
     pushes = transits = 0
-    occ = occupancy(problem, config)
+    cells = occupancy(problem, config).ravel().tolist()  # row-major; Python ints read faster than NumPy's
     for k, move in enumerate(moves):
-        try:
-            after = apply_move(problem, config, move, occ)
-        except InvalidMove as err:
-            return Replay(tuple(configs), k, str(err), pushes, transits)
-        if move.isupper():  # the robot stepped onto the pushed movable's old cell
-            _move_cells(problem, occ, int(occ[after.robot]), config, after)
+        after = _valid_step(problem, config, move, cells)
+        if after is None:
+            occ = np.array(cells, dtype=np.int64).reshape(problem.shape)
+            try:
+                after = apply_move(problem, config, move, occ)
+            except InvalidMove as err:
+                return Replay(tuple(configs), k, str(err), pushes, transits)
+            if move.isupper():  # the robot stepped onto the pushed movable's old cell
+                _move_cells(problem, occ, int(occ[after.robot]), config, after)
+                cells = occ.ravel().tolist()
+        if move.isupper():
             pushes += 1
         else:
             transits += 1
@@ -115,6 +122,51 @@ def replay(problem: Problem, moves: str, start: Config | None = None, require_go
     if require_goal and not at_goal(problem, config):
         return Replay(tuple(configs), len(moves), _goal_miss(problem, config), pushes, transits)
     return Replay(tuple(configs), None, None, pushes, transits)
+
+
+#: Move letter -> (row step, column step, whether it pushes).
+_STEPS = {letter: (dr, dc, False) for letter, (dr, dc) in DIR_VECTORS.items()} | {
+    letter.upper(): (dr, dc, True) for letter, (dr, dc) in DIR_VECTORS.items()}
+
+
+def _valid_step(problem: Problem, config: Config, move: str, cells: list[int]) -> Config | None:
+    """The plain cases of :func:`apply_move`, without building its reasons: a transit onto a free
+    cell, or an admissible push of one movable whose footprint lies inside the grid before and after
+    and lands on cells free or its own. Returns the configuration after the move (``cells``, the
+    occupancy grid row-major, updated for a push), else None with ``cells`` untouched."""
+    step = _STEPS.get(move)
+    if step is None:
+        return None
+    dr, dc, push = step
+    h, w = problem.walls.shape
+    r, c = config.robot
+    tr, tc = r + dr, c + dc
+    if not (0 <= tr < h and 0 <= tc < w):
+        return None
+    target = cells[tr * w + tc]
+    if not push:
+        return Config((tr, tc), config.anchors) if target == -2 else None
+    if target < 0:
+        return None
+    anchor = config.anchors[target]
+    if (tr - anchor[0], tc - anchor[1]) not in problem.movables[target].shape.contacts[move.lower()]:
+        return None
+    offsets, r_lo, c_lo, r_hi, c_hi = problem.footprint_table[target]
+    (ar, ac), (nr, nc) = anchor, (anchor[0] + dr, anchor[1] + dc)
+    if min(ar, nr) + r_lo < 0 or max(ar, nr) + r_hi >= h or min(ac, nc) + c_lo < 0 or max(ac, nc) + c_hi >= w:
+        return None
+    old, new = ar * w + ac, nr * w + nc
+    for k in offsets:
+        v = cells[new + k]
+        if v != -2 and v != target:
+            return None
+    for k in offsets:
+        cells[old + k] = -2
+    for k in offsets:
+        cells[new + k] = target
+    anchors = list(config.anchors)
+    anchors[target] = (nr, nc)
+    return Config((tr, tc), tuple(anchors))
 
 
 def _move_cells(problem: Problem, occ: np.ndarray, index: int, before: Config, after: Config) -> None:

@@ -225,6 +225,13 @@ class Problem:
         return occ
 
     @cached_property
+    def footprint_table(self) -> tuple[tuple[tuple[int, ...], int, int, int, int], ...]:
+        """Per movable: the flat offsets ``dr * W + dc`` of its footprint cells (in :attr:`Shape.cells`
+        order) and its bounding box ``(min_row, min_col, max_row, max_col)`` (what :func:`freeze` reads)."""
+        w = self.walls.shape[1]
+        return tuple((tuple(dr * w + dc for dr, dc in m.shape.cells), *m.shape.bbox) for m in self.movables)
+
+    @cached_property
     def digest(self) -> str:
         """sha256 of the canonical JSON, without the name: the identity of a problem's content."""
         body = self.to_dict()
@@ -275,15 +282,26 @@ def paint(grid: np.ndarray, shape: Shape, anchor: Cell, value: bool = True) -> n
 def freeze(problem: Problem, config: Config, indices) -> np.ndarray:
     """FREEZE: walls plus the movables ``indices`` as obstacles at their anchors in ``config``.
 
-    One copy of the walls, then the footprint cells set one by one: a footprint has a few cells,
-    and scalar stores beat building index arrays (this is on the planners' hot path: Plan() freezes
-    twice per contact loop)."""
+    One copy of the walls, then the footprint cells set one by one through the flat view: a
+    footprint has a few cells, and scalar stores beat building index arrays (this is on the planners'
+    hot path: Plan() freezes twice per contact loop). A footprint inside the grid (checked on its
+    bounding box) is stored without a check per cell."""
     grid = problem.walls.copy()
+    flat = grid.reshape(-1)  # a view of the fresh C-contiguous copy
     h, w = grid.shape
+    table = problem.footprint_table
+    anchors = config.anchors
     for i in indices:
-        for r, c in problem.movables[i].shape.cells_at(config.anchors[i]):
-            if 0 <= r < h and 0 <= c < w:
-                grid[r, c] = True
+        r0, c0 = anchors[i]
+        offsets, r_lo, c_lo, r_hi, c_hi = table[i]
+        if r0 + r_lo >= 0 and c0 + c_lo >= 0 and r0 + r_hi < h and c0 + c_hi < w:
+            base = r0 * w + c0
+            for k in offsets:
+                flat[base + k] = True
+        else:
+            for r, c in problem.movables[i].shape.cells_at(anchors[i]):
+                if 0 <= r < h and 0 <= c < w:
+                    grid[r, c] = True
     return grid
 
 

@@ -80,3 +80,26 @@ def test_digest_ignores_the_name_and_sees_the_content():
     p2 = Problem("y", walls, (1, 2), None, (m,))
     p3 = Problem("x", walls, (1, 2), (1, 1), (m,))
     assert p1.digest == p2.digest != p3.digest
+
+
+def test_freeze_matches_painting_cell_by_cell_even_off_the_grid():
+    # freeze's flat stores against the plain definition: walls plus each chosen footprint, clipped
+    import random
+
+    import numpy as np
+
+    walls = grid("######\n#    #\n#  # #\n#    #\n######")
+    shapes = (Shape(((0, 0),)), Shape(((0, 0), (1, -1), (1, 0))), Shape(((0, 0), (0, 1), (1, 0), (1, 1))))
+    p = Problem("t", walls, (1, 1), None, tuple(Movable(f"M{i}", s, (1, 1), None) for i, s in enumerate(shapes)))
+    rng = random.Random(3)
+    for _ in range(300):
+        config = Config((1, 1), tuple((rng.randrange(-2, 7), rng.randrange(-2, 8)) for _ in shapes))
+        chosen = [i for i in range(len(shapes)) if rng.random() < 0.6]
+        expected = np.array(walls)
+        for i in chosen:
+            for r, c in shapes[i].cells:
+                r, c = r + config.anchors[i][0], c + config.anchors[i][1]
+                if 0 <= r < walls.shape[0] and 0 <= c < walls.shape[1]:
+                    expected[r, c] = True
+        got = freeze(p, config, chosen)
+        assert got.dtype == bool and got.flags.writeable and np.array_equal(got, expected)
