@@ -64,8 +64,9 @@ class PushQuery:
             grid.setflags(write=False)
             object.__setattr__(self, "obstacles", grid)
         for name in ("start", "goal", "robot_start", "robot_goal"):
-            cell = getattr(self, name)
-            if cell is not None and not _plain_cell(cell):
+            cell = getattr(self, name)  # stored as a pair of Python ints (most come as one already)
+            if cell is not None and not (type(cell) is tuple and len(cell) == 2 and type(cell[0]) is int
+                                         and type(cell[1]) is int):
                 object.__setattr__(self, name, (int(cell[0]), int(cell[1])))
 
 
@@ -74,21 +75,14 @@ def _frozen_grid(grid: object) -> bool:
     return type(grid) is np.ndarray and grid.dtype == np.bool_ and grid.base is None and not grid.flags.writeable
 
 
-def _plain_cell(cell: object) -> bool:
-    """Whether ``cell`` is already a pair of Python ints (what :class:`PushQuery` stores)."""
-    return type(cell) is tuple and len(cell) == 2 and type(cell[0]) is int and type(cell[1]) is int
-
-
 def contact_cells(shape: Shape, anchor: Cell) -> tuple[Cell, ...]:
     """The robot cells in pushing contact with ``shape`` at ``anchor`` (PPP's All-Contacts).
 
     In the order of :attr:`Shape.pusher_offsets` (direction u, d, l, r, then row-major), each cell
     once. These are the configurations the robot can be in right after a push ends at ``anchor``.
     """
-    seen: dict[Cell, None] = {}
-    for _, (dr, dc) in shape.pusher_offsets:
-        seen.setdefault((anchor[0] + dr, anchor[1] + dc), None)
-    return tuple(seen)
+    ar, ac = anchor
+    return tuple((ar + dr, ac + dc) for dr, dc in shape.contact_offsets)
 
 
 @dataclass(frozen=True)

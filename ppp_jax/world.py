@@ -104,6 +104,12 @@ class Shape:
         return tuple(ports)
 
     @cached_property
+    def contact_offsets(self) -> tuple[Cell, ...]:
+        """The robot's offsets from the anchor in pushing contact, each once, in the order of
+        :attr:`pusher_offsets` (what :func:`ppp_jax.queries.contact_cells` adds to an anchor)."""
+        return tuple(dict.fromkeys(offset for _, offset in self.pusher_offsets))
+
+    @cached_property
     def bbox(self) -> tuple[int, int, int, int]:
         """``(min_row, min_col, max_row, max_col)`` of the offsets."""
         lo = self.offsets.min(axis=0)

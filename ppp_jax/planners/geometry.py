@@ -19,9 +19,10 @@ def others(problem: Problem, index: int) -> list[int]:
 
 
 def robot_distance(problem: Problem, config: Config, index: int) -> int:
-    """Manhattan distance from the robot's cell to the nearest footprint cell of movable ``index``."""
-    cells = problem.movables[index].shape.footprint(config.anchors[index])
-    return int(np.abs(cells - np.asarray(config.robot)).sum(axis=1).min())
+    """Manhattan distance from the robot's cell to the nearest footprint cell of movable ``index``
+    (plain Python: a footprint has a few cells, and NumPy's per-call cost dominated)."""
+    (ar, ac), (rr, rc) = config.anchors[index], config.robot
+    return int(min(abs(ar + dr - rr) + abs(ac + dc - rc) for dr, dc in problem.movables[index].shape.cells))
 
 
 def by_distance(problem: Problem, config: Config, indices) -> list[int]:
