@@ -8,6 +8,7 @@ and must end. Costs are integers so that every backend computes exactly the same
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -55,24 +56,35 @@ class PushQuery:
     robot_start: Cell | None = None
     robot_goal: Cell | None = None
 
-    def __post_init__(self) -> None:
-        # On the planners' hot path (tens of thousands a run): a grid that is already a private
-        # read-only bool array (another query's, as ``dataclasses.replace`` passes it) is shared, not copied.
-        grid = self.obstacles
-        if not _frozen_grid(grid):
-            grid = np.array(grid, dtype=bool)
-            grid.setflags(write=False)
-            object.__setattr__(self, "obstacles", grid)
-        for name in ("start", "goal", "robot_start", "robot_goal"):
-            cell = getattr(self, name)  # stored as a pair of Python ints (most come as one already)
-            if cell is not None and not (type(cell) is tuple and len(cell) == 2 and type(cell[0]) is int
-                                         and type(cell[1]) is int):
-                object.__setattr__(self, name, (int(cell[0]), int(cell[1])))
+    def __init__(self, obstacles: np.ndarray, shape: Shape, start: Cell, goal: Cell,
+                 robot_start: Cell | None = None, robot_goal: Cell | None = None) -> None:
+        # Written out (the dataclass's own __init__ plus a __post_init__ cost twice as much): queries
+        # are made tens of thousands of times a run. A grid that is already a private read-only bool
+        # array (another query's, as ``dataclasses.replace`` passes it) is shared, not copied.
+        if not _frozen_grid(obstacles):
+            obstacles = np.array(obstacles, dtype=bool)
+            obstacles.setflags(write=False)
+        self.__dict__.update(obstacles=obstacles, shape=shape, start=_int_cell(start), goal=_int_cell(goal),
+                             robot_start=None if robot_start is None else _int_cell(robot_start),
+                             robot_goal=None if robot_goal is None else _int_cell(robot_goal))
+
+    @cached_property
+    def packed_obstacles(self) -> bytes:
+        """``np.packbits(obstacles).tobytes()``, the grid's part of a memo key, computed once per query
+        (the scheduler and the IsPushable memo both key a query)."""
+        return np.packbits(self.obstacles).tobytes()
 
 
 def _frozen_grid(grid: object) -> bool:
     """Whether ``grid`` is a bool ndarray that owns its read-only data (nobody can change it)."""
     return type(grid) is np.ndarray and grid.dtype == np.bool_ and grid.base is None and not grid.flags.writeable
+
+
+def _int_cell(cell) -> Cell:
+    """``cell`` as a pair of Python ints (most cells come as one already)."""
+    if type(cell) is tuple and len(cell) == 2 and type(cell[0]) is int and type(cell[1]) is int:
+        return cell
+    return (int(cell[0]), int(cell[1]))
 
 
 def contact_cells(shape: Shape, anchor: Cell) -> tuple[Cell, ...]:

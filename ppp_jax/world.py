@@ -326,27 +326,27 @@ def config_errors(problem: Problem, config: Config, what: str = "start") -> list
     """Why ``config`` is not a valid composite configuration (empty when it is)."""
     errors = []
     h, w = problem.shape
-    seen = np.array(problem.walls, dtype=np.int64) * -1  # -1 wall, 0 free, i+1 movable i
+    walls = problem.walls
+    seen: dict[tuple[int, int], int] = {}  # cell -> the movable covering it (plain Python: checked per plan)
     for i, (m, a) in enumerate(zip(problem.movables, config.anchors, strict=False)):
-        cells = m.shape.footprint(a)
-        inside = in_bounds(problem.shape, cells)
-        if not inside.all():
+        cells = [(int(r), int(c)) for r, c in m.shape.cells_at(a)]
+        inside = [(r, c) for r, c in cells if 0 <= r < h and 0 <= c < w]
+        if len(inside) < len(cells):
             errors.append(f"movable {m.name!r} at its {what} {list(a)} leaves the {h}x{w} grid")
-            cells = cells[inside]
-        for r, c in cells:
-            if seen[r, c] == -1:
-                errors.append(f"movable {m.name!r} at its {what} covers wall cell {[int(r), int(c)]}")
-            elif seen[r, c] > 0:
-                other = problem.movables[seen[r, c] - 1].name
-                errors.append(f"movables {other!r} and {m.name!r} overlap at {[int(r), int(c)]} in the {what}")
-            seen[r, c] = i + 1
+        for cell in inside:  # a covered cell reads as its (last) movable's, even on a wall
+            if cell in seen:
+                other = problem.movables[seen[cell]].name
+                errors.append(f"movables {other!r} and {m.name!r} overlap at {list(cell)} in the {what}")
+            elif walls[cell]:
+                errors.append(f"movable {m.name!r} at its {what} covers wall cell {list(cell)}")
+            seen[cell] = i
     r, c = config.robot
     if not (0 <= r < h and 0 <= c < w):
         errors.append(f"robot {what} {[r, c]} is outside the {h}x{w} grid")
-    elif seen[r, c] == -1:
+    elif (int(r), int(c)) in seen:
+        errors.append(f"robot {what} {[r, c]} is inside movable {problem.movables[seen[int(r), int(c)]].name!r}")
+    elif walls[r, c]:
         errors.append(f"robot {what} {[r, c]} is on a wall")
-    elif seen[r, c] > 0:
-        errors.append(f"robot {what} {[r, c]} is inside movable {problem.movables[seen[r, c] - 1].name!r}")
     return errors
 
 
