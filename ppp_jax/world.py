@@ -276,12 +276,14 @@ def fits(obstacles: np.ndarray, shape: Shape, anchor: Cell) -> bool:
 
 
 def paint(grid: np.ndarray, shape: Shape, anchor: Cell, value: bool = True) -> np.ndarray:
-    """A copy of ``grid`` with the footprint of ``shape`` at ``anchor`` set to ``value`` (FREEZE)."""
+    """A read-only copy of ``grid`` with the footprint of ``shape`` at ``anchor`` set to ``value``
+    (FREEZE); read-only like :func:`freeze`'s grids."""
     out = np.array(grid, dtype=bool, copy=True)
     h, w = out.shape
     for r, c in shape.cells_at(anchor):
         if 0 <= r < h and 0 <= c < w:
             out[r, c] = value
+    out.setflags(write=False)
     return out
 
 
@@ -291,7 +293,8 @@ def freeze(problem: Problem, config: Config, indices) -> np.ndarray:
     One copy of the walls, then the footprint cells set one by one through the flat view: a
     footprint has a few cells, and scalar stores beat building index arrays (this is on the planners'
     hot path: Plan() freezes twice per contact loop). A footprint inside the grid (checked on its
-    bounding box) is stored without a check per cell."""
+    bounding box) is stored without a check per cell. The grid is read-only, like the walls: a
+    :class:`~ppp_jax.queries.PushQuery` made from it shares it instead of copying it."""
     grid = problem.walls.copy()
     flat = grid.reshape(-1)  # a view of the fresh C-contiguous copy
     h, w = grid.shape
@@ -308,6 +311,7 @@ def freeze(problem: Problem, config: Config, indices) -> np.ndarray:
             for r, c in problem.movables[i].shape.cells_at(anchors[i]):
                 if 0 <= r < h and 0 <= c < w:
                     grid[r, c] = True
+    grid.setflags(write=False)
     return grid
 
 

@@ -102,4 +102,4 @@ def test_freeze_matches_painting_cell_by_cell_even_off_the_grid():
                 if 0 <= r < walls.shape[0] and 0 <= c < walls.shape[1]:
                     expected[r, c] = True
         got = freeze(p, config, chosen)
-        assert got.dtype == bool and got.flags.writeable and np.array_equal(got, expected)
+        assert got.dtype == bool and not got.flags.writeable and np.array_equal(got, expected)
