@@ -103,3 +103,21 @@ def test_freeze_matches_painting_cell_by_cell_even_off_the_grid():
                     expected[r, c] = True
         got = freeze(p, config, chosen)
         assert got.dtype == bool and not got.flags.writeable and np.array_equal(got, expected)
+
+
+def test_config_errors_read_a_covered_wall_cell_as_its_movable():
+    # the first movable on a wall cell covers it; a second one there overlaps the first, and a robot
+    # there is inside it (the messages config_errors has always given)
+    walls = grid("#####\n#   #\n#####")
+    a = Movable("A", Shape(((0, 0),)), (0, 1), None)
+    b = Movable("B", Shape(((0, 0), (1, 0))), (0, 1), None)
+    p = Problem("t", walls, (0, 1), None, (a, b))
+    assert config_errors(p, p.start) == [
+        "movable 'A' at its start covers wall cell [0, 1]",
+        "movables 'A' and 'B' overlap at [0, 1] in the start",
+        "robot start [0, 1] is inside movable 'B'"]
+    assert config_errors(p, Config((5, 1), ((1, 4), (2, 3)))) == [
+        "movable 'A' at its start covers wall cell [1, 4]",
+        "movable 'B' at its start [2, 3] leaves the 3x5 grid",
+        "movable 'B' at its start covers wall cell [2, 3]",
+        "robot start [5, 1] is outside the 3x5 grid"]
