@@ -8,7 +8,6 @@ and must end. Costs are integers so that every backend computes exactly the same
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
 
 import numpy as np
 
@@ -67,12 +66,6 @@ class PushQuery:
         self.__dict__.update(obstacles=obstacles, shape=shape, start=_int_cell(start), goal=_int_cell(goal),
                              robot_start=None if robot_start is None else _int_cell(robot_start),
                              robot_goal=None if robot_goal is None else _int_cell(robot_goal))
-
-    @cached_property
-    def packed_obstacles(self) -> bytes:
-        """``np.packbits(obstacles).tobytes()``, the grid's part of a memo key, computed once per query
-        (the scheduler and the IsPushable memo both key a query)."""
-        return np.packbits(self.obstacles).tobytes()
 
 
 def _frozen_grid(grid: object) -> bool:

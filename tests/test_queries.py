@@ -22,12 +22,6 @@ def test_push_query_keeps_a_private_read_only_grid_and_plain_int_cells():
     assert PushQuery(view, q.shape, (1, 1), (1, 1)).obstacles is not view  # a view's base may change: copied
 
 
-def test_packed_obstacles_are_the_packed_grid():
-    grid = np.random.default_rng(0).random((7, 9)) < 0.4
-    q = PushQuery(grid, Shape(((0, 0),)), (1, 1), (2, 2))
-    assert q.packed_obstacles == np.packbits(grid).tobytes()
-
-
 def test_contact_cells_follow_the_pusher_offsets_each_once():
     square = Shape(((0, 0), (0, 1), (1, 0), (1, 1)))
     expected = list(dict.fromkeys((5 + dr, 7 + dc) for _, (dr, dc) in square.pusher_offsets))
