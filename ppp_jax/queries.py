@@ -59,7 +59,8 @@ class PushQuery:
                  robot_start: Cell | None = None, robot_goal: Cell | None = None) -> None:
         # Written out (the dataclass's own __init__ plus a __post_init__ cost twice as much): queries
         # are made tens of thousands of times a run. A grid that is already a private read-only bool
-        # array (another query's, as ``dataclasses.replace`` passes it) is shared, not copied.
+        # array (FREEZE's and paint's, another query's as ``dataclasses.replace`` passes it) is
+        # shared, not copied.
         if not _frozen_grid(obstacles):
             obstacles = np.array(obstacles, dtype=bool)
             obstacles.setflags(write=False)
