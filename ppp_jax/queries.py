@@ -55,16 +55,30 @@ class PushQuery:
     robot_start: Cell | None = None
     robot_goal: Cell | None = None
 
-    def __post_init__(self) -> None:
-        grid = np.array(self.obstacles, dtype=bool)
-        grid.setflags(write=False)
-        object.__setattr__(self, "obstacles", grid)
-        object.__setattr__(self, "start", (int(self.start[0]), int(self.start[1])))
-        object.__setattr__(self, "goal", (int(self.goal[0]), int(self.goal[1])))
-        for name in ("robot_start", "robot_goal"):
-            cell = getattr(self, name)
-            if cell is not None:
-                object.__setattr__(self, name, (int(cell[0]), int(cell[1])))
+    def __init__(self, obstacles: np.ndarray, shape: Shape, start: Cell, goal: Cell,
+                 robot_start: Cell | None = None, robot_goal: Cell | None = None) -> None:
+        # Written out (the dataclass's own __init__ plus a __post_init__ cost twice as much): queries
+        # are made tens of thousands of times a run. A grid that is already a private read-only bool
+        # array (FREEZE's and paint's, another query's as ``dataclasses.replace`` passes it) is
+        # shared, not copied.
+        if not _frozen_grid(obstacles):
+            obstacles = np.array(obstacles, dtype=bool)
+            obstacles.setflags(write=False)
+        self.__dict__.update(obstacles=obstacles, shape=shape, start=_int_cell(start), goal=_int_cell(goal),
+                             robot_start=None if robot_start is None else _int_cell(robot_start),
+                             robot_goal=None if robot_goal is None else _int_cell(robot_goal))
+
+
+def _frozen_grid(grid: object) -> bool:
+    """Whether ``grid`` is a bool ndarray that owns its read-only data (nobody can change it)."""
+    return type(grid) is np.ndarray and grid.dtype == np.bool_ and grid.base is None and not grid.flags.writeable
+
+
+def _int_cell(cell) -> Cell:
+    """``cell`` as a pair of Python ints (most cells come as one already)."""
+    if type(cell) is tuple and len(cell) == 2 and type(cell[0]) is int and type(cell[1]) is int:
+        return cell
+    return (int(cell[0]), int(cell[1]))
 
 
 def contact_cells(shape: Shape, anchor: Cell) -> tuple[Cell, ...]:
@@ -73,10 +87,8 @@ def contact_cells(shape: Shape, anchor: Cell) -> tuple[Cell, ...]:
     In the order of :attr:`Shape.pusher_offsets` (direction u, d, l, r, then row-major), each cell
     once. These are the configurations the robot can be in right after a push ends at ``anchor``.
     """
-    seen: dict[Cell, None] = {}
-    for _, (dr, dc) in shape.pusher_offsets:
-        seen.setdefault((anchor[0] + dr, anchor[1] + dc), None)
-    return tuple(seen)
+    ar, ac = anchor
+    return tuple((ar + dr, ac + dc) for dr, dc in shape.contact_offsets)
 
 
 @dataclass(frozen=True)

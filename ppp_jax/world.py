@@ -104,6 +104,12 @@ class Shape:
         return tuple(ports)
 
     @cached_property
+    def contact_offsets(self) -> tuple[Cell, ...]:
+        """The robot's offsets from the anchor in pushing contact, each once, in the order of
+        :attr:`pusher_offsets` (what :func:`ppp_jax.queries.contact_cells` adds to an anchor)."""
+        return tuple(dict.fromkeys(offset for _, offset in self.pusher_offsets))
+
+    @cached_property
     def bbox(self) -> tuple[int, int, int, int]:
         """``(min_row, min_col, max_row, max_col)`` of the offsets."""
         lo = self.offsets.min(axis=0)
@@ -225,6 +231,13 @@ class Problem:
         return occ
 
     @cached_property
+    def footprint_table(self) -> tuple[tuple[tuple[int, ...], int, int, int, int], ...]:
+        """Per movable: the flat offsets ``dr * W + dc`` of its footprint cells (in :attr:`Shape.cells`
+        order) and its bounding box ``(min_row, min_col, max_row, max_col)`` (what :func:`freeze` reads)."""
+        w = self.walls.shape[1]
+        return tuple((tuple(dr * w + dc for dr, dc in m.shape.cells), *m.shape.bbox) for m in self.movables)
+
+    @cached_property
     def digest(self) -> str:
         """sha256 of the canonical JSON, without the name: the identity of a problem's content."""
         body = self.to_dict()
@@ -263,27 +276,42 @@ def fits(obstacles: np.ndarray, shape: Shape, anchor: Cell) -> bool:
 
 
 def paint(grid: np.ndarray, shape: Shape, anchor: Cell, value: bool = True) -> np.ndarray:
-    """A copy of ``grid`` with the footprint of ``shape`` at ``anchor`` set to ``value`` (FREEZE)."""
+    """A read-only copy of ``grid`` with the footprint of ``shape`` at ``anchor`` set to ``value``
+    (FREEZE); read-only like :func:`freeze`'s grids."""
     out = np.array(grid, dtype=bool, copy=True)
     h, w = out.shape
     for r, c in shape.cells_at(anchor):
         if 0 <= r < h and 0 <= c < w:
             out[r, c] = value
+    out.setflags(write=False)
     return out
 
 
 def freeze(problem: Problem, config: Config, indices) -> np.ndarray:
     """FREEZE: walls plus the movables ``indices`` as obstacles at their anchors in ``config``.
 
-    One copy of the walls, then the footprint cells set one by one: a footprint has a few cells,
-    and scalar stores beat building index arrays (this is on the planners' hot path: Plan() freezes
-    twice per contact loop)."""
+    One copy of the walls, then the footprint cells set one by one through the flat view: a
+    footprint has a few cells, and scalar stores beat building index arrays (this is on the planners'
+    hot path: Plan() freezes twice per contact loop). A footprint inside the grid (checked on its
+    bounding box) is stored without a check per cell. The grid is read-only, like the walls: a
+    :class:`~ppp_jax.queries.PushQuery` made from it shares it instead of copying it."""
     grid = problem.walls.copy()
+    flat = grid.reshape(-1)  # a view of the fresh C-contiguous copy
     h, w = grid.shape
+    table = problem.footprint_table
+    anchors = config.anchors
     for i in indices:
-        for r, c in problem.movables[i].shape.cells_at(config.anchors[i]):
-            if 0 <= r < h and 0 <= c < w:
-                grid[r, c] = True
+        r0, c0 = anchors[i]
+        offsets, r_lo, c_lo, r_hi, c_hi = table[i]
+        if r0 + r_lo >= 0 and c0 + c_lo >= 0 and r0 + r_hi < h and c0 + c_hi < w:
+            base = r0 * w + c0
+            for k in offsets:
+                flat[base + k] = True
+        else:
+            for r, c in problem.movables[i].shape.cells_at(anchors[i]):
+                if 0 <= r < h and 0 <= c < w:
+                    grid[r, c] = True
+    grid.setflags(write=False)
     return grid
 
 
@@ -302,27 +330,27 @@ def config_errors(problem: Problem, config: Config, what: str = "start") -> list
     """Why ``config`` is not a valid composite configuration (empty when it is)."""
     errors = []
     h, w = problem.shape
-    seen = np.array(problem.walls, dtype=np.int64) * -1  # -1 wall, 0 free, i+1 movable i
+    walls = problem.walls
+    seen: dict[tuple[int, int], int] = {}  # cell -> the movable covering it (plain Python: checked per plan)
     for i, (m, a) in enumerate(zip(problem.movables, config.anchors, strict=False)):
-        cells = m.shape.footprint(a)
-        inside = in_bounds(problem.shape, cells)
-        if not inside.all():
+        cells = [(int(r), int(c)) for r, c in m.shape.cells_at(a)]
+        inside = [(r, c) for r, c in cells if 0 <= r < h and 0 <= c < w]
+        if len(inside) < len(cells):
             errors.append(f"movable {m.name!r} at its {what} {list(a)} leaves the {h}x{w} grid")
-            cells = cells[inside]
-        for r, c in cells:
-            if seen[r, c] == -1:
-                errors.append(f"movable {m.name!r} at its {what} covers wall cell {[int(r), int(c)]}")
-            elif seen[r, c] > 0:
-                other = problem.movables[seen[r, c] - 1].name
-                errors.append(f"movables {other!r} and {m.name!r} overlap at {[int(r), int(c)]} in the {what}")
-            seen[r, c] = i + 1
+        for cell in inside:  # a covered cell reads as its (last) movable's, even on a wall
+            if cell in seen:
+                other = problem.movables[seen[cell]].name
+                errors.append(f"movables {other!r} and {m.name!r} overlap at {list(cell)} in the {what}")
+            elif walls[cell]:
+                errors.append(f"movable {m.name!r} at its {what} covers wall cell {list(cell)}")
+            seen[cell] = i
     r, c = config.robot
     if not (0 <= r < h and 0 <= c < w):
         errors.append(f"robot {what} {[r, c]} is outside the {h}x{w} grid")
-    elif seen[r, c] == -1:
+    elif (int(r), int(c)) in seen:
+        errors.append(f"robot {what} {[r, c]} is inside movable {problem.movables[seen[int(r), int(c)]].name!r}")
+    elif walls[r, c]:
         errors.append(f"robot {what} {[r, c]} is on a wall")
-    elif seen[r, c] > 0:
-        errors.append(f"robot {what} {[r, c]} is inside movable {problem.movables[seen[r, c] - 1].name!r}")
     return errors
 
 

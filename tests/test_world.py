@@ -80,3 +80,44 @@ def test_digest_ignores_the_name_and_sees_the_content():
     p2 = Problem("y", walls, (1, 2), None, (m,))
     p3 = Problem("x", walls, (1, 2), (1, 1), (m,))
     assert p1.digest == p2.digest != p3.digest
+
+
+def test_freeze_matches_painting_cell_by_cell_even_off_the_grid():
+    # freeze's flat stores against the plain definition: walls plus each chosen footprint, clipped
+    import random
+
+    import numpy as np
+
+    walls = grid("######\n#    #\n#  # #\n#    #\n######")
+    shapes = (Shape(((0, 0),)), Shape(((0, 0), (1, -1), (1, 0))), Shape(((0, 0), (0, 1), (1, 0), (1, 1))))
+    p = Problem("t", walls, (1, 1), None, tuple(Movable(f"M{i}", s, (1, 1), None) for i, s in enumerate(shapes)))
+    rng = random.Random(3)
+    for _ in range(300):
+        config = Config((1, 1), tuple((rng.randrange(-2, 7), rng.randrange(-2, 8)) for _ in shapes))
+        chosen = [i for i in range(len(shapes)) if rng.random() < 0.6]
+        expected = np.array(walls)
+        for i in chosen:
+            for r, c in shapes[i].cells:
+                r, c = r + config.anchors[i][0], c + config.anchors[i][1]
+                if 0 <= r < walls.shape[0] and 0 <= c < walls.shape[1]:
+                    expected[r, c] = True
+        got = freeze(p, config, chosen)
+        assert got.dtype == bool and not got.flags.writeable and np.array_equal(got, expected)
+
+
+def test_config_errors_read_a_covered_wall_cell_as_its_movable():
+    # the first movable on a wall cell covers it; a second one there overlaps the first, and a robot
+    # there is inside it (the messages config_errors has always given)
+    walls = grid("#####\n#   #\n#####")
+    a = Movable("A", Shape(((0, 0),)), (0, 1), None)
+    b = Movable("B", Shape(((0, 0), (1, 0))), (0, 1), None)
+    p = Problem("t", walls, (0, 1), None, (a, b))
+    assert config_errors(p, p.start) == [
+        "movable 'A' at its start covers wall cell [0, 1]",
+        "movables 'A' and 'B' overlap at [0, 1] in the start",
+        "robot start [0, 1] is inside movable 'B'"]
+    assert config_errors(p, Config((5, 1), ((1, 4), (2, 3)))) == [
+        "movable 'A' at its start covers wall cell [1, 4]",
+        "movable 'B' at its start [2, 3] leaves the 3x5 grid",
+        "movable 'B' at its start covers wall cell [2, 3]",
+        "robot start [5, 1] is outside the 3x5 grid"]
