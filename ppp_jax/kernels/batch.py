@@ -260,7 +260,7 @@ def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> l
         size, part = chunk
         packed = pack([(queries[i].obstacles, queries[i].shape) for i in part], bucket, size)
         fn = _compiled("port_graph", lambda *t: ports.port_planes(PortTables(*t)), size, cached)
-        return fn(*(_placed(packed[k], device) for k in TABLE_KEYS))
+        return fn(*(placed(packed[k], device) for k in TABLE_KEYS))
 
     for (size, part), out in pipelined(chunks, launch):
         for j, i in enumerate(part):  # copies: an entry must not hold its whole chunk alive
@@ -321,7 +321,7 @@ def run_batched(name: str, kernel: Callable, keys: Sequence[str], queries: Seque
     def launch(chunk, device):
         bucket, size, part = chunk
         packed = pack_queries([queries[i] for i in part], [planes[i] for i in part], bucket, size, keys)
-        return _compiled(name, kernel, size, cached)(*(_placed(packed[k], device) for k in keys))
+        return _compiled(name, kernel, size, cached)(*(placed(packed[k], device) for k in keys))
 
     for (_, _, part), out in pipelined(chunks, launch):
         for j, i in enumerate(part):
@@ -329,7 +329,7 @@ def run_batched(name: str, kernel: Callable, keys: Sequence[str], queries: Seque
     return results
 
 
-def _placed(array, device: jax.Device):
+def placed(array, device: jax.Device):
     """``array`` (or a tuple of arrays) on ``device``; with one device the jitted call takes NumPy
     itself (a ``device_put`` of every array cost more)."""
     return array if len(jax.local_devices()) == 1 else jax.device_put(array, device)

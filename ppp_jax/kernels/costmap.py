@@ -44,7 +44,7 @@ from ..reference import valid_anchors as np_valid_anchors
 from ..reference import within_radius
 from ..world import DIR_LETTERS, DIRECTIONS, Cell, Shape
 from . import bits
-from .batch import DEPTH, _placed, jit_kernel, pipelined
+from .batch import DEPTH, jit_kernel, pipelined, placed
 from .config import env_int
 from .tables import c_path_of_moves, grid_bucket, padded
 
@@ -525,7 +525,7 @@ def _call(fn, inputs: CostMapInputs, device):
     call takes NumPy itself, 0.3 ms a query cheaper); 64-bit words are traced under x64 (outside it
     JAX would narrow them to 32 bits)."""
     with jax.enable_x64(inputs.free.dtype == np.uint64):
-        return fn(_placed(inputs, device))
+        return fn(placed(inputs, device))
 
 
 def _dense(query: PushQuery, out: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
