@@ -16,7 +16,8 @@ calls) and how much of each way's time is outside the backend (planners, schedul
 IsPushable and contact queries (what :data:`ppp_jax.kernels.batch.BIG_CHUNK` rests on). ``--ceiling``
 also gives the bound of batching on this machine (:func:`ceiling`): per query method, the sample's
 queries answered as the batched way asked them, as the one-at-a-time way asked them and all in ONE
-call, and the whole sample (every n) planned in ONE schedule. ``--jobs`` also times whole sweep jobs (generation included) each way. ``--full`` first runs
+call, the whole sample (every n) planned in ONE schedule, and the bound of the ratio they give.
+``--jobs`` also times whole sweep jobs (generation included) each way. ``--full`` first runs
 the paper's setup, ``python experiments/sweep.py experiment=paper_tables`` (1000 problems, both
 modes; its jobs on one process per core, ``--override hydra/launcher=basic`` for one process), on
 every core (before this process pins itself to one), and reports its wall time, the CPU time of
@@ -228,7 +229,9 @@ def ceiling(backend_name: str, n_values: list[int], problems: int, repeats: int)
     them in ONE call (per set of extra arguments; cost-map methods in pieces of
     :data:`~ppp_jax.planners.scheduler.MAP_PIECE`, as the scheduler asks them), the backend's caches
     cleared before each, medians of ``repeats`` interleaved runs; then the whole sample planned with
-    every problem of every n in ONE schedule, against one schedule per n and problem by problem."""
+    every problem of every n in ONE schedule, against one schedule per n and problem by problem; last,
+    the bound of the ratio: the problem-by-problem time over that time less what one call per method
+    saves (per-query work and everything outside the backend stay)."""
     from ppp_jax.backends import QUERY_METHODS
     from ppp_jax.planners.scheduler import MAP_METHODS, MAP_PIECE
 
@@ -243,6 +246,7 @@ def ceiling(backend_name: str, n_values: list[int], problems: int, repeats: int)
           f"CPU s, caches cleared before each, median of {repeats} interleaved runs")
     print(f"{'method':19} | {'queries b':>9} {'queries 1':>9} | {'calls b':>7} {'calls 1':>7} {'calls all':>9} | "
           f"{'batched':>8} {'one':>8} {'one call':>8} | {'one/call':>8} {'b/call':>6}")
+    saved = 0.0  # what answering every query in one call saves against the one-at-a-time way
     for method in QUERY_METHODS:
         asked = {way: [(qs, args) for m, qs, args in calls[way] if m == method] for way in calls}
         if not asked["one"]:
@@ -261,6 +265,7 @@ def ceiling(backend_name: str, n_values: list[int], problems: int, repeats: int)
             for k in (list(runs) if r % 2 == 0 else list(runs)[::-1]):
                 times[k].append(_replay(fn, runs[k], backend_name))
         t = {k: statistics.median(v) for k, v in times.items()}
+        saved += max(t["one"] - t["call"], 0.0)
         print(f"{method:19} | {sum(len(q) for q, _ in asked['batched']):9d} {sum(len(q) for q, _ in asked['one']):9d} | "
               f"{len(asked['batched']):7d} {len(asked['one']):7d} {len(whole):9d} | "
               f"{t['batched']:8.3f} {t['one']:8.3f} {t['call']:8.3f} | {t['one'] / t['call']:8.2f} "
@@ -280,6 +285,8 @@ def ceiling(backend_name: str, n_values: list[int], problems: int, repeats: int)
     print(f"whole sample in ONE schedule: {t['all']:.2f} s (contacts {tally.calls['reachable_contacts']} calls), one "
           f"schedule per n {t['batched']:.2f} s, problem by problem {t['one']:.2f} s; one-at-a-time / one schedule "
           f"{t['one'] / t['all']:.2f}", flush=True)
+    print(f"bound of batching: every method's queries in one call would save {saved:.2f} s of the {t['one']:.2f} s "
+          f"problem by problem; one-at-a-time / batched at most {t['one'] / max(t['one'] - saved, 1e-9):.2f}", flush=True)
 
 
 def _replay(fn, batches: list[tuple[list, tuple]], backend_name: str) -> float:
