@@ -442,3 +442,14 @@ def misplaced(problem: Problem, config: Config) -> list[int]:
 
 def manhattan(a: Cell, b: Cell) -> int:
     return abs(a[0] - b[0]) + abs(a[1] - b[1])
+
+
+def shifted(grid: np.ndarray, d: Cell) -> np.ndarray:
+    """``out[a] = grid[a + d]`` over an ``(H, W)`` grid, False where ``a + d`` leaves it."""
+    h, w = grid.shape
+    dr, dc = d
+    out = np.zeros_like(grid)
+    r0, r1, c0, c1 = max(0, -dr), min(h, h - dr), max(0, -dc), min(w, w - dc)
+    if r0 < r1 and c0 < c1:  # an offset as large as the grid leaves nothing
+        out[r0:r1, c0:c1] = grid[r0 + dr : r1 + dr, c0 + dc : c1 + dc]
+    return out

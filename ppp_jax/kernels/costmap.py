@@ -42,7 +42,7 @@ import numpy as np
 from ..queries import INF, Costs, CPath, PushQuery
 from ..reference import valid_anchors as np_valid_anchors
 from ..reference import within_radius
-from ..world import DIR_LETTERS, DIRECTIONS, Cell, Shape
+from ..world import DIR_LETTERS, DIRECTIONS, Cell, Shape, shifted
 from . import bits
 from .batch import DEPTH, jit_kernel, pipelined, placed
 from .config import env_int
@@ -323,14 +323,14 @@ def _pushable_to(query: PushQuery, valid: np.ndarray, source: Cell, backward: bo
     free = ~np.asarray(query.obstacles, dtype=bool)
     pusher = {}  # direction -> (H, W) anchors with a free pushing contact of that direction
     for letter, off in query.shape.pusher_offsets:
-        pusher[letter] = pusher.get(letter, False) | _shifted(free, off)
+        pusher[letter] = pusher.get(letter, False) | shifted(free, off)
     fills = []
     for letter, step in DIRECTIONS:
         if letter not in pusher:
             continue
         shift = step[0] * stride + step[1]
         # backward: a joins when a + step has joined; forward: t joins when t - step has
-        can = valid & (pusher[letter] if backward else _shifted(pusher[letter], (-step[0], -step[1])))
+        can = valid & (pusher[letter] if backward else shifted(pusher[letter], (-step[0], -step[1])))
         fills.append((_bits(can), shift if backward else -shift))
     reached = 1 << int(source[0] * stride + source[1])
     while True:
@@ -339,17 +339,6 @@ def _pushable_to(query: PushQuery, valid: np.ndarray, source: Cell, backward: bo
             reached = _fill(reached, can, shift, max(h, w))
         if reached == before:
             return _unbits(reached, h, w)
-
-
-def _shifted(mask: np.ndarray, off: Cell) -> np.ndarray:
-    """``(H, W)`` bool: ``mask`` at each cell plus ``off`` (False outside the grid)."""
-    h, w = mask.shape
-    dr, dc = off
-    out = np.zeros_like(mask)
-    r0, r1, c0, c1 = max(0, -dr), min(h, h - dr), max(0, -dc), min(w, w - dc)
-    if r0 < r1 and c0 < c1:
-        out[r0:r1, c0:c1] = mask[r0 + dr : r1 + dr, c0 + dc : c1 + dc]
-    return out
 
 
 def _bits(mask: np.ndarray) -> int:

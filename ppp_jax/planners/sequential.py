@@ -52,7 +52,7 @@ from ..backends import Backend
 from ..queries import INF, Costs, PushQuery
 from ..reference import valid_anchors
 from ..vocab import ProblemClass
-from ..world import DIRECTIONS, Cell, Config, Problem, Shape, freeze, misplaced
+from ..world import DIRECTIONS, Cell, Config, Problem, Shape, freeze, misplaced, shifted
 from .assemble import Push, join, realize
 from .geometry import free_contacts, others
 from .result import PlanResult, Segment, timed, zero_timings
@@ -136,16 +136,6 @@ class Estimates:
     def dead(self, index: int, anchor: Cell) -> bool:
         """Whether movable ``index`` at ``anchor`` can no longer reach its goal, even alone."""
         return int(self.alone[index][anchor]) >= INF
-
-
-def shifted(grid: np.ndarray, d: Cell) -> np.ndarray:
-    """``out[a] = grid[a + d]``, False where ``a + d`` leaves the grid."""
-    h, w = grid.shape
-    out = np.zeros_like(grid)
-    dr, dc = d
-    out[max(0, -dr) : h - max(0, dr), max(0, -dc) : w - max(0, dc)] = \
-        grid[max(0, dr) : h + min(0, dr), max(0, dc) : w + min(0, dc)]
-    return out
 
 
 def push_distances(walls: np.ndarray, shape: Shape, goal: Cell) -> np.ndarray:
