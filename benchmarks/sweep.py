@@ -304,16 +304,12 @@ def chunk_table(n_values: list[int], problems: int, repeats: int, sizes=(1, 2, 4
     size timed as one long batch (its queries sorted by difficulty, as always)."""
     import random
 
-    from ppp_jax import pushing_task
-    from ppp_jax.backends import MemoBackend, get_backend
     from ppp_jax.kernels import batch
 
-    backend = get_backend("jax")
+    sample = make_sample("jax", n_values, problems)
+    backend = sample.backend
     recorder = Recorder(backend)
-    for n in n_values:
-        cfg = config(tempfile.gettempdir(), n, problems, True, "jax")
-        made = {i: pushing_task.make_problem(cfg, n, i, backend) for i in range(problems)}
-        pushing_task.plan_chunk(cfg, n, 0, "sample", MemoBackend(recorder), made)
+    plan_sample(sample, "batched", recorder)
     asked = {m: [q for method, qs, _ in recorder.calls if method == m for q in qs]
              for m in ("is_pushable", "reachable_contacts")}
     saved = batch.CHUNK, batch.REMAINDER_ALONE, batch.BIG_CHUNK
