@@ -258,34 +258,36 @@ def test_footprints_that_are_not_disks_fall_back_to_the_reference(backend):
         assert backend.is_pushable([q])[0] == ref.is_pushable(q)
 
 
-def test_long_batches_run_in_wide_chunks_with_the_reference_answers(backend):
-    """A bucket of at least BIG_CHUNK queries runs in chunks of BIG_CHUNK first, the rest as before;
-    every count is covered exactly by the fixed sizes, and the answers are the reference's."""
-    from ppp_jax.kernels.batch import BIG_CHUNK, CHUNK, chunk_sizes, group
+def test_long_batches_run_in_calls_of_the_search_capacity_with_the_reference_answers(backend, monkeypatch):
+    """A bucket longer than SEARCH_CAPACITY runs in several looped calls (the last one short) of one
+    program, and the answers are the reference's."""
+    from ppp_jax.kernels import batch
 
-    for count in range(60):
-        sizes = chunk_sizes(count)
-        assert set(sizes) <= {1, CHUNK, BIG_CHUNK} and 0 <= sum(sizes) - count < CHUNK
-        assert (BIG_CHUNK in sizes) == (count >= BIG_CHUNK > CHUNK)
+    monkeypatch.setattr(batch, "SEARCH_CAPACITY", 8)
     queries = [q for q in (query_from(s, "2x2") for s in range(500, 600))
-               if 8 < q.obstacles.shape[0] <= 16 and 8 < q.obstacles.shape[1] <= 16][: 2 * BIG_CHUNK + 3]
-    assert [len(idx) for idx in group(queries).values()] == [2 * BIG_CHUNK + 3]  # one bucket: wide chunks
-    assert backend.is_pushable(queries).tolist() == [ref.is_pushable(q) for q in queries]
-    assert backend.reachable_contacts(queries) == [ref.reachable_contacts(q) for q in queries]
+               if 8 < q.obstacles.shape[0] <= 16 and 8 < q.obstacles.shape[1] <= 16][: 2 * 8 + 3]
+    assert [len(idx) for idx in batch.group(queries).values()] == [19]  # one bucket, three calls
+    calls = []
+    pipelined = batch.pipelined
+
+    def counted(items, launch):
+        items = list(items)
+        calls.append([len(item[2]) for item in items if len(item) == 3])  # search calls: (bucket, graphs, part)
+        return pipelined(items, launch)
+
+    monkeypatch.setattr(batch, "pipelined", counted)
+    fresh = jax_backend()
+    assert fresh.is_pushable(queries).tolist() == [ref.is_pushable(q) for q in queries]
+    assert fresh.reachable_contacts(queries) == [ref.reachable_contacts(q) for q in queries]
+    assert [c for c in calls if c] == [[8, 8, 3], [8, 8, 3]]
+    assert any(k[0] == "is_pushable" and k[1][0] == 8 for k in batch.TRACES)  # a program of capacity 8
 
 
-def test_graph_chunks_are_powers_of_two_and_stacked_labels_equal_labelling_each_grid():
-    """Port graphs build in chunks of GRAPH_CHUNK, the rest in the next power of two; one labelling
-    call over a stack of grids (walls around, padding rows all walls) labels each grid as SciPy does
-    alone: the same partition of its obstacle cells, with the outside and the margin one component."""
-    from ppp_jax.kernels.batch import GRAPH_CHUNK, graph_chunk_sizes
+def test_stacked_labels_equal_labelling_each_grid():
+    """One labelling call over a stack of grids gives each grid the labels it would get alone: the
+    same partition of its obstacle cells, with the outside and the margin one component."""
     from ppp_jax.kernels.tables import obstacle_labels
 
-    for count in range(40):
-        sizes = graph_chunk_sizes(count)
-        assert set(sizes) <= {1, 2, 4, 8, GRAPH_CHUNK} and 0 <= sum(sizes) - count < max(1, count)
-        assert sizes[:-1] == [GRAPH_CHUNK] * (len(sizes) - 1)
-        assert not sizes or sizes[-1] < 2 * (count - GRAPH_CHUNK * (len(sizes) - 1))
     rng = np.random.default_rng(3)
     grids = [rng.random((int(rng.integers(3, 17)), int(rng.integers(3, 17)))) < 0.4 for _ in range(5)]
     obst, labels = obstacle_labels(grids, 16, 16, 4, 7)
@@ -301,31 +303,23 @@ def test_graph_chunks_are_powers_of_two_and_stacked_labels_equal_labelling_each_
     assert not set(labels[0][labels[0] >= 0].tolist()) & set(labels[1][labels[1] >= 0].tolist())
 
 
-def test_each_kernel_compiles_once_per_grid_size_across_a_batch_run(backend, monkeypatch):
+def test_each_port_kernel_compiles_once_per_grid_bucket_whatever_the_batch(backend, monkeypatch):
+    """Batches of every length, 1x1 and 2x2 shapes mixed, new and cached grids: each port kernel
+    (the graph build, IsPushable, contacts) is traced once per grid bucket, and not again."""
     from ppp_jax.kernels import batch
     from ppp_jax.kernels.batch import traces
 
     monkeypatch.setattr(batch, "GRAPHS", batch.GraphCache(256))
-    start = dict(batch.TRACES)
-    start_total = {name: traces(name) for name in ("is_pushable", "goal_contacts", "port_graph")}
+    names = ("is_pushable", "goal_contacts", "port_graph")
+    start = {name: traces(name) for name in names}
     fresh = jax_backend()
-    first = [query_from(s, "2x2" if s % 2 else "1x1") for s in range(100, 140)]  # two table buckets
-    first = [q for q in first if q.obstacles.shape[0] <= 16 and q.obstacles.shape[1] <= 16]
-    fresh.is_pushable(first)
-    fresh.reachable_contacts(first)
-    before = {name: traces(name) for name in ("is_pushable", "goal_contacts", "port_graph")}
-    for seed in (200, 300, 400):  # more batches on the same grid bucket: no new compile
-        more = [query_from(s, "1x1") for s in range(seed, seed + 60)]
-        more = [q for q in more if q.obstacles.shape[0] <= 16 and q.obstacles.shape[1] <= 16]
-        fresh.is_pushable(more)
-        fresh.reachable_contacts(more)
-    # which chunk sizes (1, CHUNK, BIG_CHUNK) a batch needs depends on its length, and the port graphs'
-    # (1, 2, 4, 8) on how many grids are new: each (kernel, chunk size, grid and table sizes) compiles
-    # at most once
-    for name, sizes in (("is_pushable", 3), ("goal_contacts", 3), ("port_graph", 4)):
-        assert before[name] > 0 and traces(name) - start_total[name] <= sizes * 2, name  # x 2 buckets
-    assert all(n - start.get(k, 0) <= 1 for k, n in batch.TRACES.items()
-               if k[0] in ("is_pushable", "goal_contacts", "port_graph"))
+    small = [q for q in (query_from(s, "2x2" if s % 2 else "1x1") for s in range(100, 200))
+             if q.obstacles.shape[0] <= 16 and q.obstacles.shape[1] <= 16]
+    assert {batch.bucket_of(q) for q in small} == {batch.bucket_of(small[0])}  # 1x1 and 2x2 share one
+    for lo, hi in ((0, 1), (1, 3), (3, 10), (10, len(small)), (0, 5)):  # lengths 1, 2, 7, many; cached grids
+        fresh.is_pushable(small[lo:hi])
+        fresh.reachable_contacts(small[lo:hi])
+    assert {name: traces(name) - start[name] for name in names} == dict.fromkeys(names, 1)
 
 
 def test_cost_maps_compile_once_per_grid_size_and_anchor_cap(backend):
@@ -501,4 +495,5 @@ def test_the_port_graph_cache_evicts_the_least_recently_used_and_answers_stay_ex
     for _ in range(2):
         assert backend.is_pushable(queries).tolist() == [ref.is_pushable(q) for q in queries]
         assert backend.reachable_contacts(queries) == [ref.reachable_contacts(q) for q in queries]
-    assert len(batch.GRAPHS) == 1 and batch.GRAPHS.misses >= 4 * 6
+    # 6 graphs a call, 4 calls: each later call finds only the graph the previous one built last
+    assert len(batch.GRAPHS) == 1 and batch.GRAPHS.misses == 6 + 3 * 5

@@ -38,7 +38,7 @@ def shape_arrays(shape: Shape) -> ShapeArrays:
     port_off = np.array([o for _, o in shape.pusher_offsets], np.int64).reshape(-1, 2)
     port_dir = np.array([DIR_LETTERS.index(d) for d, _ in shape.pusher_offsets], np.int64)
     walk = port_walk = None
-    if supports_ports(shape):
+    if supports_ports(shape) and len(port_dir) <= ports.MAX_PORTS:  # port sets are uint64 masks
         t = shape_tables(shape)
         walk = np.ascontiguousarray(t.walk[: t.walk_len], dtype=np.int64)
         port_walk = np.ascontiguousarray(t.port_walk[: len(port_dir)], dtype=np.int64)

@@ -4,7 +4,8 @@ The graph is :mod:`ppp_jax.kernels.ports`'s: nodes ``(anchor, port)``, a push mo
 ``(a + d_p, p)``, and transit joins the ports of one anchor that the planar rule of
 :mod:`ppp_jax.kernels.tables` connects. Here the obstacles are labelled once per query and an
 anchor's port classes are computed only when the search first reaches it; IsPushable stops at the
-goal. Port sets are ``uint64`` bit masks (at most 64 ports, :data:`~ppp_jax.kernels.tables.TABLE_SIZES`).
+goal. Port sets are ``uint64`` bit masks (at most :data:`MAX_PORTS`; shapes with more ports take the
+state-space search of :mod:`.states`).
 
 Arrays: ``obst (H, W) bool``; ``foot (K, 2)``, ``walk (M, 2)``, ``port_off (P, 2)`` int64 offsets;
 ``port_dir (P,)`` in 0..3 (u d l r); ``port_walk (P,)`` each port cell's first walk position.
@@ -15,6 +16,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+#: The most ports a shape may have here (its port sets are one uint64 each).
+MAX_PORTS = 64
 #: Row and column steps of the directions u, d, l, r (the vocabulary's order).
 DR = np.array([-1, 1, 0, 0], np.int64)
 DC = np.array([0, 0, -1, 1], np.int64)

@@ -33,7 +33,7 @@ class JaxBackend:
         out = np.zeros(len(queries), dtype=bool)
         fast, slow = self._split(queries)
         if fast:
-            res = run_batched("is_pushable", ports.is_pushable, ("planes", "start", "goal"),
+            res = run_batched("is_pushable", ports.is_pushable, ("planes",), ("start", "goal"),
                               [queries[i] for i in fast], self._compiled)
             out[fast] = np.asarray(res, dtype=bool)
         for i in slow:  # documented fallback: footprints with holes or corner-only joints
@@ -44,9 +44,8 @@ class JaxBackend:
         out: list[tuple[Cell, ...]] = [()] * len(queries)
         fast, slow = self._split(queries)
         if fast:
-            res = run_batched("goal_contacts", ports.goal_contacts,
-                              ("planes", "search", "start", "goal", "robot", "robot_goal", "goal_known",
-                               "robot_known"),
+            res = run_batched("goal_contacts", ports.goal_contacts, ("planes", "search"),
+                              ("start", "goal", "robot", "robot_goal", "goal_known", "robot_known"),
                               [queries[i] for i in fast], self._compiled)
             for i, (at_goal, robot_ok) in zip(fast, res, strict=True):
                 out[i] = contacts_of_ports(queries[i], at_goal, bool(robot_ok))

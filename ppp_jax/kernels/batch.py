@@ -40,26 +40,20 @@ from .tables import (
     table_stack,
 )
 
-#: Queries per vmapped call; a batch is cut into chunks of this size (the last one padded). On a
-#: CPU a vmapped ``while_loop`` waits for its slowest member, so small chunks are fastest (measured
-#: in benchmarks/kernels.py); on a GPU raise it (environment variable ``PPP_JAX_CHUNK``).
-CHUNK = env_int("PPP_JAX_CHUNK", 4)
-#: A batch's last chunk, when it has at most this many queries, runs one query per call instead of
-#: padded: on a CPU a padded lane costs about as much as a real one. On a GPU, where lanes are
-#: cheap, lower it to 1 (``PPP_JAX_REMAINDER_ALONE``). 2: with the redesigned kernels a chunk of 4
-#: costs about 2.1 single calls (below), so 3 queries run padded, 2 alone.
-REMAINDER_ALONE = env_int("PPP_JAX_REMAINDER_ALONE", 2)
-#: Queries per vmapped call in a long batch (``PPP_JAX_BIG_CHUNK``; 0 or at most CHUNK: never): a bucket of
-#: at least this many queries runs in chunks of this size first (the rest as above). On one CPU core,
-#: over the chunk sample's real queries sorted by difficulty (``benchmarks/sweep.py --chunks``, load
-#: 0.5-5), CPU ms a query in chunks of 1 / 4 / 8 / 16: IsPushable 0.67-0.94 / 0.34-0.46 / 0.31-0.33 /
-#: 0.29-0.30, contacts 0.86-0.96 / 0.44-0.53 / 0.40-0.46 / 0.38-0.43: a chunk of 8 costs about 3.7
-#: single calls. (16 is a little cheaper still; 8 keeps a short batch's padding small.)
-BIG_CHUNK = env_int("PPP_JAX_BIG_CHUNK", 8)
-#: Smallest table sizes (footprint cells, boundary walk, ports): 1x1 shapes (4 ports, a walk of 8)
-#: get their own small kernel (the port planes and the search scale with ports^2); 1x2 to 2x2
-#: shapes, bars and small L/T shapes share one.
-MIN_SIZES = (8, 8, 4)
+#: Queries per port-search call (``PPP_JAX_SEARCH_CAPACITY``): a batch is cut into calls of at most
+#: this many queries, which the kernel searches one after another in a ``fori_loop`` whose trip
+#: count is data. So one program serves every batch length: a short batch costs its own queries
+#: (no padded lane is searched) and no query waits for a slower one, as lanes of a vmapped
+#: ``while_loop`` do. Measured on the default sweep's IsPushable queries (one core, 32x32): 0.011-0.014
+#: ms a query in calls of 32 against 0.034 in vmapped chunks of 8 and 0.09 one query a call.
+SEARCH_CAPACITY = env_int("PPP_JAX_SEARCH_CAPACITY", 32)
+#: Port graphs per vmapped build call (``PPP_JAX_GRAPH_LANES``), fixed: the build has no
+#: ``while_loop``, and a call of 2 lanes costs about one of 1 (the call's fixed cost is most of it).
+GRAPH_LANES = env_int("PPP_JAX_GRAPH_LANES", 2)
+#: The smallest shape tables (footprint cells, boundary walk, ports): every shape within them (1x1 and
+#: 2x2 squares, bars, small L and T shapes) shares one compiled program per grid bucket; larger shapes
+#: double every size until they fit (another program, only when such a shape occurs).
+MIN_SIZES = (8, 16, 8)
 
 #: Kernel calls in flight per device: the host prepares and unpacks neighbours while they run.
 DEPTH = 2
@@ -101,6 +95,7 @@ def jit_kernel(name: str, fn: Callable, *, vmapped: bool = False, static_argname
         TRACES[(name, *(sizes(*args, **kwargs) if sizes else ()))] += 1
         return fn(*args, **kwargs)
 
+    traced.__name__ = traced.__qualname__ = name  # JAX's compile logs and events name the kernel
     compiled = jax.jit(jax.vmap(traced) if vmapped else traced, static_argnames=tuple(static_argnames))
 
     def call(*args, **kwargs):
@@ -120,8 +115,9 @@ class Bucket:
     margin: int  # obstacle labels are padded by this much (a power of two, at least MIN_MARGIN)
 
 
-#: Smallest label margin: every shape within 3 cells of its anchor shares one compiled kernel.
-MIN_MARGIN = 4
+#: Smallest label margin: every shape within 7 cells of its anchor (all that fit :data:`MIN_SIZES`
+#: with their anchor in their bounding box) shares one compiled kernel.
+MIN_MARGIN = 8
 
 
 def bucket_of(query: PushQuery) -> Bucket:
@@ -132,8 +128,9 @@ def bucket_of(query: PushQuery) -> Bucket:
 def _bucket(grid_shape: tuple[int, int], shape: Shape) -> Bucket:
     h, w = grid_bucket(*grid_shape)
     t = shape_tables(shape)
-    sizes = tuple(max(a, b) for a, b in zip(t.sizes, MIN_SIZES, strict=True))
-    return Bucket(h, w, sizes, max(MIN_MARGIN, 1 << (t.margin - 1).bit_length()))
+    scale = max(1, *(-(-n // m) for n, m in zip(t.sizes, MIN_SIZES, strict=True)))
+    scale = 1 << (scale - 1).bit_length()  # one size class: every table size doubles together
+    return Bucket(h, w, tuple(m * scale for m in MIN_SIZES), max(MIN_MARGIN, 1 << (t.margin - 1).bit_length()))
 
 
 def group(queries: Sequence[PushQuery]) -> dict[Bucket, list[int]]:
@@ -158,29 +155,51 @@ def pack(grids: Sequence[tuple[np.ndarray, Shape]], bucket: Bucket, size: int) -
     return {"obst": obst, "labels": labels, **tables}
 
 
-def pack_queries(queries: Sequence[PushQuery], planes: Sequence[PortPlanes], bucket: Bucket, size: int,
-                 keys: Sequence[str]) -> dict:
-    """Stack ``queries`` with their port planes (padded to ``size`` with copies of the first) into the
-    search kernels' inputs named by ``keys``: ``planes`` (a :class:`~.ports.PortPlanes`), ``search``
-    (a :class:`~.tables.SearchTables`: padded grids and shape tables) and query fields."""
-    pad = size - len(queries)
-    rows, planes = (list(x) + [x[0]] * pad for x in (queries, planes))
+def pack_call(queries: Sequence[PushQuery], graph_keys: Sequence[tuple], graphs: Mapping[tuple, PortPlanes],
+              bucket: Bucket, keys: Sequence[str], capacity: int) -> dict:
+    """The inputs of one looped search call (:func:`looped`) named by ``keys``, every array with a
+    leading axis of ``capacity`` (rows past the call's queries or graphs are never read).
+
+    Per distinct port graph of the call (``graph_keys[i]`` is query i's, ``graphs`` their planes):
+    ``planes`` (a :class:`~.ports.PortPlanes`) and ``search`` (a :class:`~.tables.SearchTables`: the
+    padded grid and the shape tables); per query its fields (``start``, ``goal``, ...); then
+    ``graph_of`` (each query's graph row) and ``n`` (the number of queries)."""
+    distinct = list(dict.fromkeys(graph_keys))
+    row = {key: k for k, key in enumerate(distinct)}
+    firsts = {}
+    for q, key in zip(queries, graph_keys, strict=True):
+        firsts.setdefault(key, q)
+    reps = [firsts[key] for key in distinct]  # a query of each graph: its grid and shape
+
+    def stacked(arrays: Sequence[np.ndarray]) -> np.ndarray:
+        out = np.zeros((capacity, *arrays[0].shape), arrays[0].dtype)
+        out[: len(arrays)] = arrays
+        return out
+
+    def planes() -> PortPlanes:
+        return PortPlanes(*(stacked(a) for a in zip(*(graphs[key] for key in distinct), strict=True)))
 
     def search() -> SearchTables:
-        obst = padded_grids([q.obstacles for q in queries], bucket.height, bucket.width, size=size)
-        t = table_stack(bucket.sizes).rows([q.shape for q in rows])
+        obst = padded_grids([q.obstacles for q in reps], bucket.height, bucket.width, size=capacity)
+        t = table_stack(bucket.sizes).rows([q.shape for q in reps] + [reps[0].shape] * (capacity - len(reps)))
         return SearchTables(obst, t["foot"], t["foot_mask"], t["port_off"], t["port_slot"])
 
+    def field(values: list, dtype) -> np.ndarray:
+        out = np.zeros((capacity, *np.shape(values[0])), dtype)
+        out[: len(values)] = values
+        return out
+
     fields: dict[str, Callable[[], object]] = {
-        "planes": lambda: PortPlanes(*(a[None] for a in planes[0])) if size == 1 else PortPlanes(
-            *(np.stack(a) for a in zip(*planes, strict=True))),
+        "planes": planes,
         "search": search,
-        "start": lambda: np.array([q.start for q in rows], np.int32),
-        "goal": lambda: np.array([q.goal for q in rows], np.int32),
-        "robot": lambda: np.array([_cell(q.robot_start, (-1, -1)) for q in rows], np.int32),
-        "robot_goal": lambda: np.array([_cell(q.robot_goal, (-1, -1)) for q in rows], np.int32),
-        "goal_known": lambda: np.array([q.robot_goal is not None for q in rows], bool),
-        "robot_known": lambda: np.array([q.robot_start is not None for q in rows], bool),
+        "start": lambda: field([q.start for q in queries], np.int32),
+        "goal": lambda: field([q.goal for q in queries], np.int32),
+        "robot": lambda: field([_cell(q.robot_start, (-1, -1)) for q in queries], np.int32),
+        "robot_goal": lambda: field([_cell(q.robot_goal, (-1, -1)) for q in queries], np.int32),
+        "goal_known": lambda: field([q.robot_goal is not None for q in queries], bool),
+        "robot_known": lambda: field([q.robot_start is not None for q in queries], bool),
+        "graph_of": lambda: field([row[key] for key in graph_keys], np.int32),
+        "n": lambda: np.int32(len(queries)),
     }
     return {k: fields[k]() for k in keys}
 
@@ -239,14 +258,16 @@ def clear_grid_caches() -> None:
     GRAPHS.clear()
 
 
-#: Distinct port graphs per vmapped build call: no ``while_loop``, so lanes cost no waiting.
-GRAPH_CHUNK = env_int("PPP_JAX_GRAPH_CHUNK", 8)
+def graph_key(query: PushQuery, bucket: Bucket) -> tuple:
+    """The :data:`GRAPHS` key of a query's port graph: its bucket, shape and unpadded grid."""
+    return (bucket, query.shape, query.obstacles.shape, query.obstacles.tobytes())
 
 
-def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> list[PortPlanes]:
-    """The :class:`~.ports.PortPlanes` of each query: from :data:`GRAPHS`, the missing ones built
-    once per distinct ``(grid, shape)``, vmapped in chunks of :func:`graph_chunk_sizes`."""
-    keys = [(bucket, q.shape, q.obstacles.shape, q.obstacles.tobytes()) for q in queries]
+def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> tuple[list[tuple], dict[tuple, PortPlanes]]:
+    """Each query's port-graph key (:func:`graph_key`) and the :class:`~.ports.PortPlanes` of each
+    distinct key: from :data:`GRAPHS`, the missing ones built once per distinct ``(grid, shape)``,
+    :data:`GRAPH_LANES` to a vmapped call (the last call's spare lanes all walls)."""
+    keys = [graph_key(q, bucket) for q in queries]
     found: dict[tuple, PortPlanes | None] = {}  # held here: building the rest may evict them
     todo: list[int] = []
     for i, key in enumerate(keys):
@@ -254,19 +275,18 @@ def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> l
             found[key] = GRAPHS.get(key)
             if found[key] is None:
                 todo.append(i)
-    chunks = cut(todo, graph_chunk_sizes(len(todo)))
+    lanes = GRAPH_LANES
+    fn = _compiled("port_graph", lambda *t: ports.port_planes(PortTables(*t)), cached, vmapped=True)
 
-    def launch(chunk, device):
-        size, part = chunk
-        packed = pack([(queries[i].obstacles, queries[i].shape) for i in part], bucket, size)
-        fn = _compiled("port_graph", lambda *t: ports.port_planes(PortTables(*t)), size, cached)
+    def launch(part, device):
+        packed = pack([(queries[i].obstacles, queries[i].shape) for i in part], bucket, lanes)
         return fn(*(placed(packed[k], device) for k in TABLE_KEYS))
 
-    for (size, part), out in pipelined(chunks, launch):
-        for j, i in enumerate(part):  # copies: an entry must not hold its whole chunk alive
-            found[keys[i]] = PortPlanes(*(a[j] if size == 1 else np.array(a[j]) for a in out))
+    for part, out in pipelined([todo[lo : lo + lanes] for lo in range(0, len(todo), lanes)], launch):
+        for j, i in enumerate(part):  # copies: an entry must not hold its whole call alive
+            found[keys[i]] = PortPlanes(*(np.array(a[j]) for a in out))
             GRAPHS.put(keys[i], found[keys[i]])
-    return [found[key] for key in keys]
+    return keys, found  # type: ignore[return-value]
 
 
 def pipelined(items: Iterable[T], launch: Callable[[T, jax.Device], object]) -> Iterator[tuple[T, object]]:
@@ -301,32 +321,63 @@ def fetched(out):
     return jax.tree_util.tree_map(np.asarray, out)
 
 
-def run_batched(name: str, kernel: Callable, keys: Sequence[str], queries: Sequence[PushQuery],
-                cached: dict) -> list:
-    """Apply ``kernel`` (one query's function of the inputs named by ``keys``, see
-    :func:`pack_queries`) to every query, batched: the port planes come from :func:`port_graphs`
-    (once per distinct grid), the kernel only searches.
+def run_batched(name: str, kernel: Callable, graph_inputs: Sequence[str], query_inputs: Sequence[str],
+                queries: Sequence[PushQuery], cached: dict) -> list:
+    """Apply ``kernel`` (one query's function of the inputs named by ``graph_inputs``, then
+    ``query_inputs``; see :func:`pack_call`) to every query: the port planes come from
+    :func:`port_graphs` (once per distinct grid), the kernel only searches, :data:`SEARCH_CAPACITY`
+    queries a call, one after another (:func:`looped`): one program per grid bucket, whatever the
+    batch's length.
 
     Returns one result (a tuple of NumPy arrays, or one array) per query, in order.
     """
     results: list = [None] * len(queries)
-    planes: dict[int, PortPlanes] = {}
-    chunks = []
+    keys = (*graph_inputs, *query_inputs, "graph_of", "n")
+    fn = _compiled(name, looped(kernel, len(graph_inputs)), cached)
+    calls = []
+    graph_of: dict[int, tuple] = {}  # query index -> its port graph's key
+    capacity = SEARCH_CAPACITY
     for bucket, idx in group(queries).items():
-        planes.update(zip(idx, port_graphs([queries[i] for i in idx], bucket, cached), strict=True))
-        # similar queries side by side: a vmapped while_loop runs as long as its slowest member
-        idx = sorted(idx, key=lambda i: _difficulty(queries[i]))
-        chunks += [(bucket, size, part) for size, part in cut(idx, chunk_sizes(len(idx)))]
+        graph_keys, graphs = port_graphs([queries[i] for i in idx], bucket, cached)
+        graph_of.update(zip(idx, graph_keys, strict=True))
+        calls += [(bucket, graphs, idx[lo : lo + capacity]) for lo in range(0, len(idx), capacity)]
 
-    def launch(chunk, device):
-        bucket, size, part = chunk
-        packed = pack_queries([queries[i] for i in part], [planes[i] for i in part], bucket, size, keys)
-        return _compiled(name, kernel, size, cached)(*(placed(packed[k], device) for k in keys))
+    def launch(call, device):
+        bucket, graphs, part = call
+        packed = pack_call([queries[i] for i in part], [graph_of[i] for i in part], graphs, bucket, keys, capacity)
+        return fn(*(placed(packed[k], device) for k in keys))
 
-    for (_, _, part), out in pipelined(chunks, launch):
+    for (_, _, part), out in pipelined(calls, launch):
         for j, i in enumerate(part):
             results[i] = tuple(o[j] for o in out) if isinstance(out, tuple) else out[j]
     return results
+
+
+def looped(one: Callable, n_graph: int) -> Callable:
+    """``one`` (a function of one query's arrays: its port graph's ``n_graph`` inputs, then its own)
+    over a call's queries: ``f(*graph_inputs, *query_inputs, graph_of, n)``, every input with a
+    leading axis of the call's capacity; query ``i < n`` reads graph row ``graph_of[i]``. A
+    ``fori_loop`` whose trip count is data runs the queries one after another, so one program
+    serves every call length; rows past ``n`` of the outputs are zeros."""
+
+    def kernel(*args):
+        *inputs, graph_of, n = args
+        graph_in, query_in = inputs[:n_graph], inputs[n_graph:]
+
+        def at(i):
+            g = graph_of[i]
+            return (*(jax.tree_util.tree_map(lambda a: a[g], x) for x in graph_in),
+                    *(jax.tree_util.tree_map(lambda a: a[i], x) for x in query_in))
+
+        shapes = jax.eval_shape(one, *at(0))
+        init = jax.tree_util.tree_map(lambda s: jnp.zeros((graph_of.shape[0], *s.shape), s.dtype), shapes)
+
+        def body(i, out):
+            return jax.tree_util.tree_map(lambda o, r: o.at[i].set(r), out, one(*at(i)))
+
+        return jax.lax.fori_loop(0, n, body, init)
+
+    return kernel
 
 
 def placed(array, device: jax.Device):
@@ -335,62 +386,14 @@ def placed(array, device: jax.Device):
     return array if len(jax.local_devices()) == 1 else jax.device_put(array, device)
 
 
-def cut(idx: list[int], sizes: list[int]) -> list[tuple[int, list[int]]]:
-    """``(size, indices)`` chunks of ``idx`` by :func:`chunk_sizes` (a chunk's last may be short)."""
-    out, lo = [], 0
-    for size in sizes:
-        out.append((size, idx[lo : lo + size]))
-        lo += size
-    return out
-
-
-def graph_chunk_sizes(count: int) -> list[int]:
-    """The vmapped chunk sizes that build ``count`` port graphs: chunks of :data:`GRAPH_CHUNK`, the
-    rest in one chunk of the next power of two (at most GRAPH_CHUNK). The build has no
-    ``while_loop``, so a lane costs its share of the call alone, and a call's fixed cost is most of
-    a small chunk's (CPU ms a call at 32x32, chunks of 1 / 2 / 4 / 8: 0.39 / 0.37 / 0.60 / 0.94):
-    so 2 graphs run as one chunk of 2, 3 as a chunk of 4. Sizes 1, 2, 4, 8: a sweep compiles the
-    build at most four times per bucket."""
-    sizes = [GRAPH_CHUNK] * (count // GRAPH_CHUNK)
-    rest = count % GRAPH_CHUNK
-    return sizes + ([min(1 << (rest - 1).bit_length(), GRAPH_CHUNK)] if rest else [])
-
-
-def chunk_sizes(count: int, big: int = BIG_CHUNK, chunk: int = CHUNK) -> list[int]:
-    """The vmapped chunk sizes (one of 1, ``chunk``, ``big``) that run ``count`` queries of one
-    bucket, in order; a chunk may hold fewer queries than its size (padded). Few fixed sizes: a sweep
-    compiles each kernel at most three times per bucket."""
-    big = big if big > chunk and count >= big else 0
-    sizes = [big] * (count // big) if big else []
-    rest = count - sum(sizes)
-    alone = rest % chunk if rest % chunk <= REMAINDER_ALONE else 0
-    return sizes + [chunk] * -(-(rest - alone) // chunk) + [1] * alone
-
-
-def _difficulty(query: PushQuery) -> int:
-    """A cheap proxy of how many search rounds a query needs: the start-goal distance."""
-    return abs(query.start[0] - query.goal[0]) + abs(query.start[1] - query.goal[1])
-
-
-def _compiled(name: str, kernel: Callable, size: int, cached: dict) -> Callable:
-    key = (name, size)
-    if key not in cached:
-        cached[key] = _jit_sized(name, kernel, size)
-    return cached[key]
-
-
-def _jit_sized(name: str, one: Callable, size: int) -> Callable:
-    """``one`` (a function of one query's arrays) jitted over a leading axis of ``size``: vmapped,
-    or called on the only row when ``size`` is 1 (no vmap of a single lane)."""
-    if size == 1:
-        def single(*args):
-            out = one(*jax.tree_util.tree_map(lambda a: a[0], args))
-            return jax.tree_util.tree_map(lambda x: jnp.expand_dims(x, 0), out)
-
-        return jit_kernel(name, single, sizes=lambda *a: (1, *_shapes(a)))
-    return jit_kernel(name, one, vmapped=True, sizes=lambda *a: (size, *_shapes(a)))
+def _compiled(name: str, kernel: Callable, cached: dict, vmapped: bool = False) -> Callable:
+    """The one jitted ``kernel`` of ``name`` (per backend instance; jit itself keys its programs by
+    the inputs' shapes, counted in :data:`TRACES` by :func:`_shapes`)."""
+    if name not in cached:
+        cached[name] = jit_kernel(name, kernel, vmapped=vmapped, sizes=lambda *a: _shapes(a))
+    return cached[name]
 
 
 def _shapes(args) -> tuple:
     """The shapes of every array in ``args``: a trace's key tells its grid and table sizes apart."""
-    return tuple(x.shape for x in jax.tree_util.tree_leaves(args))
+    return tuple(np.shape(x) for x in jax.tree_util.tree_leaves(args))

@@ -48,7 +48,7 @@ def configure(devices: int | None = None, cache: str | Path | bool | None = None
     ``PPP_JAX_CACHE``, else ``~/.cache/ppp_jax/jax``; False for none).
     """
     global REQUESTED
-    n = devices if devices is not None else env_int("PPP_JAX_DEVICES", min(len(os.sched_getaffinity(0)), 8))
+    n = devices if devices is not None else env_int("PPP_JAX_DEVICES", 1)
     if n < 1:
         raise ValueError(f"devices={n}: expected a positive integer")
     REQUESTED = (n, None if cache is False else str(default_cache() if cache in (None, True) else cache))

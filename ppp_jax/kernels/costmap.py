@@ -1,7 +1,7 @@
 """Dense cost maps of ``CS_R x CS_M``: a layered (Dial) BFS over bit-packed robot planes.
 
 The state of one query is ``(A, H, NW)`` words: for each of the ``A`` anchors that pushes join to
-the source (compacted, padded to one of :data:`ANCHOR_CAPS`; the others are never reached), the
+the source (compacted, padded to one of two caps per bucket, :func:`anchor_cap`; the others are never reached), the
 robot cells as packed rows, one uint64 a row in buckets 33..64 cells wide, else uint32 words
 (:func:`word_type`). Layer ``L`` holds the states first reached at cost ``L``. A transit step shifts
 the robot plane. A push can only start or end on a pushing contact (a *port*) and keeps the robot at
@@ -52,9 +52,13 @@ from .tables import c_path_of_moves, grid_bucket, padded
 LOW = 4
 BLOCK = 1 << LOW
 PLANES = 16
-#: Compacted anchor counts are padded to one of these (few compiles, at most 1.25x padding from
-#: 512 anchors on: a padded anchor costs as much as a real one).
-ANCHOR_CAPS = tuple(64 * k for k in (1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 12, 14, 16, 20, 24, 28, 32, 40, 48, 56, 64))
+#: Compacted anchor counts are padded to one of two caps per grid bucket, these shares of the
+#: bucket's cells (plus a spare anchor, the dump): a padded anchor costs as much as a real one, but
+#: each cap is one more program per bucket. Half the bucket holds every query of the default sweep
+#: (maze32: at most 448 anchors a query); an open map needs the whole bucket.
+ANCHOR_SHARES = (0.5, 1.0)
+#: Port cells per anchor are padded to at least this (a 2x2 square has 8; a 1x1 cell 4).
+MIN_PORT_CELLS = 8
 #: Directions per port cell are padded to one of these (a cell of a concave shape can touch the
 #: footprint on several sides; convex shapes need one).
 DIRS_PER_CELL = (1, 2, 4)
@@ -133,7 +137,9 @@ def search(inputs: CostMapInputs, *, transit: int, push: int) -> Searched:
     # ORs its states into the low planes its number within the block selects
     def layer(level, carry):
         unseen, ring, low = carry
-        new = step(ring[transit - 1], ring[push - 1]) & unseen
+        # layer 0 is the source itself (the ring is empty then); one loop body for every layer
+        seed = jnp.where(level == 0, source_state, jnp.zeros((), free.dtype))
+        new = (step(ring[transit - 1], ring[push - 1]) | seed) & unseen
         low = tuple(p | (new & jnp.where((level >> b) & 1 == 1, ~jnp.zeros((), free.dtype), 0).astype(free.dtype))
                     for b, p in enumerate(low))
         return unseen & ~new, (new,) + ring[:-1], low  # unseen: free states not reached yet
@@ -144,8 +150,9 @@ def search(inputs: CostMapInputs, *, transit: int, push: int) -> Searched:
         unseen, ring, low = jax.lax.fori_loop(level, level + BLOCK, layer, (unseen, ring, planes[:LOW]))
         fresh = before & ~unseen
         number = level // BLOCK  # high bits: the block's number
-        # a high plane changes only in blocks whose number has its bit set (rarely the top ones)
-        high = tuple(jax.lax.cond(((number >> b) & 1) == 1, operator.or_, lambda p, f: p, p, fresh)
+        # a high plane takes the block's states where the block's number has its bit (selects, not
+        # one cond a plane: each cond is a computation of its own to compile)
+        high = tuple(p | (fresh & jnp.where(((number >> b) & 1) == 1, ~jnp.zeros((), free.dtype), 0).astype(free.dtype))
                      for b, p in enumerate(planes[LOW:]))
         alive = functools.reduce(operator.or_, [jnp.any(r != 0) for r in ring])  # later layers need these
         return unseen, ring, low + high, level + BLOCK, alive
@@ -159,11 +166,8 @@ def search(inputs: CostMapInputs, *, transit: int, push: int) -> Searched:
         reached = (stop >= 0) & (((seen >> (c % word).astype(free.dtype)) & 1) == 1)
         return alive & ~reached & (level < (1 << PLANES) - BLOCK)
 
-    # block 0 runs before the loop, its layer 0 being the source itself (with a stop state at the
-    # source it computes up to 15 layers more, all exact)
-    unseen, ring, low = jax.lax.fori_loop(
-        1, BLOCK, layer, (free & ~source_state, (source_state,) + (zero,) * (depth - 1), (zero,) * LOW))
-    init = (unseen, ring, low + (zero,) * (PLANES - LOW), jnp.int32(BLOCK), jnp.bool_(True))
+    # (with a stop state at the source, block 0 computes up to 15 layers more, all exact)
+    init = (free, (zero,) * depth, (zero,) * PLANES, jnp.int32(0), jnp.bool_(True))
     unseen, _, planes, levels, _ = jax.lax.while_loop(going, block, init)
     return Searched(planes, free & ~unseen, levels)
 
@@ -228,47 +232,40 @@ def c_path_kernel(inputs: CostMapInputs, *, transit: int, push: int) -> jax.Arra
     word = free.dtype.itemsize * 8
     width = nw * word
     flat_free = free.reshape(-1)
-    flat_planes = [p.reshape(-1) for p in found.planes]
-    flat_seen = found.visited.reshape(-1)
+    # the cost bits and the reached flag of a state in one gather: (PLANES + 1, A * H * NW) words
+    stack = jnp.stack([*(p.reshape(-1) for p in found.planes), found.visited.reshape(-1)])
+    weights = jnp.left_shift(1, jnp.arange(PLANES))[:, None]
+    steps = jnp.array([step for _, step in DIRECTIONS], jnp.int32)  # (4, 2), u d l r
+    dirs = jnp.arange(4)
+    i32 = lambda x: x.astype(jnp.int32)  # noqa: E731 (x64 traces widen sums to 64 bits)
 
-    def bit_of(words, w, b):
-        return ((words[w] >> b.astype(free.dtype)) & 1).astype(jnp.int32)
-
-    def cost_at(w, b):
-        cost = functools.reduce(operator.or_, [bit_of(p, w, b) << i for i, p in enumerate(flat_planes)])
-        return jnp.where(bit_of(flat_seen, w, b) == 1, cost, INF)
-
-    def move(a, r, c, w, b, d):
-        """``(ok, pushed, word, bit)`` of the state one move in direction ``d`` away."""
-        dr, dc = DIRECTIONS[d][1]
-        r2, c2 = r + dr, c + dc
-        inside = (r2 >= 0) & (r2 < h) & (c2 >= 0) & (c2 < width)
-        tw = (a * h + jnp.clip(r2, 0, h - 1)) * nw + jnp.clip(c2, 0, width - 1) // word
-        tb = jnp.clip(c2, 0, width - 1) % word
-        transit_ok = inside & (bit_of(flat_free, tw, tb) == 1)
-        at_port = (inputs.cell_word[a] == w) & (inputs.cell_bit[a] == b.astype(free.dtype))  # (Q,)
-        pw, pb, pushed = jnp.int32(0), jnp.int32(0), jnp.bool_(False)
-        for j in range(inputs.push_word.shape[0]):
-            hit = at_port & (inputs.push_dir[j] == d)
-            pw = pw + jnp.sum(jnp.where(hit, inputs.push_word[j, a], 0))
-            pb = pb + jnp.sum(jnp.where(hit, inputs.push_bit[j, a].astype(jnp.int32), 0))
-            pushed = pushed | jnp.any(hit)
-        pushed = ~transit_ok & pushed
-        i32 = lambda x: x.astype(jnp.int32)  # noqa: E731 (x64 traces widen sums to 64 bits)
-        return transit_ok | pushed, pushed, i32(jnp.where(pushed, pw, tw)), i32(jnp.where(pushed, pb, tb))
+    def bits_at(words, w, b):
+        return i32((words[..., w] >> b.astype(free.dtype)) & 1)
 
     def descend(carry):
+        """One step of the descent: the four moves' states side by side (one gather each)."""
         w, b, cost, n, moves, _ = carry
         a, r, c = w // (h * nw), (w // nw) % h, (w % nw) * word + b
-        found_d, nxt = jnp.int32(-1), (w, b, cost)
-        for d in reversed(range(4)):  # the first matching direction wins: assigned last
-            ok, pushed, w2, b2 = move(a, r, c, w, b, d)
-            want = cost - jnp.where(pushed, push, transit)
-            hit = ok & (cost_at(w2, b2) == want)
-            found_d = jnp.where(hit, d + 4 * pushed.astype(jnp.int32), found_d)
-            nxt = tuple(jnp.where(hit, x, y) for x, y in zip((w2, b2, want), nxt, strict=True))
+        r2, c2 = r + steps[:, 0], c + steps[:, 1]  # (4,)
+        inside = (r2 >= 0) & (r2 < h) & (c2 >= 0) & (c2 < width)
+        cc = jnp.clip(c2, 0, width - 1)
+        tw, tb = (a * h + jnp.clip(r2, 0, h - 1)) * nw + cc // word, cc % word
+        transit_ok = inside & (bits_at(flat_free, tw, tb) == 1)
+        at_port = (inputs.cell_word[a] == w) & (inputs.cell_bit[a] == b.astype(free.dtype))  # (Q,)
+        hit = at_port[None, :, None] & (inputs.push_dir[:, :, None] == dirs)  # (R, Q, 4): a push of d here
+        pw = jnp.sum(jnp.where(hit, inputs.push_word[:, a, :, None], 0), axis=(0, 1))
+        pb = jnp.sum(jnp.where(hit, inputs.push_bit[:, a, :, None].astype(jnp.int32), 0), axis=(0, 1))
+        pushed = ~transit_ok & jnp.any(hit, axis=(0, 1))
+        w2, b2 = i32(jnp.where(pushed, pw, tw)), i32(jnp.where(pushed, pb, tb))
+        state = bits_at(stack, w2, b2)  # (PLANES + 1, 4)
+        costs = jnp.where(state[PLANES] == 1, jnp.sum(state[:PLANES] * weights, axis=0), INF)
+        want = cost - jnp.where(pushed, push, transit)
+        good = (transit_ok | pushed) & (costs == want)
+        d = jnp.argmax(good)  # the first matching direction in u d l r order
+        found_d = jnp.where(good[d], d + 4 * i32(pushed[d]), -1)
         moves = moves.at[n].set(found_d.astype(jnp.int8))
-        return (*(x.astype(jnp.int32) for x in nxt), n + 1, moves, found_d < 0)
+        nxt = jnp.where(good[d], jnp.stack([w2[d], b2[d], want[d]]), jnp.stack([w, b, cost]))
+        return (*(i32(x) for x in nxt), n + 1, moves, found_d < 0)
 
     def going(carry):
         _, _, cost, n, _, stuck = carry
@@ -277,8 +274,10 @@ def c_path_kernel(inputs: CostMapInputs, *, transit: int, push: int) -> jax.Arra
     r0, c0 = inputs.stop_cell
     w0 = (jnp.maximum(inputs.stop, 0) * h + r0) * nw + c0 // word
     b0 = c0 % word
-    total = jnp.where(inputs.stop >= 0, cost_at(w0, b0), INF)
-    init = (w0, b0, jnp.where(total < INF, total, 0), jnp.int32(0), jnp.zeros(MAX_STEPS, jnp.int8), jnp.bool_(False))
+    start = bits_at(stack, w0, b0)
+    total = jnp.where((inputs.stop >= 0) & (start[PLANES] == 1), jnp.sum(start[:PLANES] * weights[:, 0]), INF)
+    init = (*(i32(x) for x in (w0, b0, jnp.where(total < INF, total, 0))), jnp.int32(0), jnp.zeros(MAX_STEPS, jnp.int8),
+            jnp.bool_(False))
     _, _, _, n, moves, stuck = jax.lax.while_loop(going, descend, init)
     return PathSteps.packed(moves, n, total, stuck)
 
@@ -301,12 +300,18 @@ def _anchors(query: PushQuery, height: int, width: int, within=None, source: Cel
     if source is not None and 0 <= source[0] < h and 0 <= source[1] < w and valid[source]:
         valid = _pushable_to(query, valid, source, backward)
     anchors = np.argwhere(valid).astype(np.int32)
-    n = len(anchors)
     # at least one spare anchor: kernels use the last one as a dump that is never free
-    cap = next(c for c in ANCHOR_CAPS if c > n) if n < ANCHOR_CAPS[-1] else -(-(n + 1) // 1024) * 1024
+    cap = anchor_cap(len(anchors), height, width)
     index = np.full((height + 2, width + 2), cap, np.int32)
-    index[anchors[:, 0] + 1, anchors[:, 1] + 1] = np.arange(n)
+    index[anchors[:, 0] + 1, anchors[:, 1] + 1] = np.arange(len(anchors))
     return _Anchors(anchors, cap, index)
+
+
+def anchor_cap(n: int, height: int, width: int) -> int:
+    """The padded anchor count of ``n`` compacted anchors in a ``height x width`` bucket: the first
+    of :data:`ANCHOR_SHARES` of its cells (a multiple of 64) above ``n``."""
+    caps = [-(-int(share * height * width) // 64) * 64 + 64 * (share == 1.0) for share in ANCHOR_SHARES]
+    return next(c for c in caps if c > n)
 
 
 def _pushable_to(query: PushQuery, valid: np.ndarray, source: Cell, backward: bool) -> np.ndarray:
@@ -405,7 +410,7 @@ def inputs_of(query: PushQuery, height: int, width: int, backward: bool, within=
         r, c = at.anchors[:, 0] + dr, at.anchors[:, 1] + dc
         free[rows, r, c // size] &= ~(word(1) << (c % size).astype(word))
     cells, dirs = _port_cells(query.shape)
-    q_size, r_size = padded(len(cells)), dirs.shape[0]
+    q_size, r_size = max(MIN_PORT_CELLS, padded(len(cells))), dirs.shape[0]
     dump = (cap - 1) * height * nw  # a word of the last (never valid) anchor: always masked off
     cell_word = np.full((cap + 1, q_size), dump, np.int32)  # row cap: "no anchor"
     cell_bit = np.zeros((cap + 1, q_size), word)

@@ -13,7 +13,6 @@ Arrays: ``obst (H, W) bool``; anchors range over the same ``(H, W)`` grid.
 
 from __future__ import annotations
 
-import functools
 from typing import NamedTuple
 
 import jax
@@ -42,53 +41,50 @@ def valid_anchors(labels: jax.Array, foot: jax.Array, foot_mask: jax.Array, h: i
     return ~jnp.any(blocked & foot_mask[:, None, None], axis=0)
 
 
-def walk_bits(lab: jax.Array, walk_len: jax.Array) -> jax.Array:
-    """``(NB, M, H, W) uint32``: one bit per obstacle component at each walk position of every
-    anchor (the bit of its first position on the walk, in word ``first // 32``), 0 on free cells and
-    past ``walk_len``. ``lab (M, H, W)``: the walk cells' obstacle labels."""
+def component_spans(lab: jax.Array, walk_len: jax.Array) -> tuple[jax.Array, jax.Array]:
+    """``lo, hi (M, H, W) int32``: the first and last walk position of the obstacle component at
+    each walk position of every anchor (``M`` and ``-1`` on free cells and past ``walk_len``).
+    ``lab (M, H, W)``: the walk cells' obstacle labels."""
     m = lab.shape[0]
     pos = jnp.arange(m)
     lab = jnp.where((pos < walk_len)[:, None, None], lab, -1)
-    same = lab[:, None] == lab[None, :]  # (M, M, H, W)
-    first = jnp.min(jnp.where(same, pos[None, :, None, None], m), axis=1)
-    nb = -(-m // 32)
-    bit = jnp.left_shift(jnp.uint32(1), (first % 32).astype(jnp.uint32))
-    word = (first // 32)[None] == jnp.arange(nb)[:, None, None, None]
-    return jnp.where(word & (lab >= 0)[None], bit[None], jnp.uint32(0))
+    same = (lab[:, None] == lab[None, :]) & (lab >= 0)[None]  # (M, M, H, W): [i, j] position j shares i's
+    lo = jnp.min(jnp.where(same, pos[None, :, None, None], m), axis=1)
+    hi = jnp.max(jnp.where(same, pos[None, :, None, None], -1), axis=1)
+    return lo, hi
 
 
-def port_separations(bits: jax.Array, walk_len: jax.Array, rank_walk: jax.Array) -> jax.Array:
+def port_separations(lo: jax.Array, hi: jax.Array, rank_walk: jax.Array) -> jax.Array:
     """``(P (P - 1) / 2 + 1, H, W) bool``: entry ``pair_index(P)[L, a]`` says a component separates
-    the ports of ranks ``a`` and ``a + L`` (walk order) at each anchor, for ``L >= 1`` and
-    ``a + L < P``; the last plane (where every other pair points) is False.
+    the ports of ranks ``a`` and ``b = a + L`` (walk order) at each anchor, for ``L >= 1`` and
+    ``b < P``; the last plane (where every other pair points) is False.
 
-    Ports are separated exactly when one obstacle component touches the footprint on both walk
-    ranges between them (the port cells themselves are free, so closed and open ranges agree, and
-    a port not free is masked off later). Ranks cut the walk into pieces ``[rank_walk[j],
-    rank_walk[j+1])`` (the last one wraps around), so the range between ranks a < b is pieces
-    a..b-1 and the other range a suffix plus a prefix of the pieces: for each length L every range
-    OR is a static slice, with no gather by anchor.
+    Ports at walk positions ``pa <= pb`` are separated exactly when one obstacle component touches
+    the footprint on both walk ranges between them: some position strictly between them belongs to
+    a component whose span (:func:`component_spans`) reaches before ``pa`` or after ``pb`` (the port
+    cells themselves are free, so closed and open ranges agree, and a port not free is masked off
+    later). Ranks cut the walk into pieces ``[rank_walk[j], rank_walk[j + 1])``; the range between
+    ranks a < b is pieces a..b-1, so each length's least ``lo`` and greatest ``hi`` over the range
+    come from the previous length's by one more piece: static slices, no gather by anchor.
     """
-    nb, m, h, w = bits.shape
+    m = lo.shape[0]
     p = rank_walk.shape[0]
     pos = jnp.arange(m)
-    hi = jnp.concatenate([rank_walk[1:], walk_len[None]])
-    in_piece = (pos[None] >= rank_walk[:, None]) & (pos[None] < hi[:, None])
-    in_piece = in_piece.at[p - 1].set(in_piece[p - 1] | (pos < rank_walk[0]))  # (P, M)
-    pieces = jnp.zeros((nb, p, h, w), jnp.uint32)
-    for i in range(m):  # unrolled: XLA's reduction over a middle axis was 2x slower
-        pieces = pieces | jnp.where(in_piece[None, :, i, None, None], bits[:, i, None], jnp.uint32(0))
-    incl = jax.lax.associative_scan(jnp.bitwise_or, pieces, axis=1)
-    before = jnp.concatenate([jnp.zeros_like(pieces[:, :1]), incl[:, :-1]], axis=1)  # pieces < a
-    after = jax.lax.associative_scan(jnp.bitwise_or, pieces, axis=1, reverse=True)  # pieces >= b
-    run = pieces[:, : p - 1]  # run[a]: pieces a .. a + L - 1
-    out = []  # only the pairs that exist: half the planes of a (P, P) table, so half the packing
+    in_piece = (pos[None] >= rank_walk[:-1, None]) & (pos[None] < rank_walk[1:, None])  # (P - 1, M)
+    low = jnp.full((p - 1, *lo.shape[1:]), m, lo.dtype)
+    high = jnp.full((p - 1, *lo.shape[1:]), -1, hi.dtype)
+    for i in range(m):  # unrolled into elementwise fusions (a reduction over the middle axis is slower)
+        low = jnp.minimum(low, jnp.where(in_piece[:, i, None, None], lo[i][None], m))
+        high = jnp.maximum(high, jnp.where(in_piece[:, i, None, None], hi[i][None], -1))
+    run_lo, run_hi = low, high  # run_*[a]: pieces a .. a + L - 1
+    out = []  # only the pairs that exist: half the planes of a (P, P) table
     for length in range(1, p):
         if length > 1:
-            run = run[:, :-1] | pieces[:, length - 1 : p - 1]
-        shared = run & (after[:, length:] | before[:, : p - length])
-        out.append(functools.reduce(jnp.logical_or, [shared[k] != 0 for k in range(nb)]))
-    return jnp.concatenate([*out, jnp.zeros((1, h, w), bool)])
+            run_lo = jnp.minimum(run_lo[:-1], low[length - 1 :])
+            run_hi = jnp.maximum(run_hi[:-1], high[length - 1 :])
+        pa, pb = rank_walk[: p - length, None, None], rank_walk[length:, None, None]
+        out.append((run_lo < pa) | (run_hi > pb))
+    return jnp.concatenate([*out, jnp.zeros((1, *lo.shape[1:]), bool)])
 
 
 def pair_index(p: int) -> np.ndarray:
@@ -122,8 +118,8 @@ def port_planes(tables: PortTables) -> PortPlanes:
     h, w = t.obst.shape
     valid = valid_anchors(t.labels, t.foot, t.foot_mask, h, w)
     port_ok = bits.pack((windows(t.labels, t.port_off, h, w) < 0) & valid[None] & t.port_mask[:, None, None])
-    sep = port_separations(walk_bits(windows(t.labels, t.walk, h, w), t.walk_len), t.walk_len, t.rank_walk)
-    sep = bits.pack(jax.lax.optimization_barrier(sep))  # fused into the packing it ran 2x slower
+    lo, hi = component_spans(windows(t.labels, t.walk, h, w), t.walk_len)
+    sep = bits.pack(port_separations(lo, hi, t.rank_walk))
     lo = jnp.minimum(t.port_rank[:, None], t.port_rank[None, :])
     gap = jnp.abs(t.port_rank[:, None] - t.port_rank[None, :])
     conn = ~sep[jnp.asarray(pair_index(len(t.port_rank)))[gap, lo]]  # (P, P, H, NW) by slot: a gather of packed planes
@@ -160,27 +156,22 @@ class PortGraph:
                for d in range(4)]
         return jnp.concatenate(out) & self.port_ok
 
+    def cell_plane(self, rows: jax.Array, cols: jax.Array, on: jax.Array) -> jax.Array:
+        """``(H, NW)`` packed plane with the cells ``(rows, cols)`` where ``on`` set (cells outside the
+        grid dropped): compares against the grid's coordinates, one elementwise pass (no scatter)."""
+        r = jnp.arange(self.h)[None, :, None]
+        c = jnp.arange(self.w)[None, None, :]
+        hit = on[:, None, None] & (rows[:, None, None] == r) & (cols[:, None, None] == c)
+        return bits.pack(jnp.any(hit, axis=0))
+
     def footprint_free(self, anchor: jax.Array) -> jax.Array:
         """``(H, NW)`` packed robot-free cells with the movable at ``anchor``."""
-        h, w = self.h, self.w
-        rows = anchor[0] + self.foot[:, 0]
-        cols = anchor[1] + self.foot[:, 1]
-        inside = self.foot_mask & (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
-        cover = jnp.zeros((h, w), bool).at[jnp.where(inside, rows, h), jnp.where(inside, cols, w)].set(
-            True, mode="drop")
-        return bits.pack(~self.obst & ~cover)
+        cover = self.cell_plane(anchor[0] + self.foot[:, 0], anchor[1] + self.foot[:, 1], self.foot_mask)
+        return bits.pack(~self.obst) & ~cover
 
     def port_cells(self, anchor: jax.Array) -> tuple[jax.Array, jax.Array]:
         """``(P,)`` rows and cols of the port cells at ``anchor``."""
         return anchor[0] + self.port_off[:, 0], anchor[1] + self.port_off[:, 1]
-
-    def cell_bits(self, rows: jax.Array, cols: jax.Array, on: jax.Array) -> jax.Array:
-        """``(H, NW)`` packed plane with the cells ``(rows, cols)`` where ``on`` set (others dropped)."""
-        h, w = self.h, self.w
-        ok = on & (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
-        plane = jnp.zeros((h, w), bool).at[jnp.where(ok, rows, h), jnp.where(ok, cols, w)].set(
-            True, mode="drop")
-        return bits.pack(plane)
 
     def test_cells(self, plane: jax.Array, rows: jax.Array, cols: jax.Array) -> jax.Array:
         """Bits of a packed plane at ``(rows, cols)``; False outside the grid."""
@@ -195,13 +186,8 @@ class PortGraph:
         if region is not None:
             pr, pc = self.port_cells(start)
             ok = ok & self.test_cells(region, pr, pc)
-        plane = self.cell_bits(start[0:1], start[1:2], jnp.ones(1, bool))
+        plane = self.cell_plane(start[0:1], start[1:2], jnp.ones(1, bool))
         return jnp.where(ok[:, None, None], plane[None], jnp.uint32(0))
-
-    def robot_region(self, anchor: jax.Array, robot: jax.Array) -> jax.Array:
-        """Packed cells the robot reaches by transit from ``robot`` with the movable at ``anchor``."""
-        seed = self.cell_bits(robot[0:1], robot[1:2], jnp.ones(1, bool))
-        return bits.flood(seed, self.footprint_free(anchor), self.h, self.w)
 
     def reached(self, reach: jax.Array, anchor: jax.Array) -> jax.Array:
         """``(P,)``: which ports are reached at ``anchor``."""
@@ -238,22 +224,21 @@ def is_pushable(planes, start, goal):
 def goal_contacts(planes, search, start, goal, robot, robot_goal, goal_known, robot_known):
     """From the robot at ``robot`` (anywhere unless ``robot_known``) and the movable at ``start``:
     ``(P,)`` ports at ``goal`` the robot can end in (port order), and whether it can end at ``robot_goal`` (False
-    unless ``goal_known``)."""
+    unless ``goal_known``).
+
+    Two robot floods, independent of the port search, run as one stacked flood (one loop body): the
+    robot's region with the movable at ``start``, and the component of ``robot_goal`` with the
+    movable at ``goal``. The robot ends at ``robot_goal`` iff that component holds a port cell
+    reached at the goal, or (``start == goal``) a cell of the robot's region."""
     graph = PortGraph(planes, search)
-    # conds, not selects: a call of one query (a planner's usual contacts call) skips the flood it
-    # does not need; vmapped, they turn into selects as before
-    region = jax.lax.cond(robot_known, lambda: graph.robot_region(start, robot),
-                          lambda: graph.footprint_free(start))
+    free = jnp.stack([graph.footprint_free(start), graph.footprint_free(goal)])
+    seeds = jnp.stack([jnp.where(robot_known, graph.cell_plane(robot[0:1], robot[1:2], jnp.ones(1, bool)), free[0]),
+                       graph.cell_plane(robot_goal[0:1], robot_goal[1:2], goal_known[None])])
+    region, goal_region = bits.flood(seeds, free, graph.h, graph.w)
     region = jnp.where(graph.valid_at(start), region, jnp.uint32(0))  # no state at all
     reach = graph.search(graph.start_ports(start, region), goal, stop_at_goal=False)
     at_goal = graph.reached(reach, goal)
-
-    def robot_ends_at_goal():
-        pr, pc = graph.port_cells(goal)
-        seeds = graph.cell_bits(pr, pc, at_goal)
-        seeds = seeds | jnp.where(jnp.all(start == goal), region, jnp.uint32(0))
-        final = bits.flood(seeds, graph.footprint_free(goal), graph.h, graph.w)
-        return graph.test_cells(final, robot_goal[0:1], robot_goal[1:2])[0]
-
-    robot_ok = jax.lax.cond(goal_known, robot_ends_at_goal, lambda: jnp.bool_(False))
-    return at_goal[graph.port_slot], robot_ok
+    pr, pc = graph.port_cells(goal)
+    robot_ok = jnp.any(at_goal & graph.test_cells(goal_region, pr, pc))
+    robot_ok = robot_ok | (jnp.all(start == goal) & jnp.any(region & goal_region != 0))
+    return at_goal[graph.port_slot], goal_known & robot_ok

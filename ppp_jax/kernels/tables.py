@@ -24,8 +24,8 @@ from ..world import DIR_LETTERS, DIRECTIONS, Cell, Shape
 
 #: Grid sizes are padded up to a multiple of this, so a sweep compiles each kernel once per size.
 GRID_QUANTUM = 16
-#: Table sizes (footprint cells, boundary walk, ports) are padded up to one of these.
-TABLE_SIZES = (4, 8, 16, 32, 64)
+#: Table sizes (footprint cells, boundary walk, ports) are padded up to a power of two, at least this.
+MIN_TABLE_SIZE = 4
 
 _CLOCKWISE = {(0, 1): (1, 0), (1, 0): (0, -1), (0, -1): (-1, 0), (-1, 0): (0, 1)}
 
@@ -77,11 +77,9 @@ def boundary_walk(cells: tuple[Cell, ...]) -> tuple[Cell, ...] | None:
 
 
 def padded(n: int) -> int:
-    """The smallest table size that holds ``n`` entries."""
-    for size in TABLE_SIZES:
-        if n <= size:
-            return size
-    raise ValueError(f"shape tables of {n} entries exceed the largest size {TABLE_SIZES[-1]}")
+    """The smallest table size that holds ``n`` entries: a power of two, at least
+    :data:`MIN_TABLE_SIZE` (no upper limit: a movable of any number of cells has tables)."""
+    return max(MIN_TABLE_SIZE, 1 << (max(n, 1) - 1).bit_length())
 
 
 def grid_bucket(h: int, w: int) -> tuple[int, int]:
