@@ -52,12 +52,11 @@ class Estimate(NamedTuple):
 
 
 def jax_devices() -> int:
-    """The JAX CPU devices ``ppp_jax.kernels`` configures (``PPP_JAX_DEVICES``, else min(cores, 8)),
-    read without importing JAX."""
-    text = os.environ.get("PPP_JAX_DEVICES", "").strip()
-    if text.isdigit() and int(text) > 0:
-        return int(text)
-    return min(len(os.sched_getaffinity(0)), 8)
+    """The JAX CPU devices ``ppp_jax.kernels`` configures (``PPP_JAX_DEVICES``, else one), read
+    without importing JAX."""
+    from .kernels.config import requested_devices
+
+    return requested_devices()
 
 
 def machine_memory() -> int:

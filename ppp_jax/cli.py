@@ -159,6 +159,34 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return EXIT_NO
 
 
+def cmd_warmup(args: argparse.Namespace) -> int:
+    from . import warmup
+    from .generate import SHAPES
+    from .world import Shape
+
+    grids = [_grid(text) for text in args.grid]
+    unknown = [name for name in args.shapes if name not in SHAPES]
+    if unknown:
+        raise InputError(f"unknown shape {unknown[0]!r}: expected some of {', '.join(SHAPES)}", "--shapes")
+    costs = _costs(args)
+    names = ("jax", "numba") if args.backend == "all" else (args.backend,)
+    for name in names:
+        try:
+            done = warmup.warm(grids, [Shape(SHAPES[k]) for k in args.shapes], costs, name, warmup.stderr_line)
+        except ImportError as err:
+            raise InputError(f"the {name} backend is not available: {err}", "--backend") from None
+        print(done.describe())
+    return EXIT_OK
+
+
+def _grid(text: str) -> tuple[int, int]:
+    """``HxW`` (e.g. ``32x32``) as two positive integers; InputError naming ``--grid`` otherwise."""
+    parts = text.lower().split("x")
+    if len(parts) != 2 or not all(p.strip().isdigit() and int(p) > 0 for p in parts):
+        raise InputError(f"expected HEIGHTxWIDTH, e.g. 32x32, got {text!r}", "--grid")
+    return int(parts[0]), int(parts[1])
+
+
 def _costs(args: argparse.Namespace):
     from . import configs
 
@@ -261,6 +289,17 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("validate", cmd_validate, "replay a plan in the simulator; exit 0 if it reaches the goal")
     problem_arg(p)
     p.add_argument("plan", help="plan JSON")
+
+    p = add("warmup", cmd_warmup, "compile the kernels for the given grid sizes now (JAX: into its persistent "
+            "cache, so that later runs and other processes sharing the cache start at once)")
+    p.add_argument("--grid", nargs="+", default=["32x32"], metavar="HxW",
+                   help="grid sizes to compile for (each rounds up to its 16-cell bucket; default 32x32, the "
+                        "default sweep's maps)")
+    p.add_argument("--shapes", nargs="+", default=["1x1", "2x2", "1x2", "2x1"], metavar="NAME",
+                   help="movable shapes (default: the generator's 1x1 2x2 1x2 2x1)")
+    p.add_argument("--backend", choices=("jax", "numba", "all"), default="jax", help="which kernels (default jax)")
+    p.add_argument("--transit-cost", type=int, default=1, help=f"cost of a transit step, 1..{MAX_COST} (default 1)")
+    p.add_argument("--push-cost", type=int, default=1, help=f"cost of a pushing step, 1..{MAX_COST} (default 1)")
 
     from .tables import add_tables_parser
 

@@ -13,6 +13,7 @@ recorded with the same config (resume), and refuses records made with a differen
 from __future__ import annotations
 
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -90,8 +91,20 @@ def run(cfg: dict) -> pd.DataFrame:
     for _, _, path in slices:
         writable_dir(path.parent, "out_dir")
     backend = get_backend(cfg["backend"]["name"])
+    prepare = getattr(tasks.get(kind), "prepare", None)  # e.g. compile the kernels before the first problem
+    if prepare is not None and any(len(done[path]) < _expected_rows(cfg, chunk) for _, chunk, path in slices):
+        prepare(cfg, _stderr if cfg.get("progress", True) else None)
     frames = [run_slice(cfg, n, chunk, path, backend, done[path]) for n, chunk, path in slices]
     return pd.concat(frames, ignore_index=True) if frames else records.empty(columns_of(cfg))
+
+
+def _expected_rows(cfg: dict, chunk: int) -> int:
+    """The rows a finished ``chunk`` holds: one per problem and mode."""
+    return len(chunk_indices(cfg, chunk)) * len(cfg["experiment"]["modes"])
+
+
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
 
 
 def run_slice(cfg: dict, n: int, chunk: int, path: Path, backend: Backend,

@@ -11,7 +11,7 @@ tables are the paper's Tables II-IV (:mod:`ppp_jax.tables`), its figures :mod:`p
 from __future__ import annotations
 
 import json
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import fields
 from typing import NamedTuple
 
@@ -21,7 +21,7 @@ from . import task as tasks
 from .backends import Backend, MemoBackend
 from .errors import InputError
 from .experiment import base_row
-from .generate import GenerationError, GeneratorConfig, random_problem
+from .generate import SHAPES, GenerationError, GeneratorConfig, random_problem
 from .planners.elplan import DEFAULT_EPS
 from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
 from .planners.result import PlanResult
@@ -31,7 +31,7 @@ from .planners.sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET
 from .queries import Costs
 from .simulate import replay
 from .task import Rows
-from .world import Problem
+from .world import Problem, Shape
 
 MODES = ("graph", "null")
 
@@ -291,6 +291,24 @@ class PushingTask:
         float_in(planner["time_budget"], "planner.time_budget", 1e-3)
         for n in sorted({n for n, _ in job_slices(cfg)}):
             generator_config(cfg, n)
+
+    def prepare(self, cfg: dict, report: Callable[[str], None] | None) -> None:
+        """Compile the kernels the job's problems will need before the first one (once per process;
+        :mod:`ppp_jax.warmup`): each n's grid bucket, the generator's shapes, the planner's costs."""
+        from .configs import costs
+        from .experiment import job_slices
+        from .warmup import warm
+
+        backend = cfg["backend"]["name"]
+        if backend not in ("jax", "numba"):
+            return
+        gens = [generator_config(cfg, n) for n in sorted({n for n, _ in job_slices(cfg)})]
+        shapes = [Shape(SHAPES[name]) for name in dict.fromkeys(k for g in gens for k, _ in g.shapes)]
+        planner = cfg["planner"]
+        done = warm({(g.height, g.width) for g in gens}, shapes,
+                    costs(planner.get("transit_cost", 1), planner.get("push_cost", 1)), backend, report)
+        if report is not None and done.asked:
+            report(done.describe())
 
     def tables(self, records: pd.DataFrame, bootstrap: int, seed: int,
                n_values: Iterable[int] | None = None) -> dict[str, pd.DataFrame]:

@@ -21,15 +21,27 @@ from .errors import InputError
 
 def job(cfg: DictConfig) -> None:
     """Run one sweep job; a user mistake is one line on stderr and exit code 2."""
+    plain = OmegaConf.to_container(cfg, resolve=True)
+    if plain.get("progress", True):  # the first output, before the heavy imports (jax: 2 s)
+        print(start_line(plain), file=sys.stderr, flush=True)
     from . import experiment, kernels
 
     kernels.configure()  # JAX's process settings, applied if a JAX kernel runs
-    plain = OmegaConf.to_container(cfg, resolve=True)
     try:
         experiment.run(plain)
     except InputError as err:
         print(f"ppp-jax sweep: error: {err}", file=sys.stderr)
         sys.exit(2)
+
+
+def start_line(cfg: dict) -> str:
+    """What a job is about to run, in one line."""
+    exp = cfg.get("experiment", {})
+    ns = [cfg["n"]] if cfg.get("n") is not None else list(exp.get("n_values", []))
+    span = f"{min(ns)}..{max(ns)}" if len(ns) > 1 else ", ".join(map(str, ns))
+    return (f"ppp-jax sweep: experiment {exp.get('name')!r}, n = {span}, {exp.get('problems_per_n')} problems "
+            f"per n, modes {', '.join(exp.get('modes', []))}; planner {cfg.get('planner', {}).get('name')}, "
+            f"backend {cfg.get('backend', {}).get('name')}; records in {cfg.get('out_dir')}")
 
 
 def check_command_line(argv: Sequence[str], config_dir: str | Path, config_name: str = "config") -> str | None:

@@ -47,6 +47,9 @@ class Task(Protocol):
         be asked for (so a task may prepare them in one batch). Failures become ``error`` rows."""
         ...
 
+    # Optional: ``prepare(cfg, report)`` runs once before a job's first problem (the pushing world
+    # compiles its kernels there; ``report`` takes progress lines, None when progress is off).
+
     def tables(self, records: pd.DataFrame, bootstrap: int, seed: int,
                n_values: Iterable[int] | None = None) -> dict[str, pd.DataFrame]:
         """Its tables from its records (see :func:`ppp_jax.tables.build_table`)."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib.util
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -280,7 +282,7 @@ def test_long_batches_run_in_calls_of_the_search_capacity_with_the_reference_ans
     assert fresh.is_pushable(queries).tolist() == [ref.is_pushable(q) for q in queries]
     assert fresh.reachable_contacts(queries) == [ref.reachable_contacts(q) for q in queries]
     assert [c for c in calls if c] == [[8, 8, 3], [8, 8, 3]]
-    assert any(k[0] == "is_pushable" and k[1][0] == 8 for k in batch.TRACES)  # a program of capacity 8
+    assert any(k[0] == "port_search" and k[1][0] == 8 for k in batch.TRACES)  # a program of capacity 8
 
 
 def test_stacked_labels_equal_labelling_each_grid():
@@ -305,12 +307,13 @@ def test_stacked_labels_equal_labelling_each_grid():
 
 def test_each_port_kernel_compiles_once_per_grid_bucket_whatever_the_batch(backend, monkeypatch):
     """Batches of every length, 1x1 and 2x2 shapes mixed, new and cached grids: each port kernel
-    (the graph build, IsPushable, contacts) is traced once per grid bucket, and not again."""
+    (the graph build; the search, which answers IsPushable and the contacts) is traced once per grid
+    bucket, and not again."""
     from ppp_jax.kernels import batch
     from ppp_jax.kernels.batch import traces
 
     monkeypatch.setattr(batch, "GRAPHS", batch.GraphCache(256))
-    names = ("is_pushable", "goal_contacts", "port_graph")
+    names = ("port_search", "port_graph")
     start = {name: traces(name) for name in names}
     fresh = jax_backend()
     small = [q for q in (query_from(s, "2x2" if s % 2 else "1x1") for s in range(100, 200))
@@ -497,3 +500,20 @@ def test_the_port_graph_cache_evicts_the_least_recently_used_and_answers_stay_ex
         assert backend.reachable_contacts(queries) == [ref.reachable_contacts(q) for q in queries]
     # 6 graphs a call, 4 calls: each later call finds only the graph the previous one built last
     assert len(batch.GRAPHS) == 1 and batch.GRAPHS.misses == 6 + 3 * 5
+
+
+def test_movables_of_any_number_of_cells_equal_the_reference_on_every_backend():
+    """A 9x9 movable (81 cells, a walk of 40, 36 ports: past the old 64-entry tables) on JAX (a size
+    class of its own) and numba gives the reference's IsPushable, contacts and C-path."""
+    big = Shape(tuple((r, c) for r in range(9) for c in range(9)))
+    walls = np.zeros((16, 22), bool)
+    walls[0, :] = walls[-1, :] = walls[:, 0] = walls[:, -1] = True
+    walls[12:, 10] = True
+    queries = [PushQuery(walls, big, (2, 2), (3, 11), (1, 1), None), PushQuery(walls, big, (2, 2), (6, 2), (1, 13), None),
+               PushQuery(walls, big, (3, 11), (2, 2), (1, 21 - 1), (12, 4))]
+    backends = [get_backend("jax")] + ([get_backend("numba")] if importlib.util.find_spec("numba") else [])
+    want = ([ref.is_pushable(q) for q in queries], [ref.reachable_contacts(q) for q in queries],
+            [ref.push_c_path(q) for q in queries])
+    assert want[0] == [True, False, True] and want[2][0] is not None and want[2][1] is None
+    for be in backends:
+        assert (be.is_pushable(queries).tolist(), be.reachable_contacts(queries), be.push_c_paths(queries)) == want

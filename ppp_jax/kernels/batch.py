@@ -51,8 +51,8 @@ SEARCH_CAPACITY = env_int("PPP_JAX_SEARCH_CAPACITY", 32)
 #: ``while_loop``, and a call of 2 lanes costs about one of 1 (the call's fixed cost is most of it).
 GRAPH_LANES = env_int("PPP_JAX_GRAPH_LANES", 2)
 #: The smallest shape tables (footprint cells, boundary walk, ports): every shape within them (1x1 and
-#: 2x2 squares, bars, small L and T shapes) shares one compiled program per grid bucket; larger shapes
-#: double every size until they fit (another program, only when such a shape occurs).
+#: 2x2 squares, bars, small L and T shapes) shares one compiled program per grid bucket; a larger
+#: shape's tables double the sizes it overflows (another program, only when such a shape occurs).
 MIN_SIZES = (8, 16, 8)
 
 #: Kernel calls in flight per device: the host prepares and unpacks neighbours while they run.
@@ -127,10 +127,9 @@ def bucket_of(query: PushQuery) -> Bucket:
 @lru_cache(maxsize=1024)
 def _bucket(grid_shape: tuple[int, int], shape: Shape) -> Bucket:
     h, w = grid_bucket(*grid_shape)
-    t = shape_tables(shape)
-    scale = max(1, *(-(-n // m) for n, m in zip(t.sizes, MIN_SIZES, strict=True)))
-    scale = 1 << (scale - 1).bit_length()  # one size class: every table size doubles together
-    return Bucket(h, w, tuple(m * scale for m in MIN_SIZES), max(MIN_MARGIN, 1 << (t.margin - 1).bit_length()))
+    t = shape_tables(shape)  # sizes already powers of two
+    sizes = tuple(max(n, m) for n, m in zip(t.sizes, MIN_SIZES, strict=True))
+    return Bucket(h, w, sizes, max(MIN_MARGIN, 1 << (t.margin - 1).bit_length()))
 
 
 def group(queries: Sequence[PushQuery]) -> dict[Bucket, list[int]]:
@@ -156,14 +155,15 @@ def pack(grids: Sequence[tuple[np.ndarray, Shape]], bucket: Bucket, size: int) -
 
 
 def pack_call(queries: Sequence[PushQuery], graph_keys: Sequence[tuple], graphs: Mapping[tuple, PortPlanes],
-              bucket: Bucket, keys: Sequence[str], capacity: int) -> dict:
+              bucket: Bucket, keys: Sequence[str], capacity: int, fixed: Mapping[str, object] | None = None) -> dict:
     """The inputs of one looped search call (:func:`looped`) named by ``keys``, every array with a
     leading axis of ``capacity`` (rows past the call's queries or graphs are never read).
 
     Per distinct port graph of the call (``graph_keys[i]`` is query i's, ``graphs`` their planes):
     ``planes`` (a :class:`~.ports.PortPlanes`) and ``search`` (a :class:`~.tables.SearchTables`: the
     padded grid and the shape tables); per query its fields (``start``, ``goal``, ...); then
-    ``graph_of`` (each query's graph row) and ``n`` (the number of queries)."""
+    ``graph_of`` (each query's graph row) and ``n`` (the number of queries). ``fixed`` overrides
+    query fields with one value for every query (``first_only``, the known flags)."""
     distinct = list(dict.fromkeys(graph_keys))
     row = {key: k for k, key in enumerate(distinct)}
     firsts = {}
@@ -201,6 +201,8 @@ def pack_call(queries: Sequence[PushQuery], graph_keys: Sequence[tuple], graphs:
         "graph_of": lambda: field([row[key] for key in graph_keys], np.int32),
         "n": lambda: np.int32(len(queries)),
     }
+    for k, value in (fixed or {}).items():
+        fields[k] = lambda value=value: np.full(capacity, value)
     return {k: fields[k]() for k in keys}
 
 
@@ -322,12 +324,12 @@ def fetched(out):
 
 
 def run_batched(name: str, kernel: Callable, graph_inputs: Sequence[str], query_inputs: Sequence[str],
-                queries: Sequence[PushQuery], cached: dict) -> list:
+                queries: Sequence[PushQuery], cached: dict, fixed: Mapping[str, object] | None = None) -> list:
     """Apply ``kernel`` (one query's function of the inputs named by ``graph_inputs``, then
     ``query_inputs``; see :func:`pack_call`) to every query: the port planes come from
     :func:`port_graphs` (once per distinct grid), the kernel only searches, :data:`SEARCH_CAPACITY`
     queries a call, one after another (:func:`looped`): one program per grid bucket, whatever the
-    batch's length.
+    batch's length. ``fixed``: query fields with one value for every query (see :func:`pack_call`).
 
     Returns one result (a tuple of NumPy arrays, or one array) per query, in order.
     """
@@ -344,7 +346,8 @@ def run_batched(name: str, kernel: Callable, graph_inputs: Sequence[str], query_
 
     def launch(call, device):
         bucket, graphs, part = call
-        packed = pack_call([queries[i] for i in part], [graph_of[i] for i in part], graphs, bucket, keys, capacity)
+        packed = pack_call([queries[i] for i in part], [graph_of[i] for i in part], graphs, bucket, keys, capacity,
+                           fixed)
         return fn(*(placed(packed[k], device) for k in keys))
 
     for (_, _, part), out in pipelined(calls, launch):

@@ -27,6 +27,9 @@ def env_int(name: str, default: int) -> int:
     return value
 
 
+#: Programs that compile faster than this are not written to the persistent cache.
+MIN_CACHED_COMPILE_S = 0.1
+
 #: The settings asked for by :func:`configure` and those applied to JAX, ``(devices, cache
 #: directory or None)``; None before any.
 REQUESTED: tuple[int, str | None] | None = None
@@ -37,18 +40,29 @@ def default_cache() -> str:
     return os.environ.get("PPP_JAX_CACHE", str(Path.home() / ".cache" / "ppp_jax" / "jax"))
 
 
+#: CPU devices unless ``PPP_JAX_DEVICES`` says otherwise (see :func:`configure`).
+DEFAULT_DEVICES = 1
+
+
+def requested_devices() -> int:
+    """The CPU devices the environment asks for (``PPP_JAX_DEVICES``, else :data:`DEFAULT_DEVICES`)."""
+    return env_int("PPP_JAX_DEVICES", DEFAULT_DEVICES)
+
+
 def configure(devices: int | None = None, cache: str | Path | bool | None = None) -> None:
     """Choose JAX's process-wide settings; they are applied before the first kernel runs (at
     once if JAX kernels already ran). Cheap and idempotent: it imports nothing.
 
-    ``devices``: CPU devices, one per core so a batch's queries run side by side (default
-    ``PPP_JAX_DEVICES``, else the cores available, at most 8); it only takes effect before JAX's
-    first computation (a process that already ran one keeps its devices). ``cache``: the persistent
+    ``devices``: CPU devices (default :func:`requested_devices`: ``PPP_JAX_DEVICES``, else one); more let independent queries
+    run side by side on several cores, but every program then compiles once per device and each
+    call pays a transfer (measured: the default sweep 53 s on 2 devices against 31 s on one, warm
+    cache, this 2-core machine). It only takes effect before JAX's first computation (a process that
+    already ran one keeps its devices). ``cache``: the persistent
     compilation cache directory, so a sweep's later processes reuse compiled kernels (default
     ``PPP_JAX_CACHE``, else ``~/.cache/ppp_jax/jax``; False for none).
     """
     global REQUESTED
-    n = devices if devices is not None else env_int("PPP_JAX_DEVICES", 1)
+    n = devices if devices is not None else requested_devices()
     if n < 1:
         raise ValueError(f"devices={n}: expected a positive integer")
     REQUESTED = (n, None if cache is False else str(default_cache() if cache in (None, True) else cache))
@@ -74,5 +88,9 @@ def ensure_configured() -> None:
     logging.getLogger("jax._src.xla_bridge").setLevel(logging.WARNING)
     if folder is not None:
         jax.config.update("jax_compilation_cache_dir", folder)
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+        # every kernel (0.5-3 s to compile here), not the eager one-op programs (milliseconds)
+        jax.config.update("jax_persistent_cache_min_compile_time_secs", MIN_CACHED_COMPILE_S)
+    from .compiles import install
+
+    install()
     APPLIED = REQUESTED

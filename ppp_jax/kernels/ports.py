@@ -193,10 +193,10 @@ class PortGraph:
         """``(P,)``: which ports are reached at ``anchor``."""
         return bits.test_bit(reach, anchor[0], anchor[1])
 
-    def search(self, reach: jax.Array, goal: jax.Array, stop_at_goal: bool) -> jax.Array:
+    def search(self, reach: jax.Array, goal: jax.Array, stop_at_goal: jax.Array) -> jax.Array:
         """Alternate transit closure and push runs until nothing changes, or until the goal is met
-        (``stop_at_goal``: some port there reached) or cannot gain more (every usable port there
-        reached: the contacts need no more)."""
+        (``stop_at_goal``, a traced bool: some port there reached) or cannot gain more (every usable
+        port there reached: the contacts need no more)."""
         usable = bits.test_bit(self.port_ok, goal[0], goal[1])
 
         def body(state):
@@ -207,38 +207,44 @@ class PortGraph:
         def cond(state):
             cur, changed = state
             at_goal = self.reached(cur, goal)
-            return changed & ~(jnp.any(at_goal) if stop_at_goal else jnp.all(at_goal == usable))
+            return changed & ~jnp.where(stop_at_goal, jnp.any(at_goal), jnp.all(at_goal == usable))
 
         out, _ = jax.lax.while_loop(cond, body, (self.close(reach), jnp.bool_(True)))
         return out
 
 
-def is_pushable(planes, start, goal):
-    """IsPushable of one query: some push plan takes the movable from ``start`` to ``goal``."""
-    graph = PortGraph(planes)
-    reach = graph.search(graph.start_ports(start, None), goal, stop_at_goal=True)
-    same = jnp.all(start == goal) & graph.valid_at(start)
-    return same | jnp.any(graph.reached(reach, goal))
-
-
-def goal_contacts(planes, search, start, goal, robot, robot_goal, goal_known, robot_known):
-    """From the robot at ``robot`` (anywhere unless ``robot_known``) and the movable at ``start``:
-    ``(P,)`` ports at ``goal`` the robot can end in (port order), and whether it can end at ``robot_goal`` (False
-    unless ``goal_known``).
+def port_search(planes, search, start, goal, robot, robot_goal, goal_known, robot_known, first_only):
+    """The port search of one query, both questions in one program: IsPushable and the reachable
+    contacts. Returns ``(pushable, at_goal, robot_ok)``: some push plan takes the movable from
+    ``start`` to ``goal``; ``(P,)`` the ports at ``goal`` the robot can end in (port order), from
+    the robot at ``robot`` (anywhere unless ``robot_known``); whether it can end at ``robot_goal``
+    (False unless ``goal_known``). With ``first_only`` (IsPushable) the search stops at the first
+    port reached at the goal, otherwise once every usable port there is reached.
 
     Two robot floods, independent of the port search, run as one stacked flood (one loop body): the
     robot's region with the movable at ``start``, and the component of ``robot_goal`` with the
-    movable at ``goal``. The robot ends at ``robot_goal`` iff that component holds a port cell
-    reached at the goal, or (``start == goal``) a cell of the robot's region."""
+    movable at ``goal``; skipped (a ``cond``) when neither cell is known. The robot ends at
+    ``robot_goal`` iff that component holds a port cell reached at the goal, or (``start == goal``)
+    a cell of the robot's region."""
     graph = PortGraph(planes, search)
-    free = jnp.stack([graph.footprint_free(start), graph.footprint_free(goal)])
-    seeds = jnp.stack([jnp.where(robot_known, graph.cell_plane(robot[0:1], robot[1:2], jnp.ones(1, bool)), free[0]),
-                       graph.cell_plane(robot_goal[0:1], robot_goal[1:2], goal_known[None])])
-    region, goal_region = bits.flood(seeds, free, graph.h, graph.w)
+    one = jnp.ones(1, bool)
+
+    def floods():
+        free = jnp.stack([graph.footprint_free(start), graph.footprint_free(goal)])
+        seeds = jnp.stack([jnp.where(robot_known, graph.cell_plane(robot[0:1], robot[1:2], one), free[0]),
+                           graph.cell_plane(robot_goal[0:1], robot_goal[1:2], goal_known[None])])
+        return bits.flood(seeds, free, graph.h, graph.w)
+
+    def anywhere():  # every free cell around the start (port_ok already says which are free), none at the goal
+        ones = jnp.full_like(graph.valid, jnp.uint32(0xFFFFFFFF))
+        return jnp.stack([ones, jnp.zeros_like(ones)])
+
+    region, goal_region = jax.lax.cond(robot_known | goal_known, floods, anywhere)
     region = jnp.where(graph.valid_at(start), region, jnp.uint32(0))  # no state at all
-    reach = graph.search(graph.start_ports(start, region), goal, stop_at_goal=False)
+    reach = graph.search(graph.start_ports(start, region), goal, first_only)
     at_goal = graph.reached(reach, goal)
     pr, pc = graph.port_cells(goal)
-    robot_ok = jnp.any(at_goal & graph.test_cells(goal_region, pr, pc))
-    robot_ok = robot_ok | (jnp.all(start == goal) & jnp.any(region & goal_region != 0))
-    return at_goal[graph.port_slot], goal_known & robot_ok
+    same = jnp.all(start == goal)
+    robot_ok = jnp.any(at_goal & graph.test_cells(goal_region, pr, pc)) | (same & jnp.any(region & goal_region != 0))
+    pushable = (same & graph.valid_at(start)) | jnp.any(at_goal)
+    return pushable, at_goal[graph.port_slot], goal_known & robot_ok
