@@ -59,6 +59,19 @@ class Shape:
         if self.contact not in CONTACT_RULES:
             raise ValueError(f"contact rule {self.contact!r} is not one of {', '.join(CONTACT_RULES)}")
 
+    def __hash__(self) -> int:
+        # computed once: shapes key the kernels' caches and tables on every query (the generated
+        # hash rebuilt the tuple of cells each time: 0.3 s of a paper_tables job)
+        value = self.__dict__.get("_hash")
+        if value is None:
+            value = self.__dict__["_hash"] = hash((self.cells, self.cof, self.contact))
+        return value
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state.pop("_hash", None)  # str hashes differ between processes: never carry one over
+        return state
+
     @cached_property
     def offsets(self) -> np.ndarray:
         """``(k, 2)`` int64 array of the footprint offsets."""

@@ -274,7 +274,7 @@ def test_long_batches_run_in_calls_of_the_search_capacity_with_the_reference_ans
 
     def counted(items, launch):
         items = list(items)
-        calls.append([len(item[2]) for item in items if len(item) == 3])  # search calls: (bucket, graphs, part)
+        calls.append([len(item[1]) for item in items if isinstance(item, tuple)])  # search calls: (bucket, part, graphs)
         return pipelined(items, launch)
 
     monkeypatch.setattr(batch, "pipelined", counted)
@@ -483,7 +483,7 @@ def test_the_port_graph_cache_evicts_the_least_recently_used_and_answers_stay_ex
     from ppp_jax.kernels import batch
 
     cache = batch.GraphCache(2)
-    planes = [batch.PortPlanes(*(np.full(3, k, np.uint32) for _ in range(3))) for k in range(3)]
+    planes = [np.full(3, k, np.uint32) for k in range(3)]
     cache.put(("a",), planes[0])
     cache.put(("b",), planes[1])
     assert cache.get(("a",)) is planes[0]  # now b is the least recently used

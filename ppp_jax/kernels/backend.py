@@ -9,8 +9,7 @@ import numpy as np
 from .. import reference
 from ..queries import Costs, CPath, PushQuery
 from ..world import Cell
-from . import ports
-from .batch import run_batched
+from .batch import search_ports
 from .config import ensure_configured
 from .tables import contacts_of_ports, supports_ports
 
@@ -29,19 +28,11 @@ class JaxBackend:
         ok = [supports_ports(q.shape) for q in queries]
         return [i for i, f in enumerate(ok) if f], [i for i, f in enumerate(ok) if not f]
 
-    def _searched(self, queries: Sequence[PushQuery], first_only: bool) -> list:
-        """The port search (:func:`~.ports.port_search`) of each query; IsPushable (``first_only``)
-        ignores the robot's cells."""
-        fixed = {"first_only": True, "robot_known": False, "goal_known": False} if first_only else {"first_only": False}
-        return run_batched("port_search", ports.port_search, ("planes", "search"),
-                           ("start", "goal", "robot", "robot_goal", "goal_known", "robot_known", "first_only"),
-                           queries, self._compiled, fixed)
-
     def is_pushable(self, queries: Sequence[PushQuery]) -> np.ndarray:
         out = np.zeros(len(queries), dtype=bool)
         fast, slow = self._split(queries)
         if fast:
-            out[fast] = [bool(pushable) for pushable, _, _ in self._searched([queries[i] for i in fast], True)]
+            out[fast] = [bool(row[0]) for row in search_ports([queries[i] for i in fast], True, self._compiled)]
         for i in slow:  # documented fallback: footprints with holes or corner-only joints
             out[i] = reference.is_pushable(queries[i])
         return out
@@ -50,9 +41,9 @@ class JaxBackend:
         out: list[tuple[Cell, ...]] = [()] * len(queries)
         fast, slow = self._split(queries)
         if fast:
-            res = self._searched([queries[i] for i in fast], False)
-            for i, (_, at_goal, robot_ok) in zip(fast, res, strict=True):
-                out[i] = contacts_of_ports(queries[i], at_goal, bool(robot_ok))
+            res = search_ports([queries[i] for i in fast], False, self._compiled)
+            for i, row in zip(fast, res, strict=True):
+                out[i] = contacts_of_ports(queries[i], row[2:], bool(row[1]))
         for i in slow:
             out[i] = reference.reachable_contacts(queries[i])
         return out

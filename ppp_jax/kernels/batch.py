@@ -1,16 +1,17 @@
-"""The one kernel dispatch: the only place that jits, vmaps, pads, chunks and pipelines.
+"""The one kernel dispatch: the only place that jits, vmaps, pads, loops and pipelines.
 
 :func:`jit_kernel` compiles every kernel of the package (ports, cost maps, the tabletop tables),
 counting its traces in the one :data:`TRACES` counter and applying :func:`~.config.configure`'s
-settings before the first call. :func:`run_batched` packs port-graph queries into padded buckets,
-runs a kernel per chunk and unpacks. Port-graph queries run in two phases: :func:`port_graphs`
-builds the port planes once per distinct ``(grid, shape)`` of a call (vmapped, no ``while_loop``)
-and keeps them in the :data:`GRAPHS` cache for later calls; the IsPushable and contacts kernels
-then only search.
+settings before the first call. Port-graph queries run in two phases: :func:`port_graphs` builds
+the graph record (:class:`~.ports.Layout`) once per distinct ``(grid, shape)`` (vmapped over a fixed
+pair of lanes, no ``while_loop``) and keeps it in the :data:`GRAPHS` cache for later calls; then
+:func:`search_ports` answers IsPushable and the contacts, a call's queries searched one after
+another by one looped program (:func:`looped`).
 
-Grids are padded with walls up to multiples of :data:`~.tables.GRID_QUANTUM`, shape tables to
-fixed minimum sizes, and batches to chunks of :data:`CHUNK` (a single query runs alone), so a sweep
-compiles each kernel once per grid size and chunk size. Results return to NumPy once per chunk.
+Grids are padded with walls up to multiples of :data:`~.tables.GRID_QUANTUM`, shape tables to size
+classes (:data:`MIN_SIZES`), and calls to fixed capacities whose use is data (the query count), so
+a sweep compiles each kernel once per grid bucket (see docs/kernels.md, "Cold start"). Results
+return to NumPy once per call, one array each.
 """
 
 from __future__ import annotations
@@ -27,18 +28,9 @@ import numpy as np
 
 from ..queries import PushQuery
 from ..world import Shape
-from . import ports
+from . import bits, ports
 from .config import ensure_configured, env_int
-from .ports import PortPlanes
-from .tables import (
-    PortTables,
-    SearchTables,
-    grid_bucket,
-    obstacle_labels,
-    padded_grids,
-    shape_tables,
-    table_stack,
-)
+from .tables import PortTables, grid_bucket, obstacle_labels, shape_tables, table_stack
 
 #: Queries per port-search call (``PPP_JAX_SEARCH_CAPACITY``): a batch is cut into calls of at most
 #: this many queries, which the kernel searches one after another in a ``fori_loop`` whose trip
@@ -47,6 +39,9 @@ from .tables import (
 #: ``while_loop`` do. Measured on the default sweep's IsPushable queries (one core, 32x32): 0.011-0.014
 #: ms a query in calls of 32 against 0.034 in vmapped chunks of 8 and 0.09 one query a call.
 SEARCH_CAPACITY = env_int("PPP_JAX_SEARCH_CAPACITY", 32)
+#: Distinct port graphs per search call (``PPP_JAX_GRAPH_CAPACITY``): a call's graph records are
+#: sent whole (10 KiB each at 32x32), so a call of one query sends 8, not 32.
+GRAPH_CAPACITY = env_int("PPP_JAX_GRAPH_CAPACITY", 8)
 #: Port graphs per vmapped build call (``PPP_JAX_GRAPH_LANES``), fixed: the build has no
 #: ``while_loop``, and a call of 2 lanes costs about one of 1 (the call's fixed cost is most of it).
 GRAPH_LANES = env_int("PPP_JAX_GRAPH_LANES", 2)
@@ -140,10 +135,6 @@ def group(queries: Sequence[PushQuery]) -> dict[Bucket, list[int]]:
     return dict(out)
 
 
-def _cell(cell, default=(0, 0)) -> tuple[int, int]:
-    return default if cell is None else (int(cell[0]), int(cell[1]))
-
-
 def pack(grids: Sequence[tuple[np.ndarray, Shape]], bucket: Bucket, size: int) -> dict[str, np.ndarray]:
     """Stack ``(grid, shape)`` pairs (grids at most the bucket's size, padded with walls) into the
     inputs of :func:`~.ports.port_planes` (:class:`~.tables.PortTables` fields), ``size`` rows: the
@@ -154,70 +145,35 @@ def pack(grids: Sequence[tuple[np.ndarray, Shape]], bucket: Bucket, size: int) -
     return {"obst": obst, "labels": labels, **tables}
 
 
-def pack_call(queries: Sequence[PushQuery], graph_keys: Sequence[tuple], graphs: Mapping[tuple, PortPlanes],
-              bucket: Bucket, keys: Sequence[str], capacity: int, fixed: Mapping[str, object] | None = None) -> dict:
-    """The inputs of one looped search call (:func:`looped`) named by ``keys``, every array with a
-    leading axis of ``capacity`` (rows past the call's queries or graphs are never read).
+def layout_of(bucket: Bucket) -> ports.Layout:
+    """The graph-record layout of a bucket (static: part of its compiled programs)."""
+    return ports.Layout(bucket.height, bits.n_words(bucket.width), bucket.sizes[0], bucket.sizes[2])
 
-    Per distinct port graph of the call (``graph_keys[i]`` is query i's, ``graphs`` their planes):
-    ``planes`` (a :class:`~.ports.PortPlanes`) and ``search`` (a :class:`~.tables.SearchTables`: the
-    padded grid and the shape tables); per query its fields (``start``, ``goal``, ...); then
-    ``graph_of`` (each query's graph row) and ``n`` (the number of queries). ``fixed`` overrides
-    query fields with one value for every query (``first_only``, the known flags)."""
-    distinct = list(dict.fromkeys(graph_keys))
-    row = {key: k for k, key in enumerate(distinct)}
-    firsts = {}
-    for q, key in zip(queries, graph_keys, strict=True):
-        firsts.setdefault(key, q)
-    reps = [firsts[key] for key in distinct]  # a query of each graph: its grid and shape
 
-    def stacked(arrays: Sequence[np.ndarray]) -> np.ndarray:
-        out = np.zeros((capacity, *arrays[0].shape), arrays[0].dtype)
-        out[: len(arrays)] = arrays
-        return out
-
-    def planes() -> PortPlanes:
-        return PortPlanes(*(stacked(a) for a in zip(*(graphs[key] for key in distinct), strict=True)))
-
-    def search() -> SearchTables:
-        obst = padded_grids([q.obstacles for q in reps], bucket.height, bucket.width, size=capacity)
-        t = table_stack(bucket.sizes).rows([q.shape for q in reps] + [reps[0].shape] * (capacity - len(reps)))
-        return SearchTables(obst, t["foot"], t["foot_mask"], t["port_off"], t["port_slot"])
-
-    def field(values: list, dtype) -> np.ndarray:
-        out = np.zeros((capacity, *np.shape(values[0])), dtype)
-        out[: len(values)] = values
-        return out
-
-    fields: dict[str, Callable[[], object]] = {
-        "planes": planes,
-        "search": search,
-        "start": lambda: field([q.start for q in queries], np.int32),
-        "goal": lambda: field([q.goal for q in queries], np.int32),
-        "robot": lambda: field([_cell(q.robot_start, (-1, -1)) for q in queries], np.int32),
-        "robot_goal": lambda: field([_cell(q.robot_goal, (-1, -1)) for q in queries], np.int32),
-        "goal_known": lambda: field([q.robot_goal is not None for q in queries], bool),
-        "robot_known": lambda: field([q.robot_start is not None for q in queries], bool),
-        "graph_of": lambda: field([row[key] for key in graph_keys], np.int32),
-        "n": lambda: np.int32(len(queries)),
-    }
-    for k, value in (fixed or {}).items():
-        fields[k] = lambda value=value: np.full(capacity, value)
-    return {k: fields[k]() for k in keys}
+def query_rows(queries: Sequence[PushQuery], graph_rows: Sequence[int], first_only: bool, capacity: int) -> np.ndarray:
+    """``(capacity, 12) int32``: one row per query (:data:`~.ports.QUERY_COLUMNS`), zeros past them.
+    IsPushable (``first_only``) ignores the robot's cells."""
+    out = np.zeros((capacity, len(ports.QUERY_COLUMNS)), np.int32)
+    for k, (q, g) in enumerate(zip(queries, graph_rows, strict=True)):
+        robot = (-1, -1) if first_only or q.robot_start is None else q.robot_start
+        robot_goal = (-1, -1) if first_only or q.robot_goal is None else q.robot_goal
+        out[k] = (g, *q.start, *q.goal, *robot, *robot_goal, not first_only and q.robot_goal is not None,
+                  not first_only and q.robot_start is not None, first_only)
+    return out
 
 
 TABLE_KEYS = PortTables._fields
 
 
 class GraphCache:
-    """Least-recently-used port planes (:class:`~.ports.PortPlanes` of NumPy arrays) by
-    ``(bucket, shape, grid size, grid bytes)``: the queries of a precedence batch share a few grids
-    (walls plus one frozen partner), and later batches of a planner run meet the same grids again."""
+    """Least-recently-used graph records (NumPy, :class:`~.ports.Layout`) by ``(bucket, shape, grid
+    size, grid bytes)``: the queries of a precedence batch share a few grids (walls plus one frozen
+    partner), and later batches of a planner run meet the same grids again."""
 
     def __init__(self, maxsize: int) -> None:
         self.maxsize = maxsize
         self.hits = self.misses = 0
-        self._entries: OrderedDict[tuple, PortPlanes] = OrderedDict()
+        self._entries: OrderedDict[tuple, np.ndarray] = OrderedDict()
 
     def __len__(self) -> int:
         return len(self._entries)
@@ -225,17 +181,17 @@ class GraphCache:
     def __contains__(self, key: tuple) -> bool:
         return key in self._entries
 
-    def get(self, key: tuple) -> PortPlanes | None:
-        planes = self._entries.get(key)
-        if planes is None:
+    def get(self, key: tuple) -> np.ndarray | None:
+        record = self._entries.get(key)
+        if record is None:
             self.misses += 1
             return None
         self.hits += 1
         self._entries.move_to_end(key)
-        return planes
+        return record
 
-    def put(self, key: tuple, planes: PortPlanes) -> None:
-        self._entries[key] = planes
+    def put(self, key: tuple, record: np.ndarray) -> None:
+        self._entries[key] = record
         self._entries.move_to_end(key)
         while len(self._entries) > self.maxsize:
             self._entries.popitem(last=False)
@@ -246,12 +202,12 @@ class GraphCache:
 
     @property
     def nbytes(self) -> int:
-        """Bytes held by the cached planes and their keys' grids."""
-        return sum(len(key[-1]) + sum(a.nbytes for a in planes) for key, planes in self._entries.items())
+        """Bytes held by the cached records and their keys' grids."""
+        return sum(len(key[-1]) + np.asarray(record).nbytes for key, record in self._entries.items())
 
 
 #: Port graphs kept between calls (``PPP_JAX_GRAPH_CACHE`` entries; with its key's grid an entry
-#: is 3 KiB for 1x1 shapes at 32x32, 30 KiB for 8 ports at 48x48, 42 KiB at 64x64).
+#: is about 10 KiB at 32x32 (8 ports), 37 KiB at 64x64).
 GRAPHS = GraphCache(env_int("PPP_JAX_GRAPH_CACHE", 256))
 
 
@@ -265,12 +221,12 @@ def graph_key(query: PushQuery, bucket: Bucket) -> tuple:
     return (bucket, query.shape, query.obstacles.shape, query.obstacles.tobytes())
 
 
-def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> tuple[list[tuple], dict[tuple, PortPlanes]]:
-    """Each query's port-graph key (:func:`graph_key`) and the :class:`~.ports.PortPlanes` of each
-    distinct key: from :data:`GRAPHS`, the missing ones built once per distinct ``(grid, shape)``,
-    :data:`GRAPH_LANES` to a vmapped call (the last call's spare lanes all walls)."""
+def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> tuple[list[tuple], dict[tuple, np.ndarray]]:
+    """Each query's port-graph key (:func:`graph_key`) and the graph record (:class:`~.ports.Layout`)
+    of each distinct key: from :data:`GRAPHS`, the missing ones built once per distinct ``(grid,
+    shape)``, :data:`GRAPH_LANES` to a vmapped call (the last call's spare lanes all walls)."""
     keys = [graph_key(q, bucket) for q in queries]
-    found: dict[tuple, PortPlanes | None] = {}  # held here: building the rest may evict them
+    found: dict[tuple, np.ndarray | None] = {}  # held here: building the rest may evict them
     todo: list[int] = []
     for i, key in enumerate(keys):
         if key not in found:
@@ -278,7 +234,7 @@ def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> t
             if found[key] is None:
                 todo.append(i)
     lanes = GRAPH_LANES
-    fn = _compiled("port_graph", lambda *t: ports.port_planes(PortTables(*t)), cached, vmapped=True)
+    fn = _compiled("port_graph", lambda *t: ports.graph_record(PortTables(*t)), cached, vmapped=True)
 
     def launch(part, device):
         packed = pack([(queries[i].obstacles, queries[i].shape) for i in part], bucket, lanes)
@@ -286,7 +242,7 @@ def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> t
 
     for part, out in pipelined([todo[lo : lo + lanes] for lo in range(0, len(todo), lanes)], launch):
         for j, i in enumerate(part):  # copies: an entry must not hold its whole call alive
-            found[keys[i]] = PortPlanes(*(np.array(a[j]) for a in out))
+            found[keys[i]] = out[j].copy()
             GRAPHS.put(keys[i], found[keys[i]])
     return keys, found  # type: ignore[return-value]
 
@@ -323,60 +279,57 @@ def fetched(out):
     return jax.tree_util.tree_map(np.asarray, out)
 
 
-def run_batched(name: str, kernel: Callable, graph_inputs: Sequence[str], query_inputs: Sequence[str],
-                queries: Sequence[PushQuery], cached: dict, fixed: Mapping[str, object] | None = None) -> list:
-    """Apply ``kernel`` (one query's function of the inputs named by ``graph_inputs``, then
-    ``query_inputs``; see :func:`pack_call`) to every query: the port planes come from
-    :func:`port_graphs` (once per distinct grid), the kernel only searches, :data:`SEARCH_CAPACITY`
-    queries a call, one after another (:func:`looped`): one program per grid bucket, whatever the
-    batch's length. ``fixed``: query fields with one value for every query (see :func:`pack_call`).
-
-    Returns one result (a tuple of NumPy arrays, or one array) per query, in order.
-    """
+def search_ports(queries: Sequence[PushQuery], first_only: bool, cached: dict) -> list[np.ndarray]:
+    """The port search (:func:`~.ports.search_row`) of every query: ``(2 + P,) int8`` each, in
+    order (pushable, robot_ok, the ports at the goal). The graph records come from
+    :func:`port_graphs` (once per distinct grid); each call holds at most :data:`SEARCH_CAPACITY`
+    queries on at most :data:`GRAPH_CAPACITY` graphs and searches them one after another
+    (:func:`looped`): one program per grid bucket, whatever the batch."""
     results: list = [None] * len(queries)
-    keys = (*graph_inputs, *query_inputs, "graph_of", "n")
-    fn = _compiled(name, looped(kernel, len(graph_inputs)), cached)
+    fn = _compiled("port_search", looped(ports.search_row), cached, static_argnames=("layout",))
     calls = []
-    graph_of: dict[int, tuple] = {}  # query index -> its port graph's key
-    capacity = SEARCH_CAPACITY
     for bucket, idx in group(queries).items():
-        graph_keys, graphs = port_graphs([queries[i] for i in idx], bucket, cached)
-        graph_of.update(zip(idx, graph_keys, strict=True))
-        calls += [(bucket, graphs, idx[lo : lo + capacity]) for lo in range(0, len(idx), capacity)]
+        keys, records = port_graphs([queries[i] for i in idx], bucket, cached)
+        part: list[int] = []
+        rows: dict[tuple, int] = {}  # this call's graphs, by key -> record row
+        for i, key in zip(idx, keys, strict=True):
+            if len(part) == SEARCH_CAPACITY or (key not in rows and len(rows) == GRAPH_CAPACITY):
+                calls.append((bucket, part, rows))
+                part, rows = [], {}
+            part.append(i)
+            rows.setdefault(key, len(rows))
+        calls.append((bucket, part, rows))
+        graph_of = dict(zip(idx, keys, strict=True))
+        layout = layout_of(bucket)
 
-    def launch(call, device):
-        bucket, graphs, part = call
-        packed = pack_call([queries[i] for i in part], [graph_of[i] for i in part], graphs, bucket, keys, capacity,
-                           fixed)
-        return fn(*(placed(packed[k], device) for k in keys))
+        def launch(call, device, records=records, graph_of=graph_of, layout=layout):
+            _, part, rows = call
+            # rows past the call's graphs are never read: empty, not zeros (a fresh 77 KiB of zeros
+            # cost 60 us a call, half of a one-query call's host work)
+            table = np.empty((GRAPH_CAPACITY, layout.size), np.uint32)
+            table[: len(rows)] = [records[key] for key in rows]
+            q = query_rows([queries[i] for i in part], [rows[graph_of[i]] for i in part], first_only, SEARCH_CAPACITY)
+            return fn(placed(table, device), placed(q, device), np.int32(len(part)), layout=layout)
 
-    for (_, _, part), out in pipelined(calls, launch):
-        for j, i in enumerate(part):
-            results[i] = tuple(o[j] for o in out) if isinstance(out, tuple) else out[j]
+        for (_, part, _), out in pipelined(calls, launch):
+            for j, i in enumerate(part):
+                results[i] = out[j]
+        calls = []
     return results
 
 
-def looped(one: Callable, n_graph: int) -> Callable:
-    """``one`` (a function of one query's arrays: its port graph's ``n_graph`` inputs, then its own)
-    over a call's queries: ``f(*graph_inputs, *query_inputs, graph_of, n)``, every input with a
-    leading axis of the call's capacity; query ``i < n`` reads graph row ``graph_of[i]``. A
-    ``fori_loop`` whose trip count is data runs the queries one after another, so one program
-    serves every call length; rows past ``n`` of the outputs are zeros."""
+def looped(one: Callable) -> Callable:
+    """``one(record, query_row, layout)`` (one query on its graph record) over a call:
+    ``f(records (G, L), queries (Q, C), n, layout=...)``: a ``fori_loop`` whose trip count ``n``
+    is data runs query rows ``0..n-1`` one after another (row ``i`` reads record ``queries[i, 0]``),
+    so one program serves every call length; output rows past ``n`` are zeros."""
 
-    def kernel(*args):
-        *inputs, graph_of, n = args
-        graph_in, query_in = inputs[:n_graph], inputs[n_graph:]
-
-        def at(i):
-            g = graph_of[i]
-            return (*(jax.tree_util.tree_map(lambda a: a[g], x) for x in graph_in),
-                    *(jax.tree_util.tree_map(lambda a: a[i], x) for x in query_in))
-
-        shapes = jax.eval_shape(one, *at(0))
-        init = jax.tree_util.tree_map(lambda s: jnp.zeros((graph_of.shape[0], *s.shape), s.dtype), shapes)
+    def kernel(records, queries, n, *, layout):
+        shape = jax.eval_shape(lambda r, q: one(r, q, layout), records[0], queries[0])
+        init = jnp.zeros((queries.shape[0], *shape.shape), shape.dtype)
 
         def body(i, out):
-            return jax.tree_util.tree_map(lambda o, r: o.at[i].set(r), out, one(*at(i)))
+            return out.at[i].set(one(records[queries[i, 0]], queries[i], layout))
 
         return jax.lax.fori_loop(0, n, body, init)
 
@@ -389,11 +342,13 @@ def placed(array, device: jax.Device):
     return array if len(jax.local_devices()) == 1 else jax.device_put(array, device)
 
 
-def _compiled(name: str, kernel: Callable, cached: dict, vmapped: bool = False) -> Callable:
+def _compiled(name: str, kernel: Callable, cached: dict, vmapped: bool = False,
+              static_argnames: Sequence[str] = ()) -> Callable:
     """The one jitted ``kernel`` of ``name`` (per backend instance; jit itself keys its programs by
-    the inputs' shapes, counted in :data:`TRACES` by :func:`_shapes`)."""
+    the inputs' shapes and static arguments, counted in :data:`TRACES` by :func:`_shapes`)."""
     if name not in cached:
-        cached[name] = jit_kernel(name, kernel, vmapped=vmapped, sizes=lambda *a: _shapes(a))
+        cached[name] = jit_kernel(name, kernel, vmapped=vmapped, static_argnames=static_argnames,
+                                  sizes=lambda *a, **kw: (*_shapes(a), *kw.values()))
     return cached[name]
 
 

@@ -13,6 +13,7 @@ Arrays: ``obst (H, W) bool``; anchors range over the same ``(H, W)`` grid.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import jax
@@ -20,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from . import bits
-from .tables import PortTables, SearchTables
+from .tables import PortTables
 
 
 def window(grid: jax.Array, off: jax.Array, h: int, w: int) -> jax.Array:
@@ -126,19 +127,70 @@ def port_planes(tables: PortTables) -> PortPlanes:
     return PortPlanes(bits.pack(valid), port_ok, conn & port_ok[:, None] & port_ok[None, :])
 
 
-class PortGraph:
-    """One query's view of a grid's :class:`PortPlanes`, with the grid and shape geometry
-    (:class:`~.tables.SearchTables`) where the search needs the robot's own cells (contacts).
-    Without them the width is the planes' words' (``32 NW``): cells past the grid are never valid."""
+class Geometry(NamedTuple):
+    """The grid and shape geometry a port search needs besides the :class:`PortPlanes` (the robot's
+    own cells: floods and contacts); ports by slot."""
 
-    def __init__(self, planes: PortPlanes, search: SearchTables | None = None) -> None:
+    free: jax.Array       # (H, NW) packed free cells of the grid
+    foot: jax.Array       # (K, 2) int32 footprint offsets
+    foot_mask: jax.Array  # (K,) bool
+    port_off: jax.Array   # (P, 2) int32
+    port_slot: jax.Array  # (P,) int32 slot of each port
+
+
+class Layout(NamedTuple):
+    """The static layout of a *graph record*: one grid's :class:`PortPlanes` and :class:`Geometry`
+    for one shape as ONE flat uint32 vector (the graph kernel's output, the search's input, the
+    cache's entry: one array each way instead of eight)."""
+
+    h: int   # rows of the bucket
+    nw: int  # words a row
+    k: int   # footprint table size
+    p: int   # ports
+
+    def fields(self) -> tuple[tuple[str, tuple[int, ...], type], ...]:
+        h, nw, k, p = self
+        return (("valid", (h, nw), jnp.uint32), ("port_ok", (p, h, nw), jnp.uint32),
+                ("slot_conn", (p, p, h, nw), jnp.uint32), ("free", (h, nw), jnp.uint32),
+                ("foot", (k, 2), jnp.int32), ("foot_mask", (k,), jnp.bool_), ("port_off", (p, 2), jnp.int32),
+                ("port_slot", (p,), jnp.int32))
+
+    @property
+    def size(self) -> int:
+        return sum(math.prod(shape) for _, shape, _ in self.fields())
+
+
+def graph_record(tables: PortTables) -> jax.Array:
+    """``(Layout.size,) uint32``: the graph record of one grid and shape (see :class:`Layout`)."""
+    planes = port_planes(tables)
+    parts = (*planes, bits.pack(~tables.obst), tables.foot, tables.foot_mask, tables.port_off, tables.port_slot)
+    words = [x.astype(jnp.uint32) if x.dtype == jnp.bool_ else jax.lax.bitcast_convert_type(x, jnp.uint32)
+             for x in parts]
+    return jnp.concatenate([x.reshape(-1) for x in words])
+
+
+def record_parts(record: jax.Array, layout: Layout) -> tuple[PortPlanes, Geometry]:
+    """The planes and geometry of a graph record (static slices)."""
+    out, at = [], 0
+    for _, shape, dtype in layout.fields():
+        n = math.prod(shape)
+        x = record[at : at + n].reshape(shape)
+        at += n
+        out.append(x != 0 if dtype == jnp.bool_ else jax.lax.bitcast_convert_type(x, dtype))
+    return PortPlanes(*out[:3]), Geometry(*out[3:])
+
+
+class PortGraph:
+    """One query's view of a grid's :class:`PortPlanes` and :class:`Geometry`. The width is the
+    planes' words' (``32 NW``): cells past the grid are never valid nor free."""
+
+    def __init__(self, planes: PortPlanes, geometry: Geometry) -> None:
         self.valid, self.port_ok, self.slot_conn = planes
         self.h = self.valid.shape[-2]
-        self.w = search.obst.shape[1] if search is not None else bits.WORD * self.valid.shape[-1]
-        if search is not None:
-            self.obst = search.obst
-            self.foot, self.foot_mask = search.foot, search.foot_mask
-            self.port_off, self.port_slot = search.port_off, search.port_slot
+        self.w = bits.WORD * self.valid.shape[-1]
+        self.free = geometry.free
+        self.foot, self.foot_mask = geometry.foot, geometry.foot_mask
+        self.port_off, self.port_slot = geometry.port_off, geometry.port_slot
 
     def valid_at(self, anchor: jax.Array) -> jax.Array:
         """Whether ``anchor`` is a valid anchor."""
@@ -167,7 +219,7 @@ class PortGraph:
     def footprint_free(self, anchor: jax.Array) -> jax.Array:
         """``(H, NW)`` packed robot-free cells with the movable at ``anchor``."""
         cover = self.cell_plane(anchor[0] + self.foot[:, 0], anchor[1] + self.foot[:, 1], self.foot_mask)
-        return bits.pack(~self.obst) & ~cover
+        return self.free & ~cover
 
     def port_cells(self, anchor: jax.Array) -> tuple[jax.Array, jax.Array]:
         """``(P,)`` rows and cols of the port cells at ``anchor``."""
@@ -213,7 +265,21 @@ class PortGraph:
         return out
 
 
-def port_search(planes, search, start, goal, robot, robot_goal, goal_known, robot_known, first_only):
+#: The columns of a query row (int32) of :func:`search_row`.
+QUERY_COLUMNS = ("graph", "start_r", "start_c", "goal_r", "goal_c", "robot_r", "robot_c", "robot_goal_r",
+                 "robot_goal_c", "goal_known", "robot_known", "first_only")
+
+
+def search_row(record: jax.Array, query: jax.Array, layout: Layout) -> jax.Array:
+    """The port search of one query row (:data:`QUERY_COLUMNS`) on its graph record:
+    ``(2 + P,) int8``: pushable, robot_ok, then the ports at the goal (see :func:`port_search`)."""
+    planes, geometry = record_parts(record, layout)
+    pushable, at_goal, robot_ok = port_search(planes, geometry, query[1:3], query[3:5], query[5:7], query[7:9],
+                                              query[9] != 0, query[10] != 0, query[11] != 0)
+    return jnp.concatenate([jnp.stack([pushable, robot_ok]), at_goal]).astype(jnp.int8)
+
+
+def port_search(planes, geometry, start, goal, robot, robot_goal, goal_known, robot_known, first_only):
     """The port search of one query, both questions in one program: IsPushable and the reachable
     contacts. Returns ``(pushable, at_goal, robot_ok)``: some push plan takes the movable from
     ``start`` to ``goal``; ``(P,)`` the ports at ``goal`` the robot can end in (port order), from
@@ -226,7 +292,7 @@ def port_search(planes, search, start, goal, robot, robot_goal, goal_known, robo
     movable at ``goal``; skipped (a ``cond``) when neither cell is known. The robot ends at
     ``robot_goal`` iff that component holds a port cell reached at the goal, or (``start == goal``)
     a cell of the robot's region."""
-    graph = PortGraph(planes, search)
+    graph = PortGraph(planes, geometry)
     one = jnp.ones(1, bool)
 
     def floods():

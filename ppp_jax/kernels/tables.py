@@ -140,17 +140,6 @@ class PortTables(NamedTuple):
     port_slot: Any   # (P,) int32 slot of each port; port_off, port_mask and port_rank are by slot
 
 
-class SearchTables(NamedTuple):
-    """The per-query inputs of the port searches besides a grid's port planes (see
-    :class:`~.ports.PortPlanes`): the grid and the shape geometry, by slot like :class:`PortTables`."""
-
-    obst: Any        # (H, W) bool
-    foot: Any        # (K, 2) int32
-    foot_mask: Any   # (K,) bool
-    port_off: Any    # (P, 2) int32, by slot
-    port_slot: Any   # (P,) int32
-
-
 @lru_cache(maxsize=256)
 def supports_ports(shape: Shape) -> bool:
     """Whether the port-graph kernels apply (the footprint's boundary is one simple curve)."""
