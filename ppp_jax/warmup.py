@@ -69,6 +69,14 @@ def warm(grids: Iterable[tuple[int, int]], shapes: Sequence[Shape], costs: Costs
     outside the GIL)."""
     from .backends import get_backend
 
+    t0 = time.perf_counter()
+    buckets = tuple(dict.fromkeys(grid_bucket(h, w) for h, w in grids))
+    todo = [(b, s) for b in buckets for s in dict.fromkeys(shapes) if (backend, b, s, costs) not in WARMED]
+    if todo and report is not None:  # before the backend's imports (jax: 2 s)
+        grids_text = ", ".join(f"{h}x{w}" for h, w in dict.fromkeys(b for b, _ in todo))
+        where = f"the cache {cache_dir()}" if backend == "jax" else "numba's cache"
+        report(f"ppp-jax: preparing the {backend} kernels for {grids_text} grids (compiled once per machine, "
+               f"then loaded from {where})...")
     counts = before = None
     if backend == "jax":
         from .kernels.compiles import COUNTS, install
@@ -76,14 +84,6 @@ def warm(grids: Iterable[tuple[int, int]], shapes: Sequence[Shape], costs: Costs
         install()
         counts, before = COUNTS, COUNTS.copy()
     be = get_backend(backend)
-    t0 = time.perf_counter()
-    buckets = tuple(dict.fromkeys(grid_bucket(h, w) for h, w in grids))
-    todo = [(b, s) for b in buckets for s in dict.fromkeys(shapes) if (backend, b, s, costs) not in WARMED]
-    if todo and report is not None:
-        grids_text = ", ".join(f"{h}x{w}" for h, w in dict.fromkeys(b for b, _ in todo))
-        where = f"the cache {cache_dir()}" if backend == "jax" else "numba's cache"
-        report(f"ppp-jax: preparing the {backend} kernels for {grids_text} grids (compiled once per machine, "
-               f"then loaded from {where})...")
     jobs: list[Callable[[], object]] = []
     for (h, w), shape in todo:
         q = warm_query(h, w, shape)
