@@ -7,7 +7,10 @@ per search node, and any result can be recomputed on the reference.
 
 from __future__ import annotations
 
+import os
+import sys
 from collections.abc import Iterator, Sequence
+from pathlib import Path
 from typing import Protocol
 
 import numpy as np
@@ -16,7 +19,9 @@ from . import reference
 from .queries import Costs, CPath, PushQuery
 from .world import Cell
 
-BACKENDS = ("jax", "numba", "reference")
+#: Every backend, fastest on a CPU first: the pushing world's, in the order ``auto`` tries them there
+#: (:func:`ppp_jax.budget.preference`).
+BACKENDS = ("numba", "jax", "reference")
 #: The methods of the :class:`Backend` protocol that answer a batch of queries (first argument), the
 #: ones a proxy (timing, counting) wraps.
 QUERY_METHODS = ("is_pushable", "cost_maps", "iter_cost_maps", "forward_maps", "reachable_contacts",
@@ -125,10 +130,31 @@ _SHARED: dict[str, Backend] = {}
 
 def get_backend(name: str) -> Backend:
     """The process's backend called ``name`` (one of :data:`BACKENDS`); ImportError when its
-    optional extra is missing."""
+    optional extra is missing. The first numba backend of a process says on stderr when its kernels
+    are about to be compiled (:func:`numba_cache_cold`), so a first run is not 30 s of silence."""
     if name not in _SHARED:
+        if name == "numba" and numba_cache_cold():
+            print("ppp-jax: compiling the numba kernels (first run only, about 30 s)...", file=sys.stderr, flush=True)
         _SHARED[name] = _new_backend(name)
     return _SHARED[name]
+
+
+#: The numba kernels every plan calls (module, function): IsPushable, the contacts, the C-paths.
+NUMBA_ENTRY_POINTS = (("ports", "search"), ("ports", "goal_contacts"), ("states", "c_path_moves"))
+
+
+def numba_cache_cold() -> bool:
+    """Whether numba will compile :data:`NUMBA_ENTRY_POINTS` on first use: its on-disk cache
+    (``__pycache__`` beside ``ppp_jax/compiled``, or ``NUMBA_CACHE_DIR``) holds no index of one of
+    them newer than its source. A look at file names and times only: numba is not imported."""
+    source = Path(__file__).with_name("compiled")
+    cache = Path(os.environ["NUMBA_CACHE_DIR"]) if os.environ.get("NUMBA_CACHE_DIR") else source / "__pycache__"
+    tag = f"py{sys.version_info.major}{sys.version_info.minor}.nbi"
+    for module, function in NUMBA_ENTRY_POINTS:
+        built = (source / f"{module}.py").stat().st_mtime
+        if not any(index.stat().st_mtime >= built for index in cache.rglob(f"{module}.{function}-*.{tag}")):
+            return True
+    return False
 
 
 def _new_backend(name: str) -> Backend:

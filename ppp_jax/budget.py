@@ -1,54 +1,94 @@
-"""The size guard: the memory one query needs, checked against a budget before planning; and the
-``auto`` backend choice (numba on a CPU when installed).
+"""The size guard and the ``auto`` backend: which backend runs a problem, and whether it fits.
 
-A query's memory grows with the square of the map's area: every backend returns dense
-``(H, W, H, W)`` int32 cost maps, the reference builds the explicit composite graph (about
-:data:`REFERENCE_BYTES_PER_STATE` bytes per (anchor, robot cell) state: node ids, COO and CSR
-edges, its transpose, Dijkstra's distances) one query at a time, and the JAX kernel holds
-bit-packed planes of ``(A, H, W/32)`` words (see :mod:`ppp_jax.kernels.costmap`), decodes them into
-the padded dense map, keeps several calls in flight and returns a batch's maps as one list (the
-planners ask for up to one map per movable in a batch). Calibrated with ``ppp-jax plan`` under
-``/usr/bin/time -v``: one query at 32x32-64x64 (both backends), a 64x64 map with 40 movables
-(jax: estimate 3.30 GiB, peak 3.20 GiB) and a 128x128 map with 16 movables (jax: estimate
-24.2 GiB, peak 17.3 GiB).
+:func:`estimate` is the peak resident memory of a ``ppp-jax plan`` process on one backend: the
+process before its first query (:data:`BASE`) plus the largest backend query the planner asks, the
+answers it holds at once and their host-side processing; :func:`check` refuses a problem (one line,
+exit 2) only when no backend the world supports fits the budget, and names the one that would. The
+model, per backend (``A`` the most valid anchors of a movable, ``F`` free cells, ``S = A x F``
+composite states, ``D = (H x W)^2 x 4`` bytes a dense ``(H, W, H, W)`` int32 cost map):
+
+- ``numba`` (one query at a time, compiled): a C-path searches a lazily zeroed ``(H W, H W)`` array
+  (only the rows of reached anchors are touched: at most ``A x H x W x 4`` bytes) with two FIFO
+  queues of 12 bytes a state (one when the step costs are equal); a neighbourhood (ELPLAN's
+  perturbation) or a forward map fills a dense map (``D``) and the queues for the states it reaches.
+- ``jax``: the cost-map kernels hold bit-packed planes of ``(A, H, W/32)`` words (:data:`JAX_PLANES`
+  of them, on the grid padded to :data:`JAX_GRID_QUANTUM`), about twice that at their peak, and
+  decode a map into the padded dense array; :data:`JAX_DEPTH` calls per device are in flight.
+- ``reference``: the explicit composite graph of every query (:data:`REFERENCE_BYTES_PER_STATE`).
+- The planners: LPLAN, the flat and basic planners ask C-paths (and IsPushable and contact
+  queries, which are small); ELPLAN adds one eps-neighbourhood map at a time; ELPLAN-k one full
+  forward map; the sequential planner and ``auto`` hold a batch of forward maps
+  (:data:`~ppp_jax.planners.sequential.FORWARD_MAP_BYTES`, at least one map) with the previous
+  map and its processing (about 1.5 maps), and their open list grows with the time budget
+  (:data:`SEARCH_BYTES_PER_S`).
+
+Calibrated by ``python benchmarks/memory.py`` (the measured peaks and the estimates, both
+backends, 32x32 to 128x128: docs/benchmarks.md): the estimate is never below the measured peak and
+at most twice it.
+
+``auto`` (:func:`preference`): the backends a world supports (:attr:`ppp_jax.task.Task.backends`,
+fastest on a CPU first), those not installed left out; JAX first when ``JAX_PLATFORMS`` names an
+accelerator; on a CPU the reference before JAX for problems too small to repay JAX's start-up
+(:data:`AUTO_JAX_WORK`); then the first that fits the memory budget.
 """
 
 from __future__ import annotations
 
 import importlib.util
 import os
+from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
 
+from .backends import BACKENDS
 from .errors import InputError
 from .world import Problem
 
+MIB = 1 << 20
+#: The module each backend needs (the reference needs nothing beyond the dependencies).
+MODULES = {"numba": "numba", "jax": "jax", "reference": None}
+#: Resident memory of a plan process before its queries: the interpreter, NumPy, SciPy and the
+#: planners; numba's compiled kernels; JAX's runtime and its compiled programs. Measured: a 12x16
+#: problem peaks at 166 / 267 / 473 MiB (reference / numba / jax), a 32x32 one with 8 movables at
+#: 270 MiB on numba and 640 MiB on JAX (its programs for the grids and batch sizes met).
+BASE = {"reference": 200 * MIB, "numba": 300 * MIB, "jax": 768 * MIB}
 #: Bytes of the reference backend per composite state (measured: 238-250 at 32x32-64x64).
 REFERENCE_BYTES_PER_STATE = 260
+#: Bytes of the numba backend's FIFO queues per state: an int64 state and an int32 key, per queue.
+NUMBA_QUEUE_BYTES = 12
 #: The JAX kernels pad grids to multiples of this (``kernels.tables.GRID_QUANTUM``).
 JAX_GRID_QUANTUM = 16
 #: Calls in flight per JAX device (``kernels.batch.DEPTH``): ``JAX_DEPTH * devices + 1`` at once.
 JAX_DEPTH = 2
-#: Fixed cost of the JAX backend (XLA's compiled programs for the port and cost-map kernels at
-#: their padded sizes, and its buffers): ~110 MiB for one kernel, more for several.
-JAX_OVERHEAD = 256 << 20
+#: Bit planes of ``(A, H, W/32)`` words the JAX cost-map kernels hold per query: 16 cost planes,
+#: the ring, masks and the decode.
+JAX_PLANES = 40
+#: The sequential planner's open list and its maps of states, per second of its time budget (a
+#: 32x32 map with 8 movables: 140 MiB in 10 s on numba).
+SEARCH_BYTES_PER_S = 16 * MIB
 #: The default budget: this share of the machine's (or the container's) memory.
 DEFAULT_SHARE = 0.5
-#: ``auto`` picks jax when free cells x movables reach this. A reference query costs about 1 us
-#: per composite state (free cells squared: 0.1 s at 300 free cells, 0.9 s at 930, 4 s at 1700)
-#: and a problem asks O(movables^2) of them; JAX pays 2-5 s of tracing and compiling, then
-#: milliseconds a query. At 2000 (e.g. 3 movables on 700 free cells) both take a few seconds.
+#: On a CPU, ``auto`` puts JAX before the reference when free cells x movables reach this. A
+#: reference query costs about 1 us per composite state (free cells squared: 0.1 s at 300 free
+#: cells, 0.9 s at 930, 4 s at 1700) and a problem asks O(movables^2) of them; JAX pays 2-5 s of
+#: tracing and compiling, then milliseconds a query. At 2000 (e.g. 3 movables on 700 free cells)
+#: both take a few seconds.
 AUTO_JAX_WORK = 2000
+#: What each planner asks beyond IsPushable and contact queries: C-paths only, one
+#: eps-neighbourhood at a time, one full forward map at a time, or batches of maps (see above).
+PLANNER_QUERIES = {"lplan": "c_path", "flat": "c_path", "basic": "c_path", "exact": "c_path",
+                   "elplan": "neighbourhood", "elplan-k": "forward", "sequential": "maps", "auto": "maps",
+                   "cost-map": "forward"}  # ppp-jax show --cost-map
 
 
 class Estimate(NamedTuple):
-    """Memory of the largest query of a problem on one backend, times the queries held at once."""
+    """The peak memory of planning a problem on one backend (see the module docstring)."""
 
     bytes: int
-    states: int     # (anchor, robot cell) states of its composite graph
+    states: int     # (anchor, robot cell) states of its largest query
     backend: str
-    in_flight: int  # queries (dense maps) the backend holds at once
+    in_flight: int  # dense maps held at once
 
 
 def jax_devices() -> int:
@@ -104,38 +144,108 @@ def _anchors(problem: Problem) -> int:
     return max(counts, default=0)
 
 
-def estimate(problem: Problem, backend: str) -> Estimate:
-    """The memory of the largest one-movable query of ``problem`` on ``backend``."""
+def estimate(problem: Problem, backend: str, planner: str = "elplan", seconds: float | None = None,
+             queues: int = 1) -> Estimate:
+    """The peak memory of planning ``problem`` with ``planner`` on ``backend`` (see the module
+    docstring); ``seconds`` is the sequential planner's time budget (its default when None), and
+    ``queues`` 2 when the transit and push costs differ (numba's two FIFO queues)."""
+    from .planners.elplan import DEFAULT_EPS
+    from .planners.sequential import DEFAULT_TIME_BUDGET, FORWARD_MAP_BYTES
+
     h, w = problem.shape
     free = int((~np.asarray(problem.walls, dtype=bool)).sum())
     anchors = _anchors(problem)
     states = anchors * free
+    kind = PLANNER_QUERIES.get(planner, "maps")
+    near = min(anchors, int((2 * DEFAULT_EPS + 1) ** 2)) * free  # the states of an eps-neighbourhood
     if backend == "jax":
         q = JAX_GRID_QUANTUM
         hb, wb = -(-h // q) * q, -(-w // q) * q
         dense = (hb * wb) ** 2 * 4
-        planes = anchors * hb * (-(-wb // 32)) * 4 * 40  # 16 cost planes, the ring, masks, the decode
-        flight = JAX_DEPTH * jax_devices() + 1
-        held = max(flight, len(problem.movables))  # a batch's maps, returned as one list
-        total = JAX_OVERHEAD + held * dense + flight * (dense + planes)  # + each call's decode buffers
-        return Estimate(total, states, backend, held)
-    dense = (h * w) ** 2 * 4
-    return Estimate(dense + REFERENCE_BYTES_PER_STATE * states, states, backend, 1)
+        planes = anchors * hb * (-(-wb // 32)) * 4 * JAX_PLANES
+        c_path, one_map = 2 * planes, dense + planes
+    elif backend == "numba":
+        dense = (h * w) ** 2 * 4
+        queue = NUMBA_QUEUE_BYTES * queues
+        c_path = anchors * h * w * 4 + queue * states
+        one_map = dense + queue * (near if kind == "neighbourhood" else states)
+    else:
+        dense = (h * w) ** 2 * 4
+        c_path = one_map = dense + REFERENCE_BYTES_PER_STATE * states
+    held = 1
+    if kind == "c_path":
+        query = c_path
+    elif kind in ("neighbourhood", "forward"):
+        query = max(c_path, one_map)
+    else:  # a batch of forward maps, the previous one and its processing, the open list
+        per = max(1, min(len(problem.movables), FORWARD_MAP_BYTES // dense))
+        if backend == "jax":  # the calls in flight decode their own maps
+            per = max(per, JAX_DEPTH * jax_devices() + 1)
+        held = per + 1
+        search = SEARCH_BYTES_PER_S * (DEFAULT_TIME_BUDGET if seconds is None else seconds)
+        processing = 3 * dense // 2 + one_map - dense  # the reached mask, its components, the transient
+        query = max(c_path, held * dense + processing) + int(search)
+    return Estimate(BASE[backend] + int(query), states, backend, held)
 
 
-def check(problem: Problem, backend: str, budget: int, source: str) -> Estimate:
-    """The estimate, or InputError naming it and the budget when it is above."""
-    est = estimate(problem, backend)
-    if est.bytes > budget:
-        h, w = problem.shape
-        held = f", {est.in_flight} dense maps at once" if est.in_flight > 1 else ""
-        other = backend != "jax" and estimate(problem, "jax").bytes <= budget
-        raise InputError(
-            f"this {h}x{w} problem needs about {gib(est.bytes)} on the {backend} backend "
-            f"({est.states:,} composite states a query{held}), above the memory budget of {gib(budget)}: "
-            f"use a smaller map{', the jax backend' if other else ''}, or raise --memory-budget",
-            source)
-    return est
+def installed(backend: str) -> bool:
+    """Whether ``backend``'s module can be imported (found without importing it)."""
+    module = MODULES.get(backend)
+    return module is None or available(module)
+
+
+def preference(supported: Sequence[str] = BACKENDS, problem: Problem | None = None) -> list[str]:
+    """The installed backends of ``supported`` (fastest on a CPU first) in the order ``auto`` tries
+    them: JAX first on an accelerator; on a CPU, for a problem too small to repay JAX's start-up
+    (:data:`AUTO_JAX_WORK`), the reference before JAX."""
+    order = [b for b in supported if installed(b)]
+    if "jax" in order and on_accelerator():
+        order.remove("jax")
+        order.insert(0, "jax")
+    elif problem is not None and "jax" in order and "reference" in order:
+        free = int((~np.asarray(problem.walls, dtype=bool)).sum())
+        if free * max(len(problem.movables), 1) < AUTO_JAX_WORK and order.index("jax") < order.index("reference"):
+            order.remove("reference")
+            order.insert(order.index("jax"), "reference")
+    return order
+
+
+def default_backend(supported: Sequence[str] = BACKENDS) -> str:
+    """``auto`` for a sweep of a world supporting ``supported``: the first of :func:`preference`
+    (numba on a CPU when installed and supported, JAX on an accelerator, else JAX, else the reference)."""
+    order = preference(supported)
+    if not order:
+        raise InputError(f"none of its backends ({', '.join(supported)}) is installed", "backend.name")
+    return order[0]
+
+
+def choose(problem: Problem, backend: str, budget: int, source: str, planner: str = "elplan",
+           supported: Sequence[str] = BACKENDS, seconds: float | None = None, queues: int = 1) -> Estimate:
+    """The backend that plans ``problem`` and its estimate: ``backend`` itself, or for ``auto`` the
+    first of :func:`preference` that fits ``budget``. InputError (naming ``source``) when it does not
+    fit, with every supported backend's estimate and the one that would fit, if any."""
+    order = preference(supported, problem) if backend == "auto" else [backend]
+    tried = []
+    for name in order:
+        est = estimate(problem, name, planner, seconds, queues)
+        if est.bytes <= budget:
+            return est
+        tried.append(est)
+    others = [estimate(problem, b, planner, seconds, queues) for b in preference(supported, problem) if b not in order]
+    fits = [e for e in others if e.bytes <= budget]
+    h, w = problem.shape
+    needs = ", ".join(f"{gib(e.bytes)} on {e.backend}" for e in tried + [e for e in others if e not in fits])
+    if fits:
+        advice = f"the {fits[0].backend} backend would fit (about {gib(fits[0].bytes)}): use --backend {fits[0].backend}"
+    else:
+        advice = "no installed backend fits: use a smaller map"
+    raise InputError(f"this {h}x{w} problem needs about {needs} ({tried[0].states:,} composite states a query), "
+                     f"above the memory budget of {gib(budget)}: {advice}, or raise --memory-budget", source)
+
+
+def choose_backend(problem: Problem, supported: Sequence[str] = BACKENDS, planner: str = "elplan") -> str:
+    """``auto``'s backend for ``problem`` under the default budget (:func:`choose`)."""
+    return choose(problem, "auto", default_budget(), problem.name, planner, supported).backend
 
 
 def available(module: str) -> bool:
@@ -147,25 +257,3 @@ def on_accelerator() -> bool:
     """Whether ``JAX_PLATFORMS`` asks JAX for an accelerator first (read without importing JAX)."""
     first = os.environ.get("JAX_PLATFORMS", "").split(",")[0].strip().lower()
     return first not in ("", "cpu")
-
-
-def default_backend() -> str:
-    """The sweeps' ``backend=auto``: numba when installed (the fastest CPU backend; its kernels are
-    compiled once and cached on disk), unless ``JAX_PLATFORMS`` names an accelerator; else jax
-    (the batched path), else the reference."""
-    if available("numba") and not on_accelerator():
-        return "numba"
-    return "jax" if available("jax") else "reference"
-
-
-def choose_backend(problem: Problem) -> str:
-    """``auto``'s choice for one problem: numba when installed (the fastest on a CPU), unless
-    ``JAX_PLATFORMS`` names an accelerator or its (conservative, the reference's) memory estimate
-    is above the default budget; else jax for problems large enough to repay its start-up and
-    reference for the others (also when jax cannot be imported)."""
-    if available("numba") and not on_accelerator() and estimate(problem, "numba").bytes <= default_budget():
-        return "numba"
-    free = int((~np.asarray(problem.walls, dtype=bool)).sum())
-    if free * max(len(problem.movables), 1) < AUTO_JAX_WORK:
-        return "reference"
-    return "jax" if available("jax") else "reference"

@@ -23,19 +23,43 @@ def _load(args: argparse.Namespace):
     return io.load_problem(args.problem, level=args.level)
 
 
-def _backend(args: argparse.Namespace, problem):
-    """The backend ``--backend`` names (``auto``: by the problem's size), once the memory of its
-    largest query is known to fit ``--memory-budget``."""
+def _backend(args: argparse.Namespace, problem, planner: str = "cost-map", seconds: float | None = None,
+             costs=None):
+    """The backend ``--backend`` names (``auto``: the fastest installed one that fits, see
+    :func:`ppp_jax.budget.preference`) once its memory estimate is known to fit ``--memory-budget``,
+    and that estimate; a one-line note on stderr says which backend runs and why."""
     from . import budget
-    from .backends import get_backend
+    from .backends import BACKENDS, get_backend
 
     limit = budget.parse_size(args.memory_budget) if args.memory_budget is not None else budget.default_budget()
-    name = budget.choose_backend(problem) if args.backend == "auto" else args.backend
-    budget.check(problem, name, limit, args.problem)
+    queues = 2 if costs is not None and costs.transit != costs.push else 1
+    est = budget.choose(problem, args.backend, limit, args.problem, planner, BACKENDS, seconds, queues)
+    why = ""
+    if args.backend == "auto":
+        why = " (auto"
+        if est.backend == "jax" and not budget.on_accelerator() and not budget.installed("numba"):
+            why += "; pip install '.[numba]' for the faster CPU backend"
+        why += ")"
+    h, w = problem.shape
+    print(f"ppp-jax: {problem.name}: {h}x{w}, {len(problem.movables)} movables; backend {est.backend}{why}, "
+          f"about {budget.gib(est.bytes)} of the {budget.gib(limit)} memory budget"
+          + (f"; {_time_note(args, problem)}" if planner != "cost-map" else ""), file=sys.stderr, flush=True)
     try:
-        return get_backend(name)
+        return get_backend(est.backend)
     except ImportError as err:
-        raise InputError(f"the {name} backend is not available: {err}", "--backend") from None
+        raise InputError(f"the {est.backend} backend is not available: {err}", "--backend") from None
+
+
+def _time_note(args: argparse.Namespace, problem) -> str:
+    """What bounds the plan's time, in words (the header of ``plan``)."""
+    from .planners.lplan import call_limit
+    from .planners.run import time_limit
+
+    seconds = time_limit(args.planner, args.time_budget)
+    text = f"planner {args.planner}, " + (f"time budget {seconds:g} s" if seconds is not None else "no time budget")
+    if args.planner in ("elplan", "lplan", "elplan-k") and seconds is None:
+        text += f" (Plan() call limit {call_limit(problem, args.limit):,})"
+    return text
 
 
 def cmd_show(args: argparse.Namespace) -> int:
@@ -105,9 +129,19 @@ def cmd_plan(args: argparse.Namespace) -> int:
     costs, limit = _costs(args), configs.limit(args.limit)
     eps = configs.float_in(args.eps, "--eps", 0)
     state_budget = configs.int_in(args.state_budget, "--state-budget", 1)
+    time_budget = None if args.time_budget is None else configs.float_in(args.time_budget, "--time-budget", 1e-3)
     problem = _load(args)
+    from .planners.run import check_arguments, time_limit
+
+    try:  # every refusal before the header line, so an error stays one line
+        check_arguments(problem, args.planner, limit, eps, args.contacts, args.k, args.perturbation_budget,
+                        args.node_budget, time_budget, state_budget)
+    except InputError as err:
+        raise InputError(err.message, args.problem if err.source == problem.name else err.source, err.line,
+                         err.col, err.field) from None
     show = args.progress or sys.stderr.isatty()
-    backend = CountingBackend(_backend(args, problem), piece=PIECE if show else None)
+    backend = CountingBackend(_backend(args, problem, args.planner, time_limit(args.planner, time_budget), costs),
+                              piece=PIECE if show else None)
     t0 = time.perf_counter()
     try:
         with Progress(backend) if show else nullcontext():
@@ -118,14 +152,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
                                   perturbation_budget=configs.int_in(args.perturbation_budget,
                                                                      "--perturbation-budget", 1),
                                   node_budget=configs.int_in(args.node_budget, "--node-budget", 1),
-                                  time_budget=configs.float_in(args.time_budget, "--time-budget", 1e-3))
+                                  time_budget=time_budget)
     except InputError as err:  # the planners name the problem; the user knows the file
         if err.source != problem.name:
             raise
         raise InputError(err.message, args.problem, err.line, err.col, err.field) from None
-    elapsed = time.perf_counter() - t0
+    result.timings["total_s"] = time.perf_counter() - t0
     plan = result.to_plan(problem)
-    plan["timings"]["total_s"] = round(elapsed, 6)
     print(result.summary(problem))
     if args.out:
         io.save_plan(plan, args.out)
@@ -192,10 +225,12 @@ def build_parser() -> argparse.ArgumentParser:
         from .backends import BACKENDS
 
         p.add_argument("--backend", choices=("auto", *BACKENDS), default="auto",
-                       help="kernel backend; auto (default): jax for problems large enough to repay its "
-                            "start-up, else reference")
+                       help="kernel backend; auto (default): numba when installed (the fastest on a CPU), "
+                            "JAX when JAX_PLATFORMS names an accelerator, else jax for problems large enough "
+                            "to repay its start-up and reference for the others; the first of these whose "
+                            "memory estimate fits --memory-budget")
         p.add_argument("--memory-budget", default=None, metavar="SIZE",
-                       help="refuse problems whose largest query needs more memory (e.g. 4G, 512M; "
+                       help="refuse problems that need more memory on every backend (e.g. 4G, 512M; "
                             "default: half of this machine's memory)")
 
     p = add("show", cmd_show, "print a problem as ASCII; optionally draw it or a cost map as PNG")
@@ -251,8 +286,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "and proofs that no linear plan exists (beyond the paper; auto always learns)")
     p.add_argument("--node-budget", type=int, default=DEFAULT_NODE_BUDGET,
                    help=f"sequential/auto: composite states expanded before giving up (default {DEFAULT_NODE_BUDGET})")
-    p.add_argument("--time-budget", type=float, default=DEFAULT_TIME_BUDGET,
-                   help=f"sequential/auto: wall seconds before giving up (default {DEFAULT_TIME_BUDGET:g})")
+    p.add_argument("--time-budget", type=float, default=None, metavar="SECONDS",
+                   help=f"wall seconds before any planner gives up with status limit (default: "
+                        f"{DEFAULT_TIME_BUDGET:g} for sequential and auto, none for the others)")
     p.add_argument("--k", type=int, default=DEFAULT_K,
                    help=f"elplan-k: how many times one movable may be perturbed (default {DEFAULT_K})")
     p.add_argument("--perturbation-budget", type=int, default=DEFAULT_BUDGET,

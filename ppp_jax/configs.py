@@ -25,7 +25,7 @@ from .planners.elplan import DEFAULT_EPS
 from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
 from .planners.exact import DEFAULT_STATE_BUDGET
 from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS, DEFAULT_LEARN
-from .planners.sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET
+from .planners.sequential import DEFAULT_NODE_BUDGET
 from .queries import MAX_COST, Costs
 from .vocab import RESUME_MODES
 
@@ -99,6 +99,19 @@ def output_file(path: str | os.PathLike | None, key: str) -> None:
             else write_error(NotADirectoryError(20, "Not a directory"), path)
 
 
+def backend(name: object, supported: tuple[str, ...], key: str = "backend.name") -> str:
+    """The backend ``name`` stands for among a world's ``supported`` ones (``auto``: the fastest
+    installed here, :func:`ppp_jax.budget.default_backend`), installed; else InputError naming ``key``."""
+    from .budget import default_backend, installed
+
+    if name == "auto":
+        return default_backend(supported)
+    name = one_of(name, key, supported)
+    if not installed(name):
+        raise InputError(f"the {name} backend is not installed here (pip install '.[{name}]')", key)
+    return name
+
+
 # ----------------------------------------------------------------------------------- schemas
 
 def _generator_default(name: str) -> Any:
@@ -148,9 +161,12 @@ class PlannerConf:
     #: ELPLAN-k: perturbations of one movable, and perturbation nodes per problem
     k: int = DEFAULT_K
     perturbation_budget: int = DEFAULT_BUDGET
-    #: sequential and auto: states expanded and wall seconds per problem
+    #: sequential and auto: states expanded per problem
     node_budget: int = DEFAULT_NODE_BUDGET
-    time_budget: float = DEFAULT_TIME_BUDGET
+    #: wall seconds per problem (on its own clock) before any planner gives up with limit; None: the
+    #: planner's default, DEFAULT_TIME_BUDGET for sequential and auto, none for the others (their
+    #: records then do not depend on the machine's speed); hashed as DEFAULT_TIME_BUDGET when None
+    time_budget: float | None = None
 
 
 @dataclass
@@ -279,11 +295,7 @@ def validate(cfg: Mapping) -> dict:
     limit(planner.get("limit"), "planner.limit")
     float_in(planner.get("eps", DEFAULT_EPS), "planner.eps", 0)
     costs(planner.get("transit_cost", 1), planner.get("push_cost", 1), ("planner.transit_cost", "planner.push_cost"))
-    if cfg["backend"]["name"] == "auto":  # conf/backend/auto.yaml: the fastest one installed here
-        from .budget import default_backend
-
-        cfg["backend"] = {**cfg["backend"], "name": default_backend()}
-    one_of(cfg["backend"]["name"], "backend.name", BACKENDS)
+    cfg["backend"] = {**cfg["backend"], "name": backend(cfg["backend"]["name"], tuple(getattr(task, "backends", BACKENDS)))}
     one_of(cfg.get("resume", "check"), "resume", RESUME_MODES)
     int_in(cfg.get("tables", {}).get("bootstrap", 1000), "tables.bootstrap", 0)
     check = getattr(task, "validate", None)  # what only the task's world knows (its planners, generator)

@@ -26,6 +26,7 @@ from .configs import normalize, validate, writable_dir
 from .errors import InputError
 from .generate import LATE_DEFAULTS
 from .planners.lplan import DEFAULT_LEARN
+from .planners.sequential import DEFAULT_TIME_BUDGET
 
 #: Config keys that say which slice of the sweep a job runs; left out of the ``config`` column.
 SLICE_KEYS = ("n", "chunk")
@@ -37,6 +38,11 @@ BOOKKEEPING_KEYS = ("n_values", "problems_per_n", "chunks", "modes")
 #: Planner settings added after sweeps first wrote records, at their do-nothing values (as
 #: :data:`~ppp_jax.generate.LATE_DEFAULTS` for the generator): older records keep their hash.
 LATE_PLANNER_DEFAULTS: dict[str, object] = {"learn": DEFAULT_LEARN}
+#: Planner settings whose default became None ("the planner's default") after records were written
+#: with a number: hashed as that number, so older records keep their hash (``time_budget``: before
+#: issue 23 the sequential and auto planners read 60 s and the others ignored it; now None means
+#: the same).
+NULL_PLANNER_DEFAULTS: dict[str, object] = {"time_budget": DEFAULT_TIME_BUDGET}
 
 
 class ConfigMismatch(InputError):
@@ -67,6 +73,7 @@ def record_config(cfg: dict) -> dict:
     body["experiment"] = {k: v for k, v in body["experiment"].items() if k not in BOOKKEEPING_KEYS}
     for group, late in (("generator", LATE_DEFAULTS), ("planner", LATE_PLANNER_DEFAULTS)):
         body[group] = {k: v for k, v in body[group].items() if not (k in late and v == late[k])}
+    body["planner"].update({k: v for k, v in NULL_PLANNER_DEFAULTS.items() if body["planner"].get(k, v) is None})
     return body
 
 

@@ -18,7 +18,7 @@ from typing import NamedTuple
 import pandas as pd
 
 from . import task as tasks
-from .backends import Backend, MemoBackend
+from .backends import BACKENDS, Backend, MemoBackend
 from .errors import InputError
 from .experiment import base_row
 from .generate import GenerationError, GeneratorConfig, random_problem
@@ -27,7 +27,7 @@ from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
 from .planners.result import PlanResult
 from .planners.run import plan_steps
 from .planners.scheduler import Finished, Steps, schedule
-from .planners.sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET
+from .planners.sequential import DEFAULT_NODE_BUDGET
 from .queries import Costs
 from .simulate import replay
 from .task import Rows
@@ -206,7 +206,7 @@ def _plan_search(problem: Problem, mode: str, cfg: dict, backend_name: str) -> S
                       k=int(planner.get("k", DEFAULT_K)),
                       perturbation_budget=int(planner.get("perturbation_budget", DEFAULT_BUDGET)),
                       node_budget=int(planner.get("node_budget", DEFAULT_NODE_BUDGET)),
-                      time_budget=float(planner.get("time_budget", DEFAULT_TIME_BUDGET)),
+                      time_budget=planner.get("time_budget"),
                       **_search_options(planner))
 
 
@@ -258,6 +258,7 @@ class PushingTask:
     kind = "ppp"
     modes = MODES
     columns = COLUMNS
+    backends = BACKENDS
     title = "# PPP experiments: Tables II-IV"
 
     @property
@@ -288,7 +289,8 @@ class PushingTask:
         int_in(planner["k"], "planner.k", 1)
         int_in(planner["perturbation_budget"], "planner.perturbation_budget", 1)
         int_in(planner["node_budget"], "planner.node_budget", 1)
-        float_in(planner["time_budget"], "planner.time_budget", 1e-3)
+        if planner["time_budget"] is not None:
+            float_in(planner["time_budget"], "planner.time_budget", 1e-3)
         for n in sorted({n for n, _ in job_slices(cfg)}):
             generator_config(cfg, n)
 

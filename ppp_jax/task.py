@@ -35,6 +35,10 @@ class Task(Protocol):
     modes: tuple[str, ...]
     #: The record schema: column name -> pandas dtype, in file order (a contract).
     columns: Mapping[str, str]
+    #: The backends its runner supports, fastest on a CPU first: ``backend=auto`` takes the first
+    #: one installed (JAX first on an accelerator; :func:`ppp_jax.budget.default_backend`), and
+    #: another backend is refused before any job runs.
+    backends: tuple[str, ...]
     #: The columns :meth:`tables` needs (checked before building, with an error naming them).
     required: tuple[str, ...]
     #: The heading of the task's Markdown report.

@@ -77,3 +77,7 @@ AUTO_STAGES: tuple[AutoStage, ...] = get_args(AutoStage)
 #: records of another config or an unreadable file; ``redo-corrupt`` re-runs unreadable files.
 Resume = Literal["check", "redo-corrupt"]
 RESUME_MODES: tuple[Resume, ...] = get_args(Resume)
+
+#: The tabletop world's PDDL task planners (``ppp-jax retrieve --planner``, ``experiment.task_planner``).
+TaskPlanner = Literal["pyperplan", "fast-downward"]
+TASK_PLANNERS: tuple[TaskPlanner, ...] = get_args(TaskPlanner)

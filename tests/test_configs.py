@@ -15,6 +15,7 @@ from hydra.errors import ConfigCompositionException
 from omegaconf import OmegaConf
 
 from ppp_jax import configs, experiment, records
+from ppp_jax import task as tasks
 from ppp_jax.errors import InputError
 from ppp_jax.sweep import check_command_line
 
@@ -57,7 +58,13 @@ def compose_and_validate(combos: list[tuple[str, str, str, str]], tmp_path: Path
             assert cfg.generator.name == gen and OmegaConf.is_missing(cfg, "n") is False
             plain = OmegaConf.to_container(cfg, resolve=True)
             plain.pop("hydra", None)
+            supported = tasks.get(plain["experiment"]["kind"]).backends
+            if backend != "auto" and backend not in supported:  # e.g. the tabletop world on numba
+                with pytest.raises(InputError, match=r"^backend\.name: must be one of " + ", ".join(supported)):
+                    configs.validate(plain)
+                continue
             checked = configs.validate(plain)
+            assert checked["backend"]["name"] in supported
             expected = "literal" if exp == "paper_tables" else "components"  # the paper mode's Plan()
             assert checked["planner"]["contacts"] == expected and checked["planner"]["k"] == 2
 
@@ -104,7 +111,7 @@ def test_a_misspelt_key_is_an_error_naming_it(override, key):
     ({"chunk": 3}, "chunk", "from 0 to 0"),
     ({"experiment__n_values": []}, "experiment.n_values", "at least one"),
     ({"experiment__modes": ["graph", "nul"]}, "experiment.modes", "one of graph, null"),
-    ({"backend__name": "gpu"}, "backend.name", "one of jax, numba, reference"),
+    ({"backend__name": "gpu"}, "backend.name", "one of numba, jax, reference"),
     ({"resume": "sometimes"}, "resume", "one of check, redo-corrupt"),
     ({"experiment__problems_per_n": 0}, "experiment.problems_per_n", ">= 1"),
     ({"generator__shapes": {"3x3": 1.0}}, "generator", "unknown shapes"),

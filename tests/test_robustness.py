@@ -164,7 +164,7 @@ def test_planner_refusals_name_the_file_not_the_problem(tmp_path, capsys):
 def test_the_size_guard_refuses_with_the_estimate_and_the_budget(tmp_path, capsys):
     out = tmp_path / "p.json"
     code, _, err = run_cli(["plan", CORRIDOR, "--memory-budget", "1K", "--out", out], capsys)
-    assert_one_line_error(code, err, "needs about", "memory budget of", "--memory-budget")
+    assert_one_line_error(code, err, "needs about", "on jax", "on reference", "memory budget of", "--memory-budget")
     assert not out.exists()
     code, _, err = run_cli(["plan", CORRIDOR, "--memory-budget", "lots"], capsys)
     assert_one_line_error(code, err, "--memory-budget")
@@ -188,6 +188,58 @@ def test_auto_picks_the_reference_for_small_problems_and_jax_for_large_ones(monk
     movables = tuple(replace(m, start=(m.start[0] + 3, m.start[1] + 3), goal=(m.goal[0] + 3, m.goal[1] + 3))
                      for m in small.movables)
     assert budget.choose_backend(Problem("room", walls, (1, 1), None, movables)) == "jax"
+
+
+def test_the_guard_refuses_only_when_no_backend_fits_and_names_the_one_that_would(monkeypatch, capsys):
+    """``auto`` falls back to the next installed backend that fits; a named backend that does not fit
+    is refused with the one that would; the header line says which runs and its estimate."""
+    monkeypatch.setattr(budget, "available", lambda module: True)  # every backend installed
+    problem = io.load_problem(CORRIDOR)
+    est = {b: budget.estimate(problem, b).bytes for b in ("numba", "jax", "reference")}
+    assert est["reference"] < est["numba"] < est["jax"]  # the corridor is tiny: the process base dominates
+    between = (est["reference"] + est["numba"]) // 2
+    assert budget.choose(problem, "auto", est["jax"], "p").backend == "numba"  # the fastest on a CPU
+    assert budget.choose(problem, "auto", between, "p").backend == "reference"  # numba and jax do not fit
+    with pytest.raises(InputError, match=r"needs about .* on jax, .*the reference backend would fit .*"
+                                         r"use --backend reference, or raise --memory-budget"):
+        budget.choose(problem, "jax", between, "p")
+    with pytest.raises(InputError, match="no installed backend fits"):
+        budget.choose(problem, "auto", est["reference"] - 1, "p")
+    code, out, err = run_cli(["plan", CORRIDOR, "--memory-budget", f"{between >> 10}K"], capsys)
+    assert code == 0 and err.startswith("ppp-jax: corridor: ") and "backend reference (auto)" in err
+
+
+def test_auto_takes_the_worlds_first_installed_backend_and_jax_on_an_accelerator(monkeypatch):
+    from ppp_jax.tabletop.motion import BACKENDS as TABLETOP
+
+    monkeypatch.setattr(budget, "available", lambda module: True)
+    assert budget.default_backend() == "numba" and budget.default_backend(TABLETOP) == "reference"
+    monkeypatch.setattr(budget, "available", lambda module: module != "numba")
+    assert budget.default_backend() == "jax" and budget.default_backend(TABLETOP) == "reference"
+    monkeypatch.setenv("JAX_PLATFORMS", "cuda,cpu")
+    assert budget.default_backend() == "jax" and budget.default_backend(TABLETOP) == "jax"
+
+
+def test_the_memory_estimates_follow_the_calibrated_model():
+    """The figures of ``benchmarks/memory.py`` (docs/benchmarks.md): on a 128x128 map with 16 movables
+    the numba estimate is 1.53 GiB (measured peak 0.77 GiB) and JAX's 2.37 GiB (1.44 GiB); the
+    sequential planner adds its batch of maps and its open list."""
+    from ppp_jax.generate import rooms_and_corridors
+    from ppp_jax.world import Movable, Problem, Shape
+
+    walls = rooms_and_corridors(np.random.default_rng(0), 128, 128, (8, 8), (8, 13), 3)
+    free = [(int(r), int(c)) for r, c in np.argwhere(~walls)]
+    problem = Problem("big", walls, free[0], None, (Movable("A", Shape(((0, 0),)), free[1], free[2]),))
+    numba, jax = budget.estimate(problem, "numba"), budget.estimate(problem, "jax")
+    h, w = walls.shape
+    anchors, cells = int((~walls).sum()), int((~walls).sum())
+    lazy = anchors * h * w * 4 + budget.NUMBA_QUEUE_BYTES * anchors * cells
+    assert numba.bytes == budget.BASE["numba"] + max(lazy, (h * w) ** 2 * 4 + 12 * 49 * cells)
+    dense = (h * w) ** 2 * 4  # a perturbation's dense map, and on JAX the kernels' planes beside it
+    assert budget.BASE["jax"] + dense < jax.bytes < budget.BASE["jax"] + 2 * dense
+    assert budget.estimate(problem, "jax", "lplan").bytes < jax.bytes  # C-paths only, no dense map
+    assert budget.estimate(problem, "numba", "sequential").bytes > numba.bytes
+    assert budget.estimate(problem, "numba", queues=2).bytes > numba.bytes  # two FIFO queues
 
 
 def test_the_progress_line_counts_the_queries_answered_and_leaves_the_plan_alone():

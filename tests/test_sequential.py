@@ -81,6 +81,64 @@ def test_budgets_end_the_search_with_limit():
         plan_problem(p, "auto", time_budget=0)
 
 
+#: The planners whose stages look at the clock (the flat and basic planners ask n C-paths and stop).
+TIMED = ("elplan", "lplan", "elplan-k", "exact", "sequential", "auto")
+
+
+@pytest.mark.parametrize("planner", TIMED)
+def test_every_planner_looks_at_the_clock_and_stops_with_limit(planner, monkeypatch):
+    """With a deadline that has passed at its first look, each planner ends with ``limit`` and says
+    why, whatever stage looks first (a Plan() call, the heuristic, an expansion, the exact search)."""
+    from ppp_jax.planners import scheduler
+
+    looks = []
+
+    def passed(self):
+        looks.append(self.seconds)
+        return self.seconds is not None
+
+    monkeypatch.setattr(scheduler.Deadline, "passed", passed)
+    linear = problem("flat")
+    assert plan_problem(linear, planner, time_budget=None).status != "limit" or planner in ("sequential", "auto")
+    looks.clear()
+    result = plan_problem(linear, planner, time_budget=7.5)
+    assert result.status == "limit" and "time budget of 7.5 s reached" in result.reason, result.reason
+    assert looks and max(looks) <= 7.5  # the budget, or what auto left a stage of it
+
+
+def test_the_time_budget_defaults_to_60_s_for_sequential_and_auto_only(capsys):
+    from ppp_jax.planners.run import time_limit
+    from ppp_jax.planners.sequential import DEFAULT_TIME_BUDGET
+
+    assert [time_limit(p, None) for p in ("sequential", "auto", "elplan", "lplan")] == [DEFAULT_TIME_BUDGET] * 2 + [None] * 2
+    assert time_limit("elplan", 5) == 5.0
+    assert main(["plan", str(PAPER / "dead_end.txt"), "--planner", "auto", "--backend", "reference"]) == 0
+    header = capsys.readouterr().err.splitlines()[0]
+    assert header.startswith("ppp-jax: dead_end: ") and f"planner auto, time budget {DEFAULT_TIME_BUDGET:g} s" in header
+    assert main(["plan", str(PAPER / "dead_end.txt"), "--backend", "reference"]) == 0
+    assert "planner elplan, no time budget (Plan() call limit " in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_a_time_budget_holds_within_ten_percent_on_a_big_map():
+    """The issue's case: the sequential planner on a 64x64 map with 40 movables stopped after 33-39 s
+    of a 5 s budget (the heuristic's 40 cost maps and each expansion's 40 forward maps ignored the clock)."""
+    import sys
+
+    sys.path.insert(0, str(PAPER.parents[1] / "benchmarks"))
+    from scale import scaled
+
+    from ppp_jax.budget import installed
+    from ppp_jax.generate import random_problem
+
+    backend = "numba" if installed("numba") else "jax"
+    big = random_problem(scaled("rooms64", 64, 40), 0, backend=backend)
+    for planner, seconds in (("sequential", 5.0), ("sequential", 10.0), ("auto", 5.0)):
+        result = plan_problem(big, planner, backend=backend, time_budget=seconds)
+        spent = sum(v for k, v in result.timings.items() if k != "kernel_s")
+        assert result.status in ("limit", "solved") and spent <= 1.1 * seconds, (planner, seconds, result.timings)
+
+
 def test_auto_reports_its_stage():
     linear = problem("flat")
     first = solved(plan_problem(linear, "auto"), linear)

@@ -4,11 +4,13 @@ The stages of :data:`~ppp_jax.vocab.AUTO_STAGES` run in order until one solves t
 ELPLAN (bounded by its Plan() call limit, n**3 by default), ELPLAN-k (bounded by its perturbation
 budget), then the sequential planner; the Plan() of both ELPLANs with option ``learn`` (see
 :mod:`~ppp_jax.planners.lplan`: with many movables a chronological Plan() fails on interactions of
-three or more movables that the pairwise graphs miss, and cannot be interrupted). The budget split: the whole run has ``budget.seconds`` of wall
-time; ELPLAN cannot be interrupted, so its time is spent first; ELPLAN-k stops (``limit``) at its node
+three or more movables that the pairwise graphs miss). The budget split: the whole run has
+``budget.seconds`` of wall time (:data:`~ppp_jax.planners.sequential.DEFAULT_TIME_BUDGET` by default);
+ELPLAN may spend all of it (it stops at its Plan() call limit, or with ``limit`` when the time is up,
+checked before each perturbation and at every Plan() call); ELPLAN-k stops (``limit``) at its node
 budget or when it has spent :data:`ELPLAN_K_SHARE` of the seconds left (checked at each perturbation
-node), and the sequential stage gets the seconds left (and the full node budget); a stage is skipped
-when no time is left.
+node and Plan() call), and the sequential stage gets the seconds left (and the full node budget); a
+stage is skipped when no time is left.
 ELPLAN-k is also skipped when the start is dead by the sequential planner's pairwise test
 (:func:`~ppp_jax.planners.sequential.frozen_off_goal`: movables that block each other's every push,
 one off its goal), which the sequential stage then reports at once as ``unsolvable``.
@@ -58,7 +60,7 @@ def stages(limit: int | None = None, eps: float = DEFAULT_EPS, options: SearchOp
     learning = replace(options, learn=True)
 
     def elplan(problem: Problem, backend: Backend, costs: Costs, budget: Budget) -> PlanResult:
-        return plan_elplan(problem, backend, costs, limit, False, eps, learning)
+        return plan_elplan(problem, backend, costs, limit, False, eps, learning, budget.seconds)
 
     def elplan_k(problem: Problem, backend: Backend, costs: Costs, budget: Budget) -> PlanResult:
         share = budget.seconds * ELPLAN_K_SHARE

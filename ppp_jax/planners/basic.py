@@ -9,15 +9,21 @@ from ..world import Problem
 from .result import PlanResult, Segment, timed
 
 
-def plan_basic(problem: Problem, backend: Backend, costs: Costs = Costs()) -> PlanResult:
-    """An optimal plan of a problem with exactly one movable (InputError otherwise); ``unsolvable``
-    when no pushing C-path exists."""
+def check(problem: Problem) -> None:
+    """InputError unless the basic planner can take ``problem``: one movable, with a goal."""
     if len(problem.movables) != 1:
         raise InputError(f"the basic planner handles one movable; this problem has {len(problem.movables)}",
                          problem.name)
+    if problem.movables[0].goal is None:
+        raise InputError(f"movable {problem.movables[0].name!r} has no goal: nothing for the basic planner to do",
+                         problem.name)
+
+
+def plan_basic(problem: Problem, backend: Backend, costs: Costs = Costs()) -> PlanResult:
+    """An optimal plan of a problem with exactly one movable (InputError otherwise); ``unsolvable``
+    when no pushing C-path exists."""
+    check(problem)
     m = problem.movables[0]
-    if m.goal is None:
-        raise InputError(f"movable {m.name!r} has no goal: nothing for the basic planner to do", problem.name)
     query = PushQuery(problem.walls, m.shape, m.start, m.goal, problem.robot_start, problem.robot_goal)
     timings: dict[str, float] = {}
     with timed(timings, "push_c_path_s"):

@@ -43,7 +43,19 @@ from .precedence import (
     two_cycle_with,
 )
 from .result import Counters, PlanResult, zero_timings
-from .scheduler import Effect, Request, Steps, Sync, ask, drive, drive_iter, resume, timed
+from .scheduler import (
+    NO_DEADLINE,
+    Deadline,
+    Effect,
+    Request,
+    Steps,
+    Sync,
+    ask,
+    drive,
+    drive_iter,
+    resume,
+    timed,
+)
 
 #: The experiments' epsilon: three robot diameters, in cells.
 DEFAULT_EPS = 3.0
@@ -196,11 +208,14 @@ def perturb_configuration(problem: Problem, backend: Backend, costs: Costs, prec
     return drive(perturb_configuration_steps(problem, costs, prec, eps, counters), backend)
 
 
-def perturb_configuration_steps(problem: Problem, costs: Costs, prec: Precedence, eps: float,
-                                counters: Counters) -> Steps[tuple[Perturbation, str | None, Failure | None]]:
-    """:func:`perturb_configuration` as a resumable search."""
+def perturb_configuration_steps(problem: Problem, costs: Costs, prec: Precedence, eps: float, counters: Counters,
+                                deadline: Deadline = NO_DEADLINE) -> Steps[tuple[Perturbation, str | None, Failure | None]]:
+    """:func:`perturb_configuration` as a resumable search; failure ``limit`` once ``deadline`` has passed
+    (checked before each movable is perturbed)."""
     state = Perturbation(problem.start, prec)
     while (cycle := obstruction(state.prec)) is not None:
+        if deadline.passed():
+            return state, deadline.reason, "limit"
         index = select(problem, state)
         if index is None:
             goal_cycle = find_cycle(state.prec.gpg)
@@ -221,21 +236,23 @@ def perturb_configuration_steps(problem: Problem, costs: Costs, prec: Precedence
 
 def plan_elplan(problem: Problem, backend: Backend, costs: Costs = Costs(), limit: int | None = None,
                 null_graph: bool = False, eps: float = DEFAULT_EPS,
-                options: SearchOptions = DEFAULT_SEARCH) -> PlanResult:
+                options: SearchOptions = DEFAULT_SEARCH, seconds: float | None = None) -> PlanResult:
     """ELPLAN: the graphs, Perturb-Configuration (only if the MPG has a cycle), then LPLAN on the updated graph.
 
     ``null_graph`` keeps the perturbation phase but lets the final search ignore the graph; ``options``
     say how Plan() branches. No plan: ``unsolvable`` when a movable is stuck even alone, the
-    perturbation fails or LPLAN fails; ``limit`` when the Plan() call limit is reached; the result's
-    ``failure`` says which (:data:`~ppp_jax.vocab.FAILURES`).
+    perturbation fails or LPLAN fails; ``limit`` when the Plan() call limit is reached or ``seconds``
+    have passed (checked before each perturbation and at every Plan() call; None: no time budget);
+    the result's ``failure`` says which (:data:`~ppp_jax.vocab.FAILURES`).
     """
-    return drive(elplan_steps(problem, backend.name, costs, limit, null_graph, eps, options), backend)
+    return drive(elplan_steps(problem, backend.name, costs, limit, null_graph, eps, options, seconds), backend)
 
 
 def elplan_steps(problem: Problem, backend_name: str, costs: Costs = Costs(), limit: int | None = None,
                  null_graph: bool = False, eps: float = DEFAULT_EPS,
-                 options: SearchOptions = DEFAULT_SEARCH) -> Steps[PlanResult]:
+                 options: SearchOptions = DEFAULT_SEARCH, seconds: float | None = None) -> Steps[PlanResult]:
     """:func:`plan_elplan` as a resumable search, its result naming backend ``backend_name``."""
+    deadline = Deadline.start(seconds)
     counters, timings = Counters(), zero_timings()
     with timed(timings, "precedence_s"):
         prec, calls = yield from build_steps(problem, problem.start)
@@ -249,13 +266,13 @@ def elplan_steps(problem: Problem, backend_name: str, costs: Costs = Costs(), li
     if prec.stuck:
         return unsolved("unsolvable", not_linear(prec.stuck, None), "stuck alone")
     with timed(timings, "perturb_s"):
-        state, why, failure = yield from perturb_configuration_steps(problem, costs, prec, eps, counters)
+        state, why, failure = yield from perturb_configuration_steps(problem, costs, prec, eps, counters, deadline)
     counters.perturbed_movables = len(state.handled)
     counters.perturbation_pushes = sum(ch.isupper() for leg in state.legs for ch in leg.moves)
     if why and failure:
-        return unsolved("unsolvable", f"perturbation failed: {why}", failure)
+        return unsolved("limit" if failure == "limit" else "unsolvable", f"perturbation failed: {why}", failure)
     graph = empty_graph(problem.names) if null_graph else state.prec.mpg
-    search = LinearSearch(problem, None, graph, call_limit(problem, limit), counters, options)
+    search = LinearSearch(problem, None, graph, call_limit(problem, limit), counters, options, deadline)
     with timed(timings, "search_s"):
         outcome = yield from search.steps(state.config)
     if outcome.status != "solved":

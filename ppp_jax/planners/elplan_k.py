@@ -63,6 +63,7 @@ from .lplan import (
 )
 from .precedence import build, empty_graph, find_cycle, gpg_test, ipg_test, obstruction
 from .result import Counters, PlanResult, timed, zero_timings
+from .scheduler import NO_DEADLINE, Deadline
 
 #: Default perturbations of one movable, and perturbation nodes per problem (per pass).
 DEFAULT_K = 2
@@ -121,6 +122,8 @@ class PerturbSearch:
         self.floor = 0
         #: When the pass stops (``time.perf_counter()``); set per pass by :func:`plan_elplan_k`.
         self.deadline = math.inf
+        #: When the whole search stops (both passes and the LPLAN runs inside).
+        self.overall = NO_DEADLINE
         #: The first failure met, and the last LPLAN outcome that did not solve (for the reason).
         self.failure: Failure | None = None
         self.lplan: Outcome | None = None
@@ -133,7 +136,8 @@ class PerturbSearch:
         if key in self.seen:
             return None
         self.seen.add(key)
-        if self.nodes - self.floor >= self.bounds.budget or time.perf_counter() > self.deadline:
+        if self.nodes - self.floor >= self.bounds.budget or time.perf_counter() > self.deadline \
+                or self.overall.passed():
             raise BudgetReached
         self.nodes += 1
         self.last = state
@@ -307,6 +311,7 @@ def plan_elplan_k(problem: Problem, backend: Backend, costs: Costs = Costs(), li
     ``failure`` is the first one met), ``limit`` at the perturbation budget. ``limit`` caps each
     LPLAN run's Plan() calls (default n**3).
     """
+    deadline = Deadline.start(bounds.seconds)  # also each LPLAN run's (checked at every Plan() call)
     counters, timings = Counters(), zero_timings()
     with timed(timings, "precedence_s"):
         prec, calls = build(problem, problem.start, backend)
@@ -317,9 +322,10 @@ def plan_elplan_k(problem: Problem, backend: Backend, costs: Costs = Costs(), li
     def linear(state: Perturbation) -> Outcome:
         graph = empty_graph(problem.names) if null_graph else state.prec.mpg
         with timed(timings, "search_s"):
-            return LinearSearch(problem, backend, graph, max_calls, counters, options).run(state.config)
+            return LinearSearch(problem, backend, graph, max_calls, counters, options, deadline).run(state.config)
 
     search = PerturbSearch(problem, backend, costs, eps, bounds, linear, counters)
+    search.overall = deadline
 
     def extra() -> dict[str, int]:
         return {**counters.as_dict(), "perturbation_nodes": search.nodes,
@@ -339,8 +345,8 @@ def plan_elplan_k(problem: Problem, backend: Backend, costs: Costs = Costs(), li
     started = timings["search_s"]
     capped = False
     relax = bounds.backtrack and bounds.relax
+    end = deadline.at
     if bounds.seconds is not None:  # the first pass gets half the time when a second one follows
-        end = time.perf_counter() + bounds.seconds
         search.deadline = end - bounds.seconds / 2 if relax else end
     with timed(timings, "perturb_s"):
         try:
@@ -357,6 +363,9 @@ def plan_elplan_k(problem: Problem, backend: Backend, costs: Costs = Costs(), li
                 found, capped = None, True
     timings["perturb_s"] -= timings["search_s"] - started  # the LPLAN runs inside are search time
     if found is None and capped:
+        if deadline.passed():
+            return unsolved("limit", f"{deadline.reason} in the perturbation search ({search.nodes} nodes)",
+                            "perturbation budget")
         spent = "" if bounds.seconds is None else f" or {bounds.seconds:g} s"
         return unsolved("limit", f"perturbation budget of {bounds.budget} nodes (per pass){spent} reached",
                         "perturbation budget")

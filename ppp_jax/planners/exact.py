@@ -17,9 +17,10 @@ from ..errors import InputError
 from ..queries import Costs
 from ..simulate import InvalidMove, apply_move, replay
 from ..world import DIR_LETTERS, Config, Problem, Shape, at_goal, fits, occupancy
-from .lplan import DEFAULT_SEARCH, LinearSearch, SearchOptions
+from .lplan import DEFAULT_SEARCH, LimitReached, LinearSearch, SearchOptions
 from .precedence import empty_graph
 from .result import Counters, PlanResult, Segment, timed
+from .scheduler import NO_DEADLINE, Deadline
 
 #: The largest state-count estimate the exact planner accepts by default.
 DEFAULT_STATE_BUDGET = 2_000_000
@@ -48,8 +49,13 @@ def successors(problem: Problem, config: Config) -> Iterator[tuple[str, Config]]
                 continue
 
 
-def shortest_plan(problem: Problem, costs: Costs) -> tuple[str | None, int]:
-    """An optimal plan from the start to the goal (None if there is none) and the number of states settled."""
+#: States settled between two looks at the clock.
+CLOCK_EVERY = 4096
+
+
+def shortest_plan(problem: Problem, costs: Costs, deadline: Deadline = NO_DEADLINE) -> tuple[str | None, int]:
+    """An optimal plan from the start to the goal (None if there is none) and the number of states
+    settled; LimitReached once ``deadline`` has passed (looked at every :data:`CLOCK_EVERY` states)."""
     start = problem.start
     dist = {start: 0}
     parent: dict[Config, tuple[Config, str]] = {}
@@ -61,6 +67,8 @@ def shortest_plan(problem: Problem, costs: Costs) -> tuple[str | None, int]:
         if cost > dist[config]:
             continue
         settled += 1
+        if settled % CLOCK_EVERY == 0 and deadline.passed():
+            raise LimitReached(deadline.reason)
         if at_goal(problem, config):
             moves = []
             while config != start:
@@ -97,23 +105,36 @@ def segments_of(problem: Problem, moves: str) -> list[Segment]:
     return segments
 
 
+def check(problem: Problem, budget: int = DEFAULT_STATE_BUDGET) -> int:
+    """The :func:`state_estimate` of ``problem``; InputError when it is above ``budget``."""
+    estimate = state_estimate(problem)
+    if estimate > budget:
+        raise InputError(f"the exact planner would search up to {estimate:,} states, above its budget of "
+                         f"{budget:,}: use a smaller problem or another planner", problem.name)
+    return estimate
+
+
 def plan_exact(problem: Problem, backend: Backend, costs: Costs = Costs(),
-               budget: int = DEFAULT_STATE_BUDGET, options: SearchOptions = DEFAULT_SEARCH) -> PlanResult:
+               budget: int = DEFAULT_STATE_BUDGET, options: SearchOptions = DEFAULT_SEARCH,
+               seconds: float | None = None) -> PlanResult:
     """An optimal SP^1 plan and the true class (``linear`` or ``sequential``), or ``unsolvable``.
 
     Raises InputError when :func:`state_estimate` exceeds ``budget``. The counters are those of
     the exhaustive linear check (Plan() with the null graph, no call limit, branching as ``options``
     say: every mode is complete), plus ``states`` settled and ``state_estimate``. Linear follows the
     paper's definition: some permutation of non-preemptive manipulations solves it, a manipulation
-    may pass through its goal (a movable at its goal may loop away and back).
+    may pass through its goal (a movable at its goal may loop away and back). ``limit`` once
+    ``seconds`` have passed (None: no time budget), in the search or in the linear check.
     """
-    estimate = state_estimate(problem)
-    if estimate > budget:
-        raise InputError(f"the exact planner would search up to {estimate:,} states, above its budget of "
-                         f"{budget:,}: use a smaller problem or another planner", problem.name)
+    estimate = check(problem, budget)
+    deadline = Deadline.start(seconds)
     counters, timings = Counters(), {}
     with timed(timings, "search_s"):
-        moves, settled = shortest_plan(problem, costs)
+        try:
+            moves, settled = shortest_plan(problem, costs, deadline)
+        except LimitReached as stop:
+            return PlanResult("limit", "exact", backend.name, problem_class="unsolved", reason=stop.args[0],
+                              counters=counters.as_dict(), timings=timings)
     extra = {"states": settled, "state_estimate": estimate}
     if moves is None:
         return PlanResult("unsolvable", "exact", backend.name, problem_class="unsolved",
@@ -121,7 +142,11 @@ def plan_exact(problem: Problem, backend: Backend, costs: Costs = Costs(),
                           counters={**counters.as_dict(), **extra}, timings=timings)
     with timed(timings, "linear_check_s"):
         linear = LinearSearch(problem, backend, empty_graph(problem.names), math.inf, counters,
-                              options).run(problem.start)
+                              options, deadline).run(problem.start)
+    if linear.status == "limit":
+        return PlanResult("limit", "exact", backend.name, problem_class="unsolved",
+                          reason=f"{linear.reason} in the linear check (a plan of {len(moves)} moves was found)",
+                          counters={**counters.as_dict(), **extra}, timings=timings)
     cls = "linear" if linear.status == "solved" else "sequential"
     return PlanResult("solved", "exact", backend.name, moves, segments_of(problem, moves), cls,
                       counters={**counters.as_dict(), **extra}, timings=timings)

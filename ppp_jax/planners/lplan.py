@@ -71,7 +71,7 @@ from .precedence import (
     obstruction,
 )
 from .result import Counters, PlanResult, zero_timings
-from .scheduler import Effect, Recorded, Steps, ask, drive, resume, timed
+from .scheduler import NO_DEADLINE, Deadline, Effect, Recorded, Steps, ask, drive, resume, timed
 
 #: The default of option ``contacts``, and of the dead-end memo (both beyond the paper's counts).
 DEFAULT_CONTACTS: ContactsMode = "components"
@@ -143,7 +143,7 @@ class Outcome:
 
 
 class LimitReached(Exception):
-    """Plan() was about to exceed its call limit."""
+    """Plan() was about to exceed its call limit (no argument) or its time budget (the reason)."""
 
 
 class Nogood(NamedTuple):
@@ -215,8 +215,10 @@ class LinearSearch:
     """
 
     def __init__(self, problem: Problem, backend: Backend | None, graph: nx.DiGraph, max_calls: float,
-                 counters: Counters, options: SearchOptions = DEFAULT_SEARCH) -> None:
+                 counters: Counters, options: SearchOptions = DEFAULT_SEARCH,
+                 deadline: Deadline = NO_DEADLINE) -> None:
         self.problem = problem
+        self.deadline = deadline  # checked at every Plan() call, as the call limit
         self.backend = backend
         self.graph = graph
         self.max_calls = max_calls
@@ -245,8 +247,8 @@ class LinearSearch:
         try:
             choices = yield from (self.learning(config, remaining) if self.options.learn
                                   else self.plan(config, remaining))
-        except LimitReached:
-            return Outcome("limit", reason=f"Plan() call limit of {self.max_calls} reached")
+        except LimitReached as stop:
+            return Outcome("limit", reason=stop.args[0] if stop.args else f"Plan() call limit of {self.max_calls} reached")
         except Locked as proof:
             names = ", ".join(repr(self.problem.names[i]) for i in sorted(proof.args[0]))
             why = ("have no linear plan even alone (every other movable lifted)" if proof.args[1] else
@@ -277,6 +279,8 @@ class LinearSearch:
         """One Plan() call: push one of ``remaining`` to its goal and recurse; None on FAILURE."""
         if self.counters.plan_calls >= self.max_calls:
             raise LimitReached
+        if self.deadline.passed():
+            raise LimitReached(self.deadline.reason)
         if self.options.learn and self.bumped and self.counters.plan_calls - self.since >= self.interval:
             self.bumped = False
             raise Restart
@@ -629,19 +633,23 @@ def call_limit(problem: Problem, limit: int | None) -> int:
 
 
 def plan_lplan(problem: Problem, backend: Backend, costs: Costs = Costs(), limit: int | None = None,
-               null_graph: bool = False, options: SearchOptions = DEFAULT_SEARCH) -> PlanResult:
+               null_graph: bool = False, options: SearchOptions = DEFAULT_SEARCH,
+               seconds: float | None = None) -> PlanResult:
     """LPLAN: the maximal precedence graph (or the null graph), then Plan(), then the paths in one batch.
 
     No plan: ``unsolvable`` when a movable cannot reach its goal even alone (failure ``stuck
     alone``), when the graph has a cycle (``cyclic graph``) or when the search fails (``acyclic but
-    LPLAN failed``); ``limit`` when the Plan() call limit is reached.
+    LPLAN failed``); ``limit`` when the Plan() call limit is reached or, checked at every Plan() call,
+    ``seconds`` have passed (None: no time budget).
     """
-    return drive(lplan_steps(problem, backend.name, costs, limit, null_graph, options), backend)
+    return drive(lplan_steps(problem, backend.name, costs, limit, null_graph, options, seconds), backend)
 
 
 def lplan_steps(problem: Problem, backend_name: str, costs: Costs = Costs(), limit: int | None = None,
-                null_graph: bool = False, options: SearchOptions = DEFAULT_SEARCH) -> Steps[PlanResult]:
+                null_graph: bool = False, options: SearchOptions = DEFAULT_SEARCH,
+                seconds: float | None = None) -> Steps[PlanResult]:
     """:func:`plan_lplan` as a resumable search, its result naming backend ``backend_name``."""
+    deadline = Deadline.start(seconds)
     counters, timings, facts = Counters(), zero_timings(), {}
     graph = empty_graph(problem.names)
 
@@ -658,7 +666,7 @@ def lplan_steps(problem: Problem, backend_name: str, costs: Costs = Costs(), lim
         if why:
             return unsolved("unsolvable", why, "stuck alone" if prec.stuck else "cyclic graph")
         graph = prec.mpg
-    search = LinearSearch(problem, None, graph, call_limit(problem, limit), counters, options)
+    search = LinearSearch(problem, None, graph, call_limit(problem, limit), counters, options, deadline)
     with timed(timings, "search_s"):
         outcome = yield from search.steps(problem.start)
     if outcome.status != "solved":

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
 from ..backends import Backend, get_backend
 from ..errors import InputError
 from ..queries import Costs
 from ..vocab import CONTACTS_MODES, ContactsMode
 from ..world import Problem, problem_errors
+from . import basic, exact
 from .auto import plan_auto
 from .basic import plan_basic
 from .elplan import DEFAULT_EPS, elplan_steps, plan_elplan
@@ -27,7 +30,7 @@ def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backe
                  eps: float = DEFAULT_EPS, state_budget: int = DEFAULT_STATE_BUDGET,
                  contacts: ContactsMode = DEFAULT_CONTACTS, dead_ends: bool = DEFAULT_DEAD_ENDS,
                  k: int = DEFAULT_K, perturbation_budget: int = DEFAULT_BUDGET,
-                 node_budget: int = DEFAULT_NODE_BUDGET, time_budget: float = DEFAULT_TIME_BUDGET,
+                 node_budget: int = DEFAULT_NODE_BUDGET, time_budget: float | None = None,
                  learn: bool = DEFAULT_LEARN) -> PlanResult:
     """Plan ``problem`` with ``planner`` (one of :data:`PLANNERS`) on ``backend``.
 
@@ -36,13 +39,16 @@ def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backe
     movable) and ``perturbation_budget`` (nodes) bound ELPLAN-k's search; ``contacts`` and ``dead_ends``
     say how Plan() branches (LPLAN, ELPLAN, and the exact planner's linear check; see
     :mod:`~ppp_jax.planners.lplan`) and ``learn`` whether it learns ordering constraints from its
-    failures (LPLAN, ELPLAN, ELPLAN-k; auto always does); ``node_budget`` (states expanded) and ``time_budget`` (wall
-    seconds) bound the sequential planner, and the whole of ``auto`` (see :mod:`.auto` for the
-    split). The result's timings add ``kernel_s``, the time spent in backend queries. Bad input (a malformed
+    failures (LPLAN, ELPLAN, ELPLAN-k; auto always does); ``node_budget`` (states expanded) bounds the
+    sequential planner, and ``time_budget`` (wall seconds, :func:`time_limit`) every planner: None
+    is the planner's default, :data:`DEFAULT_TIME_BUDGET` for the sequential planner and the whole of
+    ``auto`` (see :mod:`.auto` for the split), none for the others (they stop at the Plan() call
+    limit, or their own budgets); past it the result is ``limit``. The result's timings add ``kernel_s``, the time spent in backend queries. Bad input (a malformed
     problem, no movables, a bad argument, an exact instance above its budget) raises InputError;
     any other exception inside a planner becomes status ``error`` with the message in ``reason``.
     """
-    check_arguments(problem, planner, limit, eps, contacts, k, perturbation_budget, node_budget, time_budget)
+    check_arguments(problem, planner, limit, eps, contacts, k, perturbation_budget, node_budget, time_budget,
+                    state_budget)
     be = TimedBackend(get_backend(backend) if isinstance(backend, str) else backend)
     result = drive(plan_steps(problem, planner, be.name, costs, limit, null_graph, eps, state_budget, contacts,
                               dead_ends, k, perturbation_budget, node_budget, time_budget, learn), be)
@@ -55,21 +61,23 @@ def plan_steps(problem: Problem, planner: str = "elplan", backend_name: str = "r
                state_budget: int = DEFAULT_STATE_BUDGET, contacts: ContactsMode = DEFAULT_CONTACTS,
                dead_ends: bool = DEFAULT_DEAD_ENDS, k: int = DEFAULT_K, perturbation_budget: int = DEFAULT_BUDGET,
                node_budget: int = DEFAULT_NODE_BUDGET,
-               time_budget: float = DEFAULT_TIME_BUDGET, learn: bool = DEFAULT_LEARN) -> Steps[PlanResult]:
+               time_budget: float | None = None, learn: bool = DEFAULT_LEARN) -> Steps[PlanResult]:
     """:func:`plan_problem` as a resumable search for :func:`~.scheduler.schedule` (its result without
     ``kernel_s``, which the scheduler measures): LPLAN and ELPLAN are resumed query by query, the
     other planners run as one :class:`~.scheduler.Sync` effect. Bad input raises InputError when
     the search starts; any other exception becomes status ``error``."""
-    check_arguments(problem, planner, limit, eps, contacts, k, perturbation_budget, node_budget, time_budget)
+    check_arguments(problem, planner, limit, eps, contacts, k, perturbation_budget, node_budget, time_budget,
+                    state_budget)
     options = SearchOptions(contacts, bool(dead_ends), bool(learn))
+    seconds = time_limit(planner, time_budget)
     try:
         if planner == "lplan":
-            return (yield from lplan_steps(problem, backend_name, costs, limit, null_graph, options))
+            return (yield from lplan_steps(problem, backend_name, costs, limit, null_graph, options, seconds))
         if planner == "elplan":
-            return (yield from elplan_steps(problem, backend_name, costs, limit, null_graph, eps, options))
+            return (yield from elplan_steps(problem, backend_name, costs, limit, null_graph, eps, options, seconds))
         return (yield Sync(lambda be: _dispatch(problem, planner, be, costs, limit, null_graph, eps, state_budget,
-                                                options, Bounds(k, perturbation_budget),
-                                                Budget(node_budget, float(time_budget)))))
+                                                options, Bounds(k, perturbation_budget, seconds=seconds),
+                                                Budget(node_budget, seconds if seconds is not None else math.inf))))
     except InputError:
         raise
     except Exception as err:  # noqa: BLE001 - a failing planner is a result, not a crash
@@ -77,9 +85,24 @@ def plan_steps(problem: Problem, planner: str = "elplan", backend_name: str = "r
                           reason=f"{type(err).__name__}: {err}")
 
 
+#: The planners with a time budget by default (:data:`DEFAULT_TIME_BUDGET` seconds); the others have
+#: none unless one is given, so their plans do not depend on the machine's speed.
+TIMED_BY_DEFAULT = ("sequential", "auto")
+
+
+def time_limit(planner: str, time_budget: float | None) -> float | None:
+    """The wall seconds ``planner`` may take: ``time_budget``, else its default (None: no limit)."""
+    if time_budget is not None:
+        return float(time_budget)
+    return DEFAULT_TIME_BUDGET if planner in TIMED_BY_DEFAULT else None
+
+
 def check_arguments(problem: Problem, planner: str, limit: int | None, eps: float, contacts: ContactsMode, k: int,
-                    perturbation_budget: int, node_budget: int, time_budget: float) -> None:
-    """Raise InputError (ValueError for an unknown planner) on bad input to :func:`plan_problem`."""
+                    perturbation_budget: int, node_budget: int, time_budget: float | None,
+                    state_budget: int = DEFAULT_STATE_BUDGET) -> None:
+    """Raise InputError (ValueError for an unknown planner) on bad input to :func:`plan_problem`,
+    the planner's own refusals included (the basic planner's one movable, the exact planner's state
+    budget), so a caller can check everything before it starts."""
     if planner not in PLANNERS:
         raise ValueError(f"unknown planner {planner!r}: expected one of {', '.join(PLANNERS)}")
     errors = problem_errors(problem)
@@ -98,24 +121,28 @@ def check_arguments(problem: Problem, planner: str, limit: int | None, eps: floa
             raise InputError(f"must be a positive integer, got {value!r}", name)
     if isinstance(node_budget, bool) or not isinstance(node_budget, int) or node_budget < 1:
         raise InputError(f"the node budget must be at least 1, got {node_budget}", "--node-budget")
-    if not time_budget > 0:
+    if time_budget is not None and not time_budget > 0:
         raise InputError(f"the time budget must be a positive number of seconds, got {time_budget}", "--time-budget")
+    if planner == "basic":
+        basic.check(problem)
+    if planner == "exact":
+        exact.check(problem, state_budget)
 
 
 def _dispatch(problem: Problem, planner: str, be: Backend, costs: Costs, limit: int | None, null_graph: bool,
               eps: float, state_budget: int, options: SearchOptions, bounds: Bounds, budget: Budget) -> PlanResult:
     if planner == "elplan":
-        return plan_elplan(problem, be, costs, limit, null_graph, eps, options)
+        return plan_elplan(problem, be, costs, limit, null_graph, eps, options, bounds.seconds)
     if planner == "elplan-k":
         return plan_elplan_k(problem, be, costs, limit, null_graph, eps, options, bounds)
     if planner == "lplan":
-        return plan_lplan(problem, be, costs, limit, null_graph, options)
+        return plan_lplan(problem, be, costs, limit, null_graph, options, bounds.seconds)
     if planner == "flat":
         return plan_flat(problem, be, costs)
     if planner == "sequential":
         return plan_sequential(problem, be, costs, budget)
     if planner == "auto":
         return plan_auto(problem, be, costs, limit, eps, budget, options, bounds)
-    if planner == "exact":
-        return plan_exact(problem, be, costs, state_budget)  # its linear check is complete in its default mode
+    if planner == "exact":  # its linear check is complete in its default mode
+        return plan_exact(problem, be, costs, state_budget, seconds=bounds.seconds)
     return plan_basic(problem, be, costs)

@@ -20,6 +20,7 @@ call's time split by query count); alone, that clock is the wall clock.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Generator, Iterator, Sequence
 from contextlib import contextmanager
@@ -165,6 +166,36 @@ _clock: Callable[[], float] = time.perf_counter
 def now() -> float:
     """The current search's clock, in seconds."""
     return _clock()
+
+
+@dataclass(frozen=True)
+class Deadline:
+    """When a search gives up with ``limit``: ``seconds`` after :meth:`start` on the search's own clock
+    (:func:`now`; the wall clock when it runs alone), never when ``seconds`` is None. Every stage of
+    a planner checks it (:meth:`passed`) between its steps, so a time budget holds to about one step."""
+
+    seconds: float | None = None
+    at: float = math.inf
+
+    @classmethod
+    def start(cls, seconds: float | None) -> Deadline:
+        """The deadline ``seconds`` from now (None: never)."""
+        return cls(seconds, math.inf if seconds is None else now() + float(seconds))
+
+    def passed(self) -> bool:
+        return now() > self.at
+
+    def left(self) -> float:
+        """Seconds left (``inf`` when there is no deadline)."""
+        return self.at - now()
+
+    @property
+    def reason(self) -> str:
+        return f"time budget of {self.seconds:.3g} s reached"
+
+
+#: No time budget.
+NO_DEADLINE = Deadline()
 
 
 @contextmanager

@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import heapq
 import itertools
-import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -56,6 +55,7 @@ from ..world import DIRECTIONS, Cell, Config, Problem, Shape, freeze, misplaced,
 from .assemble import Push, join, realize
 from .geometry import free_contacts, others
 from .result import PlanResult, Segment, timed, zero_timings
+from .scheduler import NO_DEADLINE, Deadline
 
 #: States expanded before the search gives up with ``limit``.
 DEFAULT_NODE_BUDGET = 20_000
@@ -73,6 +73,10 @@ FORWARD_MAP_BYTES = 256 * 2**20
 #: 4-connectivity inside each plane of an ``(anchors, H, W)`` stack, none across planes.
 _PLANE_CROSS = np.zeros((3, 3, 3), dtype=bool)
 _PLANE_CROSS[1] = ndimage.generate_binary_structure(2, 1)
+
+
+class OutOfTime(Exception):
+    """The time budget ran out inside a stage (the argument says where)."""
 
 
 class State(NamedTuple):
@@ -230,17 +234,22 @@ def goal_set(problem: Problem, index: int) -> tuple[Cell, ...]:
     return tuple(problem.movables[j].goal for j in problem.groups[m.group])
 
 
-def estimates(problem: Problem, backend: Backend, costs: Costs, stats: SearchStats) -> Estimates:
-    """The heuristic's tables; the one-movable costs from ONE ``cost_maps`` batch (walls only).
+def estimates(problem: Problem, backend: Backend, costs: Costs, stats: SearchStats,
+              deadline: Deadline = NO_DEADLINE) -> Estimates:
+    """The heuristic's tables; the one-movable costs from ONE ``cost_maps`` batch (walls only, streamed).
 
     A movable of a group takes the least over its group's goals (admissible for the set); one without
-    a goal costs nothing and is never dead."""
+    a goal costs nothing and is never dead. OutOfTime once ``deadline`` has passed (looked at after
+    each map: 40 maps at 64x64 take about 7 s)."""
     relaxed = Costs(min(costs.transit, costs.push), costs.push)
     keys = list(dict.fromkeys((m.shape, g) for i, m in enumerate(problem.movables) for g in goal_set(problem, i)))
     queries = [PushQuery(problem.walls, shape, goal, goal) for shape, goal in keys]
     stats.cost_map_queries += len(queries)
-    maps = {key: np.asarray(cmap).min(axis=(2, 3)).astype(np.int64)
-            for key, cmap in zip(keys, backend.iter_cost_maps(queries, relaxed) if queries else (), strict=True)}
+    maps = {}
+    for key, cmap in zip(keys, backend.iter_cost_maps(queries, relaxed) if queries else (), strict=True):
+        maps[key] = np.asarray(cmap).min(axis=(2, 3)).astype(np.int64)
+        if deadline.passed() and len(maps) < len(keys):
+            raise OutOfTime(f"while building the heuristic ({len(maps)} of {len(keys)} cost maps)")
     zero = np.zeros(problem.shape, dtype=np.int64)
 
     def least(index: int, table) -> np.ndarray:
@@ -295,6 +304,8 @@ class Search:
     budget: Budget
     stats: SearchStats = field(default_factory=SearchStats)
     weight: float = DEFAULT_WEIGHT
+    #: When the search gives up (looked at before each expansion and each movable's successors).
+    deadline: Deadline = NO_DEADLINE
 
     def __post_init__(self) -> None:
         p = self.problem
@@ -344,6 +355,8 @@ class Search:
         self.stats.forward_map_queries += len(queries)
         out = []
         for i, fmap in zip(movables, chunked_forward_maps(self.backend, queries, self.costs), strict=True):
+            if self.deadline.passed():  # one map and its successors take up to a second on big maps
+                raise OutOfTime(f"while expanding state {self.stats.expanded + 1:,}")
             fmap = np.asarray(fmap)
             reached = fmap < INF
             anchors = np.argwhere(reached.any(axis=(2, 3)))
@@ -363,7 +376,6 @@ class Search:
 
     def run(self, est: Estimates) -> tuple[str, list[tuple[State, int, State]], str | None]:
         """``(status, macro pushes (before, movable, after), reason)``; the pushes when ``solved``."""
-        t_end = time.perf_counter() + self.budget.seconds
         dead = [self.problem.movables[i].name for i, a in enumerate(self.start.anchors) if est.dead(i, a)]
         if dead:
             return "unsolvable", [], f"movable {dead[0]!r} cannot be pushed to its goal even alone"
@@ -387,10 +399,14 @@ class Search:
                 return "solved", self.path(state), None
             if self.stats.expanded >= self.budget.nodes:
                 return "limit", [], f"node budget of {self.budget.nodes:,} expanded states reached (f >= {f:g})"
-            if time.perf_counter() > t_end:
-                return "limit", [], f"time budget of {self.budget.seconds:g} s reached (f >= {f:g})"
+            if self.deadline.passed():
+                return "limit", [], f"{self.deadline.reason} (f >= {f:g})"
+            try:
+                successors = self.successors(state, est)
+            except OutOfTime as stop:
+                return "limit", [], f"{self.deadline.reason} {stop.args[0]} (f >= {f:g})"
             self.stats.expanded += 1
-            for i, nxt, step, hn in self.successors(state, est):
+            for i, nxt, step, hn in successors:
                 self.stats.generated += 1
                 new = g + step
                 if new >= best.get(nxt, INF):
@@ -461,10 +477,15 @@ def plan_sequential(problem: Problem, backend: Backend, costs: Costs = Costs(),
     ``paths_s``, and the unused Table IV keys at zero. The class is ``linear`` when the plan pushes
     each movable in one run, else ``sequential``.
     """
+    deadline = Deadline.start(budget.seconds)
     stats, timings = SearchStats(), zero_timings()
-    search = Search(problem, backend, costs, budget, stats, weight)
-    with timed(timings, "heuristic_s"):
-        est = estimates(problem, backend, costs, stats)
+    search = Search(problem, backend, costs, budget, stats, weight, deadline)
+    try:
+        with timed(timings, "heuristic_s"):
+            est = estimates(problem, backend, costs, stats, deadline)
+    except OutOfTime as stop:
+        return PlanResult("limit", "sequential", backend.name, problem_class="unsolved",
+                          reason=f"{deadline.reason} {stop.args[0]}", counters=stats.as_dict(), timings=timings)
     with timed(timings, "search_s"):
         status, macros, reason = search.run(est)
     if status != "solved":

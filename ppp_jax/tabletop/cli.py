@@ -10,6 +10,9 @@ import argparse
 import time
 
 from ..errors import InputError
+from ..vocab import TASK_PLANNERS as PLANNERS
+from .methods import METHODS
+from .motion import BACKENDS
 
 EXIT_OK, EXIT_NO = 0, 1
 
@@ -20,15 +23,16 @@ def add_retrieve_parser(subparsers: argparse._SubParsersAction) -> argparse.Argu
     p = subparsers.add_parser("retrieve", help=help_, description=help_)
     p.set_defaults(func=cmd_retrieve)
     p.add_argument("scene", help="scene file: .scene.json (JSON) or .scene.txt (text)")
-    p.add_argument("--method", choices=("clearance", "srivastava", "srivastava_sampled"), default="clearance",
+    p.add_argument("--method", choices=tuple(METHODS), default="clearance",
                    help="clearance: put obstacles outside the negative goal region (the paper); "
                         "srivastava: put them at any valid place (baseline); srivastava_sampled: any valid "
                         "place and blind sampled grasps. Default: clearance")
-    p.add_argument("--planner", choices=("pyperplan", "fast-downward"), default="pyperplan",
+    p.add_argument("--planner", choices=PLANNERS, default="pyperplan",
                    help="PDDL task planner: pyperplan on the ground task, or Fast Downward through unified-planning "
                         "(default: pyperplan)")
-    p.add_argument("--backend", choices=("reference", "jax"), default="reference",
-                   help="motion-level queries: NumPy reference or JAX kernels (default: reference)")
+    p.add_argument("--backend", choices=("auto", *BACKENDS), default="auto",
+                   help="motion-level queries: NumPy reference or JAX kernels; auto (default): the fastest "
+                        "here (the reference on a CPU, JAX when JAX_PLATFORMS names an accelerator)")
     p.add_argument("--seed", type=int, default=0, help="seed of the baseline's placements (default 0)")
     p.add_argument("--max-rounds", type=int, default=200, help="re-planning rounds at most (default 200)")
     p.add_argument("--out", help="write the plan JSON here")
@@ -37,6 +41,7 @@ def add_retrieve_parser(subparsers: argparse._SubParsersAction) -> argparse.Argu
 
 
 def cmd_retrieve(args: argparse.Namespace) -> int:
+    from .. import configs
     from ..configs import output_file
     from .io import load_scene, plan_dict, save_plan
     from .render import plan_gif, scene_ascii
@@ -47,13 +52,14 @@ def cmd_retrieve(args: argparse.Namespace) -> int:
         raise InputError(f"expected a positive number of rounds, got {args.max_rounds}", "--max-rounds")
     output_file(args.out, "--out")  # before the work: a bad path is known now (writers check again)
     output_file(args.gif, "--gif")
+    backend = configs.backend(args.backend, BACKENDS, "--backend")
     scene = load_scene(args.scene)
     h, w = scene.shape
     print(f"{scene.name}: {h}x{w}, {len(scene.objects)} objects, target {scene.target}, reach {scene.reach}; "
-          f"method {args.method}, planner {args.planner}, backend {args.backend}")
+          f"method {args.method}, planner {args.planner}, backend {backend}")
     print(scene_ascii(scene))
     t0 = time.perf_counter()
-    result = retrieve(scene, args.method, args.planner, args.backend, args.seed, args.max_rounds)
+    result = retrieve(scene, args.method, args.planner, backend, args.seed, args.max_rounds)
     elapsed = time.perf_counter() - t0
     for k, rnd in enumerate(result.rounds, 1):
         print(f"round {k}: task plan of {len(rnd.plan)} actions ({rnd.planner_s:.3f} s), {rnd.executed} executed")

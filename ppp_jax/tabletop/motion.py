@@ -18,6 +18,9 @@ import numpy as np
 from ..vocab import INF
 from .world import FLOOR, TABLE, VECTORS, Cell, Reach, Scene, State, inside
 
+#: The motion level's backends, fastest on a CPU first: the scenes are small (14x20), so JAX's
+#: dispatch costs more than NumPy's work there (a 40-object scene: 1.6 s on the reference, 6.2 s
+#: on JAX, one CPU core each).
 BACKENDS = ("reference", "jax")
 
 

@@ -41,7 +41,9 @@ from unified_planning.shortcuts import (
     get_environment,
 )
 
-PLANNERS = ("pyperplan", "fast-downward")
+from ..vocab import TASK_PLANNERS
+
+PLANNERS = TASK_PLANNERS
 GRIPPER = "lgripper"
 ACTION_NAMES = ("MoveBase", "PickUp", "PutDownGeneral", "PutDownForClearance")
 PREDICATES = ("empty", "robotAt", "objectAt", "graspedBy", "isGrasp", "isMotion", "obstacle", "obstructs",

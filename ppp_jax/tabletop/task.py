@@ -23,6 +23,7 @@ from ..experiment import base_row
 from ..pushing_task import COLUMNS as PUSHING_COLUMNS
 from ..tables import CALLS, KEY, Row, Spec, build_table, count, flag, percent
 from ..task import Rows
+from .motion import BACKENDS
 
 MODES = ("srivastava", "clearance", "srivastava_sampled")
 
@@ -154,8 +155,26 @@ class TabletopTask:
     modes = MODES
     columns = COLUMNS
     required = REQUIRED
+    backends = BACKENDS
     title = "# Lee & Kim: Table 1"
     specs = TABLE1_SPECS
+
+    def validate(self, cfg: dict) -> None:
+        """What only this world checks in a sweep config: its task planner, its room, and that each
+        job's scene sizes can be drawn in that room (one scene each, a few milliseconds)."""
+        from ..configs import one_of
+        from ..experiment import job_slices
+        from ..vocab import TASK_PLANNERS as PLANNERS
+        from .generate import object_scene, room_from_config
+
+        exp = cfg["experiment"]
+        one_of(exp.get("task_planner", "pyperplan"), "experiment.task_planner", PLANNERS)
+        room = room_from_config(exp.get("room") or {})
+        for n in sorted({n for n, _ in job_slices(cfg)}):
+            try:
+                object_scene(n, int(exp["seed"]), room)
+            except ValueError as err:
+                raise InputError(f"no scene of {n} objects: {err}", "experiment.n_values") from None
 
     def runner(self, cfg: dict, n: int, chunk: int, digest: str, backend: object, todo: Sequence[int]) -> Rows:
         return runner(cfg, n, chunk, digest)
