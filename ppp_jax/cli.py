@@ -15,6 +15,8 @@ from .errors import InputError
 from .queries import MAX_COST
 
 EXIT_OK, EXIT_NO, EXIT_BAD_INPUT = 0, 1, 2
+#: The sweep app (``experiments/sweep.py``): it ran, but its records hold error rows.
+EXIT_ERROR_ROWS = 3
 
 
 def _load(args: argparse.Namespace):
@@ -100,8 +102,13 @@ def _single(problem, name: str | None):
 
 
 def cmd_convert(args: argparse.Namespace) -> int:
-    from . import io
+    from . import configs, io
 
+    source, target = Path(args.input), Path(args.output)
+    if target.resolve() == source.resolve() or (target.exists() and source.exists() and target.samefile(source)):
+        raise InputError("is the input file: write the conversion to another file (a rewrite would lose what "
+                         "the output format cannot hold, such as comments)", args.output)
+    configs.output_file(args.output, "OUT")
     problems = io.load_problems(args.input)
     if args.level is not None:
         if not 1 <= args.level <= len(problems):

@@ -88,6 +88,20 @@ def test_convert_round_trips_through_json_and_show_draws_png(tmp_path, capsys):
     assert Image.open(png).size[0] > 50
 
 
+def test_convert_refuses_to_overwrite_its_input(tmp_path, capsys, monkeypatch):
+    """``convert a.txt a.txt`` rewrote the file and dropped its comments; the same file by another
+    name (``./a.txt``, a hard link) is refused too, and the file is untouched."""
+    src = tmp_path / "a.txt"
+    src.write_text((EXAMPLES / "corridor.txt").read_text())
+    before = src.read_bytes()
+    (tmp_path / "b.txt").hardlink_to(src)
+    monkeypatch.chdir(tmp_path)
+    for out in ("a.txt", "./a.txt", str(src), "b.txt"):
+        code, _, err = run(capsys, "convert", str(src), out)
+        assert code == 2 and err.count("\n") == 1 and f"{out}: is the input file" in err, err
+    assert src.read_bytes() == before and b";" in before
+
+
 def test_show_cost_map_and_plan_gif(tmp_path, capsys):
     cmap, gif = tmp_path / "c.png", tmp_path / "p.gif"
     assert run(capsys, "show", str(EXAMPLES / "one_box.txt"), "--cost-map", str(cmap))[0] == 0
