@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -112,6 +112,12 @@ def backend(name: object, supported: tuple[str, ...], key: str = "backend.name")
     return name
 
 
+def empty_dict(key: str) -> InputError:
+    """The error of an empty ``{}`` given to a dict setting with defaults (it would merge into them)."""
+    return InputError("an empty {} leaves the defaults in place (a dict setting merges into them): give each "
+                      "entry its value, 0 to leave a shape out", key)
+
+
 # ----------------------------------------------------------------------------------- schemas
 
 def _generator_default(name: str) -> Any:
@@ -187,6 +193,7 @@ class ExperimentConf:
     exact_budget: int = DEFAULT_STATE_BUDGET
     fail_index: int | None = None          # tests: make this problem index fail
     batch_across_problems: bool = True     # all the searches of a job side by side (planners.scheduler)
+    allow_errors: bool = False             # a sweep with error rows exits 0, not 3 (exploratory runs)
     task_planner: str = "pyperplan"        # tabletop: the PDDL planner
     room: dict[str, Any] = field(default_factory=dict)  # tabletop: the scenes' room (tabletop.generate.Room)
 
@@ -270,6 +277,11 @@ def validate(cfg: Mapping) -> dict:
     unknown = sorted(set(cfg) - known)
     if unknown:
         raise InputError(f"unknown key (known: {', '.join(sorted(known - {'hydra'}))})", unknown[0])
+    for group, schema in GROUPS.items():  # before the schema's defaults are merged in
+        for f in fields(schema):
+            given = (cfg.get(group) or {}).get(f.name)
+            if given == {} and f.default_factory is not MISSING and f.default_factory():
+                raise empty_dict(f"{group}.{f.name}")
     cfg = {**cfg, **normalize({g: cfg.get(g, {}) for g in GROUPS})}
     exp = cfg["experiment"]
     from . import task as tasks

@@ -13,6 +13,7 @@ recorded with the same config (resume), and refuses records made with a differen
 from __future__ import annotations
 
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -32,9 +33,10 @@ from .planners.sequential import DEFAULT_TIME_BUDGET
 SLICE_KEYS = ("n", "chunk")
 #: The config groups that change a record: hashed (``config_hash``) to decide what a rerun resumes.
 RECORD_GROUPS = ("generator", "planner", "experiment")
-#: Experiment keys that only say how much of the sweep to run: changing them extends (or shrinks) a
-#: sweep, and a rerun resumes the records it shares with the earlier one.
-BOOKKEEPING_KEYS = ("n_values", "problems_per_n", "chunks", "modes")
+#: Experiment keys that only say how much of the sweep to run (or, ``allow_errors``, how it exits):
+#: changing them extends (or shrinks) a sweep, and a rerun resumes the records it shares with the
+#: earlier one.
+BOOKKEEPING_KEYS = ("n_values", "problems_per_n", "chunks", "modes", "allow_errors")
 #: Planner settings added after sweeps first wrote records, at their do-nothing values (as
 #: :data:`~ppp_jax.generate.LATE_DEFAULTS` for the generator): older records keep their hash.
 LATE_PLANNER_DEFAULTS: dict[str, object] = {"learn": DEFAULT_LEARN}
@@ -98,7 +100,32 @@ def run(cfg: dict) -> pd.DataFrame:
         writable_dir(path.parent, "out_dir")
     backend = get_backend(cfg["backend"]["name"])
     frames = [run_slice(cfg, n, chunk, path, backend, done[path]) for n, chunk, path in slices]
-    return pd.concat(frames, ignore_index=True) if frames else records.empty(columns_of(cfg))
+    df = pd.concat(frames, ignore_index=True) if frames else records.empty(columns_of(cfg))
+    line = error_summary(df)
+    if line:
+        print(f"ppp-jax sweep: {line}", file=sys.stderr, flush=True)
+    return df
+
+
+def error_summary(df: pd.DataFrame) -> str | None:
+    """``3 of 16 rows are errors; first: n=3 index 1 graph: RuntimeError: ...``, or None without errors."""
+    bad = df[df["status"] == "error"] if len(df) else df
+    if not len(bad):
+        return None
+    first = bad.sort_values(["n", "index"], kind="stable").iloc[0]
+    noun = "row is an error" if len(bad) == 1 else "rows are errors"
+    return (f"{len(bad)} of {len(df)} {noun}; first: n={first['n']} index {first['index']} {first['mode']}: "
+            f"{first['reason']}")
+
+
+def check_existing(cfg: dict) -> None:
+    """Read every record file of the experiment's slices under ``out_dir`` (every ``(n, chunk)``, not
+    only this job's) as a rerun would, so a sweep refuses records of another config, or a corrupt
+    file, before its first job runs (``ppp_jax.sweep.check_command_line``). ``cfg`` is validated."""
+    digest = config_digest(cfg)
+    columns = dict(tasks.get(cfg["experiment"].get("kind", "ppp")).columns)
+    for n, chunk in job_slices({**cfg, "n": None, "chunk": None}):
+        _resume(Path(cfg["out_dir"]) / f"n{n}" / f"chunk{chunk}.parquet", cfg, digest, columns, quiet=True)
 
 
 def run_slice(cfg: dict, n: int, chunk: int, path: Path, backend: Backend,
@@ -132,12 +159,14 @@ def run_slice(cfg: dict, n: int, chunk: int, path: Path, backend: Backend,
     return df
 
 
-def _resume(path: Path, cfg: dict, digest: str, columns: dict[str, str]) -> pd.DataFrame:
+def _resume(path: Path, cfg: dict, digest: str, columns: dict[str, str], quiet: bool = False) -> pd.DataFrame:
     """The records already in ``path`` (none if absent), all of the current config.
 
     Rows hashed the old way (the whole config) are migrated: their ``config`` column is hashed
     again as :func:`config_digest` does and, when it matches, their ``config_hash`` rewritten. An
-    unreadable file is refused by name, or with ``resume=redo-corrupt`` dropped and re-run.
+    unreadable file is refused by name, or with ``resume=redo-corrupt`` dropped and re-run. With
+    ``resume=redo-errors`` the error rows are dropped (and re-run), and so are the rows of another
+    config when they are all errors (a failed run); otherwise such rows are refused with that advice.
     """
     if not path.exists():
         return records.empty(columns)
@@ -145,10 +174,12 @@ def _resume(path: Path, cfg: dict, digest: str, columns: dict[str, str]) -> pd.D
         df = records.read([path])
     except Exception as err:  # noqa: BLE001 - pyarrow/pandas raise many types for a bad file
         if cfg.get("resume", "check") == "redo-corrupt":
-            print(f"[job] {path}: unreadable records ({_first_line(err)}): re-running them", flush=True)
+            if not quiet:
+                print(f"[job] {path}: unreadable records ({_first_line(err)}): re-running them", flush=True)
             return records.empty(columns)
         raise InputError(f"the records cannot be read ({_first_line(err)}): remove the file, or run "
                          "again with resume=redo-corrupt to re-run its problems", str(path)) from None
+    redo = cfg.get("resume", "check") == "redo-errors"
     stale = sorted(set(df["config_hash"]) - {digest})
     for old in stale:
         rows = df["config_hash"] == old
@@ -156,12 +187,20 @@ def _resume(path: Path, cfg: dict, digest: str, columns: dict[str, str]) -> pd.D
         if then is not None and config_digest(then) == digest:
             df.loc[rows, "config_hash"] = digest  # a record of the old hashing, same meaning
             continue
+        errors_only = bool((df.loc[rows, "status"] == "error").all())
+        if redo and errors_only:
+            df = df[~rows]  # a failed run of another config: its problems are run again
+            continue
         changed = _changes(record_config(then), record_config(cfg)) if then is not None else []
         what = f" ({'; '.join(changed[:3])})" if changed else ""
+        advice = ("they are all error rows: run again with resume=redo-errors to replace them, or pick "
+                  "another out_dir") if errors_only else "remove them or pick another out_dir"
         raise ConfigMismatch(
             f"records there were made with another configuration{what} (hash {old[:12]}, now "
-            f"{digest[:12]}): remove them or pick another out_dir", str(path))
-    return df
+            f"{digest[:12]}): {advice}", str(path))
+    if redo:
+        df = df[df["status"] != "error"]
+    return df.reset_index(drop=True)
 
 
 def _first_line(err: BaseException) -> str:

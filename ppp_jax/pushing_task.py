@@ -15,13 +15,21 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import fields
 from typing import NamedTuple
 
+import numpy as np
 import pandas as pd
 
 from . import task as tasks
 from .backends import BACKENDS, Backend, MemoBackend
 from .errors import InputError
 from .experiment import base_row
-from .generate import GenerationError, GeneratorConfig, random_problem
+from .generate import (
+    MAX_MOVABLES,
+    SHAPES,
+    GenerationError,
+    GeneratorConfig,
+    random_problem,
+    rooms_and_corridors,
+)
 from .planners.elplan import DEFAULT_EPS
 from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
 from .planners.result import PlanResult
@@ -87,17 +95,62 @@ COLUMNS: dict[str, str] = {
 
 
 def generator_config(cfg: dict, n: int) -> GeneratorConfig:
+    """The generator's settings of ``cfg`` for ``n`` movables, every one checked (its range, its type,
+    and that the map it draws can hold the movables); InputError naming the key (``generator.rooms``)."""
+    from .configs import float_in, int_in
+
+    gen = dict(cfg["generator"])
     known = {f.name for f in fields(GeneratorConfig)}
-    values = {k: v for k, v in cfg["generator"].items() if k in known}
-    unknown = sorted(set(cfg["generator"]) - known - {"name"})
+    unknown = sorted(set(gen) - known - {"name"})
     if unknown:
-        raise InputError(f"unknown generator settings {unknown}", "generator")
-    values["shapes"] = tuple((k, float(v)) for k, v in dict(values.get("shapes", {})).items()) or \
-        GeneratorConfig.shapes
-    try:
-        return GeneratorConfig(**{**values, "movables": n})
-    except (TypeError, ValueError) as err:
-        raise InputError(str(err), "generator") from None
+        raise InputError(f"unknown generator setting (known: {', '.join(sorted(known - {'movables'}))})",
+                         f"generator.{unknown[0]}")
+    defaults = GeneratorConfig()
+    value = {k: gen.get(k, getattr(defaults, k)) for k in known - {"movables"}}
+
+    def pair(key: str, lo: int) -> tuple[int, int]:
+        got = value[key]
+        if not isinstance(got, list | tuple) or len(got) != 2:
+            raise InputError(f"must be a pair of integers [a, b], got {got!r}", f"generator.{key}")
+        return (int_in(got[0], f"generator.{key}", lo), int_in(got[1], f"generator.{key}", lo))
+
+    rooms, room_size = pair("rooms", 1), pair("room_size", 1)
+    if room_size[0] > room_size[1]:
+        raise InputError(f"must be [smallest, largest], got {list(room_size)}", "generator.room_size")
+    for key, count in (("height", rooms[0]), ("width", rooms[1])):
+        least = 2 + 3 * count  # the border, and three cells a room at least
+        if int_in(value[key], f"generator.{key}", 1) < least:
+            raise InputError(f"must be at least {least} for {count} rooms across it (3 cells a room and the "
+                             f"border), got {value[key]!r}", f"generator.{key}")
+    shapes = value["shapes"]
+    shapes = dict(shapes) if isinstance(shapes, dict) else dict(shapes or ())
+    if not shapes:
+        raise InputError(f"must give at least one shape a weight (shapes: {', '.join(SHAPES)})", "generator.shapes")
+    for name, weight in shapes.items():
+        if name not in SHAPES:
+            raise InputError(f"unknown shape (known: {', '.join(SHAPES)})", f"generator.shapes.{name}")
+        float_in(weight, f"generator.shapes.{name}", 0)
+    if not sum(float(w) for w in shapes.values()) > 0:
+        raise InputError("the weights must not all be 0", "generator.shapes")
+    int_in(value["corridor_width"], "generator.corridor_width", 1)
+    float_in(value["extra_doors"], "generator.extra_doors", 0, 1)
+    float_in(value["narrow_bias"], "generator.narrow_bias", -1)
+    float_in(value["robot_goal_probability"], "generator.robot_goal_probability", 0, 1)
+    int_in(value["max_attempts"], "generator.max_attempts", 1)
+    if value["goal_radius"] is not None:
+        int_in(value["goal_radius"], "generator.goal_radius", 0)
+    for key in ("repair_rounds", "corridor_margin", "wall_margin"):
+        int_in(value[key], f"generator.{key}", 0)
+    int_in(n, "experiment.n_values", 1, MAX_MOVABLES)
+    config = GeneratorConfig(**{**value, "shapes": tuple((k, float(v)) for k, v in shapes.items()), "movables": n})
+    walls = rooms_and_corridors(np.random.default_rng([int(cfg["experiment"].get("seed", 0)), 0]), config.height,
+                                config.width, config.rooms, config.room_size, config.corridor_width, config.extra_doors)
+    need = n * min(len(SHAPES[k]) for k, w in shapes.items() if float(w) > 0) + 1  # n of the smallest shape
+    if int((~walls).sum()) < need:
+        raise InputError(f"its {config.height}x{config.width} map of {rooms[0]}x{rooms[1]} rooms has "
+                         f"{int((~walls).sum())} free cells, too few for {n} movables and the robot: make it "
+                         f"bigger or n smaller", "generator")
+    return config
 
 
 def runner(cfg: dict, n: int, chunk: int, digest: str, backend: Backend, todo: Sequence[int]) -> Rows:

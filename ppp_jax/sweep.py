@@ -33,33 +33,65 @@ def job(cfg: DictConfig) -> None:
 
 
 def check_command_line(argv: Sequence[str], config_dir: str | Path, config_name: str = "config") -> str | None:
-    """Compose ``conf/`` with the command line's overrides (the first value of each sweep) before
-    Hydra does, so a misspelt key or a wrong type is one line naming the key (returned), not
-    Hydra's multi-line report; None when it composes. Overrides of ``hydra`` itself are Hydra's."""
+    """Check the command line before Hydra runs any job: every override parses, composes with
+    ``conf/`` and passes :func:`ppp_jax.configs.validate`, each value of each sweep (the command
+    line's and the config's own ``hydra.sweeper.params``) in turn with the others at their first
+    values. Returns one line naming the key (``KEY: what``, or ``override 'n=3,,4': what``), not
+    Hydra's usage text or multi-line report; None when it all checks. Overrides of ``hydra`` itself
+    are Hydra's."""
     from hydra import compose, initialize_config_dir
     from hydra._internal.utils import get_args_parser
     from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import OverrideParseException
+
+    from . import experiment
+
 
     try:
         with contextlib.redirect_stderr(io.StringIO()):  # Hydra prints its own usage message
             args = get_args_parser().parse_args(list(argv))
-        parsed = OverridesParser.create().parse_overrides(args.overrides)
-    except (SystemExit, Exception):  # noqa: BLE001 - Hydra reports a malformed command line itself
-        return None
-    overrides = []
-    for o in parsed:
-        if o.key_or_group.split(".")[0].split("/")[0] == "hydra":
-            continue
-        if o.is_sweep_override():
-            first = next(iter(o.sweep_string_iterator()), None)
-            if first is None:
-                continue
-            overrides.append(f"{'+' * (o.is_add())}{o.key_or_group}={first}")
-        else:
-            overrides.append(o.input_line)
+    except SystemExit:
+        return None  # --help, --cfg and the like: Hydra's own
+    parser = OverridesParser.create()
+    try:
+        parsed = parser.parse_overrides(args.overrides)
+    except OverrideParseException as err:
+        lines = [line for line in str(err.message).splitlines() if not line.startswith(("Error parsing", "See "))]
+        return f"override {err.override!r}: {(lines or ['cannot be parsed'])[0].split(' expecting ')[0]}"
+    mine = [o for o in parsed if o.key_or_group.split(".")[0].split("/")[0] != "hydra"]
+    empty = [o for o in mine if not o.is_sweep_override() and o.value() == {}]
+    if empty:
+        return str(configs.empty_dict(empty[0].key_or_group))
+    fixed = [o.input_line for o in mine if not o.is_sweep_override()]
+    sweeps = {o.key_or_group: (o, [f"{'+' * o.is_add()}{o.key_or_group}={v}" for v in o.sweep_string_iterator()])
+              for o in mine if o.is_sweep_override()}
     try:
         with initialize_config_dir(config_dir=str(Path(config_dir).resolve()), version_base="1.3"):
-            compose(args.config_name or config_name, overrides=overrides)
+            digests: set[tuple[str, str]] = set()
+
+            def checked(overrides: list[str]) -> None:
+                cfg = compose(args.config_name or config_name, overrides=overrides, return_hydra_config=True)
+                plain = OmegaConf.to_container(cfg, resolve=False)
+                hydra_cfg = plain.pop("hydra", {})
+                valid = configs.validate(OmegaConf.to_container(OmegaConf.create(plain), resolve=True))
+                key = (str(Path(valid["out_dir"]).resolve()), experiment.config_digest(valid))
+                if key not in digests:  # the records there, once per (out_dir, record config)
+                    digests.add(key)
+                    experiment.check_existing(valid)
+                if not args.multirun and not str(hydra_cfg.get("mode")).endswith("MULTIRUN"):
+                    return
+                for key, text in (hydra_cfg.get("sweeper", {}).get("params") or {}).items():
+                    if key not in sweeps:  # the config's own sweep (paper_tables: n, chunk)
+                        swept = parser.parse_overrides([f"{key}={text}"])[0]
+                        sweeps[key] = (swept, [f"{key}={v}" for v in swept.sweep_string_iterator()])
+
+            firsts = [values[0] for _, values in sweeps.values() if values]
+            checked(fixed + firsts)
+            for key, (_, values) in list(sweeps.items()):
+                for value in values[1:]:
+                    checked(fixed + [value] + [v[0] for k, (_, v) in sweeps.items() if k != key and v])
+    except InputError as err:
+        return str(err)
     except Exception as err:  # noqa: BLE001 - Hydra's and OmegaConf's composition errors
         return _one_line(err)
     return None
@@ -79,9 +111,18 @@ def _one_line(err: BaseException) -> str:
 
 def report(out_dir: str | Path, write: bool = True, bootstrap: int = 1000) -> str | None:
     """Tables II-IV of the records under ``out_dir`` as Markdown (written to ``out_dir/tables``)."""
-    from . import records, tables
+    return _report(_records(out_dir), out_dir, write, bootstrap)
 
-    df = records.read([out_dir]) if Path(out_dir).exists() else records.empty()
+
+def _records(out_dir: str | Path):
+    from . import records
+
+    return records.read([out_dir]) if Path(out_dir).exists() else records.empty()
+
+
+def _report(df, out_dir: str | Path, write: bool, bootstrap: int) -> str | None:
+    from . import tables
+
     if not len(df):
         return None
     built = tables.build_tables(df, bootstrap=bootstrap)
@@ -97,19 +138,29 @@ except ImportError:  # pragma: no cover - hydra-core is a dependency
 
 
 class TablesCallback(Callback):
-    """Prints (and writes) the tables when a run or a multirun ends."""
+    """Prints (and writes) the tables when a run or a multirun ends; then, when the records hold error
+    rows, says how many and exits with :data:`~ppp_jax.cli.EXIT_ERROR_ROWS` (3) unless
+    ``experiment.allow_errors``."""
 
     def _done(self, config: DictConfig) -> None:
+        from . import experiment
+        from .cli import EXIT_BAD_INPUT, EXIT_ERROR_ROWS
+
         opts = config.get("tables", {})
-        if not opts.get("print", True) and not opts.get("write", True):
-            return
         try:
-            text = report(config.out_dir, write=bool(opts.get("write", True)), bootstrap=int(opts.get("bootstrap", 1000)))
+            df = _records(config.out_dir)
+            if opts.get("print", True) or opts.get("write", True):
+                text = _report(df, config.out_dir, bool(opts.get("write", True)), int(opts.get("bootstrap", 1000)))
+                if text and opts.get("print", True):
+                    print(text, flush=True)
         except InputError as err:  # e.g. the tables' folder cannot be written: one line, exit 2
             print(f"ppp-jax sweep: error: {err}", file=sys.stderr)
-            sys.exit(2)
-        if text and opts.get("print", True):
-            print(text, flush=True)
+            sys.exit(EXIT_BAD_INPUT)
+        line = experiment.error_summary(df)
+        if line and not config.get("experiment", {}).get("allow_errors", False):
+            print(f"ppp-jax sweep: {line} (in {config.out_dir}; exit code {EXIT_ERROR_ROWS}, or 0 with "
+                  "experiment.allow_errors=true; resume=redo-errors re-runs them)", file=sys.stderr, flush=True)
+            sys.exit(EXIT_ERROR_ROWS)
 
     def on_run_end(self, config: DictConfig, **kwargs: Any) -> None:
         self._done(config)

@@ -23,8 +23,7 @@ Conventions where the paper is silent:
   among the problems whose graph has a cycle (those that went through perturbation): the paper's
   figures fit this denominator within a point at n = 3, 7, 8, 9, 10, and with "all non-linear" the
   normalized success ``%linear + %sequential x %success`` would equal the total success. With no
-  sequential problems the normalized success is %linear. A record without ``graph_acyclic`` (an
-  ``error`` row) counts as cyclic.
+  sequential problems the normalized success is %linear.
 - Table III: backtracks = ``plan_calls - n`` clipped at 0, for every run: a run that stops before
   Plan() (a movable stuck alone, a failed perturbation) has zero backtracks, one at the resource
   limit more than n^2. Bins: 0, 1..n, n+1..n^2, above n^2. Normalized PushCPath() calls add
@@ -39,8 +38,10 @@ Conventions where the paper is silent:
   realizes the chosen pushes afterwards: the paper's Plan() did both). The shares are pooled (a
   ratio of sums over the problems, as the paper's presumably are) and, beside them, the mean of
   per-problem shares (problems with no time left out); the kernel rows are the time spent in
-  backend queries (``kernel_s``), a part of all four phases. A status ``error`` counts as not solved
-  everywhere.
+  backend queries (``kernel_s``), a part of all four phases.
+- Error rows (status ``error``: a problem that could not be generated, or whose planner raised) are
+  left out of every statistic of every table (of either world) and counted in a last row,
+  :data:`ERROR_ROWS`, present only when there are some: a cell over errors alone is n/a.
 - Distance to the paper: per table, the mean absolute difference |ours - paper| over its cells
   (the n columns, not Avg.) where both are defined, and the same per row; the total time (seconds
   on other hardware) is left out.
@@ -235,6 +236,10 @@ SPECS: dict[str, Spec] = {
 }
 LEGEND = ("Cells: ours (paper) [95% bootstrap interval over the problems of that n]; Avg.: the average "
           "over the n columns.")
+#: The row that counts a table's error rows (problems that could not be made or planned), present
+#: only when there are some: they are left out of every other row, so an n whose rows are all errors
+#: reads n/a, never 0% solved.
+ERROR_ROWS = "Error rows (left out of every statistic)"
 
 
 # ------------------------------------------------------------------------------------- building
@@ -367,14 +372,21 @@ def build_table(spec: Spec, key: str, records: pd.DataFrame, ns: Sequence[int], 
                 seed: int) -> pd.DataFrame:
     """One table: index (row, quantity), columns ``ns`` and ``Avg.``."""
     mode = records[(records["mode"] == spec.mode) & (labelled(records) if spec.labelled else True)]
-    groups = {n: sums(g, n, spec.mode, bootstrap, seed, spec.features) for n, g in mode.groupby("n", sort=True)
-              if n in ns}
+    failed = (mode["status"] == "error").to_numpy(dtype=bool)
+    groups = {n: sums(g, n, spec.mode, bootstrap, seed, spec.features)
+              for n, g in mode[~failed].groupby("n", sort=True) if n in ns}
     data: dict[tuple[str, str], list[float]] = {}
     for row in spec.rows:
         values = table_row(row, groups, ns)
         paper = spec.paper if spec.paper is not None else PAPER.get(key, {})
         values["paper"] = paper_row(paper.get(row.label), ns, spec.paper_ns)
         data.update({(row.label, q): values[q] for q in QUANTITIES})
+    if failed.any():  # left out of every statistic above, and counted here
+        per_n, present = mode[failed].groupby("n").size(), set(mode["n"])
+        cells = [float(per_n.get(n, 0)) if n in present else np.nan for n in ns]
+        nan = [np.nan] * (len(ns) + 1)
+        data.update({(ERROR_ROWS, "ours"): [*cells, _mean_defined(cells)], (ERROR_ROWS, "paper"): nan,
+                     (ERROR_ROWS, "ci_low"): nan, (ERROR_ROWS, "ci_high"): nan})
     index = pd.MultiIndex.from_tuples(list(data), names=["row", "quantity"])
     return pd.DataFrame(list(data.values()), index=index, columns=pd.Index([*ns, AVG], dtype=object, name="n"))
 
@@ -546,7 +558,11 @@ def markdown_report(tables: Mapping[str, pd.DataFrame]) -> str:
     """Every table in one Markdown string."""
     owners = [t for t in tasks.tasks().values() if set(tables) <= set(t.specs)]
     title = owners[0].title if owners else "# Tables"
-    return "\n".join([f"{title}\n", f"{LEGEND}\n",
+    errors = []
+    if any(ERROR_ROWS in t.index.get_level_values("row") for t in tables.values()):
+        errors.append(f"**Some records are errors**: each table leaves them out and counts them in its last "
+                      f"row ({ERROR_ROWS!r}); the records' `reason` column says why.\n")
+    return "\n".join([f"{title}\n", f"{LEGEND}\n", *errors,
                       *(table_markdown(key, table) for key, table in tables.items())])
 
 

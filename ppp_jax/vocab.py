@@ -74,8 +74,9 @@ AutoStage = Literal["elplan", "elplan-k", "sequential"]
 AUTO_STAGES: tuple[AutoStage, ...] = get_args(AutoStage)
 
 #: What a sweep does with the records already in ``out_dir``: ``check`` resumes them and refuses
-#: records of another config or an unreadable file; ``redo-corrupt`` re-runs unreadable files.
-Resume = Literal["check", "redo-corrupt"]
+#: records of another config or an unreadable file; ``redo-corrupt`` re-runs unreadable files;
+#: ``redo-errors`` re-runs the error rows and replaces a file of another config that holds only errors.
+Resume = Literal["check", "redo-corrupt", "redo-errors"]
 RESUME_MODES: tuple[Resume, ...] = get_args(Resume)
 
 #: The tabletop world's PDDL task planners (``ppp-jax retrieve --planner``, ``experiment.task_planner``).

@@ -112,9 +112,26 @@ def test_a_misspelt_key_is_an_error_naming_it(override, key):
     ({"experiment__n_values": []}, "experiment.n_values", "at least one"),
     ({"experiment__modes": ["graph", "nul"]}, "experiment.modes", "one of graph, null"),
     ({"backend__name": "gpu"}, "backend.name", "one of numba, jax, reference"),
-    ({"resume": "sometimes"}, "resume", "one of check, redo-corrupt"),
     ({"experiment__problems_per_n": 0}, "experiment.problems_per_n", ">= 1"),
-    ({"generator__shapes": {"3x3": 1.0}}, "generator", "unknown shapes"),
+    ({"generator__shapes": {"3x3": 1.0}}, "generator.shapes.3x3", "unknown shape"),
+    ({"generator__shapes": {}}, "generator.shapes", "an empty {} leaves the defaults in place"),
+    ({"generator__shapes": dict.fromkeys(("1x1", "2x2", "1x2", "2x1"), 0.0)}, "generator.shapes", "must not all be 0"),
+    ({"generator__rooms": [0, 0]}, "generator.rooms", ">= 1"),
+    ({"generator__rooms": [2]}, "generator.rooms", "a pair of integers"),
+    ({"generator__room_size": [6, 3]}, "generator.room_size", "[smallest, largest]"),
+    ({"generator__height": -5}, "generator.height", ">= 1"),
+    ({"generator__height": 9}, "generator.height", "at least 11 for 3 rooms"),
+    ({"generator__corridor_width": 0}, "generator.corridor_width", ">= 1"),
+    ({"generator__max_attempts": 0}, "generator.max_attempts", ">= 1"),
+    ({"generator__extra_doors": 1.5}, "generator.extra_doors", "from 0 to 1"),
+    ({"generator__robot_goal_probability": -0.1}, "generator.robot_goal_probability", "from 0 to 1"),
+    ({"generator__narrow_bias": -2.0}, "generator.narrow_bias", ">= -1"),
+    ({"generator__goal_radius": -1}, "generator.goal_radius", ">= 0"),
+    ({"generator__wall_margin": -1}, "generator.wall_margin", ">= 0"),
+    ({"experiment__n_values": [990]}, "generator", "too few for 990 movables"),
+    ({"experiment__n_values": [1000]}, "experiment.n_values", "from 1 to 999"),
+    ({"planner__time_budget": 0.0}, "planner.time_budget", ">= 0.001"),
+    ({"resume": "always"}, "resume", "one of check, redo-corrupt, redo-errors"),
     ({"planner__epss": 4}, "planner.epss", "unknown key"),
 ])
 def test_a_bad_value_is_refused_before_any_job_with_the_key_and_the_range(tmp_path, change, key, rule):
@@ -123,6 +140,36 @@ def test_a_bad_value_is_refused_before_any_job_with_the_key_and_the_range(tmp_pa
         experiment.run(cfg)
     assert str(err.value).startswith(f"{key}: ") and rule in str(err.value)
     assert not (tmp_path / "rec" / "n3").exists()
+
+
+def test_the_command_line_is_checked_value_by_value_before_any_job(tmp_path):
+    """Every value of every sweep (the command line's and an experiment's own), parse errors and an empty
+    dict: one line naming the key, or the override."""
+    out = f"out_dir={tmp_path / 'rec'}"
+    assert check_command_line(["-m", "n=3,x", out], CONF).startswith("n: ")
+    assert check_command_line(["-m", "planner.eps=1,-1", out], CONF).startswith("planner.eps: must be a number >= 0")
+    assert check_command_line(["-m", "chunk=0,1", "experiment.chunks=1", out], CONF).startswith("chunk: ")
+    assert check_command_line(["-m", "n=3,,4", out], CONF) == "override 'n=3,,4': extraneous input ','"
+    assert check_command_line(["n=[3", out], CONF).startswith("override 'n=[3': ")
+    assert check_command_line(["generator.shapes={}", out], CONF).startswith("generator.shapes: an empty {}")
+    assert check_command_line(["experiment=paper_tables", "experiment.chunks=3", out], CONF).startswith("chunk: ")
+    assert check_command_line(["-m", "n=3,4", "chunk=0", out], CONF) is None
+
+
+def test_an_error_only_run_is_redone_with_resume_redo_errors(tmp_path):
+    tiny = ["generator=tiny", "backend=reference", "progress=false", "experiment.problems_per_n=1",
+            "experiment.n_values=[2]", f"out_dir={tmp_path / 'rec'}"]
+    failed = experiment.run(composed(*tiny, "experiment.fail_index=0"))
+    assert (failed["status"] == "error").all()
+    with pytest.raises(experiment.ConfigMismatch, match="all error rows: run again with resume=redo-errors"):
+        experiment.run(composed(*tiny))
+    assert check_command_line(tiny, CONF).endswith("or pick another out_dir")  # refused before any job
+    redone = experiment.run(composed(*tiny, "resume=redo-errors"))
+    assert len(redone) == len(failed) and not (redone["status"] == "error").any()
+    again = experiment.run(composed(*tiny))  # now resumed, nothing planned
+    assert again.drop(columns=["total_s"]).equals(redone.drop(columns=["total_s"]))
+    assert experiment.config_digest(composed(*tiny, "experiment.allow_errors=true")) == \
+        experiment.config_digest(composed(*tiny))
 
 
 def test_an_unwritable_out_dir_is_one_error(tmp_path):

@@ -69,13 +69,21 @@ def test_multirun_writes_one_record_file_per_job_and_every_plan_replays(small_ru
     assert {"table2.md", "table2.csv", "table2.tex"} <= written
 
 
-def test_a_failing_problem_becomes_an_error_row_and_the_rest_survive(tmp_path):
-    sweep(tmp_path, "experiment.n_values=[2]", "experiment.fail_index=1", "tables.print=false")
+def test_a_failing_problem_becomes_an_error_row_the_rest_survive_and_the_sweep_says_so(tmp_path):
+    proc = sweep(tmp_path, "experiment.n_values=[2]", "experiment.fail_index=1", check=False)
     df = records.read([tmp_path / "rec"])
     assert len(df) == 4
     bad = df[df["index"] == 1]
     assert (bad["status"] == "error").all() and bad["reason"].str.contains("injected failure").all()
     assert (df[df["index"] == 0]["status"] != "error").all()
+    # exit code 3 (docs/cli.md), one summary line at the end, error rows marked in the tables
+    summary = "2 of 4 rows are errors; first: n=2 index 1 graph: RuntimeError: injected failure at problem 1"
+    assert proc.returncode == 3 and summary in proc.stderr.strip().splitlines()[-1], proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr and "Error rows (left out of every statistic)" in proc.stdout
+    # allow_errors: exit 0, the same records resumed (it does not change the config hash)
+    again = sweep(tmp_path, "experiment.n_values=[2]", "experiment.fail_index=1", "experiment.allow_errors=true",
+                  "tables.print=false")
+    assert "0 problems planned, 4 rows resumed" in again.stdout and summary in again.stderr
 
 
 def test_a_rerun_skips_finished_work_and_refuses_a_changed_config(tmp_path):

@@ -93,6 +93,22 @@ def test_table2_cells(built):
     assert t.loc[("Percent of linear problems", "paper")].tolist() == [80, 76, 78]  # mean of the shown columns
 
 
+def test_error_rows_are_left_out_of_every_statistic_and_counted_in_their_own_row(hand):
+    """An n whose rows are all errors reads n/a, never "Solved 0%"; the others keep their values."""
+    broken = [rec(4, i, status="error", reason="RuntimeError: boom", graph_acyclic=None) for i in (2, 3)]
+    broken += [rec(5, i, status="error", reason="GenerationError: none") for i in (0, 1)]
+    with_errors = tables.build_tables(pd.concat([hand, records.frame(broken)], ignore_index=True),
+                                      n_values=[3, 4, 5], bootstrap=50, seed=1)
+    t = with_errors["table2"]
+    assert ours(t, "Planning success rate - total")[:2] == [50, 100]  # as without the error rows
+    assert np.isnan(ours(t, "Planning success rate - total")[2])      # n=5: errors only
+    assert ours(t, "Problems")[:2] == [4, 2] and ours(t, tables.ERROR_ROWS) == [0, 2, 2, 4 / 3]
+    assert tables.ERROR_ROWS not in t.index.get_level_values("row").drop_duplicates().tolist()[:-1]
+    text = tables.markdown_report(with_errors)
+    assert "Some records are errors" in text and "| n/a" in text
+    assert tables.ERROR_ROWS not in tables.markdown_report(tables.build_tables(hand, n_values=NS, bootstrap=50))
+
+
 def test_table3_cells(built):
     g, null = built["table3_graph"], built["table3_null"]
     # backtracks = plan_calls - n: n=3 -> 0, 2, 5, 24 (bins 0 | 1..3 | 4..9 | >9); n=4 -> 0, 2
