@@ -62,7 +62,7 @@ def check_command_line(argv: Sequence[str], config_dir: str | Path, config_name:
     empty = [o for o in mine if not o.is_sweep_override() and o.value() == {}]
     if empty:
         return str(configs.empty_dict(empty[0].key_or_group))
-    fixed = [o.input_line for o in mine if not o.is_sweep_override()]
+    fixed = [o.input_line for o in parsed if o not in mine or not o.is_sweep_override()]  # hydra's too
     sweeps = {o.key_or_group: (o, [f"{'+' * o.is_add()}{o.key_or_group}={v}" for v in o.sweep_string_iterator()])
               for o in mine if o.is_sweep_override()}
     try:
@@ -83,7 +83,8 @@ def check_command_line(argv: Sequence[str], config_dir: str | Path, config_name:
                 for key, text in (hydra_cfg.get("sweeper", {}).get("params") or {}).items():
                     if key not in sweeps:  # the config's own sweep (paper_tables: n, chunk)
                         swept = parser.parse_overrides([f"{key}={text}"])[0]
-                        sweeps[key] = (swept, [f"{key}={v}" for v in swept.sweep_string_iterator()])
+                        sweeps[key] = (swept, [f"{key}={v}" for v in swept.sweep_string_iterator()]
+                                       if swept.is_sweep_override() else [swept.input_line])
 
             firsts = [values[0] for _, values in sweeps.values() if values]
             checked(fixed + firsts)

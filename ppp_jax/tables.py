@@ -450,7 +450,11 @@ def cell(values: Mapping[str, float], unit: str) -> str:
 def render(table: pd.DataFrame, axis: str = "Number of movables") -> pd.DataFrame:
     """The table as text cells, one row per table row; ``axis`` names the columns."""
     labels = list(dict.fromkeys(table.index.get_level_values("row")))
-    cells = [[cell(table.loc[label][column], unit(label)) for column in table.columns] for label in labels]
+    values = {(label, q): row for (label, q), row in zip(table.index, table.to_numpy(float), strict=True)}
+    cells = []
+    for label in labels:
+        unit_ = unit(label)
+        cells.append([cell({q: values[(label, q)][j] for q in QUANTITIES}, unit_) for j in range(len(table.columns))])
     return pd.DataFrame(cells, index=pd.Index(labels, name=axis), columns=table.columns)
 
 
