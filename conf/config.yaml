@@ -3,8 +3,8 @@
 # Every key and its default is typed once in ppp_jax/configs.py (SweepConf, stored as base_config):
 # a misspelt key or a wrong type is an error naming the key, and the ranges are checked before any
 # job runs. Keys at the top: n, chunk (the slice this job runs; null = all), out_dir (records, one
-# Parquet file per slice; default results/<experiment.name>), progress, resume (check |
-# redo-corrupt) and tables (print, write, bootstrap: Tables II-IV when the run ends).
+# Parquet file per slice; default results/<experiment.name>), progress, resume (check | redo-corrupt |
+# redo-errors) and tables (print, write, bootstrap: Tables II-IV when the run ends).
 defaults:
   - base_config
   - generator: maze32

@@ -117,3 +117,18 @@ def test_the_cli_synopsis_in_the_docs_matches_the_parser():
         flags = set(re.findall(r"--[a-z][\w-]*", text)) - {"--no-dead-ends", "--no-learn"}
         known = {f for a in sub._actions for f in a.option_strings}
         assert flags <= known, f"docs/cli.md: ppp-jax {name} documents {sorted(flags - known)}"
+
+
+def test_docs_sweeps_lists_every_column_of_each_worlds_records_with_its_type():
+    """docs/sweeps.md's Records tables, column by column in file order, are the tasks' COLUMNS."""
+    from ppp_jax import task as tasks
+
+    text = (ROOT / "docs" / "sweeps.md").read_text()
+    section = text[text.index("## Records (contract)"):text.index("## Tables")]
+    listed = [re.findall(r"^\| `(\w+)` \| (\w+) \| (.+) \|$", table, re.M)
+              for table in re.split(r"\n\n(?=\| column \| type \| meaning \|)", section)[1:]]
+    worlds = [tasks.get("ppp"), tasks.get("tabletop")]
+    assert len(listed) == len(worlds)
+    for rows, world in zip(listed, worlds, strict=True):
+        assert [(name, dtype) for name, dtype, _ in rows] == list(world.columns.items()), world.kind
+        assert all(len(meaning.strip()) > 5 for _, _, meaning in rows)
