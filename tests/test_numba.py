@@ -125,3 +125,41 @@ def test_get_backend_shares_one_numba_backend_per_process_and_never_imports_jax(
     assert get_backend("numba") is get_backend("numba") and get_backend("numba").name == "numba"
     out = subprocess.run([sys.executable, "-c", SUBPROCESS], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["True", "1", "False"]
+
+
+def test_the_first_numba_backend_says_when_its_kernels_are_about_to_compile(tmp_path, monkeypatch, capsys):
+    """A cold cache (an empty NUMBA_CACHE_DIR here) is seen from file names alone, and the first
+    backend of the process says so on stderr before any kernel runs."""
+    from ppp_jax import backends
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert backends.numba_cache_cold()
+    index = tmp_path / "any" / f"states.c_path_moves-155.py{sys.version_info.major}{sys.version_info.minor}.nbi"
+    index.parent.mkdir()
+    index.write_text("")  # one of the three entry points cached: still cold
+    assert backends.numba_cache_cold()
+    monkeypatch.setattr(backends, "_SHARED", {})
+    backends.get_backend("numba")
+    assert "compiling the numba kernels (first run only" in capsys.readouterr().err
+    backends.get_backend("numba")
+    assert capsys.readouterr().err == ""  # once a process
+
+
+@pytest.mark.slow
+def test_plan_says_something_within_2_s_while_numba_compiles_cold(tmp_path):
+    """The issue's first run: 31 s of silence while numba compiled everything."""
+    import os
+    import time
+    from pathlib import Path
+
+    cmd = [sys.executable, "-m", "ppp_jax.cli", "plan", str(Path(__file__).parents[1] / "examples" / "two_by_two.txt"),
+           "--backend", "numba"]
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)})
+    first = proc.stdout.readline()
+    elapsed = time.perf_counter() - t0
+    rest = proc.stdout.read()
+    assert proc.wait() == 0 and "two_by_two: solved" in rest
+    assert first.startswith("ppp-jax: two_by_two: ") and elapsed < 2.0, (elapsed, first)
+    assert rest.startswith("ppp-jax: compiling the numba kernels")
