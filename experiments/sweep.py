@@ -4,7 +4,9 @@
     python experiments/sweep.py experiment=paper_tables          # the paper's 1000 problems (multirun)
     python experiments/sweep.py -m n=3,4 chunk=0 hydra/launcher=joblib
 
-See docs/sweeps.md. The work is done by ppp_jax.sweep.job / ppp_jax.experiment.run.
+See docs/sweeps.md. The work is done by ppp_jax.sweep.job / ppp_jax.experiment.run. Exit codes
+(docs/cli.md): 0 done, 2 a bad setting (one line naming the key, before any job runs), 3 the
+records hold error rows (unless experiment.allow_errors=true).
 """
 
 import sys

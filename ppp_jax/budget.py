@@ -13,7 +13,8 @@ composite states, ``D = (H x W)^2 x 4`` bytes a dense ``(H, W, H, W)`` int32 cos
   perturbation) or a forward map fills a dense map (``D``) and the queues for the states it reaches.
 - ``jax``: the cost-map kernels hold bit-packed planes of ``(A, H, W/32)`` words (:data:`JAX_PLANES`
   of them, on the grid padded to :data:`JAX_GRID_QUANTUM`), about twice that at their peak, and
-  decode a map into the padded dense array; :data:`JAX_DEPTH` calls per device are in flight.
+  decode a map into the padded dense array; the precedence graphs' IsPushable batch holds a port
+  graph per query (:data:`JAX_BATCH_BYTES_PER_CELL`).
 - ``reference``: the explicit composite graph of every query (:data:`REFERENCE_BYTES_PER_STATE`).
 - The planners: LPLAN, the flat and basic planners ask C-paths (and IsPushable and contact
   queries, which are small); ELPLAN adds one eps-neighbourhood map at a time; ELPLAN-k one full
@@ -52,18 +53,20 @@ MODULES = {"numba": "numba", "jax": "jax", "reference": None}
 #: planners; numba's compiled kernels; JAX's runtime and its compiled programs. Measured: a 12x16
 #: problem peaks at 166 / 267 / 473 MiB (reference / numba / jax), a 32x32 one with 8 movables at
 #: 270 MiB on numba and 640 MiB on JAX (its programs for the grids and batch sizes met).
-BASE = {"reference": 200 * MIB, "numba": 300 * MIB, "jax": 768 * MIB}
+BASE = {"reference": 200 * MIB, "numba": 300 * MIB, "jax": 704 * MIB}
 #: Bytes of the reference backend per composite state (measured: 238-250 at 32x32-64x64).
 REFERENCE_BYTES_PER_STATE = 260
 #: Bytes of the numba backend's FIFO queues per state: an int64 state and an int32 key, per queue.
 NUMBA_QUEUE_BYTES = 12
 #: The JAX kernels pad grids to multiples of this (``kernels.tables.GRID_QUANTUM``).
 JAX_GRID_QUANTUM = 16
-#: Calls in flight per JAX device (``kernels.batch.DEPTH``): ``JAX_DEPTH * devices + 1`` at once.
-JAX_DEPTH = 2
 #: Bit planes of ``(A, H, W/32)`` words the JAX cost-map kernels hold per query: 16 cost planes,
 #: the ring, masks and the decode.
 JAX_PLANES = 40
+#: Bytes per (padded) grid cell that a JAX IsPushable batch holds per query (its port graph on the
+#: host and on the device): the precedence graphs' batch of ``n + 2n(n-1)`` queries (a 64x64 map
+#: with 40 movables: 0.25 GiB more than with 16).
+JAX_BATCH_BYTES_PER_CELL = 24
 #: The sequential planner's open list and its maps of states, per second of its time budget (a
 #: 32x32 map with 8 movables: 140 MiB in 10 s on numba).
 SEARCH_BYTES_PER_S = 16 * MIB
@@ -89,15 +92,6 @@ class Estimate(NamedTuple):
     states: int     # (anchor, robot cell) states of its largest query
     backend: str
     in_flight: int  # dense maps held at once
-
-
-def jax_devices() -> int:
-    """The JAX CPU devices ``ppp_jax.kernels`` configures (``PPP_JAX_DEVICES``, else min(cores, 8)),
-    read without importing JAX."""
-    text = os.environ.get("PPP_JAX_DEVICES", "").strip()
-    if text.isdigit() and int(text) > 0:
-        return int(text)
-    return min(len(os.sched_getaffinity(0)), 8)
 
 
 def machine_memory() -> int:
@@ -163,7 +157,9 @@ def estimate(problem: Problem, backend: str, planner: str = "elplan", seconds: f
         hb, wb = -(-h // q) * q, -(-w // q) * q
         dense = (hb * wb) ** 2 * 4
         planes = anchors * hb * (-(-wb // 32)) * 4 * JAX_PLANES
-        c_path, one_map = 2 * planes, dense + planes
+        n = len(problem.movables)
+        graphs = 0 if kind == "maps" and planner == "sequential" else JAX_BATCH_BYTES_PER_CELL * hb * wb * n * (2 * n - 1)
+        c_path, one_map = 2 * planes + graphs, dense + planes + graphs
     elif backend == "numba":
         dense = (h * w) ** 2 * 4
         queue = NUMBA_QUEUE_BYTES * queues
@@ -179,8 +175,6 @@ def estimate(problem: Problem, backend: str, planner: str = "elplan", seconds: f
         query = max(c_path, one_map)
     else:  # a batch of forward maps, the previous one and its processing, the open list
         per = max(1, min(len(problem.movables), FORWARD_MAP_BYTES // dense))
-        if backend == "jax":  # the calls in flight decode their own maps
-            per = max(per, JAX_DEPTH * jax_devices() + 1)
         held = per + 1
         search = SEARCH_BYTES_PER_S * (DEFAULT_TIME_BUDGET if seconds is None else seconds)
         processing = 3 * dense // 2 + one_map - dense  # the reached mask, its components, the transient

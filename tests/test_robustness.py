@@ -367,6 +367,6 @@ def test_the_cli_at_random_bigger_profile(tmp_path, capsys, data):
 
 
 def test_the_size_guard_reads_the_kernels_constants_right():
-    from ppp_jax.kernels import batch, tables
+    from ppp_jax.kernels import tables
 
-    assert budget.JAX_DEPTH == batch.DEPTH and budget.JAX_GRID_QUANTUM == tables.GRID_QUANTUM
+    assert budget.JAX_GRID_QUANTUM == tables.GRID_QUANTUM
