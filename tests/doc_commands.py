@@ -109,6 +109,12 @@ def workdir(tmp: Path) -> Path:
     return tmp
 
 
+def named_backend(text: str) -> str | None:
+    """The backend a command names (``--backend B`` or ``backend=B``), if any."""
+    found = re.search(r"(?:--backend[ =]|\bbackend=)(\w+)", text)
+    return found.group(1) if found else None
+
+
 def per_backend(block: Sequence[Command], entries: dict[str, dict]) -> bool:
     """Whether some command of ``block`` runs on each backend (``per_backend`` in the fixture)."""
     return any(entries.get(c.text, {}).get("per_backend") for c in block)
@@ -124,6 +130,15 @@ def backend_args(argv: list[str], backend: str | None, allowed: Sequence[str] | 
     if argv[1:2] == ["experiments/sweep.py"] and not any(a.startswith(("backend=", "backend/")) for a in argv):
         return [*argv, f"backend={backend}"]
     return argv
+
+
+def hydra_app(argv: Sequence[str], cwd: Path) -> tuple[int, str, str]:
+    """``python experiments/sweep.py ARGS`` (``argv[0]`` the script) in this process, in ``cwd``:
+    the exit code, stdout and stderr (what a subprocess would give, without its seconds of imports)."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.chdir(cwd), contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = _sweep(list(argv))
+    return code, out.getvalue(), err.getvalue()
 
 
 def run(argv: list[str], cwd: Path) -> Outcome:
@@ -171,6 +186,9 @@ def check_block(block: Sequence[Command], entries: dict[str, dict], cwd: Path, b
             continue
         if bool(entry.get("slow")) != slow:
             continue
+        named = named_backend(command.text)
+        if backend is not None and named is not None and named != backend:
+            continue  # it runs in its own backend's turn
         allowed = entry.get("backends") if entry.get("per_backend") else []  # [] : as documented
         printed = ""
         for part in str(entry.get("run", command.text)).split(" && "):

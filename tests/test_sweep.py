@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -12,16 +11,20 @@ from ppp_jax import records
 from ppp_jax.io import parse_json
 from ppp_jax.simulate import replay
 
+from .doc_commands import hydra_app
+
 ROOT = Path(__file__).resolve().parent.parent
 TINY = ["generator=tiny", "experiment.problems_per_n=2", "backend=reference", "progress=false"]
 
 
 def sweep(tmp_path: Path, *overrides: str, check: bool = True) -> subprocess.CompletedProcess:
+    """``python experiments/sweep.py`` with ``overrides``, in this process (as tests/doc_commands.py
+    runs the documented sweeps: the entry point's ``__main__`` block, Hydra and its exit code)."""
     flags = [o for o in overrides if o.startswith("-")]
     overrides = tuple(o for o in overrides if not o.startswith("-"))
-    cmd = [sys.executable, str(ROOT / "experiments" / "sweep.py"), *flags, f"out_dir={tmp_path / 'rec'}",
+    cmd = [str(ROOT / "experiments" / "sweep.py"), *flags, f"out_dir={tmp_path / 'rec'}",
            f"hydra.sweep.dir={tmp_path / 'multirun'}", f"hydra.run.dir={tmp_path / 'run'}", *TINY, *overrides]
-    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    proc = subprocess.CompletedProcess(cmd, *hydra_app(cmd, tmp_path))
     if check:
         assert proc.returncode == 0, proc.stderr[-3000:]
     return proc

@@ -313,7 +313,9 @@ def test_cli_bad_input(main, capsys, tmp_path, case):
     assert captured.err.startswith("ppp-jax: error: ") and captured.err.count("\n") == 1
 
 
+@pytest.mark.slow
 def test_notebook_runs():
+    """A nested pytest and a Jupyter kernel (18 s): in the slow run, to keep the default suite's budget."""
     env = {k: v for k, v in os.environ.items() if k != "PPP_RECORDS"}
     done = subprocess.run([sys.executable, "-m", "pytest", "--nbmake", str(NOTEBOOK), "-q", "-p", "no:cacheprovider"],
                           cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
