@@ -65,12 +65,14 @@ def _time_note(args: argparse.Namespace, problem) -> str:
 
 
 def cmd_show(args: argparse.Namespace) -> int:
-    from . import configs, render
+    from . import configs
 
     configs.output_file(args.png, "--png")
     configs.output_file(args.cost_map, "--cost-map")
     problem = _load(args)
-    print(f"{problem.name}: {problem.shape[0]}x{problem.shape[1]}, {len(problem.movables)} movables")
+    print(f"{problem.name}: {problem.shape[0]}x{problem.shape[1]}, {len(problem.movables)} movables", flush=True)
+    from . import render  # matplotlib: after the first line
+
     print(render.ascii_art(problem))
     if args.png:
         render.problem_png(problem, args.png, title=problem.name)

@@ -229,9 +229,10 @@ GROUPS: dict[str, type] = {"generator": GeneratorConf, "planner": PlannerConf, "
 
 
 def register() -> None:
-    """Store the schema in Hydra's ConfigStore as ``base_config`` (idempotent). Done when this
-    module is imported (``ppp_jax.experiment`` and ``ppp_jax.sweep`` import it), so any compose
-    of ``conf/`` after ``import ppp_jax.experiment`` finds it."""
+    """Store the schema in Hydra's ConfigStore as ``base_config`` (idempotent). Done when
+    ``ppp_jax.experiment`` or ``ppp_jax.sweep`` is imported, so any compose of ``conf/`` after
+    ``import ppp_jax.experiment`` finds it; not by this module itself, which the CLI imports for its
+    checks without paying Hydra's import."""
     from hydra.core.config_store import ConfigStore
 
     ConfigStore.instance().store(name="base_config", node=SweepConf)
@@ -317,6 +318,3 @@ def validate(cfg: Mapping) -> dict:
         raise InputError("missing: the folder of the records", "out_dir")
     writable_dir(cfg["out_dir"], "out_dir")
     return cfg
-
-
-register()

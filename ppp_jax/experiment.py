@@ -23,7 +23,7 @@ from tqdm import tqdm
 from . import records
 from . import task as tasks
 from .backends import Backend, get_backend
-from .configs import normalize, validate, writable_dir
+from .configs import normalize, register, validate, writable_dir
 from .errors import InputError
 from .generate import LATE_DEFAULTS
 from .planners.lplan import DEFAULT_LEARN
@@ -45,6 +45,9 @@ LATE_PLANNER_DEFAULTS: dict[str, object] = {"learn": DEFAULT_LEARN}
 #: issue 23 the sequential and auto planners read 60 s and the others ignored it; now None means
 #: the same).
 NULL_PLANNER_DEFAULTS: dict[str, object] = {"time_budget": DEFAULT_TIME_BUDGET}
+
+
+register()  # the schema, for any compose of conf/ after this import
 
 
 class ConfigMismatch(InputError):

@@ -15,8 +15,10 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from . import configs  # noqa: F401 - stores the schema (base_config) that conf/config.yaml names
+from . import configs
 from .errors import InputError
+
+configs.register()  # the schema (base_config) that conf/config.yaml names
 
 
 def job(cfg: DictConfig) -> None:

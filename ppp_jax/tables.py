@@ -629,6 +629,9 @@ def cmd_tables(args: argparse.Namespace) -> int:
     other = load_records(args.compare) if args.compare else None
     labels = _labels(args.labels, 2 if other is not None else 1)
     out = make_dir(args.out) if args.out else None
+    count = len(records) + (len(other) if other is not None else 0)  # every refusal above: now the work
+    print(f"ppp-jax: {count:,} records; building the tables ({args.bootstrap} bootstrap replicates a cell)...",
+          file=sys.stderr, flush=True)
     task = tasks.of_modes(records["mode"].dropna())
     tables = task.tables(records, args.bootstrap, args.seed)
     if other is not None:

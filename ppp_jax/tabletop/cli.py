@@ -44,9 +44,6 @@ def cmd_retrieve(args: argparse.Namespace) -> int:
     from .. import configs
     from ..configs import output_file
     from .io import load_scene, plan_dict, save_plan
-    from .render import plan_gif, scene_ascii
-    from .simulate import replay
-    from .tamp import retrieve
 
     if args.max_rounds < 1:
         raise InputError(f"expected a positive number of rounds, got {args.max_rounds}", "--max-rounds")
@@ -56,7 +53,11 @@ def cmd_retrieve(args: argparse.Namespace) -> int:
     scene = load_scene(args.scene)
     h, w = scene.shape
     print(f"{scene.name}: {h}x{w}, {len(scene.objects)} objects, target {scene.target}, reach {scene.reach}; "
-          f"method {args.method}, planner {args.planner}, backend {backend}")
+          f"method {args.method}, planner {args.planner}, backend {backend}", flush=True)
+    from .render import plan_gif, scene_ascii  # matplotlib and the task planners: after the first line
+    from .simulate import replay
+    from .tamp import retrieve
+
     print(scene_ascii(scene))
     t0 = time.perf_counter()
     result = retrieve(scene, args.method, args.planner, backend, args.seed, args.max_rounds)

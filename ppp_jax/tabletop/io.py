@@ -38,7 +38,7 @@ import json
 import re
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -46,8 +46,9 @@ from .. import jsonfields as jf
 from ..errors import InputError
 from ..files import read_text, split_lines, write_text_atomic
 from ..vocab import STATUSES
-from .pddl import TaskAction
-from .tamp import Retrieval, Step
+
+if TYPE_CHECKING:  # the task level (unified-planning) is imported where a plan is read or written
+    from .tamp import Retrieval, Step
 from .world import (
     DEFAULT_REACH,
     FLOOR,
@@ -412,6 +413,9 @@ def _step(value: Any, field: str, source: str) -> Step:
     kind = jf.member(obj, "kind", f"{field}.", source)
     if kind not in _KINDS:
         raise InputError(f"got {kind!r}, expected one of {', '.join(_KINDS)}", source, field=f"{field}.kind")
+    from .pddl import TaskAction  # unified-planning: only when a plan file is read
+    from .tamp import Step
+
     action = TaskAction(name, tuple(args))
     if kind == "move":
         path = jf.member(obj, "path", f"{field}.", source)
