@@ -130,10 +130,17 @@ def test_submitit_local_launcher_runs_the_sweep(tmp_path):
 
 
 def test_lee_kim_table1_experiment_records_every_method_and_prints_table1(tmp_path):
-    proc = sweep(tmp_path, "experiment=lee_kim_table1", "experiment.n_values=[15]", "tables.bootstrap=50")
+    """With ``backend=auto`` (the default): the tabletop world's fastest backend here, never numba
+    (every row was ``error: unknown backend 'numba'`` and the table said "Solved 0%")."""
+    from ppp_jax import budget
+    from ppp_jax.tabletop.motion import BACKENDS
+
+    proc = sweep(tmp_path, "experiment=lee_kim_table1", "experiment.n_values=[15]", "tables.bootstrap=50",
+                 "backend=auto")
     df = records.read([tmp_path / "rec"])
     assert sorted(df["mode"].unique()) == ["clearance", "srivastava"] and len(df) == 4
     assert (df["status"] == "solved").all() and df["plan_valid"].all()
+    assert set(df["backend"]) == {budget.default_backend(BACKENDS)} and "numba" not in set(df["backend"])
     assert (df[df["mode"] == "clearance"]["duplicated"] == 0).all()
     assert "Table 1 (Lee & Kim)" in proc.stdout and "(paper 3.4)" in proc.stdout
     assert "Goal reached" not in proc.stdout + proc.stderr  # planner logging stays quiet
