@@ -84,13 +84,28 @@ def test_port_connectivity_equals_connected_components_of_the_free_space(backend
     assert checked > 10_000
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(seeds=st.lists(st.integers(0, 10**6), min_size=1, max_size=40),
-       names=st.lists(st.sampled_from(sorted(ALL_SHAPES)), min_size=1, max_size=40))
-def test_is_pushable_and_contacts_equal_the_reference_on_random_batches(backend, seeds, names):
+BATCHES = dict(seeds=st.lists(st.integers(0, 10**6), min_size=1, max_size=40),
+               names=st.lists(st.sampled_from(sorted(ALL_SHAPES)), min_size=1, max_size=40))
+
+
+def check_random_batch(backend, seeds, names) -> None:
     queries = [query_from(s, names[i % len(names)]) for i, s in enumerate(seeds)]
     assert backend.is_pushable(queries).tolist() == [ref.is_pushable(q) for q in queries]
     assert backend.reachable_contacts(queries) == [ref.reachable_contacts(q) for q in queries]
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(**BATCHES)
+def test_is_pushable_and_contacts_equal_the_reference_on_random_batches(backend, seeds, names):
+    """10 random batches here (16 s); the slow run draws 100 (the default suite's budget, README)."""
+    check_random_batch(backend, seeds, names)
+
+
+@pytest.mark.slow
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(**BATCHES)
+def test_is_pushable_and_contacts_equal_the_reference_on_more_random_batches(backend, seeds, names):
+    check_random_batch(backend, seeds, names)
 
 
 @pytest.mark.parametrize("costs", [Costs(), Costs(1, 3), Costs(2, 1)])
@@ -231,9 +246,11 @@ def test_streamed_cost_maps_come_in_query_order_on_both_backends(backend):
         assert all(np.array_equal(g, w) for g, w in zip(got, want, strict=True))
 
 
+@pytest.mark.slow
 def test_vmapped_cost_map_chunks_equal_one_query_per_call():
     """The GPU-style mode (``PPP_JAX_MAP_CHUNK`` > 1): chunks of queries with the same input shapes
-    share one vmapped call, partial chunks are padded, results keep the query order."""
+    share one vmapped call, partial chunks are padded, results keep the query order. Slow (30 s of
+    compiles for a mode a CPU does not use by default): in the slow run, for the default suite's budget."""
     from ppp_jax.kernels.costmap import iter_cost_maps
 
     queries = [query_from(s, name) for s, name in zip(range(60, 71), ["2x2", "1x1", "L", "2x2"] * 3, strict=False)]
