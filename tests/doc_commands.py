@@ -193,7 +193,7 @@ def check_block(block: Sequence[Command], entries: dict[str, dict], cwd: Path, b
         printed = ""
         for part in str(entry.get("run", command.text)).split(" && "):
             argv = backend_args([*shlex.split(part), *map(str, entry.get("add", []))], backend, allowed)
-            done = run(argv, cwd)
+            done = run(argv, ROOT if entry.get("root") else cwd)
             printed += done.out
             where = f"{command} (ran: {shlex.join(argv)})"
             if done.code != int(entry.get("exit", 0)):
