@@ -83,6 +83,8 @@ AUTO_JAX_WORK = 2000
 PLANNER_QUERIES = {"lplan": "c_path", "flat": "c_path", "basic": "c_path", "exact": "c_path",
                    "elplan": "neighbourhood", "elplan-k": "forward", "sequential": "maps", "auto": "maps",
                    "cost-map": "forward"}  # ppp-jax show --cost-map
+#: The callers that build no precedence graphs (no IsPushable batch of pairs).
+NO_GRAPHS = ("sequential", "flat", "basic", "cost-map")
 
 
 class Estimate(NamedTuple):
@@ -158,7 +160,7 @@ def estimate(problem: Problem, backend: str, planner: str = "elplan", seconds: f
         dense = (hb * wb) ** 2 * 4
         planes = anchors * hb * (-(-wb // 32)) * 4 * JAX_PLANES
         n = len(problem.movables)
-        graphs = 0 if kind == "maps" and planner == "sequential" else JAX_BATCH_BYTES_PER_CELL * hb * wb * n * (2 * n - 1)
+        graphs = 0 if planner in NO_GRAPHS else JAX_BATCH_BYTES_PER_CELL * hb * wb * n * (2 * n - 1)
         c_path, one_map = 2 * planes + graphs, dense + planes + graphs
     elif backend == "numba":
         dense = (h * w) ** 2 * 4
