@@ -130,8 +130,13 @@ def test_get_backend_shares_one_numba_backend_per_process_and_never_imports_jax(
 def test_the_first_numba_backend_says_when_its_kernels_are_about_to_compile(tmp_path, monkeypatch, capsys):
     """A cold cache (an empty NUMBA_CACHE_DIR here) is seen from file names alone, and the first
     backend of the process says so on stderr before any kernel runs."""
+    from pathlib import Path
+
     from ppp_jax import backends
 
+    source = Path(backends.__file__).with_name("compiled")
+    for module, function in backends.NUMBA_ENTRY_POINTS:  # renamed kernels would make it always cold
+        assert f"def {function}(" in (source / f"{module}.py").read_text(), (module, function)
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
     assert backends.numba_cache_cold()
     index = tmp_path / "any" / f"states.c_path_moves-155.py{sys.version_info.major}{sys.version_info.minor}.nbi"
