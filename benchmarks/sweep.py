@@ -12,8 +12,8 @@ one CPU device); times are CPU seconds, medians of the interleaved runs; the rec
 are checked equal (times aside). It also prints how many backend calls and queries each way made
 and how the backend time splits per call and per query (a least-squares fit over the methods'
 calls) and how much of each way's time is outside the backend (planners, scheduler, replays). ``--chunks``
-(JAX) also times the port kernels per query against their vmapped chunk size, on the sample's own
-IsPushable and contact queries (what :data:`ppp_jax.kernels.batch.BIG_CHUNK` rests on). ``--ceiling``
+(JAX) also times the port search per query against the queries a call holds, on the sample's own
+IsPushable and contact queries (what :data:`ppp_jax.kernels.batch.SEARCH_CAPACITY` rests on). ``--ceiling``
 also gives the bound of batching on this machine (:func:`ceiling`): per query method, the sample's
 queries answered as the batched way asked them, as the one-at-a-time way asked them and all in ONE
 call, the whole sample (every n) planned in ONE schedule, and the bound of the ratio they give.
@@ -298,10 +298,11 @@ def _replay(fn, batches: list[tuple[list, tuple]], backend_name: str) -> float:
     return time.process_time() - t0
 
 
-def chunk_table(n_values: list[int], problems: int, repeats: int, sizes=(1, 2, 4, 8, 16)) -> None:
-    """JAX's port kernels per query against the vmapped chunk size, on the IsPushable and contact
-    queries of one batched run of the chunk sample (at most 1000 of each, a fixed shuffle), each
-    size timed as one long batch (its queries sorted by difficulty, as always)."""
+def chunk_table(n_values: list[int], problems: int, repeats: int, sizes=(1, 4, 8, 16, 32, 64)) -> None:
+    """JAX's port search per query against the capacity of a search call
+    (:data:`ppp_jax.kernels.batch.SEARCH_CAPACITY`, one program per capacity), on the IsPushable and
+    contact queries of one batched run of the chunk sample (at most 1000 of each, a fixed shuffle),
+    each capacity timed as one long batch; then one backend call per query at the default capacity."""
     import random
 
     from ppp_jax.kernels import batch
@@ -312,8 +313,8 @@ def chunk_table(n_values: list[int], problems: int, repeats: int, sizes=(1, 2, 4
     plan_sample(sample, "batched", recorder)
     asked = {m: [q for method, qs, _ in recorder.calls if method == m for q in qs]
              for m in ("is_pushable", "reachable_contacts")}
-    saved = batch.CHUNK, batch.REMAINDER_ALONE, batch.BIG_CHUNK
-    print(f"# port kernels, JAX, one core: CPU ms per query against the vmapped chunk size (min of {repeats}); "
+    saved = batch.SEARCH_CAPACITY
+    print(f"# port search, JAX, one core: CPU ms per query against the queries a call holds (min of {repeats}); "
           f"'a call each': one backend call per query")
     print(f"{'method':19} {'queries':>7} | " + " ".join(f"{s:>7d}" for s in sizes) + " | a call each")
     try:
@@ -322,18 +323,18 @@ def chunk_table(n_values: list[int], problems: int, repeats: int, sizes=(1, 2, 4
             random.Random(0).shuffle(queries)
             queries = queries[:1000]
             fn = getattr(backend, method)
-            fn(queries)  # warm the host-side caches (obstacle labels per grid) for every size alike
+            fn(queries)  # the port graphs cached for every capacity alike
             row = []
             for size in sizes:
-                batch.CHUNK, batch.REMAINDER_ALONE, batch.BIG_CHUNK = size, 0, 0
+                batch.SEARCH_CAPACITY = size
                 fn(queries[: 2 * size])  # compile
                 row.append(min(_cpu(fn, queries) for _ in range(repeats)) / len(queries))
-            batch.CHUNK, batch.REMAINDER_ALONE, batch.BIG_CHUNK = saved
+            batch.SEARCH_CAPACITY = saved
             each = min(_cpu(_one_by_one, fn, queries[:300]) for _ in range(repeats)) / 300
             print(f"{method:19} {len(queries):7d} | " + " ".join(f"{1e3 * t:7.3f}" for t in row) + f" | {1e3 * each:7.3f}",
                   flush=True)
     finally:
-        batch.CHUNK, batch.REMAINDER_ALONE, batch.BIG_CHUNK = saved
+        batch.SEARCH_CAPACITY = saved
 
 
 def _cpu(fn, *args) -> float:
@@ -444,7 +445,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--backend", default="jax")
     ap.add_argument("--jobs", action="store_true", help="also time whole sweep jobs each way")
-    ap.add_argument("--chunks", action="store_true", help="also time the port kernels against the chunk size (JAX)")
+    ap.add_argument("--chunks", action="store_true",
+                    help="also time the port search against the queries a call holds (JAX)")
     ap.add_argument("--ceiling", action="store_true",
                     help="also time the sample's queries as each way asked them and all in one call, and the whole "
                          "sample in one schedule")

@@ -16,7 +16,9 @@ from . import reference
 from .queries import Costs, CPath, PushQuery
 from .world import Cell
 
-BACKENDS = ("jax", "numba", "reference")
+#: Every backend, fastest on a CPU first: the pushing world's, in the order ``auto`` tries them there
+#: (:func:`ppp_jax.budget.preference`).
+BACKENDS = ("numba", "jax", "reference")
 #: The methods of the :class:`Backend` protocol that answer a batch of queries (first argument), the
 #: ones a proxy (timing, counting) wraps.
 QUERY_METHODS = ("is_pushable", "cost_maps", "iter_cost_maps", "forward_maps", "reachable_contacts",
@@ -125,7 +127,8 @@ _SHARED: dict[str, Backend] = {}
 
 def get_backend(name: str) -> Backend:
     """The process's backend called ``name`` (one of :data:`BACKENDS`); ImportError when its
-    optional extra is missing."""
+    optional extra is missing. (The numba backend says on stderr when its first calls compile:
+    :func:`ppp_jax.compiled.backend.announced`.)"""
     if name not in _SHARED:
         _SHARED[name] = _new_backend(name)
     return _SHARED[name]

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +25,7 @@ from .planners.elplan import DEFAULT_EPS
 from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
 from .planners.exact import DEFAULT_STATE_BUDGET
 from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS, DEFAULT_LEARN
-from .planners.sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET
+from .planners.sequential import DEFAULT_NODE_BUDGET
 from .queries import MAX_COST, Costs
 from .vocab import RESUME_MODES
 
@@ -99,6 +99,25 @@ def output_file(path: str | os.PathLike | None, key: str) -> None:
             else write_error(NotADirectoryError(20, "Not a directory"), path)
 
 
+def backend(name: object, supported: tuple[str, ...], key: str = "backend.name") -> str:
+    """The backend ``name`` stands for among a world's ``supported`` ones (``auto``: the fastest
+    installed here, :func:`ppp_jax.budget.default_backend`), installed; else InputError naming ``key``."""
+    from .budget import default_backend, installed
+
+    if name == "auto":
+        return default_backend(supported)
+    name = one_of(name, key, supported)
+    if not installed(name):
+        raise InputError(f"the {name} backend is not installed here (pip install '.[{name}]')", key)
+    return name
+
+
+def empty_dict(key: str) -> InputError:
+    """The error of an empty ``{}`` given to a dict setting with defaults (it would merge into them)."""
+    return InputError("an empty {} leaves the defaults in place (a dict setting merges into them): give each "
+                      "entry its value, 0 to leave a shape out", key)
+
+
 # ----------------------------------------------------------------------------------- schemas
 
 def _generator_default(name: str) -> Any:
@@ -148,9 +167,12 @@ class PlannerConf:
     #: ELPLAN-k: perturbations of one movable, and perturbation nodes per problem
     k: int = DEFAULT_K
     perturbation_budget: int = DEFAULT_BUDGET
-    #: sequential and auto: states expanded and wall seconds per problem
+    #: sequential and auto: states expanded per problem
     node_budget: int = DEFAULT_NODE_BUDGET
-    time_budget: float = DEFAULT_TIME_BUDGET
+    #: wall seconds per problem (on its own clock) before any planner gives up with limit; None: the
+    #: planner's default, DEFAULT_TIME_BUDGET for sequential and auto, none for the others (their
+    #: records then do not depend on the machine's speed); hashed as DEFAULT_TIME_BUDGET when None
+    time_budget: float | None = None
 
 
 @dataclass
@@ -171,6 +193,7 @@ class ExperimentConf:
     exact_budget: int = DEFAULT_STATE_BUDGET
     fail_index: int | None = None          # tests: make this problem index fail
     batch_across_problems: bool = True     # all the searches of a job side by side (planners.scheduler)
+    allow_errors: bool = False             # a sweep with error rows exits 0, not 3 (exploratory runs)
     task_planner: str = "pyperplan"        # tabletop: the PDDL planner
     room: dict[str, Any] = field(default_factory=dict)  # tabletop: the scenes' room (tabletop.generate.Room)
 
@@ -206,9 +229,10 @@ GROUPS: dict[str, type] = {"generator": GeneratorConf, "planner": PlannerConf, "
 
 
 def register() -> None:
-    """Store the schema in Hydra's ConfigStore as ``base_config`` (idempotent). Done when this
-    module is imported (``ppp_jax.experiment`` and ``ppp_jax.sweep`` import it), so any compose
-    of ``conf/`` after ``import ppp_jax.experiment`` finds it."""
+    """Store the schema in Hydra's ConfigStore as ``base_config`` (idempotent). Done when
+    ``ppp_jax.experiment`` or ``ppp_jax.sweep`` is imported, so any compose of ``conf/`` after
+    ``import ppp_jax.experiment`` finds it; not by this module itself, which the CLI imports for its
+    checks without paying Hydra's import."""
     from hydra.core.config_store import ConfigStore
 
     ConfigStore.instance().store(name="base_config", node=SweepConf)
@@ -254,6 +278,11 @@ def validate(cfg: Mapping) -> dict:
     unknown = sorted(set(cfg) - known)
     if unknown:
         raise InputError(f"unknown key (known: {', '.join(sorted(known - {'hydra'}))})", unknown[0])
+    for group, schema in GROUPS.items():  # before the schema's defaults are merged in
+        for f in fields(schema):
+            given = (cfg.get(group) or {}).get(f.name)
+            if given == {} and f.default_factory is not MISSING and f.default_factory():
+                raise empty_dict(f"{group}.{f.name}")
     cfg = {**cfg, **normalize({g: cfg.get(g, {}) for g in GROUPS})}
     exp = cfg["experiment"]
     from . import task as tasks
@@ -279,11 +308,7 @@ def validate(cfg: Mapping) -> dict:
     limit(planner.get("limit"), "planner.limit")
     float_in(planner.get("eps", DEFAULT_EPS), "planner.eps", 0)
     costs(planner.get("transit_cost", 1), planner.get("push_cost", 1), ("planner.transit_cost", "planner.push_cost"))
-    if cfg["backend"]["name"] == "auto":  # conf/backend/auto.yaml: the fastest one installed here
-        from .budget import default_backend
-
-        cfg["backend"] = {**cfg["backend"], "name": default_backend()}
-    one_of(cfg["backend"]["name"], "backend.name", BACKENDS)
+    cfg["backend"] = {**cfg["backend"], "name": backend(cfg["backend"]["name"], tuple(getattr(task, "backends", BACKENDS)))}
     one_of(cfg.get("resume", "check"), "resume", RESUME_MODES)
     int_in(cfg.get("tables", {}).get("bootstrap", 1000), "tables.bootstrap", 0)
     check = getattr(task, "validate", None)  # what only the task's world knows (its planners, generator)
@@ -293,6 +318,3 @@ def validate(cfg: Mapping) -> dict:
         raise InputError("missing: the folder of the records", "out_dir")
     writable_dir(cfg["out_dir"], "out_dir")
     return cfg
-
-
-register()

@@ -30,7 +30,8 @@ def sweep_report(tmp_path: Path, cache: Path, out: str) -> dict:
     env = {**os.environ, "PPP_JAX_CACHE": str(cache), "PPP_JAX_COMPILE_REPORT": str(report), "JAX_PLATFORMS": "cpu"}
     run = subprocess.run([sys.executable, str(ROOT / "experiments" / "sweep.py"), "backend=jax", "generator=tiny",
                           "experiment.problems_per_n=2", f"out_dir={tmp_path / out}", "tables.print=false",
-                          "progress=false"], env=env, capture_output=True, text=True, timeout=600)
+                          "progress=false", "experiment.allow_errors=true"],  # 12x12 maps hold no 9 or 10 movables
+                         env=env, capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr[-2000:]
     return json.loads(report.read_text())
 

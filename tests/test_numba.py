@@ -125,3 +125,43 @@ def test_get_backend_shares_one_numba_backend_per_process_and_never_imports_jax(
     assert get_backend("numba") is get_backend("numba") and get_backend("numba").name == "numba"
     out = subprocess.run([sys.executable, "-c", SUBPROCESS], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["True", "1", "False"]
+
+
+def test_a_numba_first_call_that_compiles_says_so_once_and_a_quick_one_says_nothing(monkeypatch, capsys):
+    """The notice comes from the first call's duration (numba compiling), not a guess about its
+    cache: a slow first call prints it after NOTICE_AFTER_S, once a process; a fast one never."""
+    import threading
+    import time
+
+    from ppp_jax.compiled import backend as nb
+
+    monkeypatch.setattr(nb, "_noticed", threading.Event())
+    monkeypatch.setattr(nb, "NOTICE_AFTER_S", 0.05)
+    quick = nb.announced(lambda x: x + 1)
+    slow = nb.announced(lambda x: time.sleep(0.3) or x)
+    assert quick(1) == 2 and capsys.readouterr().err == ""
+    assert slow(5) == 5 and capsys.readouterr().err == nb.NOTICE + "\n"
+    also_slow = nb.announced(lambda: time.sleep(0.3))
+    also_slow()
+    slow(1)
+    assert capsys.readouterr().err == ""  # once a process
+
+
+@pytest.mark.slow
+def test_plan_says_something_within_2_s_while_numba_compiles_cold(tmp_path):
+    """The issue's first run: 31 s of silence while numba compiled everything."""
+    import os
+    import time
+    from pathlib import Path
+
+    cmd = [sys.executable, "-m", "ppp_jax.cli", "plan", str(Path(__file__).parents[1] / "examples" / "two_by_two.txt"),
+           "--backend", "numba"]
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)})
+    first = proc.stdout.readline()
+    elapsed = time.perf_counter() - t0
+    rest = proc.stdout.read()
+    assert proc.wait() == 0 and "two_by_two: solved" in rest
+    assert first.startswith("ppp-jax: two_by_two: ") and elapsed < 2.0, (elapsed, first)
+    assert rest.startswith("ppp-jax: compiling the numba kernels")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -12,16 +11,20 @@ from ppp_jax import records
 from ppp_jax.io import parse_json
 from ppp_jax.simulate import replay
 
+from .doc_commands import hydra_app
+
 ROOT = Path(__file__).resolve().parent.parent
 TINY = ["generator=tiny", "experiment.problems_per_n=2", "backend=reference", "progress=false"]
 
 
 def sweep(tmp_path: Path, *overrides: str, check: bool = True) -> subprocess.CompletedProcess:
+    """``python experiments/sweep.py`` with ``overrides``, in this process (as tests/doc_commands.py
+    runs the documented sweeps: the entry point's ``__main__`` block, Hydra and its exit code)."""
     flags = [o for o in overrides if o.startswith("-")]
     overrides = tuple(o for o in overrides if not o.startswith("-"))
-    cmd = [sys.executable, str(ROOT / "experiments" / "sweep.py"), *flags, f"out_dir={tmp_path / 'rec'}",
+    cmd = [str(ROOT / "experiments" / "sweep.py"), *flags, f"out_dir={tmp_path / 'rec'}",
            f"hydra.sweep.dir={tmp_path / 'multirun'}", f"hydra.run.dir={tmp_path / 'run'}", *TINY, *overrides]
-    proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tmp_path, timeout=600)
+    proc = subprocess.CompletedProcess(cmd, *hydra_app(cmd, tmp_path))
     if check:
         assert proc.returncode == 0, proc.stderr[-3000:]
     return proc
@@ -69,13 +72,21 @@ def test_multirun_writes_one_record_file_per_job_and_every_plan_replays(small_ru
     assert {"table2.md", "table2.csv", "table2.tex"} <= written
 
 
-def test_a_failing_problem_becomes_an_error_row_and_the_rest_survive(tmp_path):
-    sweep(tmp_path, "experiment.n_values=[2]", "experiment.fail_index=1", "tables.print=false")
+def test_a_failing_problem_becomes_an_error_row_the_rest_survive_and_the_sweep_says_so(tmp_path):
+    proc = sweep(tmp_path, "experiment.n_values=[2]", "experiment.fail_index=1", check=False)
     df = records.read([tmp_path / "rec"])
     assert len(df) == 4
     bad = df[df["index"] == 1]
     assert (bad["status"] == "error").all() and bad["reason"].str.contains("injected failure").all()
     assert (df[df["index"] == 0]["status"] != "error").all()
+    # exit code 3 (docs/cli.md), one summary line at the end, error rows marked in the tables
+    summary = "2 of 4 rows are errors; first: n=2 index 1 graph: RuntimeError: injected failure at problem 1"
+    assert proc.returncode == 3 and summary in proc.stderr.strip().splitlines()[-1], proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr and "Error rows (left out of every statistic)" in proc.stdout
+    # allow_errors: exit 0, the same records resumed (it does not change the config hash)
+    again = sweep(tmp_path, "experiment.n_values=[2]", "experiment.fail_index=1", "experiment.allow_errors=true",
+                  "tables.print=false")
+    assert "0 problems planned, 4 rows resumed" in again.stdout and summary in again.stderr
 
 
 def test_a_rerun_skips_finished_work_and_refuses_a_changed_config(tmp_path):
@@ -119,10 +130,17 @@ def test_submitit_local_launcher_runs_the_sweep(tmp_path):
 
 
 def test_lee_kim_table1_experiment_records_every_method_and_prints_table1(tmp_path):
-    proc = sweep(tmp_path, "experiment=lee_kim_table1", "experiment.n_values=[15]", "tables.bootstrap=50")
+    """With ``backend=auto`` (the default): the tabletop world's fastest backend here, never numba
+    (every row was ``error: unknown backend 'numba'`` and the table said "Solved 0%")."""
+    from ppp_jax import budget
+    from ppp_jax.tabletop.motion import BACKENDS
+
+    proc = sweep(tmp_path, "experiment=lee_kim_table1", "experiment.n_values=[15]", "tables.bootstrap=50",
+                 "backend=auto")
     df = records.read([tmp_path / "rec"])
     assert sorted(df["mode"].unique()) == ["clearance", "srivastava"] and len(df) == 4
     assert (df["status"] == "solved").all() and df["plan_valid"].all()
+    assert set(df["backend"]) == {budget.default_backend(BACKENDS)} and "numba" not in set(df["backend"])
     assert (df[df["mode"] == "clearance"]["duplicated"] == 0).all()
     assert "Table 1 (Lee & Kim)" in proc.stdout and "(paper 3.4)" in proc.stdout
     assert "Goal reached" not in proc.stdout + proc.stderr  # planner logging stays quiet

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+import functools
+import sys
+import threading
+from collections.abc import Callable, Iterator, Sequence
 from functools import lru_cache
-from typing import NamedTuple
+from typing import NamedTuple, TypeVar
 
 import numpy as np
 
@@ -15,6 +18,39 @@ from ..world import DIR_LETTERS, Cell, Shape
 from . import ports, states
 
 _NOWHERE = np.array([-1, -1], np.int64)
+F = TypeVar("F", bound=Callable)
+
+#: A first call still running after this many seconds is compiling its numba kernels: say so once.
+NOTICE_AFTER_S = 1.0
+NOTICE = "ppp-jax: compiling the numba kernels (first run on this machine only, about 30 s)..."
+_noticed = threading.Event()
+
+
+def announced(fn: F) -> F:
+    """``fn`` whose first call, when it runs longer than :data:`NOTICE_AFTER_S` (numba compiling:
+    its cache was cold), prints :data:`NOTICE` on stderr, once a process; later calls cost nothing."""
+    first = threading.Event()
+
+    @functools.wraps(fn)
+    def call(*args, **kwargs):
+        if first.is_set() or _noticed.is_set():
+            return fn(*args, **kwargs)
+        first.set()
+        timer = threading.Timer(NOTICE_AFTER_S, _notice)
+        timer.daemon = True
+        timer.start()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            timer.cancel()
+
+    return call  # type: ignore[return-value]
+
+
+def _notice() -> None:
+    if not _noticed.is_set():
+        _noticed.set()
+        print(NOTICE, file=sys.stderr, flush=True)
 
 
 class ShapeArrays(NamedTuple):
@@ -58,6 +94,7 @@ def _bits(mask: int, n: int) -> list[bool]:
     return [bool((int(mask) >> p) & 1) for p in range(n)]
 
 
+@announced
 def state_map(query: PushQuery, costs: Costs, backward: bool, eps: float | None = None,
               stop: tuple[Cell, Cell | None] | None = None) -> np.ndarray:
     """``(H, W, H, W) int32`` cost map of ``query`` (see :mod:`ppp_jax.reference`): backward to
@@ -82,6 +119,7 @@ def state_map(query: PushQuery, costs: Costs, backward: bool, eps: float | None 
     return cost.reshape(h, w, h, w)
 
 
+@announced
 def c_path(query: PushQuery, costs: Costs) -> CPath | None:
     """PushCPath of one query (``robot_start`` set), equal to :func:`ppp_jax.reference.push_c_path`,
     the search stopped at the start and the descent compiled: no dense map is built."""
@@ -100,6 +138,7 @@ def c_path(query: PushQuery, costs: Costs) -> CPath | None:
     return c_path_of_moves(query, moves, total)
 
 
+@announced
 def is_pushable(query: PushQuery) -> bool:
     """IsPushable of one query (the robot starts and ends anywhere)."""
     if not (_inside(query, query.start) and _inside(query, query.goal)):
@@ -116,6 +155,7 @@ def is_pushable(query: PushQuery) -> bool:
                              _cell(query.start), _cell(query.goal), every, True))
 
 
+@announced
 def reachable_contacts(query: PushQuery) -> tuple[Cell, ...]:
     """PPP's reachable contacts of one query (see :meth:`Backend.reachable_contacts`)."""
     arr = shape_arrays(query.shape)

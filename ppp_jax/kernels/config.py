@@ -27,6 +27,22 @@ def env_int(name: str, default: int) -> int:
     return value
 
 
+def env_shares(name: str, default: tuple[float, ...]) -> tuple[float, ...]:
+    """Increasing fractions in (0, 1] from the environment (``0.25,0.5,1``), ending with 1 (added if
+    missing), with an error that names the variable; ``default`` when it is not set."""
+    text = os.environ.get(name)
+    if text is None or not text.strip():
+        return default
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if not values or any(not 0 < v <= 1 for v in values) or list(values) != sorted(set(values)):
+        raise ValueError(f"environment variable {name}={text!r}: expected increasing fractions in (0, 1], "
+                         "e.g. 0.25,0.5,1")
+    return values if values[-1] == 1 else (*values, 1.0)
+
+
 #: Programs that compile faster than this are not written to the persistent cache.
 MIN_CACHED_COMPILE_S = 0.1
 

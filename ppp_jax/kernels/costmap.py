@@ -45,18 +45,23 @@ from ..reference import within_radius
 from ..world import DIR_LETTERS, DIRECTIONS, Cell, Shape, shifted
 from . import bits
 from .batch import DEPTH, jit_kernel, pipelined, placed
-from .config import env_int
+from .config import env_int, env_shares
 from .tables import c_path_of_moves, grid_bucket, padded
 
 #: Layers per block; the low LOW bits of a cost come from the layer within its block.
 LOW = 4
 BLOCK = 1 << LOW
 PLANES = 16
-#: Compacted anchor counts are padded to one of two caps per grid bucket, these shares of the
-#: bucket's cells (plus a spare anchor, the dump): a padded anchor costs as much as a real one, but
-#: each cap is one more program per bucket. Half the bucket holds every query of the default sweep
-#: (maze32: at most 448 anchors a query); an open map needs the whole bucket.
-ANCHOR_SHARES = (0.5, 1.0)
+#: Compacted anchor counts are padded to one of a few caps per grid bucket, shares of the bucket's
+#: cells (plus a spare anchor, the dump): a padded anchor costs as much as a real one, but each cap
+#: is one more program per bucket. Buckets up to 32x32 take two caps (:data:`SMALL_SHARES`): half
+#: the bucket holds every query of the default sweep (maze32: at most 448 anchors a query) and the
+#: layer work stays in cache; larger buckets take :data:`LARGE_SHARES`, where half-bucket padding
+#: made cost maps 1.5-1.8x slower (perf.py, 48x48 and 64x64). ``PPP_JAX_ANCHOR_SHARES`` (e.g.
+#: ``0.25,0.5,1``) sets one ladder for every bucket; the last share is always 1.
+SMALL_SHARES = (0.5, 1.0)
+LARGE_SHARES = (0.25, 0.375, 0.5, 0.75, 1.0)
+ANCHOR_SHARES = env_shares("PPP_JAX_ANCHOR_SHARES", ())
 #: Port cells per anchor are padded to at least this (a 2x2 square has 8; a 1x1 cell 4).
 MIN_PORT_CELLS = 8
 #: Directions per port cell are padded to one of these (a cell of a concave shape can touch the
@@ -309,8 +314,10 @@ def _anchors(query: PushQuery, height: int, width: int, within=None, source: Cel
 
 def anchor_cap(n: int, height: int, width: int) -> int:
     """The padded anchor count of ``n`` compacted anchors in a ``height x width`` bucket: the first
-    of :data:`ANCHOR_SHARES` of its cells (a multiple of 64) above ``n``."""
-    caps = [-(-int(share * height * width) // 64) * 64 + 64 * (share == 1.0) for share in ANCHOR_SHARES]
+    cap above ``n`` (its shares of the bucket's cells, a multiple of 64; see :data:`SMALL_SHARES`)."""
+    area = height * width
+    shares = ANCHOR_SHARES or (SMALL_SHARES if area <= 32 * 32 else LARGE_SHARES)
+    caps = [-(-int(share * area) // 64) * 64 + 64 * (share == 1.0) for share in shares]
     return next(c for c in caps if c > n)
 
 
