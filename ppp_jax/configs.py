@@ -21,7 +21,7 @@ from typing import Any
 from .errors import InputError
 from .files import write_error
 from .generate import GeneratorConfig
-from .planners.elplan import DEFAULT_EPS
+from .planners.elplan import DEFAULT_EPS, DEFAULT_SELECT
 from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
 from .planners.exact import DEFAULT_STATE_BUDGET
 from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS, DEFAULT_LEARN
@@ -148,6 +148,8 @@ class GeneratorConf:
     repair_rounds: int = _generator_default("repair_rounds")
     corridor_margin: int = _generator_default("corridor_margin")
     wall_margin: int = _generator_default("wall_margin")
+    #: beyond the paper's text: no draw whose start is a dead start (generate.dead_start); off in paper mode
+    reject_dead_starts: bool = _generator_default("reject_dead_starts")
 
 
 @dataclass
@@ -164,6 +166,8 @@ class PlannerConf:
     dead_ends: bool = DEFAULT_DEAD_ENDS
     #: learn ordering constraints from Plan()'s failures, restarts, no-linear-plan proofs (beyond the paper)
     learn: bool = DEFAULT_LEARN
+    #: ELPLAN's Select() tie-break: nearest (paper mode's), random (seeded) or best (every tie, an upper bound)
+    select: str = DEFAULT_SELECT
     #: ELPLAN-k: perturbations of one movable, and perturbation nodes per problem
     k: int = DEFAULT_K
     perturbation_budget: int = DEFAULT_BUDGET
@@ -203,6 +207,9 @@ class TablesConf:
     print: bool = True
     write: bool = True
     bootstrap: int = 1000
+    #: a records root of several readings (experiment=paper_sensitivity): when the run ends, print
+    #: the sensitivity table of everything under it (ppp_jax.sensitivity) instead of Tables II-IV
+    sensitivity: str | None = None
 
 
 @dataclass

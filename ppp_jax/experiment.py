@@ -26,6 +26,7 @@ from .backends import Backend, get_backend
 from .configs import normalize, register, validate, writable_dir
 from .errors import InputError
 from .generate import LATE_DEFAULTS
+from .planners.elplan import DEFAULT_SELECT
 from .planners.lplan import DEFAULT_LEARN
 from .planners.sequential import DEFAULT_TIME_BUDGET
 
@@ -39,7 +40,7 @@ RECORD_GROUPS = ("generator", "planner", "experiment")
 BOOKKEEPING_KEYS = ("n_values", "problems_per_n", "chunks", "modes", "allow_errors")
 #: Planner settings added after sweeps first wrote records, at their do-nothing values (as
 #: :data:`~ppp_jax.generate.LATE_DEFAULTS` for the generator): older records keep their hash.
-LATE_PLANNER_DEFAULTS: dict[str, object] = {"learn": DEFAULT_LEARN}
+LATE_PLANNER_DEFAULTS: dict[str, object] = {"learn": DEFAULT_LEARN, "select": DEFAULT_SELECT}
 #: Planner settings whose default became None ("the planner's default") after records were written
 #: with a number: hashed as that number, so older records keep their hash (``time_budget``: before
 #: issue 23 the sequential and auto planners read 60 s and the others ignored it; now None means

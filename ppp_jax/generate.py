@@ -102,7 +102,8 @@ def movable_name(k: int) -> str:
 
 #: The settings added after sweeps first wrote records, at their do-nothing values: a record's
 #: config omits them there, so older records keep their ``config_hash`` (``experiment.record_config``).
-LATE_DEFAULTS: dict[str, object] = {"goal_radius": None, "repair_rounds": 0, "corridor_margin": 0, "wall_margin": 0}
+LATE_DEFAULTS: dict[str, object] = {"goal_radius": None, "repair_rounds": 0, "corridor_margin": 0, "wall_margin": 0,
+                                    "reject_dead_starts": False}
 
 
 class GenerationError(Exception):
@@ -138,6 +139,11 @@ class GeneratorConfig:
     #: the cells within this many cells (Chebyshev) of a wall are weighed as narrow ones too: with
     #: ``narrow_bias: -1`` no footprint lies wholly against a wall (pushable every way)
     wall_margin: int = 0
+    #: Beyond the paper's text (issue 24): reject a draw whose start is a *dead start* (see
+    #: :func:`dead_start`: movables that block each other's every push, so no planner can solve it).
+    #: The paper filters only with the flat planner and says nothing of solvability, so paper mode
+    #: keeps them (False, the default)
+    reject_dead_starts: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "rooms", tuple(self.rooms))
@@ -190,7 +196,8 @@ def random_problem(cfg: GeneratorConfig, seed: int, backend="reference", name: s
     random goals (anchors covering narrow cells are ``narrow_bias`` times likelier), the robot's
     start and, with ``robot_goal_probability``, its goal. Attempts are seeded ``(seed, attempt)``; an
     attempt is kept when every movable can be pushed to its goal alone (``require_pushable_alone``)
-    and the flat planner fails (``nontrivial``). Raises GenerationError after ``max_attempts``.
+    and the flat planner fails (``nontrivial``), and, with ``reject_dead_starts``, when its start is
+    not a dead start (:func:`dead_start`). Raises GenerationError after ``max_attempts``.
 
     For many movables (beyond the paper): ``goal_radius`` draws each goal near its start,
     ``corridor_margin`` widens the cells ``narrow_bias`` weighs, and ``repair_rounds`` redraws only
@@ -209,6 +216,8 @@ def random_problem(cfg: GeneratorConfig, seed: int, backend="reference", name: s
         if cfg.require_pushable_alone and not (_connected_alone(problem) and _pushable_alone(problem, be)):
             continue
         if cfg.nontrivial and _flat_may_solve(problem) and _flat_solves(problem, be):
+            continue
+        if cfg.reject_dead_starts and dead_start(problem):
             continue
         return replace(problem, meta={"seed": seed, "attempt": attempt})
     raise GenerationError(f"no problem with {cfg.movables} movables passed the filters in "
@@ -278,6 +287,21 @@ def _pick_anchor(rng, taken: np.ndarray, shape: Shape, narrow: np.ndarray, bias:
         return None
     pick = anchors[int(rng.choice(len(anchors), p=weight / weight.sum()))]
     return int(pick[0]), int(pick[1])
+
+
+def dead_start(problem: Problem) -> tuple[str, ...]:
+    """The movables of ``problem``'s start that can never move and stand off their goals (names, in
+    problem order): a *dead start*, which no planner can solve, when not empty.
+
+    The sequential planner's frozen-set test (:func:`ppp_jax.planners.sequential.frozen`): the
+    largest set of movables none of which has a push free of the walls and of the set's other
+    members, the robot's reach relaxed, so it is sound (a movable it names truly cannot move) but
+    not complete. ``require_pushable_alone`` cannot see it: it tests each movable alone (two 1x1
+    movables each standing on the other's only pusher cells pass it).
+    """
+    from .planners.sequential import frozen_off_goal
+
+    return tuple(problem.movables[i].name for i in frozen_off_goal(problem, problem.start.anchors))
 
 
 def _repair(cfg: GeneratorConfig, rng, walls, shapes, narrow, starts: list, goals: list, backend) -> None:

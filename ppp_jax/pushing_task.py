@@ -27,6 +27,7 @@ from .generate import (
     SHAPES,
     GenerationError,
     GeneratorConfig,
+    dead_start,
     random_problem,
     rooms_and_corridors,
 )
@@ -91,6 +92,9 @@ COLUMNS: dict[str, str] = {
     "kernel_s": "float64",         # time in backend queries (a part of the four times above)
     # added by issue 15
     "learn": "boolean",            # Plan() learned ordering constraints from its failures (beyond the paper)
+    # added by issue 24
+    "dead_start": "boolean",       # the start is proven unsolvable: movables that can never move, off goal
+    "select": "string",            # how Select() broke beta ties: nearest | random | best (vocab.SELECT_MODES)
 }
 
 
@@ -243,7 +247,8 @@ def plan_chunks(chunks: Sequence[Chunk], backend: Backend) -> list[dict[int, lis
 def _row_head(problem: Problem, mode: str, cfg: dict) -> dict:
     """The columns of a record known before planning."""
     return {"mode": mode, "problem": problem.name, "problem_hash": problem.digest, "limit": _limit(problem, cfg),
-            "attempt": int(problem.meta.get("attempt", 0)), "problem_json": json.dumps(problem.to_dict())}
+            "attempt": int(problem.meta.get("attempt", 0)), "problem_json": json.dumps(problem.to_dict()),
+            "dead_start": bool(dead_start(problem))}
 
 
 def _limit(problem: Problem, cfg: dict) -> int:
@@ -284,12 +289,15 @@ def _result_row(problem: Problem, done: Finished[PlanResult]) -> dict:
 
 
 def _search_options(planner: dict) -> dict:
-    """The planner config's Plan() options (``contacts``, ``dead_ends``, ``learn``), defaults filled in."""
+    """The planner config's Plan() options (``contacts``, ``dead_ends``, ``learn``) and ELPLAN's
+    Select() tie-break (``select``), defaults filled in (record columns of the same names)."""
+    from .planners.elplan import DEFAULT_SELECT
     from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS, DEFAULT_LEARN
 
     return {"contacts": str(planner.get("contacts") or DEFAULT_CONTACTS),
             "dead_ends": bool(planner.get("dead_ends", DEFAULT_DEAD_ENDS)),
-            "learn": bool(planner.get("learn", DEFAULT_LEARN))}
+            "learn": bool(planner.get("learn", DEFAULT_LEARN)),
+            "select": str(planner.get("select") or DEFAULT_SELECT)}
 
 
 def _exact_labels(problem: Problem, backend: Backend, cfg: dict) -> dict:
@@ -334,11 +342,12 @@ class PushingTask:
         from .configs import float_in, int_in, one_of
         from .experiment import job_slices
         from .planners import PLANNERS
-        from .vocab import CONTACTS_MODES
+        from .vocab import CONTACTS_MODES, SELECT_MODES
 
         planner = cfg["planner"]
         one_of(planner["name"], "planner.name", PLANNERS)
         one_of(planner["contacts"], "planner.contacts", CONTACTS_MODES)
+        one_of(planner["select"], "planner.select", SELECT_MODES)
         int_in(planner["k"], "planner.k", 1)
         int_in(planner["perturbation_budget"], "planner.perturbation_budget", 1)
         int_in(planner["node_budget"], "planner.node_budget", 1)

@@ -48,6 +48,16 @@ MOVE_LETTERS = "udlrUDLR"
 ContactsMode = Literal["components", "all", "literal"]
 CONTACTS_MODES: tuple[ContactsMode, ...] = get_args(ContactsMode)
 
+#: How Perturb-Configuration's Select() breaks ties among the movables of largest beta (planner
+#: option ``select``; the paper: "arbitrarily selects", adding that "this selection may be replaced
+#: with a more deterministic one", as LPLAN orders its candidates by distance): ``nearest``, the
+#: movable nearest the robot, then problem order (the default, and paper mode's); ``random``, one
+#: drawn from a generator seeded by the problem and the step (an arbitrary choice, reproducible);
+#: ``best``, every tied movable in turn, depth first, until a branch's LPLAN solves the problem (an
+#: upper bound over the arbitrary choices, not a policy the paper could run).
+SelectMode = Literal["nearest", "random", "best"]
+SELECT_MODES: tuple[SelectMode, ...] = get_args(SelectMode)
+
 #: Why LPLAN or ELPLAN found no plan (plan JSON ``failure``, records ``failure``):
 #: ``stuck alone``: a movable cannot be pushed to its goal even with no other movable present;
 #: ``cyclic graph``: LPLAN only, the maximal precedence graph has a cycle (not linear);

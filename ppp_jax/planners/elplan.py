@@ -3,8 +3,10 @@
 While the maximal precedence graph has a cycle, the reachable unhandled movable that blocks most
 others (largest beta, the IPG out-degree) is pushed to a nearby anchor that unblocks everything
 (Perturb()). Conventions where the paper is silent: Select() breaks beta ties by the Manhattan
-distance from the robot to the movable's nearest cell, then by problem order; the epsilon-
-neighbourhood is Euclidean on anchors (eps in cells; the robot's diameter is one cell).
+distance from the robot to the movable's nearest cell, then by problem order (option ``select``:
+``nearest``; ``random`` and ``best`` are the other readings of the paper's "arbitrarily selects",
+:data:`~ppp_jax.vocab.SELECT_MODES`); the epsilon-neighbourhood is Euclidean on anchors (eps in
+cells; the robot's diameter is one cell).
 """
 
 from __future__ import annotations
@@ -13,9 +15,11 @@ from collections.abc import Generator, Iterator
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from ..backends import Backend
 from ..queries import Costs, PushQuery
-from ..vocab import Failure
+from ..vocab import SELECT_MODES, Failure, SelectMode
 from ..world import Cell, Config, Problem, freeze
 from .assemble import Leg, Push, checked, join
 from .geometry import by_distance, others, reachable_movables
@@ -57,8 +61,13 @@ from .scheduler import (
     timed,
 )
 
-#: The experiments' epsilon: three robot diameters, in cells.
+#: The experiments' epsilon: three robot diameters, in cells (the paper states it for its figure
+#: problems, Section VIII-B, and gives none for the random ones).
 DEFAULT_EPS = 3.0
+#: Select()'s tie-break by default (paper mode's): the movable nearest the robot.
+DEFAULT_SELECT: SelectMode = "nearest"
+#: ``select="best"``: the most ends of Perturb-Configuration (over the Select() ties) whose LPLAN is run.
+BEST_LEAVES = 32
 
 
 @dataclass(frozen=True)
@@ -79,17 +88,29 @@ def moved(config: Config, index: int, anchor: Cell) -> Config:
     return Config(config.robot, tuple(anchors))
 
 
-def select(problem: Problem, state: Perturbation) -> int | None:
-    """Select(): the reachable unhandled movable of largest beta, ties by robot distance then problem order.
-
-    None when no reachable unhandled movable blocks another (D = 0 in the paper).
-    """
+def tied(problem: Problem, state: Perturbation) -> list[int]:
+    """The reachable unhandled movables of largest beta, nearest the robot first (then problem order);
+    empty when none blocks another (D = 0 in the paper)."""
     names = problem.names
     pool = [i for i in reachable_movables(problem, state.config) if names[i] not in state.handled]
     best = max((state.prec.beta(names[i]) for i in pool), default=0)
     if best == 0:
+        return []
+    return by_distance(problem, state.config, [i for i in pool if state.prec.beta(names[i]) == best])
+
+
+def select(problem: Problem, state: Perturbation, policy: SelectMode = DEFAULT_SELECT) -> int | None:
+    """Select(): one of the :func:`tied` movables: the nearest (``nearest``, and ``best``, whose other
+    ties :func:`elplan_steps` tries after it), or one drawn by a generator seeded by the problem and
+    the number of movables handled (``random``). None when no reachable unhandled movable blocks
+    another (D = 0 in the paper)."""
+    pool = tied(problem, state)
+    if not pool:
         return None
-    return by_distance(problem, state.config, [i for i in pool if state.prec.beta(names[i]) == best])[0]
+    if policy == "random" and len(pool) > 1:
+        rng = np.random.default_rng([int(problem.digest[:15], 16), len(state.handled)])
+        return pool[int(rng.integers(len(pool)))]
+    return pool[0]
 
 
 def perturb(problem: Problem, backend: Backend, costs: Costs, state: Perturbation, index: int, eps: float,
@@ -209,49 +230,95 @@ def perturb_configuration(problem: Problem, backend: Backend, costs: Costs, prec
 
 
 def perturb_configuration_steps(problem: Problem, costs: Costs, prec: Precedence, eps: float, counters: Counters,
-                                deadline: Deadline = NO_DEADLINE) -> Steps[tuple[Perturbation, str | None, Failure | None]]:
+                                deadline: Deadline = NO_DEADLINE, select_mode: SelectMode = DEFAULT_SELECT,
+                                ) -> Steps[tuple[Perturbation, str | None, Failure | None]]:
     """:func:`perturb_configuration` as a resumable search; failure ``limit`` once ``deadline`` has passed
-    (checked before each movable is perturbed)."""
+    (checked before each movable is perturbed). ``select_mode`` breaks Select()'s ties (``best``
+    reads as ``nearest`` here: :func:`elplan_steps` branches over the ties)."""
     state = Perturbation(problem.start, prec)
     while (cycle := obstruction(state.prec)) is not None:
         if deadline.passed():
             return state, deadline.reason, "limit"
-        index = select(problem, state)
+        index = select(problem, state, select_mode)
         if index is None:
-            goal_cycle = find_cycle(state.prec.gpg)
-            if goal_cycle is not None:
-                return state, (f"the goal precedence graph has the cycle {describe_cycle(goal_cycle)} and no "
-                               f"reachable unhandled movable blocks another"), "goal-goal cycle"
-            return state, (f"the precedence graph keeps {describe_obstruction(cycle)} and no reachable "
-                           f"unhandled movable blocks another"), "no reachable blocker"
+            return (state, *_no_blocker(state, cycle))
         after = yield from perturb_steps(problem, costs, state, index, eps, counters)
         if isinstance(after, str):
-            name = problem.names[index]
-            why = (f"{name!r} cannot be pushed at all from where it stands" if after == "selected movable immovable"
-                   else f"no admissible perturbation of {name!r} within eps={eps:g}")
-            return state, why, after
+            return state, _not_perturbed(problem, index, after, eps), after
         state = after
     return state, None, None
 
 
+def _no_blocker(state: Perturbation, cycle: list[str]) -> tuple[str, Failure]:
+    """Why Perturb-Configuration stops at D = 0, and its failure."""
+    goal_cycle = find_cycle(state.prec.gpg)
+    if goal_cycle is not None:
+        return (f"the goal precedence graph has the cycle {describe_cycle(goal_cycle)} and no reachable "
+                f"unhandled movable blocks another"), "goal-goal cycle"
+    return (f"the precedence graph keeps {describe_obstruction(cycle)} and no reachable unhandled movable "
+            f"blocks another"), "no reachable blocker"
+
+
+def _not_perturbed(problem: Problem, index: int, failure: Failure, eps: float) -> str:
+    """Why Perturb() found no perturbation of movable ``index``."""
+    name = problem.names[index]
+    return (f"{name!r} cannot be pushed at all from where it stands" if failure == "selected movable immovable"
+            else f"no admissible perturbation of {name!r} within eps={eps:g}")
+
+
+End = tuple[Perturbation, str | None, Failure | None]
+
+
+def tie_ends_steps(problem: Problem, costs: Costs, state: Perturbation, eps: float, counters: Counters,
+                   deadline: Deadline = NO_DEADLINE) -> Generator[Effect | End, Any, None]:
+    """Every end of Perturb-Configuration from ``state`` over Select()'s ties, depth first, the
+    nearest tie first (so the first end is ``nearest``'s), among the requests they need: the state
+    reached and None twice when its graph is cycle-free, else the state, why and its failure."""
+    cycle = obstruction(state.prec)
+    if cycle is None:
+        yield state, None, None
+        return
+    if deadline.passed():
+        yield state, deadline.reason, "limit"
+        return
+    pool = tied(problem, state)
+    if not pool:
+        yield (state, *_no_blocker(state, cycle))
+        return
+    for index in pool:
+        after = yield from perturb_steps(problem, costs, state, index, eps, counters)
+        if isinstance(after, str):
+            yield state, _not_perturbed(problem, index, after, eps), after
+            continue
+        yield from tie_ends_steps(problem, costs, after, eps, counters, deadline)
+
+
 def plan_elplan(problem: Problem, backend: Backend, costs: Costs = Costs(), limit: int | None = None,
                 null_graph: bool = False, eps: float = DEFAULT_EPS,
-                options: SearchOptions = DEFAULT_SEARCH, seconds: float | None = None) -> PlanResult:
+                options: SearchOptions = DEFAULT_SEARCH, seconds: float | None = None,
+                select_mode: SelectMode = DEFAULT_SELECT) -> PlanResult:
     """ELPLAN: the graphs, Perturb-Configuration (only if the MPG has a cycle), then LPLAN on the updated graph.
 
     ``null_graph`` keeps the perturbation phase but lets the final search ignore the graph; ``options``
     say how Plan() branches. No plan: ``unsolvable`` when a movable is stuck even alone, the
     perturbation fails or LPLAN fails; ``limit`` when the Plan() call limit is reached or ``seconds``
     have passed (checked before each perturbation and at every Plan() call; None: no time budget);
-    the result's ``failure`` says which (:data:`~ppp_jax.vocab.FAILURES`).
+    the result's ``failure`` says which (:data:`~ppp_jax.vocab.FAILURES`). ``select_mode`` breaks
+    Select()'s ties (:data:`~ppp_jax.vocab.SELECT_MODES`); ``best`` runs LPLAN from each end of
+    Perturb-Configuration over the ties in turn (at most :data:`BEST_LEAVES`, each with its own
+    Plan() call limit) until one solves: an upper bound over the arbitrary choices, not a policy.
     """
-    return drive(elplan_steps(problem, backend.name, costs, limit, null_graph, eps, options, seconds), backend)
+    return drive(elplan_steps(problem, backend.name, costs, limit, null_graph, eps, options, seconds, select_mode),
+                 backend)
 
 
 def elplan_steps(problem: Problem, backend_name: str, costs: Costs = Costs(), limit: int | None = None,
                  null_graph: bool = False, eps: float = DEFAULT_EPS,
-                 options: SearchOptions = DEFAULT_SEARCH, seconds: float | None = None) -> Steps[PlanResult]:
+                 options: SearchOptions = DEFAULT_SEARCH, seconds: float | None = None,
+                 select_mode: SelectMode = DEFAULT_SELECT) -> Steps[PlanResult]:
     """:func:`plan_elplan` as a resumable search, its result naming backend ``backend_name``."""
+    if select_mode not in SELECT_MODES:
+        raise ValueError(f"select {select_mode!r} is not one of {', '.join(SELECT_MODES)}")
     deadline = Deadline.start(seconds)
     counters, timings = Counters(), zero_timings()
     with timed(timings, "precedence_s"):
@@ -265,21 +332,46 @@ def elplan_steps(problem: Problem, backend_name: str, costs: Costs = Costs(), li
 
     if prec.stuck:
         return unsolved("unsolvable", not_linear(prec.stuck, None), "stuck alone")
-    with timed(timings, "perturb_s"):
-        state, why, failure = yield from perturb_configuration_steps(problem, costs, prec, eps, counters, deadline)
-    counters.perturbed_movables = len(state.handled)
-    counters.perturbation_pushes = sum(ch.isupper() for leg in state.legs for ch in leg.moves)
-    if why and failure:
-        return unsolved("limit" if failure == "limit" else "unsolvable", f"perturbation failed: {why}", failure)
-    graph = empty_graph(problem.names) if null_graph else state.prec.mpg
-    search = LinearSearch(problem, None, graph, call_limit(problem, limit), counters, options, deadline)
-    with timed(timings, "search_s"):
-        outcome = yield from search.steps(state.config)
-    if outcome.status != "solved":
+    if select_mode == "best":
+        ends = tie_ends_steps(problem, costs, Perturbation(problem.start, prec), eps, counters, deadline)
+    else:
+        ends = _one_end(problem, costs, prec, eps, counters, deadline, select_mode)
+    first: tuple[str, str, Failure] | None = None  # the first end's verdict (nearest's), if none solves
+    searched = 0
+    while True:
+        item = None
+        if searched < BEST_LEAVES:
+            with timed(timings, "perturb_s"):
+                item = resume(ends)
+                while isinstance(item, Request | Sync):
+                    item = resume(ends, (yield item))
+        if item is None:
+            assert first is not None
+            return unsolved(*first)
+        state, why, failure = item
+        counters.perturbed_movables = len(state.handled)
+        counters.perturbation_pushes = sum(ch.isupper() for leg in state.legs for ch in leg.moves)
+        if why and failure:
+            first = first or ("limit" if failure == "limit" else "unsolvable", f"perturbation failed: {why}", failure)
+            continue
+        searched += 1
+        graph = empty_graph(problem.names) if null_graph else state.prec.mpg
+        search = LinearSearch(problem, None, graph, counters.plan_calls + call_limit(problem, limit), counters,
+                              options, deadline)
+        with timed(timings, "search_s"):
+            outcome = yield from search.steps(state.config)
+        if outcome.status == "solved":
+            break
         after = f" after perturbing {', '.join(state.handled)}" if state.handled else " (cycle-free graph)"
-        return unsolved(outcome.status, f"{outcome.reason}{after}", search_failure(outcome))
+        first = first or (outcome.status, f"{outcome.reason}{after}", search_failure(outcome))
     with timed(timings, "paths_s"):
         legs = yield from realize_steps(pushes(problem, outcome.choices), costs)
     moves, segments = join([*state.legs, *legs])
     return PlanResult("solved", "elplan", backend_name, moves, segments, "eps-linear" if state.handled else "linear",
                       counters=counters.as_dict(), timings=timings, facts=facts)
+
+
+def _one_end(problem: Problem, costs: Costs, prec: Precedence, eps: float, counters: Counters, deadline: Deadline,
+             select_mode: SelectMode) -> Generator[Effect | End, Any, None]:
+    """Perturb-Configuration's one end (:func:`perturb_configuration_steps`) among its requests."""
+    yield (yield from perturb_configuration_steps(problem, costs, prec, eps, counters, deadline, select_mode))

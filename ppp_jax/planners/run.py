@@ -7,12 +7,12 @@ import math
 from ..backends import Backend, get_backend
 from ..errors import InputError
 from ..queries import Costs
-from ..vocab import CONTACTS_MODES, ContactsMode
+from ..vocab import CONTACTS_MODES, SELECT_MODES, ContactsMode, SelectMode
 from ..world import Problem, problem_errors
 from . import basic, exact
 from .auto import plan_auto
 from .basic import plan_basic
-from .elplan import DEFAULT_EPS, elplan_steps, plan_elplan
+from .elplan import DEFAULT_EPS, DEFAULT_SELECT, elplan_steps, plan_elplan
 from .elplan_k import DEFAULT_BUDGET, DEFAULT_K, Bounds, plan_elplan_k
 from .exact import DEFAULT_STATE_BUDGET, plan_exact
 from .flat import plan_flat
@@ -31,7 +31,7 @@ def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backe
                  contacts: ContactsMode = DEFAULT_CONTACTS, dead_ends: bool = DEFAULT_DEAD_ENDS,
                  k: int = DEFAULT_K, perturbation_budget: int = DEFAULT_BUDGET,
                  node_budget: int = DEFAULT_NODE_BUDGET, time_budget: float | None = None,
-                 learn: bool = DEFAULT_LEARN) -> PlanResult:
+                 learn: bool = DEFAULT_LEARN, select: SelectMode = DEFAULT_SELECT) -> PlanResult:
     """Plan ``problem`` with ``planner`` (one of :data:`PLANNERS`) on ``backend``.
 
     ``limit`` caps Plan() calls (default n**3), ``null_graph`` searches without precedence, ``eps``
@@ -43,15 +43,16 @@ def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backe
     sequential planner, and ``time_budget`` (wall seconds, :func:`time_limit`) every planner: None
     is the planner's default, :data:`DEFAULT_TIME_BUDGET` for the sequential planner and the whole of
     ``auto`` (see :mod:`.auto` for the split), none for the others (they stop at the Plan() call
-    limit, or their own budgets); past it the result is ``limit``. The result's timings add ``kernel_s``, the time spent in backend queries. Bad input (a malformed
+    limit, or their own budgets); past it the result is ``limit``. ``select`` breaks the ties of
+    ELPLAN's Select() (:data:`~ppp_jax.vocab.SELECT_MODES`). The result's timings add ``kernel_s``, the time spent in backend queries. Bad input (a malformed
     problem, no movables, a bad argument, an exact instance above its budget) raises InputError;
     any other exception inside a planner becomes status ``error`` with the message in ``reason``.
     """
     check_arguments(problem, planner, limit, eps, contacts, k, perturbation_budget, node_budget, time_budget,
-                    state_budget)
+                    state_budget, select)
     be = TimedBackend(get_backend(backend) if isinstance(backend, str) else backend)
     result = drive(plan_steps(problem, planner, be.name, costs, limit, null_graph, eps, state_budget, contacts,
-                              dead_ends, k, perturbation_budget, node_budget, time_budget, learn), be)
+                              dead_ends, k, perturbation_budget, node_budget, time_budget, learn, select), be)
     result.timings["kernel_s"] = be.seconds
     return result
 
@@ -61,23 +62,26 @@ def plan_steps(problem: Problem, planner: str = "elplan", backend_name: str = "r
                state_budget: int = DEFAULT_STATE_BUDGET, contacts: ContactsMode = DEFAULT_CONTACTS,
                dead_ends: bool = DEFAULT_DEAD_ENDS, k: int = DEFAULT_K, perturbation_budget: int = DEFAULT_BUDGET,
                node_budget: int = DEFAULT_NODE_BUDGET,
-               time_budget: float | None = None, learn: bool = DEFAULT_LEARN) -> Steps[PlanResult]:
+               time_budget: float | None = None, learn: bool = DEFAULT_LEARN,
+               select: SelectMode = DEFAULT_SELECT) -> Steps[PlanResult]:
     """:func:`plan_problem` as a resumable search for :func:`~.scheduler.schedule` (its result without
     ``kernel_s``, which the scheduler measures): LPLAN and ELPLAN are resumed query by query, the
     other planners run as one :class:`~.scheduler.Sync` effect. Bad input raises InputError when
     the search starts; any other exception becomes status ``error``."""
     check_arguments(problem, planner, limit, eps, contacts, k, perturbation_budget, node_budget, time_budget,
-                    state_budget)
+                    state_budget, select)
     options = SearchOptions(contacts, bool(dead_ends), bool(learn))
     seconds = time_limit(planner, time_budget)
     try:
         if planner == "lplan":
             return (yield from lplan_steps(problem, backend_name, costs, limit, null_graph, options, seconds))
         if planner == "elplan":
-            return (yield from elplan_steps(problem, backend_name, costs, limit, null_graph, eps, options, seconds))
+            return (yield from elplan_steps(problem, backend_name, costs, limit, null_graph, eps, options, seconds,
+                                            select))
         return (yield Sync(lambda be: _dispatch(problem, planner, be, costs, limit, null_graph, eps, state_budget,
                                                 options, Bounds(k, perturbation_budget, seconds=seconds),
-                                                Budget(node_budget, seconds if seconds is not None else math.inf))))
+                                                Budget(node_budget, seconds if seconds is not None else math.inf),
+                                                select)))
     except InputError:
         raise
     except Exception as err:  # noqa: BLE001 - a failing planner is a result, not a crash
@@ -99,7 +103,7 @@ def time_limit(planner: str, time_budget: float | None) -> float | None:
 
 def check_arguments(problem: Problem, planner: str, limit: int | None, eps: float, contacts: ContactsMode, k: int,
                     perturbation_budget: int, node_budget: int, time_budget: float | None,
-                    state_budget: int = DEFAULT_STATE_BUDGET) -> None:
+                    state_budget: int = DEFAULT_STATE_BUDGET, select: SelectMode = DEFAULT_SELECT) -> None:
     """Raise InputError (ValueError for an unknown planner) on bad input to :func:`plan_problem`,
     the planner's own refusals included (the basic planner's one movable, the exact planner's state
     budget), so a caller can check everything before it starts."""
@@ -116,6 +120,8 @@ def check_arguments(problem: Problem, planner: str, limit: int | None, eps: floa
         raise InputError(f"eps must be a non-negative number, got {eps}", "--eps")
     if contacts not in CONTACTS_MODES:
         raise InputError(f"contacts must be one of {', '.join(CONTACTS_MODES)}, got {contacts!r}", "--contacts")
+    if select not in SELECT_MODES:
+        raise InputError(f"select must be one of {', '.join(SELECT_MODES)}, got {select!r}", "select")
     for name, value in (("--k", k), ("--perturbation-budget", perturbation_budget)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise InputError(f"must be a positive integer, got {value!r}", name)
@@ -130,9 +136,10 @@ def check_arguments(problem: Problem, planner: str, limit: int | None, eps: floa
 
 
 def _dispatch(problem: Problem, planner: str, be: Backend, costs: Costs, limit: int | None, null_graph: bool,
-              eps: float, state_budget: int, options: SearchOptions, bounds: Bounds, budget: Budget) -> PlanResult:
+              eps: float, state_budget: int, options: SearchOptions, bounds: Bounds, budget: Budget,
+              select: SelectMode = DEFAULT_SELECT) -> PlanResult:
     if planner == "elplan":
-        return plan_elplan(problem, be, costs, limit, null_graph, eps, options, bounds.seconds)
+        return plan_elplan(problem, be, costs, limit, null_graph, eps, options, bounds.seconds, select)
     if planner == "elplan-k":
         return plan_elplan_k(problem, be, costs, limit, null_graph, eps, options, bounds)
     if planner == "lplan":
