@@ -146,6 +146,21 @@ def _report(df, out_dir: str | Path, write: bool, bootstrap: int) -> str | None:
     return tables.markdown_report(built)
 
 
+def _sensitivity(root: str | Path, show: bool, write: bool, bootstrap: int):
+    """The records under ``root``; their sensitivity table printed and written to ``root/tables``."""
+    from . import sensitivity
+    from .files import make_dir, write_text_atomic
+
+    df = _records(root)
+    if len(df) and (show or write):
+        text = sensitivity.sensitivity_markdown(sensitivity.sensitivity_table(df[df["status"] != "error"], bootstrap))
+        if write:
+            write_text_atomic(make_dir(Path(root) / "tables") / "sensitivity.md", text)
+        if show:
+            print(text, flush=True)
+    return df
+
+
 try:
     from hydra.experimental.callback import Callback
 except ImportError:  # pragma: no cover - hydra-core is a dependency
@@ -163,8 +178,12 @@ class TablesCallback(Callback):
 
         opts = config.get("tables", {})
         try:
-            df = _records(config.out_dir)
-            if opts.get("print", True) or opts.get("write", True):
+            if opts.get("sensitivity"):  # several readings' records under one root (paper_sensitivity)
+                df = _sensitivity(opts["sensitivity"], bool(opts.get("print", True)), bool(opts.get("write", True)),
+                                  int(opts.get("bootstrap", 1000)))
+            else:
+                df = _records(config.out_dir)
+            if not opts.get("sensitivity") and (opts.get("print", True) or opts.get("write", True)):
                 text = _report(df, config.out_dir, bool(opts.get("write", True)), int(opts.get("bootstrap", 1000)))
                 if text and opts.get("print", True):
                     print(text, flush=True)

@@ -31,6 +31,10 @@ Conventions where the paper is silent:
   n = 3..10 in every column (9.0-3.0, 19.3-7.3, ..., 913-823), i.e. n(n-1) graph checks; graph mode
   only. Our full count, every IsPushable call of the run (the n alone checks, the 2n(n-1) pair
   checks and the perturbation's), is an extra row.
+- Table II, beyond the paper: *proven unsolvable at the start* = the share of problems whose
+  start has movables that can never move, off their goals (``dead_start``, the sequential
+  planner's sound frozen-set test); the success on sequential problems is also given over the
+  cyclic problems not proven so, beside the paper's success on sequential problems.
 - Table II's breakdown: the share of all problems that ELPLAN failed on, per failure reason
   (:data:`ppp_jax.vocab.FAILURES`; records without a ``failure`` column count in none).
 - Table IV: the split is of precedence_s + perturb_s + search_s + paths_s; the Plan() search row
@@ -182,6 +186,17 @@ SPLIT = (("For the precedence graph calculation", "precedence_s"), ("For the Per
          "perturb_s"), ("For the Plan() search routine", "search_paths_s"))
 TRUTH = (("truly linear", "linear"), ("truly non-linear", "nonlinear"))
 
+#: Table II's rows beyond the paper (issue 24): the share of problems whose start is proven
+#: unsolvable (movables that block each other's every push: ``dead_start``, the sequential planner's
+#: frozen-set test), and the success on sequential problems over those not proven so (n/a on records
+#: made before the column).
+DEAD_ROW = "Proven unsolvable at the start (dead starts)"
+LIVE_ROW = "Planning success rate - sequential problems not proven unsolvable"
+#: Rows of ours shown beside another row's paper values: the success on sequential problems not
+#: proven unsolvable beside the paper's success on sequential problems (the paper's problems were
+#: all solvable as far as it says, so this is the like-for-like comparison if it made no dead starts).
+PAPER_ALIASES = {LIVE_ROW: "Planning success rate - sequential problems"}
+
 SPECS: dict[str, Spec] = {
     "table2": Spec("graph", "Table II: execution characteristics (ELPLAN, maximal precedence graph)",
                    "Linear: cycle-free maximal precedence graph and LPLAN solved; sequential: all others. "
@@ -192,6 +207,8 @@ SPECS: dict[str, Spec] = {
         percent("Planning success rate - total", "solved"),
         percent("Linearly treated sequential problems", "misclassified"),
         percent("Planning success rate - sequential problems", "cyclic_solved", "cyclic"),
+        percent(DEAD_ROW, "dead"),
+        percent(LIVE_ROW, "cyclic_solved", "cyclic_live"),
         Row("Planning success rate - normalized total", PERCENT, normalized_success),
         *(percent(f"Failed: {reason}", f"fail_{reason}") for reason in FAILURES if reason != "cyclic graph"),
     )),
@@ -256,6 +273,14 @@ def _optional(group: pd.DataFrame, column: str, missing: float) -> np.ndarray:
     return pd.to_numeric(group[column], errors="coerce").astype(float).fillna(missing).to_numpy()
 
 
+def _nullable_flag(group: pd.DataFrame, column: str) -> np.ndarray:
+    """A boolean column added later as floats 0/1; NaN everywhere when it is absent or has an NA (a
+    statistic over it is then n/a rather than wrong)."""
+    if column not in group.columns or group[column].isna().any():
+        return np.full(len(group), np.nan)
+    return group[column].astype(bool).to_numpy(dtype=float)
+
+
 def labelled(records: pd.DataFrame) -> pd.Series:
     """Which records carry both exact labels."""
     return records["exact_solvable"].notna() & records["exact_linear"].notna()
@@ -278,6 +303,7 @@ def features(group: pd.DataFrame, n: int) -> dict[str, np.ndarray]:
     split = precedence + perturb + search
     timed = split > 0
     kernel = _optional(group, "kernel_s", np.nan)
+    dead = _nullable_flag(group, "dead_start")
     failure = group["failure"] if "failure" in group.columns else pd.Series([pd.NA] * len(group), dtype="string")
     shares = {f"share_{k}": np.divide(v, split, out=np.zeros(len(group)), where=timed)
               for k, v in (("precedence_s", precedence), ("perturb_s", perturb), ("search_paths_s", search),
@@ -285,6 +311,7 @@ def features(group: pd.DataFrame, n: int) -> dict[str, np.ndarray]:
     return {
         "one": np.ones(len(group)), "solved": solved, "linear": linear, "nonlinear": ~linear,
         "misclassified": acyclic & ~solved, "cyclic": ~acyclic, "cyclic_solved": ~acyclic & solved,
+        "dead": dead, "cyclic_live": np.where(acyclic, 0.0, 1.0 - dead),
         "bt_zero": back == 0, "bt_n": (back >= 1) & (back <= n), "bt_n2": (back > n) & (back <= n * n),
         "bt_more": back > n * n, "limit": at_limit, "plan_calls": calls, "push_c_path_calls": pushes,
         "normalized_calls": pushes + n * (n - 1), "full_calls": pushes + group["is_pushable_calls"].to_numpy(float),
@@ -350,9 +377,10 @@ def table_row(row: Row, groups: Mapping[int, Sums], ns: Sequence[int]) -> dict[s
             "ci_low": [lo for lo, _ in intervals], "ci_high": [hi for _, hi in intervals]}
 
 
-def check_records(records: pd.DataFrame, source: str = "records", required: Sequence[str] = REQUIRED) -> None:
+def check_records(records: pd.DataFrame, source: str = "records", required: Sequence[str] = REQUIRED,
+                  key: Sequence[str] = KEY) -> None:
     """Raise InputError unless ``records`` has the ``required`` columns, known modes and outcomes, and
-    unique keys."""
+    unique ``key``s."""
     missing = [c for c in required if c not in records.columns]
     if missing:
         raise InputError(f"the records lack the columns {', '.join(missing)}", source)
@@ -361,7 +389,7 @@ def check_records(records: pd.DataFrame, source: str = "records", required: Sequ
         if unknown:
             raise InputError(f"unknown {column} {', '.join(map(repr, unknown))} (expected one of "
                              f"{', '.join(allowed)})", source)
-    dup = records[records.duplicated(KEY, keep=False)]
+    dup = records[records.duplicated(list(key), keep=False)]
     if len(dup):
         first = dup.iloc[0]
         raise InputError(f"{len(dup)} records share (experiment, n, index, mode), e.g. ({first['experiment']}, "
@@ -379,7 +407,7 @@ def build_table(spec: Spec, key: str, records: pd.DataFrame, ns: Sequence[int], 
     for row in spec.rows:
         values = table_row(row, groups, ns)
         paper = spec.paper if spec.paper is not None else PAPER.get(key, {})
-        values["paper"] = paper_row(paper.get(row.label), ns, spec.paper_ns)
+        values["paper"] = paper_row(paper.get(PAPER_ALIASES.get(row.label, row.label)), ns, spec.paper_ns)
         data.update({(row.label, q): values[q] for q in QUANTITIES})
     if failed.any():  # left out of every statistic above, and counted here
         per_n, present = mode[failed].groupby("n").size(), set(mode["n"])
@@ -458,10 +486,80 @@ def render(table: pd.DataFrame, axis: str = "Number of movables") -> pd.DataFram
     return pd.DataFrame(cells, index=pd.Index(labels, name=axis), columns=table.columns)
 
 
+LINEAR_ROW = "Percent of linear problems"
+
+
+@dataclass(frozen=True)
+class Slope:
+    """The least-squares slope of a share (percentage points per movable) over the n columns, its
+    standard error and 95% interval; ``how`` says where the error comes from."""
+
+    slope: float
+    se: float
+    low: float
+    high: float
+    how: str
+
+
+def fit_slope(ns: Sequence[int], shares: Sequence[float], counts: Sequence[float] | None = None) -> Slope:
+    """The slope of ``shares`` (percent) against ``ns``: with ``counts`` (problems per n) its error
+    is the sampling error of the shares (binomial, each n's problems independent; interval +-1.96
+    SE); without, the residual error of the least-squares fit (interval from Student's t, n - 2
+    degrees of freedom), the only one the paper's eight printed values allow."""
+    from scipy import stats
+
+    x, y = np.asarray(ns, float), np.asarray(shares, float)
+    ok = np.isfinite(y)
+    x, y = x[ok], y[ok]
+    if len(x) < 3:
+        return Slope(np.nan, np.nan, np.nan, np.nan, "too few columns")
+    w = (x - x.mean()) / ((x - x.mean()) ** 2).sum()
+    slope = float(w @ y)
+    if counts is not None:
+        m = np.asarray(counts, float)[ok]
+        p = y / 100
+        se = float(100 * np.sqrt((w ** 2 * p * (1 - p) / m).sum()))
+        return Slope(slope, se, slope - 1.96 * se, slope + 1.96 * se, "sampling error of the shares")
+    fit = stats.linregress(x, y)
+    half = float(stats.t.ppf(0.975, len(x) - 2) * fit.stderr)
+    return Slope(slope, float(fit.stderr), slope - half, slope + half, "residuals of the fit")
+
+
+#: The paper's linear share per movable (Table II, n = 3..10): -1.40 points per movable, standard
+#: error 1.39 (its residuals), 95% interval [-4.80, 1.99]: flat within its noise.
+PAPER_SLOPE = fit_slope(PAPER_NS, PAPER["table2"][LINEAR_ROW][:len(PAPER_NS)])
+
+
+def linear_slope(table: pd.DataFrame) -> Slope:
+    """The slope of a Table II's linear share over its n columns (sampling error from its Problems row)."""
+    columns = [c for c in table.columns if c != AVG]
+    shares = table.loc[(LINEAR_ROW, "ours")][columns].to_numpy(float)
+    counts = table.loc[(PROBLEMS.label, "ours")][columns].to_numpy(float)
+    return fit_slope([int(c) for c in columns], shares, counts)
+
+
+def slope_line(tables: Sequence[pd.DataFrame], labels: Sequence[str] | None = None) -> str:
+    """The linear share's slope of each Table II beside the paper's, as one Markdown paragraph."""
+    p = PAPER_SLOPE
+    parts = []
+    for i, table in enumerate(tables):
+        s = linear_slope(table)
+        name = f"{labels[i]}: " if labels else ""
+        inside = "inside" if p.slope - p.se <= s.slope <= p.slope + p.se else "outside"
+        parts.append(f"{name}{s.slope:+.2f} [{s.low:+.2f}, {s.high:+.2f}] ({inside} the paper's +-1 SE)")
+    return (f"Slope of the linear share per movable (least squares over n, percentage points; ours with the "
+            f"95% interval of its sampling error): {'; '.join(parts)}; the paper's {p.slope:+.2f}, standard "
+            f"error {p.se:.2f} from its residuals (+-1 SE [{p.slope - p.se:+.2f}, {p.slope + p.se:+.2f}], 95% "
+            f"[{p.low:+.2f}, {p.high:+.2f}]).\n")
+
+
 def table_markdown(key: str, table: pd.DataFrame) -> str:
-    """One table as a Markdown section: title, note, table, and its distance to the paper."""
+    """One table as a Markdown section: title, note, table, (Table II) the linear share's slope, and
+    its distance to the paper."""
     spec = tasks.spec(key)
     text = f"## {spec.title}\n\n{spec.note}\n\n{render(table, spec.axis).to_markdown()}\n"
+    if key == "table2" and (LINEAR_ROW, "ours") in table.index:
+        text += "\n" + slope_line([table])
     total, rows = distance(table)
     if rows:
         per_row = "; ".join(f"{label} {value:.1f}" for label, value in rows.items())
@@ -475,7 +573,8 @@ NO_DISTANCE = ("Total planning time (seconds)",)
 
 def distance(table: pd.DataFrame) -> tuple[float, dict[str, float]]:
     """The mean absolute difference between ours and the paper's over the table's n columns (not Avg.)
-    where both are defined, and the same per row (rows without a paper value left out)."""
+    where both are defined, and the same per row (rows without a paper value left out; a row shown
+    beside another row's paper values, :data:`PAPER_ALIASES`, only per row)."""
     columns = [c for c in table.columns if c != AVG]
     cells: list[float] = []
     rows: dict[str, float] = {}
@@ -486,7 +585,8 @@ def distance(table: pd.DataFrame) -> tuple[float, dict[str, float]]:
         diffs = np.abs(ours_ - paper)[np.isfinite(ours_) & np.isfinite(paper)]
         if diffs.size:
             rows[label] = float(diffs.mean())
-            cells += diffs.tolist()
+            if label not in PAPER_ALIASES:  # another row's paper values: counted there
+                cells += diffs.tolist()
     return (float(np.mean(cells)) if cells else np.nan), rows
 
 
@@ -516,7 +616,9 @@ def compare_markdown(key: str, tables: Sequence[pd.DataFrame], labels: Sequence[
     dist = pd.DataFrame([[_plain(d[0], "") for d in dists]] + [[_plain(d[1].get(r, np.nan), "") for d in dists]
                                                                for r in rows],
                         index=pd.Index(["All cells", *rows], name="Distance to the paper"), columns=list(labels))
-    return (f"## {spec.title}\n\n{spec.note}\n\n{grid.to_markdown()}\n\n"
+    slope = ("\n" + slope_line(tables, labels)) if key == "table2" and all(
+        (LINEAR_ROW, "ours") in t.index for t in tables) else ""
+    return (f"## {spec.title}\n\n{spec.note}\n\n{grid.to_markdown()}\n{slope}\n"
             f"Distance to the paper (mean |ours - paper| over the cells with a paper value):\n\n"
             f"{dist.to_markdown()}\n")
 
@@ -586,8 +688,9 @@ def write_tables(tables: Mapping[str, pd.DataFrame], out_dir: str | os.PathLike,
 
 # ------------------------------------------------------------------------------------- command
 
-def load_records(paths: Sequence[str]) -> pd.DataFrame:
-    """The records under ``paths`` (Parquet files or directories), each checked; InputError if bad or none."""
+def load_records(paths: Sequence[str], key: Sequence[str] = KEY) -> pd.DataFrame:
+    """The records under ``paths`` (Parquet files or directories), each checked (``key`` unique); InputError
+    if bad or none."""
     import pyarrow
 
     frames = []
@@ -600,7 +703,7 @@ def load_records(paths: Sequence[str]) -> pd.DataFrame:
             raise InputError(f"the records lack the column {err.args[0]}", path) from None
         except (OSError, ValueError, TypeError, pyarrow.ArrowException) as err:
             raise InputError(f"cannot read the records: {err}", path) from None
-        check_records(frame, path, tasks.of_modes(frame["mode"].dropna(), path).required if len(frame) else ())
+        check_records(frame, path, tasks.of_modes(frame["mode"].dropna(), path).required if len(frame) else (), key)
         frames.append(frame)
     records = pd.concat(frames, ignore_index=True) if frames else rec.empty(tasks.all_columns())
     if records.empty:
@@ -625,13 +728,25 @@ def cmd_tables(args: argparse.Namespace) -> int:
             raise InputError(f"must be >= 0, got {value}", name)
     if args.plots and not args.out:
         raise InputError("needs --out DIR", "--plots")
-    records = load_records(args.records)
+    if args.sensitivity and (args.compare or args.plots):
+        raise InputError("prints one table of every reading under RECORDS: no --compare or --plots", "--sensitivity")
+    records = load_records(args.records, [*KEY, "config_hash"] if args.sensitivity else KEY)
     other = load_records(args.compare) if args.compare else None
     labels = _labels(args.labels, 2 if other is not None else 1)
     out = make_dir(args.out) if args.out else None
     count = len(records) + (len(other) if other is not None else 0)  # every refusal above: now the work
     print(f"ppp-jax: {count:,} records; building the tables ({args.bootstrap} bootstrap replicates a cell)...",
           file=sys.stderr, flush=True)
+    if args.sensitivity:  # several readings' records (experiment=paper_sensitivity)
+        from .sensitivity import sensitivity_markdown, sensitivity_table
+
+        text = sensitivity_markdown(sensitivity_table(records[records["status"] != "error"], args.bootstrap,
+                                                      args.seed))
+        print(text, end="")
+        if out:
+            write_text(out / "sensitivity.md", text)
+            print(f"wrote {out / 'sensitivity.md'}", file=sys.stderr)
+        return 0
     task = tasks.of_modes(records["mode"].dropna())
     tables = task.tables(records, args.bootstrap, args.seed)
     if other is not None:
@@ -668,6 +783,9 @@ def add_tables_parser(subparsers: argparse._SubParsersAction) -> argparse.Argume
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (default 0)")
     p.add_argument("--compare", nargs="+", metavar="RECORDS",
                    help="a second record set, shown beside the first (cells: first / second (paper))")
+    p.add_argument("--sensitivity", action="store_true",
+                   help="RECORDS hold several readings of eps and Select() (experiment=paper_sensitivity): "
+                        "print Table II's success per reading (writes sensitivity.md with --out)")
     p.add_argument("--labels", default=None,
                    help="names of the record sets, comma-separated (default: first,second)")
     return p

@@ -65,7 +65,8 @@ def compose_and_validate(combos: list[tuple[str, str, str, str]], tmp_path: Path
                 continue
             checked = configs.validate(plain)
             assert checked["backend"]["name"] in supported
-            expected = "literal" if exp == "paper_tables" else "components"  # the paper mode's Plan()
+            paper_mode = exp in ("paper_tables", "paper_tables_calibrated", "paper_sensitivity")
+            expected = "literal" if paper_mode else "components"  # the paper mode's Plan()
             assert checked["planner"]["contacts"] == expected and checked["planner"]["k"] == 2
 
 
