@@ -216,6 +216,9 @@ def _resume(path: Path, cfg: dict, digest: str, columns: dict[str, str], quiet: 
             f"{digest[:12]}): {advice}", str(path))
     if redo:
         df = df[df["status"] != "error"]
+    for column in columns:  # records made before a column was added: missing there (NA), not an error
+        if column not in df.columns:
+            df[column] = None
     return df.reset_index(drop=True)
 
 
