@@ -200,6 +200,10 @@ class ExperimentConf:
     allow_errors: bool = False             # a sweep with error rows exits 0, not 3 (exploratory runs)
     task_planner: str = "pyperplan"        # tabletop: the PDDL planner
     room: dict[str, Any] = field(default_factory=dict)  # tabletop: the scenes' room (tabletop.generate.Room)
+    #: tabletop: None, each problem index its own scene (seed = seed + index); a number, every index
+    #: runs on the one scene of each size drawn from it, the index seeding only the run (the baseline's
+    #: random choices): one fixed scene per size, N randomized runs (issue 24)
+    scene_seed: int | None = None
 
 
 @dataclass
@@ -307,6 +311,8 @@ def validate(cfg: Mapping) -> dict:
     chunks = int_in(exp["chunks"], "experiment.chunks", 1)
     int_in(exp.get("seed", 0), "experiment.seed", 0)
     int_in(exp.get("exact_budget", DEFAULT_STATE_BUDGET), "experiment.exact_budget", 1)
+    if exp.get("scene_seed") is not None:
+        int_in(exp["scene_seed"], "experiment.scene_seed", 0)
     if cfg.get("n") is not None:
         int_in(cfg["n"], "n", 1)
     if cfg.get("chunk") is not None:

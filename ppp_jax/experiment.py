@@ -41,6 +41,9 @@ BOOKKEEPING_KEYS = ("n_values", "problems_per_n", "chunks", "modes", "allow_erro
 #: Planner settings added after sweeps first wrote records, at their do-nothing values (as
 #: :data:`~ppp_jax.generate.LATE_DEFAULTS` for the generator): older records keep their hash.
 LATE_PLANNER_DEFAULTS: dict[str, object] = {"learn": DEFAULT_LEARN, "select": DEFAULT_SELECT}
+#: Experiment settings added after sweeps first wrote records, at their do-nothing values (issue 24:
+#: the tabletop world's ``scene_seed``): older records keep their hash.
+LATE_EXPERIMENT_DEFAULTS: dict[str, object] = {"scene_seed": None}
 #: Planner settings whose default became None ("the planner's default") after records were written
 #: with a number: hashed as that number, so older records keep their hash (``time_budget``: before
 #: issue 23 the sequential and auto planners read 60 s and the others ignored it; now None means
@@ -77,7 +80,8 @@ def record_config(cfg: dict) -> dict:
     settings, the slice, nor the backend (both backends give identical records)."""
     body = normalize({g: cfg.get(g, {}) for g in RECORD_GROUPS}, strict=False)
     body["experiment"] = {k: v for k, v in body["experiment"].items() if k not in BOOKKEEPING_KEYS}
-    for group, late in (("generator", LATE_DEFAULTS), ("planner", LATE_PLANNER_DEFAULTS)):
+    for group, late in (("generator", LATE_DEFAULTS), ("planner", LATE_PLANNER_DEFAULTS),
+                        ("experiment", LATE_EXPERIMENT_DEFAULTS)):
         body[group] = {k: v for k, v in body[group].items() if not (k in late and v == late[k])}
     body["planner"].update({k: v for k, v in NULL_PLANNER_DEFAULTS.items() if body["planner"].get(k, v) is None})
     return body

@@ -1,7 +1,9 @@
 """The tabletop world as a sweep task: Lee & Kim's retrieval runs and their Table 1.
 
 ``experiment.kind: tabletop``. Problem ``index`` of size ``n`` is a generated scene of ``n`` objects
-(:func:`~ppp_jax.tabletop.generate.object_scene`, seed = experiment seed + index), run once per
+(:func:`~ppp_jax.tabletop.generate.object_scene`, seed = experiment seed + index; with
+``experiment.scene_seed`` every index is the one scene of that seed, the index seeding only the
+run's random choices: one fixed scene per size, N randomized runs), run once per
 method (the modes :data:`MODES`: ``srivastava``, the baseline as Lee & Kim describe it, ``clearance``,
 ours, and ``srivastava_sampled``, the baseline with blind sampled grasps) by Algorithm 1; every executed plan is replayed
 in the tabletop simulator. Records have the columns :data:`COLUMNS` (a contract, docs/sweeps.md);
@@ -44,6 +46,8 @@ COLUMNS: dict[str, str] = {
     "motion_checks": "int64",      # actions whose poses and motions were instantiated
     "planner_s": "float64",        # time in the task planner
     "motion_s": "float64",         # time in the motion level (instantiating and executing actions)
+    # added by issue 24
+    "scene_seed": "Int64",         # the scene's seed: seed (a scene per run) or experiment.scene_seed (one per size)
 }
 REQUIRED = ("n", "index", "mode", "status", "clearances", "duplicated")
 
@@ -57,12 +61,15 @@ def runner(cfg: dict, n: int, chunk: int, digest: str) -> Rows:
     exp = cfg["experiment"]
     room = room_from_config(exp.get("room") or {})
 
+    fixed = exp.get("scene_seed")
+
     def rows(index: int) -> list[dict]:
         seed = int(exp["seed"]) + index
         base = base_row(cfg, COLUMNS, n, chunk, index, seed, digest)
         base["planner"] = exp.get("task_planner", "pyperplan")
+        base["scene_seed"] = scene_seed = seed if fixed is None else int(fixed)
         try:
-            scene = object_scene(n, seed, room)
+            scene = object_scene(n, scene_seed, room)
         except Exception as err:  # noqa: BLE001 - a failing scene becomes error rows
             return [{**base, "mode": m, "status": "error", "reason": f"{type(err).__name__}: {err}"}
                     for m in exp["modes"]]
