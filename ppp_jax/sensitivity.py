@@ -39,8 +39,8 @@ SELECT_LABELS = {"nearest": "nearest (paper mode)", "random": "seeded random",
 def reading(config_json: str) -> tuple[str, float, str]:
     """``(generator, eps, select)`` of a record's ``config`` column (defaults where absent)."""
     cfg = json.loads(config_json)
-    planner = cfg.get("planner", {})
-    return (str(cfg.get("generator", {}).get("name", "")), float(planner.get("eps", DEFAULT_EPS)),
+    planner, generator = (cfg.get(k) if isinstance(cfg.get(k), dict) else {} for k in ("planner", "generator"))
+    return (str(generator.get("name", "")), float(planner.get("eps", DEFAULT_EPS)),
             str(planner.get("select") or DEFAULT_SELECT))
 
 
