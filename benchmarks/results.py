@@ -43,6 +43,9 @@ RUNS: dict[str, dict] = {
     "paper_sensitivity": {"args": ["experiment=paper_sensitivity"], "sensitivity": True},
     "lee_kim_table1": {"args": ["experiment=lee_kim_table1"]},
     "lee_kim_table1_scene": {"args": ["experiment=lee_kim_table1_scene"]},
+    # the upper bracket: blind sampled grasps (slow: a median of about 40 s a run), 3 runs a size
+    "lee_kim_table1_scene_sampled": {"args": ["experiment=lee_kim_table1_scene", "experiment.modes=[srivastava_sampled]",
+                                              "experiment.problems_per_n=3"]},
     "paper_tables_jax": {"args": ["experiment=paper_tables", "backend=jax"], "timing": True},
     "paper_tables_improved_jax": {"args": ["experiment=paper_tables_improved", "backend=jax"], "timing": True},
 }
@@ -225,20 +228,23 @@ def sensitivity_block(root: Path, bootstrap: int) -> str:
     return text.split("\n", 2)[2]  # the doc has its own heading
 
 
-def lee_kim_block(root: Path, name: str, bootstrap: int) -> str:
-    """Table 1 in one grid: per size, each method's clearances, duplicates, distinct objects and new
-    obstacles, ``mean [95% bootstrap interval]``, beside the paper's values."""
+def lee_kim_block(root: Path, names: Sequence[str], bootstrap: int) -> str:
+    """Table 1 in one grid from the records of ``names``: per size, each method's clearances,
+    duplicates, distinct objects and new obstacles, ``mean [95% bootstrap interval]``, beside the
+    paper's values."""
     from ppp_jax.tabletop.task import build_table1
 
-    df = _read(root, name)
-    if df is None:
+    frames = [df for df in (_read(root, name) for name in names) if df is not None]
+    if not frames:
         return "(no records)\n"
+    df = pd.concat(frames, ignore_index=True)
     built = build_table1(df[df["status"] != "error"], bootstrap)
     methods = [(k, m) for k, m in (("table1_srivastava", "Srivastava"), ("table1_clearance", "ours"),
                                    ("table1_srivastava_sampled", "sampled (upper bracket)")) if k in built]
     rows = []
     for n in [c for c in built[methods[0][0]].columns if c != "Avg."]:
-        line: dict[str, str] = {"Objects": str(n), "runs": f"{built[methods[0][0]].loc[('Scenes', 'ours')][n]:.0f}"}
+        runs = "/".join(f"{built[k].loc[('Scenes', 'ours')][n]:.0f}" for k, _ in methods)
+        line: dict[str, str] = {"Objects": str(n), "runs": runs}
         for label, short in (("Average clearances", "clearances"), ("Average duplicated clearances", "duplicated"),
                              ("Average distinct objects moved", "distinct"),
                              ("Average new obstacles created", "new obstacles")):
@@ -260,8 +266,9 @@ BLOCKS: dict[str, tuple[Callable[[Path, int], str], bool]] = {
     "problems": (lambda root, b: problems_block(root), True),
     "table4": (lambda root, b: table4_block(root), False),
     "sensitivity": (sensitivity_block, True),
-    "lee-kim-random": (lambda root, b: lee_kim_block(root, "lee_kim_table1", b), True),
-    "lee-kim-scene": (lambda root, b: lee_kim_block(root, "lee_kim_table1_scene", b), True),
+    "lee-kim-random": (lambda root, b: lee_kim_block(root, ["lee_kim_table1"], b), True),
+    "lee-kim-scene": (lambda root, b: lee_kim_block(root, ["lee_kim_table1_scene", "lee_kim_table1_scene_sampled"], b),
+                      True),
 }
 
 

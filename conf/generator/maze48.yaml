@@ -1,12 +1,15 @@
-# Calibrated (issue 24; beyond the paper's text, and said so): maze32's rooms and corridors (a 3x3
-# lattice of 5-8 cell rooms, 3-wide corridors, narrow cells twice as likely to hold a movable) on a
-# 48x48 map, so the longer corridors and larger free space keep the share of cyclic problems from
-# rising with n as it does on the fixed 32x32 map. Calibrated to one thing: the slope of Table II's
-# linear share per movable, flat in the paper (-1.4 +- 1.4 points per movable); only the map's size
-# was changed, to 48 (the paper gives neither its map's size nor its discretization).
+# Calibrated (issue 24; beyond the paper's text, and said so): maze32's layout scaled by 1.5, a
+# 48x48 map with a 3x3 lattice of rooms 8-12 cells a side (maze32's 5-8, times 1.5), 3-wide
+# corridors and narrow cells twice as likely to hold a movable, so the movables' density falls as
+# the map grows and the share of cyclic problems no longer rises with n as on the fixed 32x32 map.
+# Calibrated to one thing: the slope of Table II's linear share per movable, flat in the paper
+# (-1.4 +- 1.4 points per movable). Chosen among five layouts probed on 40 problems per n = 3, 6,
+# 10 (graph mode; docs/results.md lists them): the first one whose linear share did not fall. The
+# paper gives neither its map's size nor its rooms.
 defaults:
   - maze32
   - _self_
 name: maze48
 height: 48
 width: 48
+room_size: [8, 12]
