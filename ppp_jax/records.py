@@ -79,7 +79,9 @@ def read(paths: Iterable[str | os.PathLike]) -> pd.DataFrame:
         return empty()
     df = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
     types = tasks.all_columns()
-    df = df.astype({k: v for k, v in types.items() if k in df.columns})
+    # records of two worlds read together: a counter one world lacks is NA in the other's rows
+    df = df.astype({k: "Int64" if v == "int64" and df[k].isna().any() else v for k, v in types.items()
+                    if k in df.columns})
     return df.sort_values(["experiment", "n", "index", "mode"], kind="stable").reset_index(drop=True)
 
 
