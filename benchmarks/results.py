@@ -2,6 +2,7 @@
 
     python benchmarks/results.py [--run] [--records results] [--doc docs/results.md] [--bootstrap 1000]
     python benchmarks/results.py --check [--records DIR] [--blocks NAME,...]
+    python benchmarks/results.py --check --blocks tables-2-3,rows,problems   # only the sweeps these read
 
 Every table of docs/results.md that records make stands between ``<!-- results.py: NAME -->`` and
 ``<!-- /results.py: NAME -->`` (:data:`BLOCKS`). Without ``--check`` the script builds each block
@@ -13,13 +14,15 @@ blocks (all but Table IV's, whose times are the machine's) and lists every cell 
 the committed doc, and every Table II/III row outside the tolerance of :func:`rows_block` with no
 cause written (:data:`CAUSES`); exit code 1 if there is any. A fresh check runs about 1,000
 problems in each of paper mode, improved mode and calibrated mode, 9 readings of the sensitivity
-experiment and both Lee & Kim protocols: tens of minutes on a 2-core machine.
+experiment and both Lee & Kim protocols: about an hour on a 2-core machine; ``--blocks`` runs only
+the sweeps the named blocks read (:func:`runs_of`).
 """
 
 from __future__ import annotations
 
 import argparse
 import re
+import resource
 import subprocess
 import sys
 import tempfile
@@ -58,7 +61,19 @@ POINTS, FACTOR = 5.0, 1.5
 
 #: Why a Table II or III row stays outside the tolerance in both paper mode and calibrated mode:
 #: (table key, row) -> the cause, measured where the text says (docs/results.md explains each).
-CAUSES: dict[tuple[str, str], str] = {}
+CAUSES: dict[tuple[str, str], str] = {
+    ("table2", "Planning success rate - sequential problems"):
+        "dead starts, eps and Select()'s tie-break (the sensitivity table): eps 6 with the best of ties reaches "
+        "68.6% of all sequential problems and 75.1% of those not proven unsolvable (paper mode's problems); "
+        "calibrated mode 76.1% of those not proven unsolvable",
+    ("table3_null", "More than n^2 Plan() backtracks"):
+        "the paper's null-graph search ran on to its n^3 limit where ours is exhausted below it (next row): "
+        "those problems land in the 1-n and n-n^2 rows here (13.0% and 11.5% against 7.2% and 5.2%)",
+    ("table3_null", "Problems that reached resource limit"):
+        "our null-graph search is exhausted below the limit on 7-21% of the problems per n (paper mode); the "
+        "paper's reached the limit already at n = 3 (4% at 27 Plan() calls), so its Plan() branched more per "
+        "node than the literal contact loop",
+}
 
 
 # ---------------------------------------------------------------------------------- the doc
@@ -80,25 +95,37 @@ def replace_blocks(doc: str, new: Mapping[str, str]) -> str:
 
 
 def markdown_cells(text: str) -> dict[tuple[str, str], str]:
-    """Every cell of every Markdown table in ``text``: (row's first cell, column header) -> cell; a
-    header repeated by a later table is suffixed by the table's number."""
+    """Every cell of every Markdown table in ``text``: (row, column header) -> cell. A row is named
+    by its first cell, or by as many leading cells as make it unique in its table (joined by " / ":
+    a table whose first column repeats, one row per size and method); a later table's rows are
+    suffixed by the table's number."""
     cells: dict[tuple[str, str], str] = {}
-    header: list[str] | None = None
-    count = 0
+    for count, (header, rows) in enumerate(_tables(text), start=1):
+        width = next((k for k in range(1, len(header) + 1) if len({tuple(r[:k]) for r in rows}) == len(rows)),
+                     len(header))
+        for parts in rows:
+            name = " / ".join(parts[:width])
+            row = name if count == 1 else f"{name} #{count}"
+            for head, value in zip(header[width:], parts[width:], strict=False):
+                cells[(row, head)] = value
+    return cells
+
+
+def _tables(text: str) -> list[tuple[list[str], list[list[str]]]]:
+    """The Markdown tables of ``text``: (header cells, body rows' cells) each."""
+    tables: list[tuple[list[str], list[list[str]]]] = []
+    inside = False
     for line in text.splitlines():
         if not line.startswith("|"):
-            header = None
+            inside = False
             continue
         parts = [c.strip() for c in line.strip().strip("|").split("|")]
-        if header is None:
-            header, count = parts, count + 1
-            continue
-        if set("".join(parts)) <= set(":- "):
-            continue
-        for head, value in zip(header[1:], parts[1:], strict=False):
-            row = parts[0] if count == 1 else f"{parts[0]} #{count}"
-            cells[(row, head)] = value
-    return cells
+        if not inside:
+            tables.append((parts, []))
+            inside = True
+        elif not set("".join(parts)) <= set(":- "):
+            tables[-1][1].append(parts)
+    return tables
 
 
 def differing_cells(committed: Mapping[str, str], fresh: Mapping[str, str]) -> list[tuple[str, str, str, str, str]]:
@@ -229,9 +256,10 @@ def sensitivity_block(root: Path, bootstrap: int) -> str:
 
 
 def lee_kim_block(root: Path, names: Sequence[str], bootstrap: int) -> str:
-    """Table 1 in one grid from the records of ``names``: per size, each method's clearances,
-    duplicates, distinct objects and new obstacles, ``mean [95% bootstrap interval]``, beside the
-    paper's values."""
+    """Table 1 from the records of ``names``: one row per size and method (the baseline, ours, the
+    upper bracket when present) with its runs, and its clearances, duplicates, distinct objects and
+    new obstacles, ``mean [95% bootstrap interval]``, each beside the paper's value where it gives one
+    (not for the upper bracket, which is no method of the paper)."""
     from ppp_jax.tabletop.task import build_table1
 
     frames = [df for df in (_read(root, name) for name in names) if df is not None]
@@ -239,37 +267,45 @@ def lee_kim_block(root: Path, names: Sequence[str], bootstrap: int) -> str:
         return "(no records)\n"
     df = pd.concat(frames, ignore_index=True)
     built = build_table1(df[df["status"] != "error"], bootstrap)
-    methods = [(k, m) for k, m in (("table1_srivastava", "Srivastava"), ("table1_clearance", "ours"),
+    methods = [(k, m) for k, m in (("table1_srivastava", "Srivastava (baseline)"), ("table1_clearance", "ours"),
                                    ("table1_srivastava_sampled", "sampled (upper bracket)")) if k in built]
     rows = []
     for n in [c for c in built[methods[0][0]].columns if c != "Avg."]:
-        runs = "/".join(f"{built[k].loc[('Scenes', 'ours')][n]:.0f}" for k, _ in methods)
-        line: dict[str, str] = {"Objects": str(n), "runs": runs}
-        for label, short in (("Average clearances", "clearances"), ("Average duplicated clearances", "duplicated"),
-                             ("Average distinct objects moved", "distinct"),
-                             ("Average new obstacles created", "new obstacles")):
-            for key, method in methods:
-                t = built[key]
+        for key, method in methods:
+            t = built[key]
+            line: dict[str, str] = {"Objects": str(n), "method": method, "runs": f"{t.loc[('Scenes', 'ours')][n]:.0f}"}
+            for label, short in (("Average clearances", "clearances"), ("Average duplicated clearances", "duplicated"),
+                                 ("Average distinct objects moved", "distinct"),
+                                 ("Average new obstacles created", "new obstacles")):
                 ours, lo, hi, pap = (float(t.loc[(label, q)][n]) for q in ("ours", "ci_low", "ci_high", "paper"))
-                line[f"{short} {method}"] = f"{ours:.1f} [{lo:.1f}, {hi:.1f}]" if np.isfinite(lo) else f"{ours:.1f}"
-                if np.isfinite(pap) and key != "table1_srivastava_sampled":
-                    line[f"{short} {method}: paper"] = f"{pap:g}"
-        rows.append(line)
+                line[short] = f"{ours:.1f} [{lo:.1f}, {hi:.1f}]" if np.isfinite(lo) else f"{ours:.1f}"
+                if short != "new obstacles":  # the paper has no such row
+                    shown = np.isfinite(pap) and key != "table1_srivastava_sampled"
+                    line[f"{short}: paper"] = f"{pap:g}" if shown else ""
+            rows.append(line)
     return pd.DataFrame(rows).to_markdown(index=False) + "\n"
 
 
-#: The generated blocks of docs/results.md: name -> (builder of (records root, bootstrap), checked).
-BLOCKS: dict[str, tuple[Callable[[Path, int], str], bool]] = {
+#: The generated blocks of docs/results.md: name -> (builder of (records root, bootstrap), checked,
+#: the runs of :data:`RUNS` it reads: a check of some blocks runs only theirs).
+BLOCKS: dict[str, tuple[Callable[[Path, int], str], bool, tuple[str, ...]]] = {
     "tables-2-3": (lambda root, b: compare_block(root, ["table2", "table3_graph", "table3_null"], PAPER_SETS, LABELS),
-                   True),
-    "rows": (lambda root, b: rows_block(root), True),
-    "problems": (lambda root, b: problems_block(root), True),
-    "table4": (lambda root, b: table4_block(root), False),
-    "sensitivity": (sensitivity_block, True),
-    "lee-kim-random": (lambda root, b: lee_kim_block(root, ["lee_kim_table1"], b), True),
+                   True, PAPER_SETS),
+    "rows": (lambda root, b: rows_block(root), True, ("paper_tables", "paper_tables_calibrated")),
+    "problems": (lambda root, b: problems_block(root), True, ("paper_tables", "paper_tables_improved")),
+    "table4": (lambda root, b: table4_block(root), False,
+               ("paper_tables", "paper_tables_improved", "paper_tables_jax", "paper_tables_improved_jax")),
+    "sensitivity": (sensitivity_block, True, ("paper_sensitivity",)),
+    "lee-kim-random": (lambda root, b: lee_kim_block(root, ["lee_kim_table1"], b), True, ("lee_kim_table1",)),
     "lee-kim-scene": (lambda root, b: lee_kim_block(root, ["lee_kim_table1_scene", "lee_kim_table1_scene_sampled"], b),
-                      True),
+                      True, ("lee_kim_table1_scene", "lee_kim_table1_scene_sampled")),
 }
+
+
+def runs_of(names: Sequence[str]) -> list[str]:
+    """The runs of :data:`RUNS` that the blocks ``names`` read, in RUNS' order."""
+    wanted = {run for name in names for run in BLOCKS[name][2]}
+    return [run for run in RUNS if run in wanted]
 
 
 # --------------------------------------------------------------------------------- the runs
@@ -282,12 +318,21 @@ def run_sweeps(root: Path, names: Sequence[str], extra: Sequence[str] = ()) -> N
         where = ([f"out_dir={out}/${{planner.select}}-eps${{planner.eps}}", f"tables.sensitivity={out}"]
                  if run.get("sensitivity") else [f"out_dir={out}"])
         command = [sys.executable, str(SWEEP), *run["args"], *where, "progress=false", "tables.print=false", *extra]
-        t0 = time.perf_counter()
+        t0, cpu0 = time.perf_counter(), _children_cpu()
         print(f"results.py: {' '.join(command[1:])}", file=sys.stderr, flush=True)
         done = subprocess.run(command, cwd=ROOT)
         if done.returncode:
             raise SystemExit(f"results.py: the sweep {name} exited {done.returncode}")
-        print(f"results.py: {name} done in {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
+        # the sweep's CPU time includes its joblib workers' (reaped before it exits); peak RSS is the
+        # largest of any process this script has waited for so far
+        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+        print(f"results.py: {name} done in {time.perf_counter() - t0:.0f} s wall, "
+              f"{_children_cpu() - cpu0:.0f} s CPU, peak RSS so far {peak:.0f} MiB", file=sys.stderr, flush=True)
+
+
+def _children_cpu() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
 
 
 def build(root: Path, bootstrap: int, names: Sequence[str]) -> dict[str, str]:
@@ -302,7 +347,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--bootstrap", type=int, default=1000)
     p.add_argument("--run", action="store_true", help="run the sweeps first (they resume)")
     p.add_argument("--check", action="store_true", help="compare the committed blocks with a fresh run's")
-    p.add_argument("--blocks", default=None, help="only these blocks, comma-separated (default: all)")
+    p.add_argument("--blocks", default=None, help="only these blocks, comma-separated (default: all); "
+                   "--run and --check then run only the sweeps they read")
     p.add_argument("--override", action="append", default=[], help="extra sweep overrides (tests: small runs)")
     args = p.parse_args(argv)
     doc = args.doc.read_text()
@@ -316,7 +362,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         with tempfile.TemporaryDirectory(prefix="results-check-") as tmp:
             root = args.records or Path(tmp)
             if args.records is None:
-                run_sweeps(root, [r for r in RUNS if not RUNS[r].get("timing")], args.override)
+                run_sweeps(root, [r for r in runs_of(names) if not RUNS[r].get("timing")], args.override)
             fresh = build(root, args.bootstrap, names)
             causeless = rows_check(root) if "rows" in names else None
         diffs = differing_cells({k: v for k, v in committed.items() if k in names}, fresh)
@@ -332,7 +378,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1 if diffs or missing else 0
     root = args.records or ROOT / "results"
     if args.run:
-        run_sweeps(root, list(RUNS), args.override)
+        run_sweeps(root, runs_of(names), args.override)
     new = build(root, args.bootstrap, names)
     absent = [b for b in names if b not in committed]
     if absent:

@@ -174,6 +174,20 @@ def test_the_results_check_lists_every_cell_that_differs():
     assert results.differing_cells({"t": committed}, {"t": committed}) == []
     assert results.differing_cells({"t": committed}, {"t": fresh}) == [("t", "Calls", "4", "3.0", "3.5")]
     assert results.differing_cells({"t": committed}, {}) == [("t", "", "", "(block)", "(missing)")]
+    # a first column that repeats (one row per size and method): rows named by the leading cells
+    per_method = "| n | method | runs |\n|--:|:--|--:|\n| 15 | ours | 10 |\n| 15 | baseline | 10 |\n"
+    assert results.differing_cells({"t": per_method}, {"t": per_method.replace("| baseline | 10", "| baseline | 9")}) \
+        == [("t", "15 / baseline", "runs", "10", "9")]
     doc = f"a\n<!-- results.py: t -->\n{committed}<!-- /results.py: t -->\nb\n"
     assert results.blocks(doc) == {"t": committed}
     assert results.replace_blocks(doc, {"t": fresh}) == doc.replace(committed, fresh)
+
+
+def test_the_results_check_of_some_blocks_runs_only_the_sweeps_they_read():
+    results = _results_module()
+    assert results.runs_of(["rows"]) == ["paper_tables", "paper_tables_calibrated"]
+    assert results.runs_of(["lee-kim-scene", "tables-2-3"]) == [
+        "paper_tables", "paper_tables_improved", "paper_tables_calibrated", "lee_kim_table1_scene",
+        "lee_kim_table1_scene_sampled"]
+    every = results.runs_of(list(results.BLOCKS))
+    assert every == list(results.RUNS)  # every run feeds some block

@@ -3,9 +3,9 @@
 # corridors and narrow cells twice as likely to hold a movable, so the movables' density falls as
 # the map grows and the share of cyclic problems no longer rises with n as on the fixed 32x32 map.
 # Calibrated to one thing: the slope of Table II's linear share per movable, flat in the paper
-# (-1.4 +- 1.4 points per movable). Chosen among five layouts probed on 40 problems per n = 3, 6,
-# 10 (graph mode; docs/results.md lists them): the first one whose linear share did not fall. The
-# paper gives neither its map's size nor its rooms.
+# (-1.4 +- 1.4 points per movable). The 48x48 map with maze32's own 5-8 cell rooms, tried first,
+# made the share fall faster on the full run, not flatter (docs/results.md, "The calibrated
+# generator", gives both slopes). The paper gives neither its map's size nor its rooms.
 defaults:
   - maze32
   - _self_
