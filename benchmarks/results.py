@@ -14,8 +14,8 @@ blocks (all but Table IV's, whose times are the machine's) and lists every cell 
 the committed doc, and every Table II/III row outside the tolerance of :func:`rows_block` with no
 cause written (:data:`CAUSES`); exit code 1 if there is any. A fresh check runs about 1,000
 problems in each of paper mode, improved mode and calibrated mode, 9 readings of the sensitivity
-experiment and both Lee & Kim protocols: about an hour on a 2-core machine; ``--blocks`` runs only
-the sweeps the named blocks read (:func:`runs_of`).
+experiment and both Lee & Kim protocols: over an hour on a loaded 2-core machine (docs/results.md);
+``--blocks`` runs only the sweeps the named blocks read (:func:`runs_of`).
 """
 
 from __future__ import annotations
