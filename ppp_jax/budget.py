@@ -13,8 +13,8 @@ composite states, ``D = (H x W)^2 x 4`` bytes a dense ``(H, W, H, W)`` int32 cos
   perturbation) or a forward map fills a dense map (``D``) and the queues for the states it reaches.
 - ``jax``: the cost-map kernels hold bit-packed planes of ``(A, H, W/32)`` words (:data:`JAX_PLANES`
   of them, on the grid padded to :data:`JAX_GRID_QUANTUM`), about twice that at their peak, and
-  decode a map into the padded dense array; the precedence graphs' IsPushable batch holds a port
-  graph per query (:data:`JAX_BATCH_BYTES_PER_CELL`).
+  decode a map into the padded dense array (the port searches hold one small record per distinct
+  grid, at most a few MiB in all since issue 21: no term of their own).
 - ``reference``: the explicit composite graph of every query (:data:`REFERENCE_BYTES_PER_STATE`).
 - The planners: LPLAN, the flat and basic planners ask C-paths (and IsPushable and contact
   queries, which are small); ELPLAN adds one eps-neighbourhood map at a time; ELPLAN-k one full
@@ -51,9 +51,10 @@ MIB = 1 << 20
 MODULES = {"numba": "numba", "jax": "jax", "reference": None}
 #: Resident memory of a plan process before its queries: the interpreter, NumPy, SciPy and the
 #: planners; numba's compiled kernels; JAX's runtime and its compiled programs. Measured: a 12x16
-#: problem peaks at 166 / 267 / 473 MiB (reference / numba / jax), a 32x32 one with 8 movables at
-#: 270 MiB on numba and 640 MiB on JAX (its programs for the grids and batch sizes met).
-BASE = {"reference": 200 * MIB, "numba": 300 * MIB, "jax": 704 * MIB}
+#: problem peaks at 166 / 267 MiB (reference / numba), a 32x32 one with 8 movables at 270 MiB on
+#: numba and 338 MiB on JAX; JAX's base rises with the grid (its programs for the bucket, compiling:
+#: 0.39-0.54 GiB at 48x48 and 64x64 with maps of 21 and 67 MiB), so its base is taken at 500 MiB.
+BASE = {"reference": 200 * MIB, "numba": 300 * MIB, "jax": 500 * MIB}
 #: Bytes of the reference backend per composite state (measured: 238-250 at 32x32-64x64).
 REFERENCE_BYTES_PER_STATE = 260
 #: Bytes of the numba backend's FIFO queues per state: an int64 state and an int32 key, per queue.
@@ -61,13 +62,14 @@ NUMBA_QUEUE_BYTES = 12
 #: The JAX kernels pad grids to multiples of this (``kernels.tables.GRID_QUANTUM``).
 JAX_GRID_QUANTUM = 16
 #: Bit planes of ``(A, H, W/32)`` words the JAX cost-map kernels hold per query: 16 cost planes,
-#: the ring, masks and the decode.
-JAX_PLANES = 40
-#: Bytes per (padded) grid cell that a JAX IsPushable batch holds per query (its port graph on the
-#: host and on the device): the precedence graphs' batch of ``n + 2n(n-1)`` queries (a 64x64 map
-#: with 40 movables: 0.25 GiB more than with 16).
-JAX_BATCH_BYTES_PER_CELL = 24
-#: The sequential planner's open list and its maps of states, per second of its time budget (a
+#: the ring, masks and the decode (24: refitted after issue 21 on 32x32 to 128x128 maps).
+JAX_PLANES = 24
+#: Resident memory of a plan process before its queries: the interpreter, NumPy, SciPy and the
+#: planners; numba's compiled kernels; JAX's runtime and its compiled programs. Measured: a 12x16
+#: problem peaks at 166 / 267 MiB (reference / numba), a 32x32 one with 8 movables at 270 MiB on
+#: numba and 338 MiB on JAX; JAX's base rises with the grid (its programs for the bucket, compiling:
+#: 0.39-0.54 GiB at 48x48 and 64x64 with maps of 21 and 67 MiB), so its base is taken at 500 MiB.
+BASE = {"reference": 200 * MIB, "numba": 300 * MIB, "jax": 500 * MIB}#: The sequential planner's open list and its maps of states, per second of its time budget (a
 #: 32x32 map with 8 movables: 140 MiB in 10 s on numba).
 SEARCH_BYTES_PER_S = 16 * MIB
 #: The default budget: this share of the machine's (or the container's) memory.
@@ -83,8 +85,6 @@ AUTO_JAX_WORK = 2000
 PLANNER_QUERIES = {"lplan": "c_path", "flat": "c_path", "basic": "c_path", "exact": "c_path",
                    "elplan": "neighbourhood", "elplan-k": "forward", "sequential": "maps", "auto": "maps",
                    "cost-map": "forward"}  # ppp-jax show --cost-map
-#: The callers that build no precedence graphs (no IsPushable batch of pairs).
-NO_GRAPHS = ("sequential", "flat", "basic", "cost-map")
 
 
 class Estimate(NamedTuple):
@@ -159,9 +159,7 @@ def estimate(problem: Problem, backend: str, planner: str = "elplan", seconds: f
         hb, wb = -(-h // q) * q, -(-w // q) * q
         dense = (hb * wb) ** 2 * 4
         planes = anchors * hb * (-(-wb // 32)) * 4 * JAX_PLANES
-        n = len(problem.movables)
-        graphs = 0 if planner in NO_GRAPHS else JAX_BATCH_BYTES_PER_CELL * hb * wb * n * (2 * n - 1)
-        c_path, one_map = 2 * planes + graphs, dense + planes + graphs
+        c_path, one_map = 2 * planes, dense + planes
     elif backend == "numba":
         dense = (h * w) ** 2 * 4
         queue = NUMBA_QUEUE_BYTES * queues
