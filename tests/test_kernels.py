@@ -291,7 +291,7 @@ def test_long_batches_run_in_calls_of_the_search_capacity_with_the_reference_ans
 
     def counted(items, launch):
         items = list(items)
-        calls.append([len(item[1]) for item in items if isinstance(item, tuple)])  # search calls: (bucket, part, graphs)
+        calls.append([len(item[0]) for item in items if isinstance(item, tuple)])  # search calls: (part, graphs)
         return pipelined(items, launch)
 
     monkeypatch.setattr(batch, "pipelined", counted)
@@ -299,7 +299,16 @@ def test_long_batches_run_in_calls_of_the_search_capacity_with_the_reference_ans
     assert fresh.is_pushable(queries).tolist() == [ref.is_pushable(q) for q in queries]
     assert fresh.reachable_contacts(queries) == [ref.reachable_contacts(q) for q in queries]
     assert [c for c in calls if c] == [[8, 8, 3], [8, 8, 3]]
-    assert any(k[0] == "port_search" and k[1][0] == 8 for k in batch.TRACES)  # a program of capacity 8
+    assert any(k[0] == "port_search" and k[2] == (8, 12) for k in batch.TRACES)  # query rows: capacity 8
+    # a call also holds at most GRAPH_CAPACITY distinct graphs: queries in order, split at either bound
+    asked = [(i, f"g{i // 2}") for i in range(20)]  # 10 graphs, two queries each
+    cut = batch.search_calls(asked)
+    assert [len(part) for part, _ in cut] == [8, 8, 4] and [len(rows) for _, rows in cut] == [4, 4, 2]
+    monkeypatch.setattr(batch, "GRAPH_CAPACITY", 3)
+    cut = batch.search_calls(asked)
+    assert [len(part) for part, _ in cut] == [6, 6, 6, 2] and all(len(rows) <= 3 for _, rows in cut)
+    assert [i for part, _ in cut for i, _ in part] == list(range(20))
+    assert all(rows[key] < len(rows) for part, rows in cut for _, key in part)
 
 
 def test_stacked_labels_equal_labelling_each_grid():

@@ -287,35 +287,39 @@ def search_ports(queries: Sequence[PushQuery], first_only: bool, cached: dict) -
     (:func:`looped`): one program per grid bucket, whatever the batch."""
     results: list = [None] * len(queries)
     fn = _compiled("port_search", looped(ports.search_row), cached, static_argnames=("layout",))
-    calls = []
     for bucket, idx in group(queries).items():
         keys, records = port_graphs([queries[i] for i in idx], bucket, cached)
-        part: list[int] = []
-        rows: dict[tuple, int] = {}  # this call's graphs, by key -> record row
-        for i, key in zip(idx, keys, strict=True):
-            if len(part) == SEARCH_CAPACITY or (key not in rows and len(rows) == GRAPH_CAPACITY):
-                calls.append((bucket, part, rows))
-                part, rows = [], {}
-            part.append(i)
-            rows.setdefault(key, len(rows))
-        calls.append((bucket, part, rows))
-        graph_of = dict(zip(idx, keys, strict=True))
         layout = layout_of(bucket)
 
-        def launch(call, device, records=records, graph_of=graph_of, layout=layout):
-            _, part, rows = call
+        def launch(call, device, records=records, layout=layout):
+            part, rows = call
             # rows past the call's graphs are never read: empty, not zeros (a fresh 77 KiB of zeros
             # cost 60 us a call, half of a one-query call's host work)
             table = np.empty((GRAPH_CAPACITY, layout.size), np.uint32)
             table[: len(rows)] = [records[key] for key in rows]
-            q = query_rows([queries[i] for i in part], [rows[graph_of[i]] for i in part], first_only, SEARCH_CAPACITY)
+            q = query_rows([queries[i] for i, _ in part], [rows[key] for _, key in part], first_only, SEARCH_CAPACITY)
             return fn(placed(table, device), placed(q, device), np.int32(len(part)), layout=layout)
 
-        for (_, part, _), out in pipelined(calls, launch):
-            for j, i in enumerate(part):
+        for (part, _), out in pipelined(search_calls(list(zip(idx, keys, strict=True))), launch):
+            for j, (i, _) in enumerate(part):
                 results[i] = out[j]
-        calls = []
     return results
+
+
+def search_calls(asked: list[tuple[int, tuple]]) -> list[tuple[list[tuple[int, tuple]], dict[tuple, int]]]:
+    """``(query index, graph key)`` pairs cut, in order, into calls of at most :data:`SEARCH_CAPACITY`
+    queries on at most :data:`GRAPH_CAPACITY` distinct graphs: ``(part, rows)``, ``rows`` giving
+    each graph of the call its record row."""
+    calls: list = []
+    part: list[tuple[int, tuple]] = []
+    rows: dict[tuple, int] = {}
+    for i, key in asked:
+        if len(part) == SEARCH_CAPACITY or (key not in rows and len(rows) == GRAPH_CAPACITY):
+            calls.append((part, rows))
+            part, rows = [], {}
+        part.append((i, key))
+        rows.setdefault(key, len(rows))
+    return [*calls, (part, rows)] if part else calls
 
 
 def looped(one: Callable) -> Callable:
