@@ -5,18 +5,17 @@ JAX: each grid bucket needs four programs per shape class (:mod:`.kernels.batch`
 (backward, forward and Perturb()'s eps window alike) and the C-path; the cost kernels at the first
 anchor cap (half the bucket: an open map's queries need the second cap, compiled when met) and at
 the run's step costs. numba: every compiled function, once per machine (``cache=True``).
-:func:`warm` asks each question once on a small synthetic query of each bucket, two at a time on a
-machine with two cores, so a sweep's first problem finds the programs ready; programs this process
-already has cost nothing, programs in the persistent cache a load.
+:func:`warm` asks each question once on a small synthetic query of each bucket, so a sweep's first
+problem finds the programs ready; programs this process already has cost nothing, programs in the
+persistent cache a load. (Compiling two programs at a time in threads was no faster here: 8.4 s
+against 8.2 s idle, 12.6-13.6 against 10.9-11.3 s at load 3-4.)
 """
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
 import numpy as np
@@ -61,12 +60,10 @@ def warm_query(height: int, width: int, shape: Shape) -> PushQuery:
 
 
 def warm(grids: Iterable[tuple[int, int]], shapes: Sequence[Shape], costs: Costs = Costs(), backend: str = "jax",
-         report: Callable[[str], None] | None = None, workers: int | None = None) -> Warmed:
+         report: Callable[[str], None] | None = None) -> Warmed:
     """Ask the ``backend`` (a name) every question once on each grid's bucket for ``shapes`` at
     ``costs``, so that each kernel is compiled (or loaded). ``report`` gets one line before the work
-    starts, when there is any (the caller prints :meth:`Warmed.describe` after). ``workers``:
-    questions asked at a time (default: two on a machine with two cores or more; XLA compiles
-    outside the GIL)."""
+    starts, when there is any (the caller prints :meth:`Warmed.describe` after)."""
     from .backends import get_backend
 
     t0 = time.perf_counter()
@@ -84,17 +81,14 @@ def warm(grids: Iterable[tuple[int, int]], shapes: Sequence[Shape], costs: Costs
         install()
         counts, before = COUNTS, COUNTS.copy()
     be = get_backend(backend)
-    jobs: list[Callable[[], object]] = []
     for (h, w), shape in todo:
         q = warm_query(h, w, shape)
         if supports_ports(shape):
-            jobs.append(lambda q=q: (be.is_pushable([q]), be.reachable_contacts([q])))
-        jobs.append(lambda q=q: be.push_c_paths([q], costs))
-        jobs.append(lambda q=q: (be.cost_maps([q], costs), be.neighbourhoods([q], 2.0, costs)))
-    workers = workers or min(2, len(os.sched_getaffinity(0)))
-    with ThreadPoolExecutor(max(1, workers)) as pool:
-        for future in [pool.submit(job) for job in jobs]:
-            future.result()
+            be.is_pushable([q])
+            be.reachable_contacts([q])
+        be.push_c_paths([q], costs)
+        be.cost_maps([q], costs)
+        be.neighbourhoods([q], 2.0, costs)
     WARMED.update((backend, b, s, costs) for b, s in todo)
     return Warmed(backend, buckets, len(todo), counts.since(before) if counts is not None else None,
                   time.perf_counter() - t0)
