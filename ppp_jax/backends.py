@@ -60,16 +60,35 @@ class Backend(Protocol):
         ...
 
 
-class ReferenceBackend:
+class BackendBase:
+    """What every backend shares: the map lists are their streams collected, and a C-path query
+    must name the robot's start. A backend defines ``iter_cost_maps`` and ``_c_paths``."""
+
+    name: str
+
+    def iter_cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> Iterator[np.ndarray]:
+        raise NotImplementedError
+
+    def cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
+        return list(self.iter_cost_maps(queries, costs))
+
+    def push_c_paths(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[CPath | None]:
+        for q in queries:
+            if q.robot_start is None:
+                raise ValueError("push_c_path needs the robot's start cell")
+        return self._c_paths(queries, costs)
+
+    def _c_paths(self, queries: Sequence[PushQuery], costs: Costs) -> list[CPath | None]:
+        raise NotImplementedError
+
+
+class ReferenceBackend(BackendBase):
     """NumPy/SciPy, one query at a time."""
 
     name = "reference"
 
     def is_pushable(self, queries: Sequence[PushQuery]) -> np.ndarray:
         return np.array([reference.is_pushable(q) for q in queries], dtype=bool)
-
-    def cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
-        return list(self.iter_cost_maps(queries, costs))
 
     def iter_cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> Iterator[np.ndarray]:
         return (reference.cost_map(q, costs) for q in queries)
@@ -83,7 +102,7 @@ class ReferenceBackend:
     def neighbourhoods(self, queries: Sequence[PushQuery], eps: float, costs: Costs = Costs()) -> list[dict[Cell, int]]:
         return [reference.neighbourhood(q, eps, costs) for q in queries]
 
-    def push_c_paths(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[CPath | None]:
+    def _c_paths(self, queries: Sequence[PushQuery], costs: Costs) -> list[CPath | None]:
         return [reference.push_c_path(q, costs) for q in queries]
 
 
@@ -128,7 +147,7 @@ _SHARED: dict[str, Backend] = {}
 def get_backend(name: str) -> Backend:
     """The process's backend called ``name`` (one of :data:`BACKENDS`); ImportError when its
     optional extra is missing. (The numba backend says on stderr when its first calls compile:
-    :func:`ppp_jax.compiled.backend.announced`.)"""
+    :func:`ppp_jax.numba_kernels.backend.announced`.)"""
     if name not in _SHARED:
         _SHARED[name] = _new_backend(name)
     return _SHARED[name]
@@ -142,7 +161,7 @@ def _new_backend(name: str) -> Backend:
 
         return JaxBackend()
     if name == "numba":
-        from .compiled import NumbaBackend
+        from .numba_kernels import NumbaBackend
 
         return NumbaBackend()
     raise ValueError(f"unknown backend {name!r}: expected one of {', '.join(BACKENDS)}")

@@ -12,7 +12,7 @@ composite states, ``D = (H x W)^2 x 4`` bytes a dense ``(H, W, H, W)`` int32 cos
   queues of 12 bytes a state (one when the step costs are equal); a neighbourhood (ELPLAN's
   perturbation) or a forward map fills a dense map (``D``) and the queues for the states it reaches.
 - ``jax``: the cost-map kernels hold bit-packed planes of ``(A, H, W/32)`` words (:data:`JAX_PLANES`
-  of them, on the grid padded to :data:`JAX_GRID_QUANTUM`), about twice that at their peak, and
+  of them, on the grid padded to :data:`ppp_jax.port_tables.GRID_QUANTUM`), about twice that at their peak, and
   decode a map into the padded dense array (the port searches hold one small record per distinct
   grid, at most a few MiB in all since issue 21: no term of their own).
 - ``reference``: the explicit composite graph of every query (:data:`REFERENCE_BYTES_PER_STATE`).
@@ -59,8 +59,6 @@ BASE = {"reference": 200 * MIB, "numba": 300 * MIB, "jax": 500 * MIB}
 REFERENCE_BYTES_PER_STATE = 260
 #: Bytes of the numba backend's FIFO queues per state: an int64 state and an int32 key, per queue.
 NUMBA_QUEUE_BYTES = 12
-#: The JAX kernels pad grids to multiples of this (``kernels.tables.GRID_QUANTUM``).
-JAX_GRID_QUANTUM = 16
 #: Bit planes of ``(A, H, W/32)`` words the JAX cost-map kernels hold per query: 16 cost planes,
 #: the ring, masks and the decode (24: refitted after issue 21 on 32x32 to 128x128 maps).
 JAX_PLANES = 24
@@ -155,8 +153,9 @@ def estimate(problem: Problem, backend: str, planner: str = "elplan", seconds: f
     kind = PLANNER_QUERIES.get(planner, "maps")
     near = min(anchors, int((2 * DEFAULT_EPS + 1) ** 2)) * free  # the states of an eps-neighbourhood
     if backend == "jax":
-        q = JAX_GRID_QUANTUM
-        hb, wb = -(-h // q) * q, -(-w // q) * q
+        from .port_tables import grid_bucket
+
+        hb, wb = grid_bucket(h, w)
         dense = (hb * wb) ** 2 * 4
         planes = anchors * hb * (-(-wb // 32)) * 4 * JAX_PLANES
         c_path, one_map = 2 * planes, dense + planes

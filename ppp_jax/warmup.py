@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .kernels.tables import grid_bucket, supports_ports
+from .port_tables import grid_bucket, supports_ports
 from .queries import Costs, PushQuery
 from .reference import valid_anchors
 from .world import Shape

@@ -53,12 +53,12 @@ def query_from(seed: int, shape_name: str) -> PushQuery:
 
 
 def test_port_connectivity_equals_connected_components_of_the_free_space(backend):
-    """The planar rule of kernels.tables against SciPy's labelling, for every anchor and port pair."""
+    """The planar rule of port_tables against SciPy's labelling, for every anchor and port pair."""
     import jax
 
     from ppp_jax.kernels import bits, ports
     from ppp_jax.kernels.batch import TABLE_KEYS, bucket_of, pack
-    from ppp_jax.kernels.tables import PortTables
+    from ppp_jax.port_tables import PortTables
 
     rng = np.random.default_rng(7)
     checked = 0
@@ -314,7 +314,7 @@ def test_long_batches_run_in_calls_of_the_search_capacity_with_the_reference_ans
 def test_stacked_labels_equal_labelling_each_grid():
     """One labelling call over a stack of grids gives each grid the labels it would get alone: the
     same partition of its obstacle cells, with the outside and the margin one component."""
-    from ppp_jax.kernels.tables import obstacle_labels
+    from ppp_jax.port_tables import obstacle_labels
 
     rng = np.random.default_rng(3)
     grids = [rng.random((int(rng.integers(3, 17)), int(rng.integers(3, 17)))) < 0.4 for _ in range(5)]
@@ -357,7 +357,7 @@ def test_cost_maps_compile_once_per_grid_size_and_anchor_cap(backend):
     anchors are those pushes join to the source, so a forward map may have another cap)."""
     from ppp_jax.kernels.batch import traces
     from ppp_jax.kernels.costmap import _anchors
-    from ppp_jax.kernels.tables import grid_bucket
+    from ppp_jax.port_tables import grid_bucket
 
     fresh = jax_backend()
     queries = [query_from(s, "2x2") for s in range(500, 530)]
@@ -404,7 +404,7 @@ import ppp_jax.kernels
 print("jax" in sys.modules)
 import jax
 before = dict(jax.config.values)
-from ppp_jax.kernels import backend, batch, bits, config, costmap, ports, tables, tabletop  # noqa: F401
+from ppp_jax.kernels import backend, batch, bits, config, costmap, ports, tabletop  # noqa: F401
 print(dict(jax.config.values) == before, config.APPLIED is None)
 """
 
@@ -437,7 +437,7 @@ FAR_SHAPES = [
 
 def test_port_slots_shared_port_cells_and_wide_margins_equal_the_reference(backend):
     from ppp_jax.kernels.batch import bucket_of
-    from ppp_jax.kernels.tables import shape_tables
+    from ppp_jax.port_tables import shape_tables
 
     t = shape_tables(FAR_SHAPES[0])
     assert t.sizes[2] == 16 and sorted(t.slot_port.tolist()) == list(range(16))  # 3 ports up: 4 slots each

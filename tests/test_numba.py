@@ -20,7 +20,7 @@ from .test_kernels import ALL_SHAPES, c_path_cases, query_from
 from .test_reference import random_query
 
 pytest.importorskip("numba")
-from ppp_jax.compiled import NumbaBackend  # noqa: E402
+from ppp_jax.numba_kernels import NumbaBackend  # noqa: E402
 
 BACKEND = NumbaBackend()
 NOT_DISKS = {"diagonal": Shape(((0, 0), (1, 1))),
@@ -56,8 +56,8 @@ def test_paths_and_neighbourhoods_equal_the_reference():
 def test_c_paths_stop_early_and_equal_the_reference_with_ties_and_edge_cases():
     """The compiled C-path (search stopped at the start, descent compiled, no dense map) returns the
     reference's path on every case and cost pair, and settles fewer states than the whole map."""
-    from ppp_jax.compiled import states
-    from ppp_jax.compiled.backend import shape_arrays, state_map
+    from ppp_jax.numba_kernels import states
+    from ppp_jax.numba_kernels.backend import shape_arrays, state_map
 
     cases = c_path_cases()
     for costs in (Costs(), Costs(1, 3), Costs(2, 1)):
@@ -133,7 +133,7 @@ def test_a_numba_first_call_that_compiles_says_so_once_and_a_quick_one_says_noth
     import threading
     import time
 
-    from ppp_jax.compiled import backend as nb
+    from ppp_jax.numba_kernels import backend as nb
 
     monkeypatch.setattr(nb, "_noticed", threading.Event())
     monkeypatch.setattr(nb, "NOTICE_AFTER_S", 0.05)

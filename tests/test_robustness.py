@@ -364,9 +364,3 @@ def test_the_cli_on_random_flags_and_mutated_files_exits_0_1_or_2_with_one_line_
 @given(data=st.data())
 def test_the_cli_at_random_bigger_profile(tmp_path, capsys, data):
     _drive_cli(tmp_path, data, capsys)
-
-
-def test_the_size_guard_reads_the_kernels_constants_right():
-    from ppp_jax.kernels import tables
-
-    assert budget.JAX_GRID_QUANTUM == tables.GRID_QUANTUM

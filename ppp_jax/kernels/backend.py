@@ -7,14 +7,15 @@ from collections.abc import Iterator, Sequence
 import numpy as np
 
 from .. import reference
+from ..backends import BackendBase
+from ..port_tables import contacts_of_ports, supports_ports
 from ..queries import Costs, CPath, PushQuery
 from ..world import Cell
 from .batch import search_ports
 from .config import ensure_configured
-from .tables import contacts_of_ports, supports_ports
 
 
-class JaxBackend:
+class JaxBackend(BackendBase):
     """Answers whole batches with jitted, vmapped kernels; returns NumPy."""
 
     name = "jax"
@@ -48,9 +49,6 @@ class JaxBackend:
             out[i] = reference.reachable_contacts(queries[i])
         return out
 
-    def cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
-        return list(self.iter_cost_maps(queries, costs))
-
     def iter_cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> Iterator[np.ndarray]:
         from .costmap import iter_cost_maps
 
@@ -68,10 +66,7 @@ class JaxBackend:
         maps = iter_cost_maps(queries, costs, backward=False, cached=self._compiled, eps=eps)
         return [reference.neighbourhood_from_forward(q, m, eps) for q, m in zip(queries, maps, strict=True)]
 
-    def push_c_paths(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[CPath | None]:
-        for q in queries:
-            if q.robot_start is None:
-                raise ValueError("push_c_path needs the robot's start cell")
+    def _c_paths(self, queries: Sequence[PushQuery], costs: Costs) -> list[CPath | None]:
         from .costmap import c_paths
 
         return c_paths(queries, costs, self._compiled)

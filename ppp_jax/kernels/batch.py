@@ -8,7 +8,7 @@ pair of lanes, no ``while_loop``) and keeps it in the :data:`GRAPHS` cache for l
 :func:`search_ports` answers IsPushable and the contacts, a call's queries searched one after
 another by one looped program (:func:`looped`).
 
-Grids are padded with walls up to multiples of :data:`~.tables.GRID_QUANTUM`, shape tables to size
+Grids are padded with walls up to multiples of :data:`~ppp_jax.port_tables.GRID_QUANTUM`, shape tables to size
 classes (:data:`MIN_SIZES`), and calls to fixed capacities whose use is data (the query count), so
 a sweep compiles each kernel once per grid bucket (see docs/kernels.md, "Cold start"). Results
 return to NumPy once per call, one array each.
@@ -26,11 +26,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..port_tables import PortTables, grid_bucket, obstacle_labels, shape_tables, table_stack
 from ..queries import PushQuery
 from ..world import Shape
 from . import bits, ports
 from .config import ensure_configured, env_int
-from .tables import PortTables, grid_bucket, obstacle_labels, shape_tables, table_stack
 
 #: Queries per port-search call (``PPP_JAX_SEARCH_CAPACITY``): a batch is cut into calls of at most
 #: this many queries, which the kernel searches one after another in a ``fori_loop`` whose trip
@@ -137,7 +137,7 @@ def group(queries: Sequence[PushQuery]) -> dict[Bucket, list[int]]:
 
 def pack(grids: Sequence[tuple[np.ndarray, Shape]], bucket: Bucket, size: int) -> dict[str, np.ndarray]:
     """Stack ``(grid, shape)`` pairs (grids at most the bucket's size, padded with walls) into the
-    inputs of :func:`~.ports.port_planes` (:class:`~.tables.PortTables` fields), ``size`` rows: the
+    inputs of :func:`~.ports.port_planes` (:class:`~ppp_jax.port_tables.PortTables` fields), ``size`` rows: the
     rows past ``len(grids)`` (padding lanes) are all walls with the first row's shape."""
     obst, labels = obstacle_labels([g for g, _ in grids], bucket.height, bucket.width, bucket.margin, size)
     shapes = [shape for _, shape in grids]

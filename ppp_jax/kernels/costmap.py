@@ -39,6 +39,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..port_tables import c_path_of_moves, grid_bucket, padded
 from ..queries import INF, Costs, CPath, PushQuery
 from ..reference import valid_anchors as np_valid_anchors
 from ..reference import within_radius
@@ -46,7 +47,6 @@ from ..world import DIR_LETTERS, DIRECTIONS, Cell, Shape, shifted
 from . import bits
 from .batch import DEPTH, jit_kernel, pipelined, placed
 from .config import env_int, env_shares
-from .tables import c_path_of_moves, grid_bucket, padded
 
 #: Layers per block; the low LOW bits of a cost come from the layer within its block.
 LOW = 4

@@ -20,8 +20,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..port_tables import PortTables
 from . import bits
-from .tables import PortTables
 
 
 def window(grid: jax.Array, off: jax.Array, h: int, w: int) -> jax.Array:

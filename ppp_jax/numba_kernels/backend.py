@@ -12,7 +12,8 @@ from typing import NamedTuple, TypeVar
 import numpy as np
 
 from .. import reference
-from ..kernels.tables import c_path_of_moves, contacts_of_ports, shape_tables, supports_ports
+from ..backends import BackendBase
+from ..port_tables import c_path_of_moves, contacts_of_ports, shape_tables, supports_ports
 from ..queries import INF, Costs, CPath, PushQuery
 from ..world import DIR_LETTERS, Cell, Shape
 from . import ports, states
@@ -169,7 +170,7 @@ def reachable_contacts(query: PushQuery) -> tuple[Cell, ...]:
     return contacts_of_ports(query, _bits(at_goal, len(arr.port_dir)), bool(robot_ok))
 
 
-class NumbaBackend:
+class NumbaBackend(BackendBase):
     """Compiled kernels on one core, one query at a time; returns NumPy."""
 
     name = "numba"
@@ -180,9 +181,6 @@ class NumbaBackend:
     def reachable_contacts(self, queries: Sequence[PushQuery]) -> list[tuple[Cell, ...]]:
         return [reachable_contacts(q) for q in queries]
 
-    def cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
-        return list(self.iter_cost_maps(queries, costs))
-
     def iter_cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> Iterator[np.ndarray]:
         return (state_map(q, costs, backward=True) for q in queries)
 
@@ -192,8 +190,5 @@ class NumbaBackend:
     def neighbourhoods(self, queries: Sequence[PushQuery], eps: float, costs: Costs = Costs()) -> list[dict[Cell, int]]:
         return [reference.neighbourhood_from_forward(q, state_map(q, costs, False, eps=eps), eps) for q in queries]
 
-    def push_c_paths(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[CPath | None]:
-        for q in queries:
-            if q.robot_start is None:
-                raise ValueError("push_c_path needs the robot's start cell")
+    def _c_paths(self, queries: Sequence[PushQuery], costs: Costs) -> list[CPath | None]:
         return [c_path(q, costs) for q in queries]

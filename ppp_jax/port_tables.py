@@ -19,8 +19,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from scipy import ndimage
 
-from ..queries import CPath, PushQuery, Step, contact_cells
-from ..world import DIR_LETTERS, DIRECTIONS, Cell, Shape
+from .queries import CPath, PushQuery, Step, contact_cells
+from .world import DIR_LETTERS, DIRECTIONS, Cell, Shape
 
 #: Grid sizes are padded up to a multiple of this, so a sweep compiles each kernel once per size.
 GRID_QUANTUM = 16

@@ -2,7 +2,7 @@
 
 The graph is :mod:`ppp_jax.kernels.ports`'s: nodes ``(anchor, port)``, a push moves ``(a, p)`` to
 ``(a + d_p, p)``, and transit joins the ports of one anchor that the planar rule of
-:mod:`ppp_jax.kernels.tables` connects. Here the obstacles are labelled once per query and an
+:mod:`ppp_jax.port_tables` connects. Here the obstacles are labelled once per query and an
 anchor's port classes are computed only when the search first reaches it; IsPushable stops at the
 goal. Port sets are ``uint64`` bit masks (at most :data:`MAX_PORTS`; shapes with more ports take the
 state-space search of :mod:`.states`).
