@@ -324,3 +324,24 @@ def test_both_backends_agree_on_classes_statuses_and_counters():
             a, b = plan_problem(problem(name), planner, ref), plan_problem(problem(name), planner, jax)
             assert (a.status, a.problem_class, a.counters) == (b.status, b.problem_class, b.counters), (name, planner)
             assert (a.moves, a.failure) == (b.moves, b.failure), (name, planner)
+
+
+@pytest.mark.parametrize("backend_name", ["reference", "numba", pytest.param("jax", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("cells", [81, 150])
+def test_a_movable_of_any_number_of_cells_is_planned_on_every_backend(backend_name, cells):
+    """A 9x9 (81 cells) and a notched 10x15 movable (150 cells, past the old 64-entry shape tables)
+    with a goal-free 1x1 beside them: the flat, ELPLAN and sequential planners solve it, plans replayed."""
+    if backend_name != "reference":
+        pytest.importorskip("numba" if backend_name == "numba" else "ppp_jax.kernels")
+    h, w = (9, 9) if cells == 81 else (10, 16)
+    body = tuple((r, c) for r in range(h) for c in range(w) if cells == 81 or not (r < 5 and c >= w - 2))
+    assert len(body) == cells
+    walls = np.zeros((h + 6, w + 8), bool)
+    walls[0, :] = walls[-1, :] = walls[:, 0] = walls[:, -1] = True
+    p = Problem(f"big{cells}", walls, (1, 1), None,
+                (Movable("A", Shape(body), (2, 2), (3, 5)), Movable("o", Shape(((0, 0),)), (h + 4, 1), None)))
+    assert not problem_errors(p)
+    for planner in ("flat", "elplan", "sequential"):
+        result = plan_problem(p, planner, backend_name)
+        assert result.status == "solved", (planner, result.reason)
+        assert replay(p, result.moves).ok
