@@ -70,7 +70,8 @@ def cmd_show(args: argparse.Namespace) -> int:
     configs.output_file(args.png, "--png")
     configs.output_file(args.cost_map, "--cost-map")
     problem = _load(args)
-    print(f"{problem.name}: {problem.shape[0]}x{problem.shape[1]}, {len(problem.movables)} movables", flush=True)
+    rule = f", {problem.pushes} pushes" if problem.pushes != "single" else ""
+    print(f"{problem.name}: {problem.shape[0]}x{problem.shape[1]}, {len(problem.movables)} movables{rule}", flush=True)
     from . import render  # matplotlib: after the first line
 
     print(render.ascii_art(problem))

@@ -11,8 +11,9 @@ any other character free), ``robot`` ``{start, goal}`` (goal may be null or left
 coordinates, or null/left out for the mean of the cell centres). Unknown keys are ignored. Beyond
 the paper: a movable's ``goal`` may be null (it may be pushed anywhere and end anywhere), a movable
 may name a ``group`` (movables of one group and shape are interchangeable: any member on any of the
-group's goals), and ``"contact": "any"`` at the top level gives every movable Sokoban's contact rule
-(any face cell may be pushed) instead of the COF rule.
+group's goals), ``"contact": "any"`` at the top level gives every movable Sokoban's contact rule
+(any face cell may be pushed) instead of the COF rule, and ``"pushes": "chain"`` at the top level
+lets a pushed movable push the movables it runs into (``"single"``, the default, is SP^1).
 
 **Text format.** Lines starting with ``;`` are comments; ``; name: NAME`` names the problem (else
 the file's stem). Sections ``[start]``, ``[goal]`` and the optional ``[cof]`` come in any order,
@@ -23,7 +24,7 @@ line ends a grid, so draw an all-free row with ``-``. A movable's anchor is its 
 row-major order, and movables are listed in the order of their anchors in ``[start]``. ``[cof]``
 holds lines ``NAME y x``. A movable drawn in ``[start]`` but not in ``[goal]`` has no goal; the
 optional ``[groups]`` section holds lines ``GROUP NAME NAME ...`` (interchangeable movables); a
-``; contact: any`` line selects Sokoban's contact rule.
+``; contact: any`` line selects Sokoban's contact rule and a ``; pushes: chain`` line chain pushes.
 
 **Sokoban XSB.** ``#`` wall, ``@`` robot, ``+`` robot on a goal, ``$`` box, ``*`` box on a goal,
 ``.`` goal, space, ``-`` or ``_`` floor; levels are separated by blank or ``;`` lines. A level is
@@ -60,7 +61,7 @@ from . import jsonfields as jf
 from .errors import InputError
 from .files import read_text, split_lines, write_text_atomic
 from .reference import anchor_distances
-from .vocab import CONTACT_RULES, INF, MOVE_LETTERS, STATUSES, ContactRule
+from .vocab import CONTACT_RULES, INF, MOVE_LETTERS, PUSH_RULES, STATUSES, ContactRule, PushRule
 from .world import Cell, Movable, Problem, Shape, cof_error, problem_errors
 
 PathLike = str | os.PathLike
@@ -82,6 +83,7 @@ _XSB_CHARS = "#@+$*. -_"
 _HEADER = re.compile(r"\[(\w*)\]")
 _NAME_COMMENT = re.compile(r";\s*name:(.*)")
 _CONTACT_COMMENT = re.compile(r";\s*contact:(.*)")
+_PUSHES_COMMENT = re.compile(r";\s*pushes:(.*)")
 _WORD = re.compile(r"[^\s;]+")
 #: A two-number list, and a list of such lists, that ``json.dumps(indent=2)`` spread over lines
 #: (a JSON string holds no raw newline, so these only match structure).
@@ -229,7 +231,8 @@ def parse_json(text: str, source: str = "<input>") -> Problem:
         raise InputError("expected a list of movables", source, field="movables")
     contact = _contact(obj.get("contact", "cof"), source, {"field": "contact"})
     movables = tuple(_movable(item, f"movables[{i}]", source, contact) for i, item in enumerate(items))
-    problem = Problem(name, walls, robot_start, robot_goal, movables)
+    pushes = _rule(obj.get("pushes", "single"), PUSH_RULES, source, {"field": "pushes"})
+    problem = Problem(name, walls, robot_start, robot_goal, movables, pushes=pushes)
 
     def locate(index: int | None, what: str) -> dict:
         return {"field": f"robot.{what}" if index is None else f"movables[{index}].{what}"}
@@ -288,8 +291,13 @@ def _movable(value: Any, field: str, source: str, contact: ContactRule = "cof") 
 
 def _contact(value: Any, source: str, where: dict) -> ContactRule:
     """A contact rule (:data:`~ppp_jax.vocab.CONTACT_RULES`), or InputError at ``where``."""
-    if value not in CONTACT_RULES:
-        raise InputError(f"got {value!r}, expected one of {', '.join(CONTACT_RULES)}", source, **where)
+    return _rule(value, CONTACT_RULES, source, where)
+
+
+def _rule(value: Any, rules: tuple[str, ...], source: str, where: dict) -> Any:
+    """``value`` if it is one of ``rules``, else InputError at ``where``."""
+    if value not in rules:
+        raise InputError(f"got {value!r}, expected one of {', '.join(rules)}", source, **where)
     return value
 
 
@@ -317,12 +325,13 @@ def parse_text(text: str, source: str = "<input>") -> Problem:
     cofs = _cofs(sections.get("cof", (0, [])), shapes, source)
     groups = _groups(sections.get("groups", (0, [])), shapes, source)
     contact = _text_contact(lines, source)
+    pushes = _text_pushes(lines, source)
     movables = tuple(
         Movable(n, Shape(shapes[n], cofs.get(n), contact), start.cells[n][0],
                 goal.cells[n][0] if n in goal.cells else None, groups.get(n)) for n in shapes
     )
     robot_goal = goal.robots[0] if goal.robots else None
-    problem = Problem(name or Path(source).stem, start.walls, start.robots[0], robot_goal, movables)
+    problem = Problem(name or Path(source).stem, start.walls, start.robots[0], robot_goal, movables, pushes=pushes)
     names = list(shapes)
 
     def locate(index: int | None, what: str) -> dict:
@@ -341,6 +350,8 @@ def format_text(problem: Problem, source: str = "<output>") -> str:
     out = [f"; name: {problem.name}"] if problem.name else []
     if problem.contact != "cof":
         out.append(f"; contact: {problem.contact}")
+    if problem.pushes != "single":
+        out.append(f"; pushes: {problem.pushes}")
     for label, robot, anchors in (
         ("start", problem.robot_start, [m.start for m in problem.movables]),
         ("goal", problem.robot_goal, problem.goal_anchors),
@@ -546,11 +557,22 @@ def _groups(section: Section, shapes: dict, source: str) -> dict[str, str]:
 
 def _text_contact(lines: list[str], source: str) -> ContactRule:
     """The contact rule of a ``; contact: RULE`` line (``cof`` when there is none)."""
+    return _text_rule(lines, _CONTACT_COMMENT, CONTACT_RULES, source)
+
+
+def _text_pushes(lines: list[str], source: str) -> PushRule:
+    """The push rule of a ``; pushes: RULE`` line (``single`` when there is none)."""
+    return _text_rule(lines, _PUSHES_COMMENT, PUSH_RULES, source)
+
+
+def _text_rule(lines: list[str], comment: re.Pattern, rules: tuple[str, ...], source: str) -> Any:
+    """The value of the first line matching ``comment``, one of ``rules`` (the first rule, the
+    default, when no line matches); InputError at its line and column otherwise."""
     for number, line in enumerate(lines, 1):
-        found = _CONTACT_COMMENT.fullmatch(line)
+        found = comment.fullmatch(line)
         if found:
-            return _contact(found[1].strip(), source, {"line": number, "col": line.index(":") + 2})
-    return "cof"
+            return _rule(found[1].strip(), rules, source, {"line": number, "col": line.index(":") + 2})
+    return rules[0]
 
 
 def _blank(problem: Problem) -> list[list[str]]:
@@ -604,6 +626,8 @@ def _xsb_errors(problem: Problem) -> list[str]:
     errors = []
     if problem.robot_goal is not None:
         errors.append("the robot has a goal, which XSB has no mark for")
+    if problem.pushes != "single":
+        errors.append(f"its pushes are {problem.pushes!r}, which Sokoban's rules do not allow")
     if len(problem.movables) > len(_BOX_NAMES):
         errors.append(
             f"{len(problem.movables)} movables, more than the {len(_BOX_NAMES)} boxes XSB levels may hold"

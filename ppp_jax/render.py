@@ -89,6 +89,8 @@ def ascii_art(problem: Problem, config: Config | None = None, goals: bool = True
         if tuple(anchor) != tuple(m.start):
             line += f" now {_fmt(anchor)}"
         lines.append(line)
+    if problem.pushes != "single":
+        lines.append(f"pushes: {problem.pushes} (a pushed movable pushes every movable it runs into)")
     return "\n".join(lines)
 
 
@@ -310,7 +312,7 @@ def plan_gif(problem: Problem, moves: str, path: str | os.PathLike, fps: float =
     try:
         frames = []
         for k in indices:
-            title = f"step {k}/{total}  pushes {pushes[k]}"
+            title = f"step {k}/{total}  pushes {pushes[k]}" + ("  (chain)" if problem.pushes == "chain" else "")
             if invalid and k == len(configs) - 1:
                 title += "\n" + failure
             trail = [c.robot for c in configs[max(0, k - TRAIL_LENGTH): k + 1]]

@@ -1,6 +1,8 @@
 """The judge of every plan: replays a LURD move string on a problem, move by move.
 
-``u d l r`` are transit steps of the robot, ``U D L R`` steps that push one movable (SP^1).
+``u d l r`` are transit steps of the robot, ``U D L R`` steps that push one movable (SP^1), or, in a
+problem whose ``pushes`` is ``chain``, the movable the robot steps into and every movable it runs
+into along the step, recursively (:func:`chained`).
 """
 
 from __future__ import annotations
@@ -74,8 +76,23 @@ def apply_move(problem: Problem, config: Config, move: str, occ: np.ndarray | No
             f"push {move!r} of movable {movable.name!r} from {[r, c]} is not an admissible contact "
             f"(the pushing line misses its centre of friction)"
         )
-    new_anchor = (anchor[0] + dr, anchor[1] + dc)
-    cells = movable.shape.cells_at(new_anchor)
+    if problem.pushes == "chain":
+        moved = chained(problem, config, occ, index, (dr, dc), move)
+    else:
+        moved = (index,)
+        _single(problem, occ, index, anchor, (dr, dc), move)
+    anchors = list(config.anchors)
+    for i in moved:
+        anchors[i] = (anchors[i][0] + dr, anchors[i][1] + dc)
+    return Config((tr, tc), tuple(anchors))
+
+
+def _single(problem: Problem, occ: np.ndarray, index: int, anchor, d, move: str) -> None:
+    """InvalidMove unless movable ``index`` at ``anchor`` moved by ``d`` lands in the grid on cells
+    free or its own (SP^1: a push into another movable is not allowed)."""
+    movable = problem.movables[index]
+    h, w = problem.shape
+    cells = movable.shape.cells_at((anchor[0] + d[0], anchor[1] + d[1]))
     if not all(0 <= r < h and 0 <= c < w for r, c in cells):
         raise InvalidMove(f"push {move!r} moves movable {movable.name!r} out of the grid")
     hit = [int(occ[r, c]) for r, c in cells]
@@ -85,9 +102,28 @@ def apply_move(problem: Problem, config: Config, move: str, occ: np.ndarray | No
     if others:
         names = ", ".join(repr(problem.movables[o].name) for o in others)
         raise InvalidMove(f"push {move!r} of {movable.name!r} would push {names} as well: one movable at a time")
-    anchors = list(config.anchors)
-    anchors[index] = new_anchor
-    return Config((tr, tc), tuple(anchors))
+
+
+def chained(problem: Problem, config: Config, occ: np.ndarray, index: int, d, move: str = "push") -> tuple[int, ...]:
+    """The movables a chain push of movable ``index`` by ``d`` moves: ``index``, then every movable a
+    moved one runs into (any face: a movable pushes what it touches), in the order they are reached.
+    InvalidMove when any of them would leave the grid or enter a wall (the wall blocks the whole chain)."""
+    h, w = occ.shape
+    order, seen = [index], {index}
+    for i in order:  # grows while it is read: a breadth-first walk along the chain
+        m = problem.movables[i]
+        r0, c0 = config.anchors[i]
+        for r, c in m.shape.cells_at((r0 + d[0], c0 + d[1])):
+            if not (0 <= r < h and 0 <= c < w):
+                raise InvalidMove(f"push {move!r} moves movable {m.name!r} out of the grid")
+            v = int(occ[r, c])
+            if v == -1:
+                raise InvalidMove(f"push {move!r} moves movable {m.name!r} into a wall"
+                                  + ("" if i == index else f" (pushed along by {problem.movables[index].name!r})"))
+            if v >= 0 and v not in seen:
+                seen.add(v)
+                order.append(v)
+    return tuple(order)
 
 
 def replay(problem: Problem, moves: str, start: Config | None = None, require_goal: bool = True) -> Replay:
@@ -110,8 +146,8 @@ def replay(problem: Problem, moves: str, start: Config | None = None, require_go
                 after = apply_move(problem, config, move, occ)
             except InvalidMove as err:
                 return Replay(tuple(configs), k, str(err), pushes, transits)
-            if move.isupper():  # the robot stepped onto the pushed movable's old cell
-                _move_cells(problem, occ, int(occ[after.robot]), config, after)
+            if move.isupper():  # every movable whose anchor changed (one, or a chain)
+                _move_cells(problem, occ, config, after)
                 cells = occ.ravel().tolist()
         if move.isupper():
             pushes += 1
@@ -169,15 +205,18 @@ def _valid_step(problem: Problem, config: Config, move: str, cells: list[int]) -
     return Config((tr, tc), tuple(anchors))
 
 
-def _move_cells(problem: Problem, occ: np.ndarray, index: int, before: Config, after: Config) -> None:
-    """Update ``occ`` in place for movable ``index`` moving from its anchor in ``before`` to ``after``'s."""
-    shape = problem.movables[index].shape
+def _move_cells(problem: Problem, occ: np.ndarray, before: Config, after: Config) -> None:
+    """Update ``occ`` in place for the movables whose anchors differ between ``before`` and ``after``
+    (every old cell cleared before any new one is set: a chain's members move into each other's cells)."""
     h, w = problem.shape
-    for r, c in shape.cells_at(before.anchors[index]):
-        if 0 <= r < h and 0 <= c < w:
-            occ[r, c] = -2
-    for r, c in shape.cells_at(after.anchors[index]):  # inside the grid: apply_move checked it
-        occ[r, c] = index
+    moved = [i for i, (a, b) in enumerate(zip(before.anchors, after.anchors, strict=True)) if a != b]
+    for i in moved:
+        for r, c in problem.movables[i].shape.cells_at(before.anchors[i]):
+            if 0 <= r < h and 0 <= c < w:
+                occ[r, c] = -2
+    for i in moved:
+        for r, c in problem.movables[i].shape.cells_at(after.anchors[i]):  # inside the grid: apply_move checked it
+            occ[r, c] = i
 
 
 def _goal_miss(problem: Problem, config: Config) -> str:

@@ -69,6 +69,12 @@ FAILURES: tuple[Failure, ...] = get_args(Failure)
 ContactRule = Literal["cof", "any"]
 CONTACT_RULES: tuple[ContactRule, ...] = get_args(ContactRule)
 
+#: What a push moves (a problem's ``pushes``): ``single``, the paper's SP^1 (one movable per push: a
+#: push into another movable is not allowed), or ``chain``, PushWorld's (the pushed movable pushes
+#: every movable it would run into along the push direction, recursively; a wall blocks the whole chain).
+PushRule = Literal["single", "chain"]
+PUSH_RULES: tuple[PushRule, ...] = get_args(PushRule)
+
 #: The stages of ``--planner auto``, in the order it tries them .
 AutoStage = Literal["elplan", "elplan-k", "sequential"]
 AUTO_STAGES: tuple[AutoStage, ...] = get_args(AutoStage)

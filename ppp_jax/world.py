@@ -21,7 +21,16 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .vocab import CONTACT_RULES, DIR_LETTERS, DIR_VECTORS, DIRECTIONS, Cell, ContactRule
+from .vocab import (
+    CONTACT_RULES,
+    DIR_LETTERS,
+    DIR_VECTORS,
+    DIRECTIONS,
+    PUSH_RULES,
+    Cell,
+    ContactRule,
+    PushRule,
+)
 
 __all__ = ["DIRECTIONS", "DIR_LETTERS", "DIR_VECTORS", "Cell", "Config", "Movable", "Problem", "Shape"]
 
@@ -160,6 +169,8 @@ class Problem:
     """A rearrangement problem ``(I, Q_0, Q_G)``: walls, robot and movables with start and goal.
 
     ``walls`` is an ``(H, W)`` bool array, True where a wall stands; it is made read-only.
+    ``pushes`` is the rule of :data:`~ppp_jax.vocab.PUSH_RULES`: ``single`` (the paper's SP^1) or
+    ``chain`` (a pushed movable pushes every movable it runs into, docs/world.md).
     """
 
     name: str
@@ -168,6 +179,7 @@ class Problem:
     robot_goal: Cell | None
     movables: tuple[Movable, ...]
     meta: dict = field(default_factory=dict, compare=False)
+    pushes: PushRule = "single"
 
     def __post_init__(self) -> None:
         walls = np.array(self.walls, dtype=bool)
@@ -222,7 +234,8 @@ class Problem:
 
     def to_dict(self) -> dict:
         """The canonical JSON object (see docs/formats.md, "Problem JSON"). The keys beyond the paper
-        (``contact``, a movable's ``group``) appear only when set, so older problems keep their digest."""
+        (``contact``, ``pushes``, a movable's ``group``) appear only when set, so older problems keep
+        their digest."""
         out = {
             "name": self.name,
             "grid": ["".join("#" if w else " " for w in row) for row in self.walls],
@@ -234,6 +247,8 @@ class Problem:
         }
         if self.contact != "cof":
             out["contact"] = self.contact
+        if self.pushes != "single":
+            out["pushes"] = self.pushes
         return out
 
     @cached_property
@@ -395,6 +410,8 @@ def cof_error(cells: tuple[Cell, ...], cof: tuple[float, float] | None) -> str |
 def problem_errors(problem: Problem) -> list[str]:
     """Every reason why ``problem`` is not a well-formed rearrangement problem."""
     errors = []
+    if problem.pushes not in PUSH_RULES:
+        errors.append(f"push rule {problem.pushes!r} is not one of {', '.join(PUSH_RULES)}")
     if len(set(problem.names)) != len(problem.names):
         errors.append("two movables share a name")
     for m in problem.movables:

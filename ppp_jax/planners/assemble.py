@@ -33,14 +33,16 @@ def stays(query: PushQuery) -> bool:
     return query.start == query.goal and query.robot_goal == query.robot_start
 
 
-def realize(pushes: Sequence[Push], backend: Backend, costs: Costs) -> list[Leg]:
-    """The C-paths of every push from ONE batched ``push_c_paths`` call (legs that :func:`stays` are empty).
+def realize(pushes: Sequence[Push | Leg], backend: Backend, costs: Costs) -> list[Leg]:
+    """The C-paths of every push from ONE batched ``push_c_paths`` call (legs that :func:`stays` are
+    empty); a :class:`Leg` already realized (a chain push, whose moves the search knows) is kept.
 
     Raises RuntimeError if the backend finds no path where the search proved one exists.
     """
-    asked = [p for p in pushes if not stays(p.query)]
+    asked = [p for p in pushes if isinstance(p, Push) and not stays(p.query)]
     paths = iter(backend.push_c_paths([p.query for p in asked], costs) if asked else [])
-    return [Leg(p.movable, "" if stays(p.query) else checked(next(paths), p).moves, p.kind) for p in pushes]
+    return [p if isinstance(p, Leg) else Leg(p.movable, "" if stays(p.query) else checked(next(paths), p).moves,
+                                             p.kind) for p in pushes]
 
 
 def checked(path: CPath | None, push: Push) -> CPath:

@@ -11,7 +11,8 @@ checked before each perturbation and at every Plan() call); ELPLAN-k stops (``li
 budget or when it has spent :data:`ELPLAN_K_SHARE` of the seconds left (checked at each perturbation
 node and Plan() call), and the sequential stage gets the seconds left (and the full node budget); a
 stage is skipped when no time is left.
-ELPLAN-k is also skipped when the start is dead by the sequential planner's pairwise test
+Under chain pushes (``pushes: chain``) only the sequential stage runs: the precedence-graph planners
+are SP^1-only. ELPLAN-k is also skipped when the start is dead by the sequential planner's pairwise test
 (:func:`~ppp_jax.planners.sequential.frozen_off_goal`: movables that block each other's every push,
 one off its goal), which the sequential stage then reports at once as ``unsolvable``.
 :func:`stages` is the one place that lists them. The result is the
@@ -86,8 +87,11 @@ def plan_auto(problem: Problem, backend: Backend, costs: Costs = Costs(), limit:
     deadline = time.perf_counter() + budget.seconds
     results: list[PlanResult] = []
     names: list[AutoStage] = []
-    dead = bool(frozen_off_goal(problem, problem.start.anchors))
+    chain = problem.pushes == "chain"
+    dead = not chain and bool(frozen_off_goal(problem, problem.start.anchors))
     for stage in stages(limit, eps, options, bounds):
+        if chain and stage.name != "sequential":
+            continue  # the precedence-graph planners are SP^1-only
         if dead and stage.name == "elplan-k":
             continue  # no perturbation can help: the sequential stage proves it unsolvable
         left = deadline - time.perf_counter()

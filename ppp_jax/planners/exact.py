@@ -1,8 +1,9 @@
 """The exact planner: optimal Dijkstra over the full composite space, the ground truth for tiny problems.
 
 A state is the robot's cell and every anchor; a move is one LURD step with the simulator's
-semantics (:func:`~ppp_jax.simulate.apply_move`, SP^1). It labels the true class: solvable or not,
-and linear or not (an exhaustive LPLAN with the null graph and no call limit).
+semantics (:func:`~ppp_jax.simulate.apply_move`: SP^1, or chain pushes when the problem says so).
+It labels the true class: solvable or not, and linear or not (an exhaustive LPLAN with the null
+graph and no call limit); under chain pushes, the class of its plan (linear plans are SP^1's).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from .lplan import DEFAULT_SEARCH, LimitReached, LinearSearch, SearchOptions
 from .precedence import empty_graph
 from .result import Counters, PlanResult, Segment, timed
 from .scheduler import NO_DEADLINE, Deadline
+from .sequential import plan_class
 
 #: The largest state-count estimate the exact planner accepts by default.
 DEFAULT_STATE_BUDGET = 2_000_000
@@ -85,16 +87,16 @@ def shortest_plan(problem: Problem, costs: Costs, deadline: Deadline = NO_DEADLI
 
 
 def segments_of(problem: Problem, moves: str) -> list[Segment]:
-    """Segments of a plan: maximal runs pushing one movable, each with the transits before it; trailing
-    transits join the last segment."""
+    """Segments of a plan: maximal runs pushing one movable (the one the robot steps into: a chain
+    push moves others along), each with the transits before it; trailing transits join the last segment."""
     configs = replay(problem, moves, require_goal=False).configs
     segments: list[Segment] = []
     begin = 0
     for k, move in enumerate(moves):
         if not move.isupper():
             continue
-        before, after = configs[k].anchors, configs[k + 1].anchors
-        name = next(m.name for m, a, b in zip(problem.movables, before, after, strict=True) if a != b)
+        before, robot = configs[k].anchors, configs[k + 1].robot
+        name = next(m.name for m, a in zip(problem.movables, before, strict=True) if robot in m.shape.cells_at(a))
         if segments and segments[-1].movable == name:
             segments[-1] = Segment(name, segments[-1].begin, k + 1)
         else:
@@ -136,9 +138,14 @@ def plan_exact(problem: Problem, backend: Backend, costs: Costs = Costs(),
             return PlanResult("limit", "exact", backend.name, problem_class="unsolved", reason=stop.args[0],
                               counters=counters.as_dict(), timings=timings)
     extra = {"states": settled, "state_estimate": estimate}
+    rule = "SP^1" if problem.pushes == "single" else f"{problem.pushes}-push"
     if moves is None:
         return PlanResult("unsolvable", "exact", backend.name, problem_class="unsolved",
-                          reason=f"no SP^1 plan exists (exhaustive search of {settled:,} states)",
+                          reason=f"no {rule} plan exists (exhaustive search of {settled:,} states)",
+                          counters={**counters.as_dict(), **extra}, timings=timings)
+    segments = segments_of(problem, moves)
+    if problem.pushes != "single":  # linear plans are SP^1's: the class is the plan's own
+        return PlanResult("solved", "exact", backend.name, moves, segments, plan_class(segments),
                           counters={**counters.as_dict(), **extra}, timings=timings)
     with timed(timings, "linear_check_s"):
         linear = LinearSearch(problem, backend, empty_graph(problem.names), math.inf, counters,
@@ -148,5 +155,5 @@ def plan_exact(problem: Problem, backend: Backend, costs: Costs = Costs(),
                           reason=f"{linear.reason} in the linear check (a plan of {len(moves)} moves was found)",
                           counters={**counters.as_dict(), **extra}, timings=timings)
     cls = "linear" if linear.status == "solved" else "sequential"
-    return PlanResult("solved", "exact", backend.name, moves, segments_of(problem, moves), cls,
+    return PlanResult("solved", "exact", backend.name, moves, segments, cls,
                       counters={**counters.as_dict(), **extra}, timings=timings)

@@ -6,10 +6,13 @@ question goes to the backend instead.
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 from scipy import ndimage
 
 from ..queries import contact_cells
+from ..vocab import DIRECTIONS, INF
 from ..world import Cell, Config, Problem, Shape, freeze
 
 
@@ -49,3 +52,35 @@ def reachable_movables(problem: Problem, config: Config) -> list[int]:
         if any(labels[cell] == own for cell in free_contacts(obstacles, m.shape, config.anchors[i])):
             out.append(i)
     return out
+
+
+def walk_tree(obstacles: np.ndarray, start: Cell) -> tuple[np.ndarray, dict[Cell, tuple[Cell, str]]]:
+    """Breadth-first transit steps of the robot from ``start`` among ``obstacles``: ``(H, W)`` int64
+    step counts (INF where it cannot go) and each reached cell's parent and step letter (directions
+    in their canonical order, so the walks are deterministic)."""
+    h, w = obstacles.shape
+    dist = np.full((h, w), INF, dtype=np.int64)
+    dist[start] = 0
+    parent: dict[Cell, tuple[Cell, str]] = {}
+    queue = deque([start])
+    while queue:
+        r, c = queue.popleft()
+        for letter, (dr, dc) in DIRECTIONS:
+            nxt = (r + dr, c + dc)
+            if 0 <= nxt[0] < h and 0 <= nxt[1] < w and not obstacles[nxt] and dist[nxt] >= INF:
+                dist[nxt] = dist[r, c] + 1
+                parent[nxt] = ((r, c), letter)
+                queue.append(nxt)
+    return dist, parent
+
+
+def walk(obstacles: np.ndarray, start: Cell, goal: Cell) -> str:
+    """A shortest transit walk (lowercase LURD) from ``start`` to ``goal``; ValueError when there is none."""
+    _, parent = walk_tree(obstacles, start)
+    steps, cell = [], goal
+    while cell != start:
+        if cell not in parent:
+            raise ValueError(f"no walk from {list(start)} to {list(goal)}")
+        cell, letter = parent[cell]
+        steps.append(letter)
+    return "".join(reversed(steps))

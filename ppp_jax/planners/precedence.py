@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import networkx as nx
 
 from ..backends import Backend
+from ..errors import InputError
 from ..queries import PushQuery
 from ..world import Config, Problem, paint
 from .geometry import others
@@ -127,7 +128,11 @@ def build(problem: Problem, config: Config, backend: Backend) -> tuple[Precedenc
 
 
 def build_steps(problem: Problem, config: Config) -> Steps[tuple[Precedence, int]]:
-    """:func:`build` as a resumable search (one IsPushable request)."""
+    """:func:`build` as a resumable search (one IsPushable request); InputError under chain pushes
+    (the graphs' pair tests are SP^1's: a blocker there may be pushed along instead)."""
+    if problem.pushes != "single":
+        raise InputError(f"the precedence graphs are SP^1-only (one movable per push) and this problem has "
+                         f"{problem.pushes} pushes", problem.name)
     placed = problem.placed
     n = len(placed)
     tests = pair_tests(problem, config)

@@ -23,6 +23,9 @@ from .sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET, Budget, plan_s
 from .timing import TimedBackend
 
 PLANNERS = ("elplan", "elplan-k", "lplan", "flat", "exact", "basic", "sequential", "auto")
+#: The planners that refuse a problem with chain pushes: their precedence graphs are SP^1's (the flat
+#: planner's SP^1 pushes are legal under both rules, and the basic planner's one movable has no chain).
+SINGLE_PUSH_PLANNERS = ("elplan", "elplan-k", "lplan")
 
 
 def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backend = "reference",
@@ -123,6 +126,10 @@ def check_arguments(problem: Problem, planner: str, limit: int | None, eps: floa
         raise InputError(f"the node budget must be at least 1, got {node_budget}", "--node-budget")
     if time_budget is not None and not time_budget > 0:
         raise InputError(f"the time budget must be a positive number of seconds, got {time_budget}", "--time-budget")
+    if problem.pushes != "single" and planner in SINGLE_PUSH_PLANNERS:
+        raise InputError(f"the {planner} planner is SP^1-only (its precedence graphs assume one movable per "
+                         f"push) and this problem has {problem.pushes} pushes: use --planner auto, sequential or "
+                         f"exact", problem.name)
     if planner == "basic":
         basic.check(problem)
     if planner == "exact":

@@ -41,7 +41,7 @@ from __future__ import annotations
 import heapq
 import itertools
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -50,10 +50,11 @@ from scipy import ndimage
 from ..backends import Backend
 from ..queries import INF, Costs, PushQuery
 from ..reference import valid_anchors
-from ..vocab import ProblemClass
-from ..world import DIRECTIONS, Cell, Config, Problem, Shape, freeze, misplaced, shifted
-from .assemble import Push, join, realize
-from .geometry import free_contacts, others
+from ..simulate import InvalidMove, chained
+from ..vocab import DIR_VECTORS, ProblemClass
+from ..world import DIRECTIONS, Cell, Config, Problem, Shape, freeze, misplaced, occupancy, shifted
+from .assemble import Leg, Push, join, realize
+from .geometry import free_contacts, others, walk, walk_tree
 from .result import PlanResult, Segment, timed, zero_timings
 from .scheduler import NO_DEADLINE, Deadline
 
@@ -84,6 +85,19 @@ class State(NamedTuple):
 
     anchors: tuple[Cell, ...]
     robot: Cell
+
+
+class ChainPush(NamedTuple):
+    """A successor that is one chain push (``pushes: chain``): the robot walks to ``cell`` and steps
+    ``letter``, moving the movable there and every movable it runs into."""
+
+    cell: Cell
+    letter: str
+
+
+#: One step of a plan: the state before, the movable pushed (the one the robot touches), the state
+#: after, and the chain push when it is one (None: a macro push).
+Macro = tuple[State, int, State, ChainPush | None]
 
 
 @dataclass(frozen=True)
@@ -239,10 +253,14 @@ def estimates(problem: Problem, backend: Backend, costs: Costs, stats: SearchSta
     """The heuristic's tables; the one-movable costs from ONE ``cost_maps`` batch (walls only, streamed).
 
     A movable of a group takes the least over its group's goals (admissible for the set); one without
-    a goal costs nothing and is never dead. OutOfTime once ``deadline`` has passed (looked at after
+    a goal costs nothing and is never dead. Under chain pushes every shape is taken with the ``any``
+    contact rule: a movable pushed along by another may be pushed on any face, so the COF's contacts
+    alone would call live anchors dead. OutOfTime once ``deadline`` has passed (looked at after
     each map: 40 maps at 64x64 take about 7 s)."""
     relaxed = Costs(min(costs.transit, costs.push), costs.push)
-    keys = list(dict.fromkeys((m.shape, g) for i, m in enumerate(problem.movables) for g in goal_set(problem, i)))
+    chain = problem.pushes == "chain"
+    shapes = [replace(m.shape, contact="any") if chain else m.shape for m in problem.movables]
+    keys = list(dict.fromkeys((shapes[i], g) for i in range(len(shapes)) for g in goal_set(problem, i)))
     queries = [PushQuery(problem.walls, shape, goal, goal) for shape, goal in keys]
     stats.cost_map_queries += len(queries)
     maps = {}
@@ -253,9 +271,8 @@ def estimates(problem: Problem, backend: Backend, costs: Costs, stats: SearchSta
     zero = np.zeros(problem.shape, dtype=np.int64)
 
     def least(index: int, table) -> np.ndarray:
-        m = problem.movables[index]
-        return np.min([table(m.shape, g) for g in goal_set(problem, index)], axis=0) if goal_set(problem, index) \
-            else zero
+        return np.min([table(shapes[index], g) for g in goal_set(problem, index)], axis=0) \
+            if goal_set(problem, index) else zero
 
     n = len(problem.movables)
     alone = tuple(least(i, lambda shape, goal: maps[(shape, goal)]) for i in range(n))
@@ -310,7 +327,10 @@ class Search:
     def __post_init__(self) -> None:
         p = self.problem
         self.start = State(p.start.anchors, canonical(freeze(p, p.start, range(len(p.movables))), p.robot_start))
-        self.parent: dict[State, tuple[State, int]] = {}
+        self.parent: dict[State, tuple[State, int, ChainPush | None]] = {}
+        #: chain pushes (``pushes: chain``): one-step chain successors beside the macro pushes, and
+        #: no frozen() test (a movable a frozen set blocks may push it along)
+        self.chain = p.pushes == "chain"
 
     def cell(self, state: State) -> Cell:
         """The robot's actual cell in ``state``: its start cell in the start state, else the canonical one."""
@@ -341,19 +361,21 @@ class Search:
         return [i for i, m in enumerate(self.problem.movables)
                 if any(labels[c] == own for c in free_contacts(grid, m.shape, state.anchors[i]))]
 
-    def successors(self, state: State, est: Estimates) -> list[tuple[int, State, int, int]]:
-        """``(movable, next state, step cost, h)`` of every macro push from ``state``; successors that
-        put the movable on a dead anchor are pruned (counted once per anchor). The movable that the
-        last macro pushed is skipped: its forward map from the state before already reached every
+    def successors(self, state: State, est: Estimates) -> list[tuple[int, State, int, int, ChainPush | None]]:
+        """``(movable, next state, step cost, h, chain push or None)`` of every macro push from
+        ``state`` (and, under chain pushes, of every chain push: :meth:`chain_pushes`); successors
+        that put the movable on a dead anchor are pruned (counted once per anchor). The movable that
+        the last macro pushed is skipped: its forward map from the state before already reached every
         state that pushing it again reaches, at no greater cost."""
-        last = self.parent[state][1] if state in self.parent else None
+        came = self.parent.get(state)
+        last = came[1] if came is not None and came[2] is None else None
         movables = [i for i in self.touchable(state) if i != last]
         queries = [PushQuery(self.grid(state, i), self.problem.movables[i].shape, state.anchors[i],
                              state.anchors[i], self.cell(state)) for i in movables]
+        out = self.chain_pushes(state, est) if self.chain else []
         if not queries:
-            return []
+            return out
         self.stats.forward_map_queries += len(queries)
-        out = []
         for i, fmap in zip(movables, chunked_forward_maps(self.backend, queries, self.costs), strict=True):
             if self.deadline.passed():  # one map and its successors take up to a second on big maps
                 raise OutOfTime(f"while expanding state {self.stats.expanded + 1:,}")
@@ -371,15 +393,57 @@ class Search:
             for (ar, ac), (r, c), step, h in zip(to.tolist(), cells.tolist(), steps.tolist(), hs.tolist(), strict=True):
                 nxt = State((*head, (ar, ac), *tail), (r, c))
                 if nxt != state:
-                    out.append((i, nxt, step, h))
+                    out.append((i, nxt, step, h, None))
         return out
 
-    def run(self, est: Estimates) -> tuple[str, list[tuple[State, int, State]], str | None]:
-        """``(status, macro pushes (before, movable, after), reason)``; the pushes when ``solved``."""
+    def chain_pushes(self, state: State, est: Estimates) -> list[tuple[int, State, int, int, ChainPush | None]]:
+        """The successors of one push that moves more than one movable (a one-movable push is a
+        macro push's first step): from every contact the robot can reach, the walk to it, the push,
+        and the walk to the next state's canonical cell. Pruned when a moved movable lands dead."""
+        p, costs = self.problem, self.costs
+        n = len(p.movables)
+        config = Config(self.cell(state), state.anchors)
+        grid = self.grid(state)
+        dist, _ = walk_tree(grid, config.robot)
+        occ = occupancy(p, config)
+        h, w = grid.shape
+        best: dict[State, tuple[int, int, int, ChainPush]] = {}
+        for i, m in enumerate(p.movables):
+            ar, ac = state.anchors[i]
+            for letter, (pr, pc) in m.shape.pusher_offsets:
+                cell = (ar + pr, ac + pc)
+                if not (0 <= cell[0] < h and 0 <= cell[1] < w) or dist[cell] >= INF:
+                    continue
+                dr, dc = DIR_VECTORS[letter]
+                try:
+                    moved = chained(p, config, occ, i, (dr, dc))
+                except InvalidMove:
+                    continue
+                if len(moved) == 1:
+                    continue
+                anchors = list(state.anchors)
+                for j in moved:
+                    anchors[j] = (anchors[j][0] + dr, anchors[j][1] + dc)
+                if any(est.dead(j, anchors[j]) for j in moved):
+                    self.stats.pruned += 1
+                    continue
+                robot = (cell[0] + dr, cell[1] + dc)
+                after = freeze(p, Config(robot, tuple(anchors)), range(n))
+                home = canonical(after, robot)
+                step = int(dist[cell] + walk_tree(after, robot)[0][home]) * costs.transit + costs.push
+                nxt = State(tuple(anchors), home)
+                if nxt not in best or step < best[nxt][1]:
+                    best[nxt] = (i, step, est.h(nxt.anchors), ChainPush(cell, letter))
+        return [(i, nxt, step, hn, via) for nxt, (i, step, hn, via) in best.items()]
+
+    def run(self, est: Estimates) -> tuple[str, list[Macro], str | None]:
+        """``(status, macro pushes (before, movable, after, chain push), reason)``; the pushes when ``solved``."""
         dead = [self.problem.movables[i].name for i, a in enumerate(self.start.anchors) if est.dead(i, a)]
         if dead:
-            return "unsolvable", [], f"movable {dead[0]!r} cannot be pushed to its goal even alone"
-        stuck = [self.problem.movables[i].name for i in frozen_off_goal(self.problem, self.start.anchors)]
+            how = " (pushed on any face, as a chain may push it)" if self.chain else ""
+            return "unsolvable", [], f"movable {dead[0]!r} cannot be pushed to its goal even alone{how}"
+        stuck = [] if self.chain else [self.problem.movables[i].name
+                                       for i in frozen_off_goal(self.problem, self.start.anchors)]
         if stuck:
             return "unsolvable", [], (f"movables {', '.join(map(repr, self.frozen_names()))} block each other's "
                                       f"every push, so {stuck[0]!r} can never reach its goal")
@@ -391,7 +455,7 @@ class Search:
             f, h, _, g, state = heapq.heappop(heap)
             if g > best[state]:
                 continue
-            if state != self.start and frozen_off_goal(self.problem, state.anchors):
+            if state != self.start and not self.chain and frozen_off_goal(self.problem, state.anchors):
                 self.stats.pruned += 1  # dead: a movable off its goal can never move again
                 continue
             self.stats.best_f = f
@@ -406,43 +470,57 @@ class Search:
             except OutOfTime as stop:
                 return "limit", [], f"{self.deadline.reason} {stop.args[0]} (f >= {f:g})"
             self.stats.expanded += 1
-            for i, nxt, step, hn in successors:
+            for i, nxt, step, hn, via in successors:
                 self.stats.generated += 1
                 new = g + step
                 if new >= best.get(nxt, INF):
                     self.stats.duplicates += 1
                     continue
                 best[nxt] = new
-                self.parent[nxt] = (state, i)
+                self.parent[nxt] = (state, i, via)
                 heapq.heappush(heap, (new + self.weight * hn, hn, next(tie), new, nxt))
-        return "unsolvable", [], (f"no SP^1 plan exists: the search space is exhausted "
+        rule = "with chain pushes" if self.chain else "SP^1"
+        return "unsolvable", [], (f"no {rule} plan exists: the search space is exhausted "
                                   f"({self.stats.expanded:,} states expanded)")
 
     def frozen_names(self) -> list[str]:
         """The names of the start's :func:`frozen` movables."""
         return [self.problem.movables[i].name for i in frozen(self.problem, self.start.anchors)]
 
-    def path(self, state: State) -> list[tuple[State, int, State]]:
+    def path(self, state: State) -> list[Macro]:
         """The macro pushes from the start to ``state``."""
         out = []
         while state != self.start:
-            before, i = self.parent[state]
-            out.append((before, i, state))
+            before, i, via = self.parent[state]
+            out.append((before, i, state, via))
             state = before
         return out[::-1]
 
-    def legs(self, macros: list[tuple[State, int, State]]) -> list[Push]:
+    def legs(self, macros: list[Macro]) -> list[Push | Leg]:
         """One query per macro push, from the robot's cell to the next canonical cell; the last one
         ends at the robot's goal, or anywhere optimal when it has none. A robot goal reached
-        without any push is one walk beside the first movable."""
+        without any push is one walk beside the first movable. A chain push is its moves: the walk
+        to its contact and the push; the next leg starts where the push left the robot (the same
+        component: the walk back to the canonical cell that the search priced is left out), the last
+        one walks on to the robot's goal if it has one."""
         p = self.problem
-        out = []
-        for k, (before, i, after) in enumerate(macros):
+        out: list[Push | Leg] = []
+        robot = self.cell(self.start)
+        for k, (before, i, after, via) in enumerate(macros):
             last = k == len(macros) - 1
             m = p.movables[i]
             goal = p.robot_goal if last else after.robot
+            if via is not None:
+                moves = walk(self.grid(before), robot, via.cell) + via.letter.upper()
+                dr, dc = DIR_VECTORS[via.letter]
+                robot = (via.cell[0] + dr, via.cell[1] + dc)
+                if last and goal is not None:
+                    moves += walk(self.grid(after), robot, goal)
+                out.append(Leg(m.name, moves))
+                continue
             out.append(Push(m.name, PushQuery(self.grid(before, i), m.shape, before.anchors[i], after.anchors[i],
-                                              self.cell(before), goal)))
+                                              robot, goal)))
+            robot = after.robot
         if not macros and p.robot_goal is not None:
             m = p.movables[0]
             out.append(Push(m.name, PushQuery(self.grid(self.start, 0), m.shape, m.start, m.start,
@@ -493,7 +571,7 @@ def plan_sequential(problem: Problem, backend: Backend, costs: Costs = Costs(),
                           counters=stats.as_dict(), timings=timings)
     with timed(timings, "paths_s"):
         pushes = search.legs(macros)
-        stats.push_c_path_calls += len(pushes)
+        stats.push_c_path_calls += sum(isinstance(leg, Push) for leg in pushes)
         moves, segments = join(realize(pushes, backend, costs))
     segments = merged(segments)
     return PlanResult("solved", "sequential", backend.name, moves, segments, plan_class(segments),
