@@ -88,7 +88,7 @@ def plan_auto(problem: Problem, backend: Backend, costs: Costs = Costs(), limit:
     results: list[PlanResult] = []
     names: list[AutoStage] = []
     chain = problem.pushes == "chain"
-    dead = not chain and bool(frozen_off_goal(problem, problem.start.anchors))
+    dead = bool(frozen_off_goal(problem, problem.start.anchors))
     for stage in stages(limit, eps, options, bounds):
         if chain and stage.name != "sequential":
             continue  # the precedence-graph planners are SP^1-only

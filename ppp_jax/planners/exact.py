@@ -20,6 +20,7 @@ from ..simulate import InvalidMove, apply_move, replay
 from ..world import DIR_LETTERS, Config, Problem, Shape, at_goal, fits, occupancy
 from .lplan import DEFAULT_SEARCH, LimitReached, LinearSearch, SearchOptions
 from .precedence import empty_graph
+from .pruning import Pruner
 from .result import Counters, PlanResult, Segment, timed
 from .scheduler import NO_DEADLINE, Deadline
 from .sequential import plan_class
@@ -55,9 +56,12 @@ def successors(problem: Problem, config: Config) -> Iterator[tuple[str, Config]]
 CLOCK_EVERY = 4096
 
 
-def shortest_plan(problem: Problem, costs: Costs, deadline: Deadline = NO_DEADLINE) -> tuple[str | None, int]:
+def shortest_plan(problem: Problem, costs: Costs, deadline: Deadline = NO_DEADLINE,
+                  pruner: Pruner | None = None) -> tuple[str | None, int]:
     """An optimal plan from the start to the goal (None if there is none) and the number of states
-    settled; LimitReached once ``deadline`` has passed (looked at every :data:`CLOCK_EVERY` states)."""
+    settled; LimitReached once ``deadline`` has passed (looked at every :data:`CLOCK_EVERY` states).
+    With ``pruner``, a push into a state it calls dead is not taken (sound: no plan leaves a dead
+    state, so the cost of the optimum is unchanged)."""
     start = problem.start
     dist = {start: 0}
     parent: dict[Config, tuple[Config, str]] = {}
@@ -78,6 +82,8 @@ def shortest_plan(problem: Problem, costs: Costs, deadline: Deadline = NO_DEADLI
                 moves.append(move)
             return "".join(reversed(moves)), settled
         for move, nxt in successors(problem, config):
+            if pruner is not None and move.isupper() and pruner.dead(nxt):
+                continue
             new = cost + (costs.push if move.isupper() else costs.transit)
             if new < dist.get(nxt, math.inf):
                 dist[nxt] = new
@@ -118,7 +124,7 @@ def check(problem: Problem, budget: int = DEFAULT_STATE_BUDGET) -> int:
 
 def plan_exact(problem: Problem, backend: Backend, costs: Costs = Costs(),
                budget: int = DEFAULT_STATE_BUDGET, options: SearchOptions = DEFAULT_SEARCH,
-               seconds: float | None = None) -> PlanResult:
+               seconds: float | None = None, prune: bool = False) -> PlanResult:
     """An optimal SP^1 plan and the true class (``linear`` or ``sequential``), or ``unsolvable``.
 
     Raises InputError when :func:`state_estimate` exceeds ``budget``. The counters are those of
@@ -126,18 +132,21 @@ def plan_exact(problem: Problem, backend: Backend, costs: Costs = Costs(),
     say: every mode is complete), plus ``states`` settled and ``state_estimate``. Linear follows the
     paper's definition: some permutation of non-preemptive manipulations solves it, a manipulation
     may pass through its goal (a movable at its goal may loop away and back). ``limit`` once
-    ``seconds`` have passed (None: no time budget), in the search or in the linear check.
+    ``seconds`` have passed (None: no time budget), in the search or in the linear check. ``prune``
+    skips dead states (:mod:`.pruning`; counter ``pruned``, the pushes not taken): the same verdict
+    and optimal cost with fewer states; off by default, so the ground truth stays the plain search.
     """
     estimate = check(problem, budget)
     deadline = Deadline.start(seconds)
     counters, timings = Counters(), {}
     with timed(timings, "search_s"):
         try:
-            moves, settled = shortest_plan(problem, costs, deadline)
+            pruner = Pruner(problem) if prune else None
+            moves, settled = shortest_plan(problem, costs, deadline, pruner)
         except LimitReached as stop:
             return PlanResult("limit", "exact", backend.name, problem_class="unsolved", reason=stop.args[0],
                               counters=counters.as_dict(), timings=timings)
-    extra = {"states": settled, "state_estimate": estimate}
+    extra = {"states": settled, "state_estimate": estimate} | ({"pruned": pruner.pruned} if pruner else {})
     rule = "SP^1" if problem.pushes == "single" else f"{problem.pushes}-push"
     if moves is None:
         return PlanResult("unsolvable", "exact", backend.name, problem_class="unsolved",

@@ -192,6 +192,12 @@ def frozen(problem: Problem, anchors: tuple[Cell, ...]) -> list[int]:
 
     Sound: a member's first move would need such a push while every other member still stands where
     it is. The fixpoint starts from every movable and drops those with a possible push.
+
+    Under chain pushes a member may instead be pushed along, on any face, by a movable outside the
+    set, and may push other members along: it can move in direction d when the chain of members it
+    would push is free of walls and one cell behind any of its faces is free of walls and members.
+    Sound likewise: the first member to move is pushed by the robot or a non-member, and every
+    member in its chain moves with it.
     """
     h, w = problem.shape
     n = len(problem.movables)
@@ -202,10 +208,11 @@ def frozen(problem: Problem, anchors: tuple[Cell, ...]) -> list[int]:
         cells = m.shape.footprint(anchors[i]) + 1
         occupant[cells[:, 0], cells[:, 1]] = i
     # per movable and direction: the padded cells ahead of it and its pusher cells
+    chain = problem.pushes == "chain"
     pushes = []
     for i, m in enumerate(problem.movables):
         r, c = anchors[i]
-        ports = m.shape.pusher_offsets
+        ports = (replace(m.shape, contact="any") if chain else m.shape).pusher_offsets
         pushes.append([(np.clip(m.shape.footprint((r + dr + 1, c + dc + 1)), 0, (h + 1, w + 1)),
                         np.clip(np.asarray([(r + pr + 1, c + pc + 1) for d, (pr, pc) in ports if d == letter],
                                            dtype=np.int64).reshape(-1, 2), 0, (h + 1, w + 1)))
@@ -219,8 +226,24 @@ def frozen(problem: Problem, anchors: tuple[Cell, ...]) -> list[int]:
         return ~wall[cells[:, 0], cells[:, 1]] & ((who == index) | ~member[who])
 
     def can_move(index: int) -> bool:
+        if chain:
+            return any(len(pushers) and free(pushers, index).any() and chain_free(index, d)
+                       for d, (_, pushers) in enumerate(pushes[index]))
         return any(len(pushers) and free(ahead, index).all() and free(pushers, index).any()
                    for ahead, pushers in pushes[index])
+
+    def chain_free(index: int, d: int) -> bool:
+        """Whether ``index`` and the members it would push along in direction ``d`` meet no wall."""
+        line, seen = [index], {index}
+        for j in line:  # grows while it is read
+            ahead = pushes[j][d][0]
+            if wall[ahead[:, 0], ahead[:, 1]].any():
+                return False
+            for k in occupant[ahead[:, 0], ahead[:, 1]].tolist():
+                if k >= 0 and member[k] and k not in seen:
+                    seen.add(k)
+                    line.append(k)
+        return True
 
     changed = True
     while changed:
@@ -328,8 +351,7 @@ class Search:
         p = self.problem
         self.start = State(p.start.anchors, canonical(freeze(p, p.start, range(len(p.movables))), p.robot_start))
         self.parent: dict[State, tuple[State, int, ChainPush | None]] = {}
-        #: chain pushes (``pushes: chain``): one-step chain successors beside the macro pushes, and
-        #: no frozen() test (a movable a frozen set blocks may push it along)
+        #: chain pushes (``pushes: chain``): one-step chain successors beside the macro pushes
         self.chain = p.pushes == "chain"
 
     def cell(self, state: State) -> Cell:
@@ -442,8 +464,7 @@ class Search:
         if dead:
             how = " (pushed on any face, as a chain may push it)" if self.chain else ""
             return "unsolvable", [], f"movable {dead[0]!r} cannot be pushed to its goal even alone{how}"
-        stuck = [] if self.chain else [self.problem.movables[i].name
-                                       for i in frozen_off_goal(self.problem, self.start.anchors)]
+        stuck = [self.problem.movables[i].name for i in frozen_off_goal(self.problem, self.start.anchors)]
         if stuck:
             return "unsolvable", [], (f"movables {', '.join(map(repr, self.frozen_names()))} block each other's "
                                       f"every push, so {stuck[0]!r} can never reach its goal")
@@ -455,7 +476,7 @@ class Search:
             f, h, _, g, state = heapq.heappop(heap)
             if g > best[state]:
                 continue
-            if state != self.start and not self.chain and frozen_off_goal(self.problem, state.anchors):
+            if state != self.start and frozen_off_goal(self.problem, state.anchors):
                 self.stats.pruned += 1  # dead: a movable off its goal can never move again
                 continue
             self.stats.best_f = f

@@ -1,0 +1,66 @@
+"""Sound pruning for the exact planner: dead anchors per movable and frozen sets off their goals.
+
+A state is dead (no plan from it exists) when a movable stands on an anchor from which it can reach
+none of its goals even alone with walls only (:func:`live_anchors`: a backward pull search from the
+goals, the robot's reach relaxed to "any contact cell off the walls"; a goal-free movable is never
+dead), or when a set of movables can never move again and one of them is off its goals
+(:func:`~ppp_jax.planners.sequential.frozen_off_goal`). Both hold for any shape, both contact rules
+and both push rules: under chain pushes a movable pushed along by another may be pushed on any face,
+so the tables take every shape with the ``any`` contact rule, and ``frozen`` takes the chain rule.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..vocab import INF
+from ..world import Cell, Config, Problem
+from .sequential import frozen_off_goal, goal_set, push_distances
+
+#: How many pruned configurations a :class:`Pruner` keeps (for the soundness tests).
+KEPT = 32
+
+
+def live_anchors(problem: Problem, index: int) -> np.ndarray | None:
+    """``(H, W)`` bool: the anchors from which movable ``index`` can reach one of its goals with only
+    the walls (:func:`~ppp_jax.planners.sequential.push_distances` from each goal); None for a movable
+    without a goal (it may end anywhere, so no anchor is dead)."""
+    goals = goal_set(problem, index)
+    if not goals:
+        return None
+    shape = problem.movables[index].shape
+    if problem.pushes == "chain":
+        shape = replace(shape, contact="any")
+    return np.any([push_distances(problem.walls, shape, g) < INF for g in goals], axis=0)
+
+
+@dataclass
+class Pruner:
+    """The dead test of a problem's states, memoized on the anchors (it ignores the robot's cell);
+    counts the states it pruned and keeps the first :data:`KEPT` of them."""
+
+    problem: Problem
+    live: tuple[np.ndarray | None, ...] = ()
+    memo: dict[tuple[Cell, ...], bool] = field(default_factory=dict)
+    pruned: int = 0
+    kept: list[Config] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if not self.live:
+            self.live = tuple(live_anchors(self.problem, i) for i in range(len(self.problem.movables)))
+
+    def dead(self, config: Config) -> bool:
+        """Whether no plan exists from ``config`` by the tests above (counted and kept when so)."""
+        anchors = config.anchors
+        verdict = self.memo.get(anchors)
+        if verdict is None:
+            verdict = any(t is not None and not t[a] for t, a in zip(self.live, anchors, strict=True)) \
+                or bool(frozen_off_goal(self.problem, anchors))
+            self.memo[anchors] = verdict
+        if verdict:
+            self.pruned += 1
+            if len(self.kept) < KEPT:
+                self.kept.append(config)
+        return verdict
