@@ -145,7 +145,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     try:  # every refusal before the header line, so an error stays one line
         check_arguments(problem, args.planner, limit, eps, args.contacts, args.k, args.perturbation_budget,
-                        args.node_budget, time_budget, state_budget)
+                        args.node_budget, time_budget, state_budget, args.assignments)
     except InputError as err:
         raise InputError(err.message, args.problem if err.source == problem.name else err.source, err.line,
                          err.col, err.field) from None
@@ -162,7 +162,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
                                   perturbation_budget=configs.int_in(args.perturbation_budget,
                                                                      "--perturbation-budget", 1),
                                   node_budget=configs.int_in(args.node_budget, "--node-budget", 1),
-                                  time_budget=time_budget)
+                                  time_budget=time_budget,
+                                  assignments=configs.int_in(args.assignments, "--assignments", 1))
     except InputError as err:  # the planners name the problem; the user knows the file
         if err.source != problem.name:
             raise
@@ -288,6 +289,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="write the plan JSON here")
     p.add_argument("--gif", help="write an animation of the plan")
     from .planners import PLANNERS
+    from .planners.assignment import DEFAULT_ASSIGNMENTS
     from .planners.elplan import DEFAULT_EPS
     from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
     from .planners.exact import DEFAULT_STATE_BUDGET
@@ -322,6 +324,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--learn", action=argparse.BooleanOptionalAction, default=DEFAULT_LEARN,
                    help="lplan/elplan/elplan-k: learn ordering constraints from Plan()'s failures, with restarts "
                         "and proofs that no linear plan exists (beyond the paper; auto always learns)")
+    p.add_argument("--assignments", type=int, default=DEFAULT_ASSIGNMENTS,
+                   help="lplan/elplan on interchangeable movables: goal assignments tried, in order of the "
+                        f"assignment bound (default {DEFAULT_ASSIGNMENTS})")
     p.add_argument("--node-budget", type=int, default=DEFAULT_NODE_BUDGET,
                    help=f"sequential/auto: composite states expanded before giving up (default {DEFAULT_NODE_BUDGET})")
     p.add_argument("--time-budget", type=float, default=None, metavar="SECONDS",

@@ -10,6 +10,7 @@ from ..queries import Costs
 from ..vocab import CONTACTS_MODES, ContactsMode
 from ..world import Problem, problem_errors
 from . import basic, exact
+from .assignment import DEFAULT_ASSIGNMENTS, assignment_steps
 from .auto import plan_auto
 from .basic import plan_basic
 from .elplan import DEFAULT_EPS, elplan_steps, plan_elplan
@@ -34,7 +35,7 @@ def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backe
                  contacts: ContactsMode = DEFAULT_CONTACTS, dead_ends: bool = DEFAULT_DEAD_ENDS,
                  k: int = DEFAULT_K, perturbation_budget: int = DEFAULT_BUDGET,
                  node_budget: int = DEFAULT_NODE_BUDGET, time_budget: float | None = None,
-                 learn: bool = DEFAULT_LEARN) -> PlanResult:
+                 learn: bool = DEFAULT_LEARN, assignments: int = DEFAULT_ASSIGNMENTS) -> PlanResult:
     """Plan ``problem`` with ``planner`` (one of :data:`PLANNERS`) on ``backend``.
 
     ``limit`` caps Plan() calls (default n**3), ``null_graph`` searches without precedence, ``eps``
@@ -46,15 +47,16 @@ def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backe
     sequential planner, and ``time_budget`` (wall seconds, :func:`time_limit`) every planner: None
     is the planner's default, :data:`DEFAULT_TIME_BUDGET` for the sequential planner and the whole of
     ``auto`` (see :mod:`.auto` for the split), none for the others (they stop at the Plan() call
-    limit, or their own budgets); past it the result is ``limit``. The result's timings add ``kernel_s``, the time spent in backend queries. Bad input (a malformed
+    limit, or their own budgets); past it the result is ``limit``. ``assignments`` caps the goal
+    assignments of interchangeable movables that LPLAN and ELPLAN try (:mod:`.assignment`). The result's timings add ``kernel_s``, the time spent in backend queries. Bad input (a malformed
     problem, no movables, a bad argument, an exact instance above its budget) raises InputError;
     any other exception inside a planner becomes status ``error`` with the message in ``reason``.
     """
     check_arguments(problem, planner, limit, eps, contacts, k, perturbation_budget, node_budget, time_budget,
-                    state_budget)
+                    state_budget, assignments)
     be = TimedBackend(get_backend(backend) if isinstance(backend, str) else backend)
     result = drive(plan_steps(problem, planner, be.name, costs, limit, null_graph, eps, state_budget, contacts,
-                              dead_ends, k, perturbation_budget, node_budget, time_budget, learn), be)
+                              dead_ends, k, perturbation_budget, node_budget, time_budget, learn, assignments), be)
     result.timings["kernel_s"] = be.seconds
     return result
 
@@ -64,20 +66,23 @@ def plan_steps(problem: Problem, planner: str = "elplan", backend_name: str = "r
                state_budget: int = DEFAULT_STATE_BUDGET, contacts: ContactsMode = DEFAULT_CONTACTS,
                dead_ends: bool = DEFAULT_DEAD_ENDS, k: int = DEFAULT_K, perturbation_budget: int = DEFAULT_BUDGET,
                node_budget: int = DEFAULT_NODE_BUDGET,
-               time_budget: float | None = None, learn: bool = DEFAULT_LEARN) -> Steps[PlanResult]:
+               time_budget: float | None = None, learn: bool = DEFAULT_LEARN,
+               assignments: int = DEFAULT_ASSIGNMENTS) -> Steps[PlanResult]:
     """:func:`plan_problem` as a resumable search for :func:`~.scheduler.schedule` (its result without
     ``kernel_s``, which the scheduler measures): LPLAN and ELPLAN are resumed query by query, the
     other planners run as one :class:`~.scheduler.Sync` effect. Bad input raises InputError when
     the search starts; any other exception becomes status ``error``."""
     check_arguments(problem, planner, limit, eps, contacts, k, perturbation_budget, node_budget, time_budget,
-                    state_budget)
+                    state_budget, assignments)
     options = SearchOptions(contacts, bool(dead_ends), bool(learn))
     seconds = time_limit(planner, time_budget)
     try:
         if planner == "lplan":
-            return (yield from lplan_steps(problem, backend_name, costs, limit, null_graph, options, seconds))
+            return (yield from assignment_steps(problem, lambda p, left: lplan_steps(
+                p, backend_name, costs, limit, null_graph, options, left), assignments, seconds))
         if planner == "elplan":
-            return (yield from elplan_steps(problem, backend_name, costs, limit, null_graph, eps, options, seconds))
+            return (yield from assignment_steps(problem, lambda p, left: elplan_steps(
+                p, backend_name, costs, limit, null_graph, eps, options, left), assignments, seconds))
         return (yield Sync(lambda be: _dispatch(problem, planner, be, costs, limit, null_graph, eps, state_budget,
                                                 options, Bounds(k, perturbation_budget, seconds=seconds),
                                                 Budget(node_budget, seconds if seconds is not None else math.inf))))
@@ -102,7 +107,7 @@ def time_limit(planner: str, time_budget: float | None) -> float | None:
 
 def check_arguments(problem: Problem, planner: str, limit: int | None, eps: float, contacts: ContactsMode, k: int,
                     perturbation_budget: int, node_budget: int, time_budget: float | None,
-                    state_budget: int = DEFAULT_STATE_BUDGET) -> None:
+                    state_budget: int = DEFAULT_STATE_BUDGET, assignments: int = DEFAULT_ASSIGNMENTS) -> None:
     """Raise InputError (ValueError for an unknown planner) on bad input to :func:`plan_problem`,
     the planner's own refusals included (the basic planner's one movable, the exact planner's state
     budget), so a caller can check everything before it starts."""
@@ -124,6 +129,8 @@ def check_arguments(problem: Problem, planner: str, limit: int | None, eps: floa
             raise InputError(f"must be a positive integer, got {value!r}", name)
     if isinstance(node_budget, bool) or not isinstance(node_budget, int) or node_budget < 1:
         raise InputError(f"the node budget must be at least 1, got {node_budget}", "--node-budget")
+    if isinstance(assignments, bool) or not isinstance(assignments, int) or assignments < 1:
+        raise InputError(f"must be a positive integer, got {assignments!r}", "--assignments")
     if time_budget is not None and not time_budget > 0:
         raise InputError(f"the time budget must be a positive number of seconds, got {time_budget}", "--time-budget")
     if problem.pushes != "single" and planner in SINGLE_PUSH_PLANNERS:
