@@ -6,8 +6,9 @@ the robot that pulls a box whenever it steps away from one (with probability ``p
 the walk is a plan, so the level is solvable. It is written as XSB and read back with
 :func:`ppp_jax.io.parse_xsb`, so the boxes get their goals by the XSB min-cost assignment; a level
 is kept only when that assignment pairs every box with the goal it was pulled from (so the
-assigned problem is solvable too), every box left its goal, and the flat planner fails (no level
-is trivial). Attempts are seeded ``(seed, attempt)``.
+assigned problem is solvable too; ``paired``), every box left its goal, and the flat planner fails
+(no level is trivial); :func:`hard_config`'s levels drop the pairing and keep only levels that
+ELPLAN cannot solve. Attempts are seeded ``(seed, attempt)``.
 """
 
 from __future__ import annotations
@@ -35,6 +36,10 @@ class SokobanConfig:
     pull: float = 0.7
     nontrivial: bool = True
     max_attempts: int = 200
+    #: keep a level only when the XSB assignment pairs each box with the goal it was pulled from
+    paired: bool = True
+    #: keep a level only when ELPLAN (with option learn, as auto's first stage runs it) finds no plan
+    beyond_elplan: bool = False
 
 
 def room(rng: np.random.Generator, cfg: SokobanConfig) -> np.ndarray | None:
@@ -96,12 +101,24 @@ def random_level(seed: int, cfg: SokobanConfig = SokobanConfig(), backend="refer
         robot, boxes, goals = drawn
         problem = parse_xsb(xsb(walls, robot, boxes, goals, name), f"{name}.xsb")[0]
         pulled = dict(zip(boxes, goals, strict=True))
-        if any(pulled[m.start] != m.goal for m in problem.movables):
+        if cfg.paired and any(pulled[m.start] != m.goal for m in problem.movables):
             continue
         if cfg.nontrivial and plan_problem(problem, "flat", backend).status == "solved":
             continue
+        if cfg.beyond_elplan and plan_problem(problem, "elplan", backend, learn=True,
+                                              assignments=1).status == "solved":
+            continue
         return replace(problem, meta={"seed": seed, "attempt": attempt})
     raise GenerationError(f"no Sokoban level passed the filters in {cfg.max_attempts} attempts (seed {seed})")
+
+
+def hard_config(size: int, boxes: int) -> SokobanConfig:
+    """Harder levels for ``benchmarks/hard.py`` (issue 22): a ``size`` x ``size`` room, ``boxes`` boxes,
+    a reverse-play walk of ``100 * boxes + 5 * size**2`` steps (longer walks, longer solutions), a
+    third of the room free at least, any pairing of boxes and goals (the level is solvable as a
+    grouped one), and only levels that auto's ELPLAN stage cannot solve (so its complete stage must)."""
+    return SokobanConfig(size=size, boxes=boxes, min_free=size * size // 3, steps=100 * boxes + 5 * size * size,
+                         paired=False, beyond_elplan=True)
 
 
 def levels(count: int, first_seed: int = 0, cfg: SokobanConfig = SokobanConfig(), backend="reference") -> list[Problem]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -10,11 +11,12 @@ import pytest
 from ppp_jax.backends import get_backend
 from ppp_jax.cli import main
 from ppp_jax.errors import InputError
-from ppp_jax.io import format_xsb, parse_xsb
+from ppp_jax.io import format_xsb, load_problem, parse_xsb
 from ppp_jax.planners import plan_problem
-from ppp_jax.planners.sequential import components, push_distances
+from ppp_jax.planners.sequential import SearchStats, components, estimates, plan_sequential, push_distances
+from ppp_jax.queries import Costs
 from ppp_jax.simulate import replay
-from ppp_jax.sokoban import SokobanConfig, random_level
+from ppp_jax.sokoban import SokobanConfig, hard_config, random_level
 from ppp_jax.vocab import AUTO_STAGES, INF
 from ppp_jax.world import Shape, problem_errors
 
@@ -305,3 +307,33 @@ def test_sequential_proves_a_frozen_pair_unsolvable_at_once():
     auto = plan_problem(p, "auto", "reference")  # ELPLAN, then straight to the sequential stage's proof
     assert auto.status == "unsolvable" and auto.counters["stage"] == AUTO_STAGES.index("sequential") + 1
     assert "elplan-k_solved" not in auto.facts and not auto.facts["elplan_solved"]
+
+
+def test_the_assignment_bound_proves_at_once_that_two_boxes_cannot_share_one_reachable_goal():
+    p = load_problem(Path(__file__).parent / "fixtures" / "groups" / "one_goal_for_two.txt")
+    with_bound = plan_problem(p, "sequential")
+    assert with_bound.status == "unsolvable" and with_bound.counters["expanded"] == 0
+    assert "no assignment of group 'boxes'" in with_bound.reason
+    without = plan_sequential(p, get_backend("reference"), bound=False)
+    assert without.status == "unsolvable" and without.counters["expanded"] > 100
+    assert plan_problem(p, "exact").status == "unsolvable"
+
+
+@pytest.mark.parametrize("seed", [9, 98, 101, 104])
+def test_the_assignment_bound_is_a_lower_bound_above_the_least_distances(seed):
+    """On tiny problems whose two boxes are one group: h at the start (bound on) is at least h with
+    each box's least distance (bound off) and at most the optimal plan's cost (exact, unit costs)."""
+    base = tiny_random(seed)
+    p = dataclasses.replace(base, movables=tuple(dataclasses.replace(m, group="boxes") for m in base.movables))
+    ref = get_backend("reference")
+    on, off = (estimates(p, ref, Costs(), SearchStats(), bound=b).h(p.start.anchors) for b in (True, False))
+    exact = plan_problem(p, "exact")
+    assert exact.status == "solved" and off <= on <= len(exact.moves)
+
+
+def test_hard_levels_are_deterministic_beyond_elplan_and_solved_by_auto():
+    cfg = hard_config(10, 4)
+    p = random_level(0, cfg)
+    assert random_level(0, cfg).digest == p.digest and len(p.movables) == 4
+    assert plan_problem(p, "elplan", learn=True, assignments=1).status != "solved"
+    solved(plan_problem(p, "auto"), p)

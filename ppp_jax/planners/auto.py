@@ -55,8 +55,8 @@ class Stage:
 
 
 def stages(limit: int | None = None, eps: float = DEFAULT_EPS, options: SearchOptions = DEFAULT_SEARCH,
-           bounds: Bounds = DEFAULT_BOUNDS) -> tuple[Stage, ...]:
-    """The stages in AUTO_STAGES order."""
+           bounds: Bounds = DEFAULT_BOUNDS, bound: bool = True) -> tuple[Stage, ...]:
+    """The stages in AUTO_STAGES order; ``bound``: the sequential stage's assignment bound."""
 
     learning = replace(options, learn=True)
 
@@ -68,7 +68,10 @@ def stages(limit: int | None = None, eps: float = DEFAULT_EPS, options: SearchOp
         capped = replace(bounds, seconds=share if bounds.seconds is None else min(bounds.seconds, share))
         return plan_elplan_k(problem, backend, costs, limit, False, eps, learning, capped)
 
-    return (Stage("elplan", elplan), Stage("elplan-k", elplan_k), Stage("sequential", plan_sequential))
+    def sequential(problem: Problem, backend: Backend, costs: Costs, budget: Budget) -> PlanResult:
+        return plan_sequential(problem, backend, costs, budget, bound=bound)
+
+    return (Stage("elplan", elplan), Stage("elplan-k", elplan_k), Stage("sequential", sequential))
 
 
 def summed(results: list[PlanResult], attr: str) -> dict:
@@ -82,14 +85,14 @@ def summed(results: list[PlanResult], attr: str) -> dict:
 
 def plan_auto(problem: Problem, backend: Backend, costs: Costs = Costs(), limit: int | None = None,
               eps: float = DEFAULT_EPS, budget: Budget = DEFAULT_BUDGET, options: SearchOptions = DEFAULT_SEARCH,
-              bounds: Bounds = DEFAULT_BOUNDS) -> PlanResult:
+              bounds: Bounds = DEFAULT_BOUNDS, bound: bool = True) -> PlanResult:
     """The first stage's plan that solves ``problem``, or why none did (see the module docstring)."""
     deadline = time.perf_counter() + budget.seconds
     results: list[PlanResult] = []
     names: list[AutoStage] = []
     chain = problem.pushes == "chain"
     dead = bool(frozen_off_goal(problem, problem.start.anchors))
-    for stage in stages(limit, eps, options, bounds):
+    for stage in stages(limit, eps, options, bounds, bound):
         if chain and stage.name != "sequential":
             continue  # the precedence-graph planners are SP^1-only
         if dead and stage.name == "elplan-k":

@@ -23,8 +23,16 @@ pusher must stand); they can never move again, so a state where one of them is o
 dead (checked when the state is popped).
 
 Movables without a goal are moved as the search needs and cost nothing in the heuristic; a movable
-of a group may end on any of its group's goals (its estimate is the least over them) and the goal
-test is :func:`~ppp_jax.world.misplaced`'s, so the set is honoured.
+of a group may end on any of its group's goals and the goal test is
+:func:`~ppp_jax.world.misplaced`'s, so the set is honoured. In (a) a group of two or more counts
+the assignment bound (a minimum-cost matching of its members to its goals on those push distances;
+each goal ends with one member), and a state where no matching of finite cost exists is pruned;
+with ``bound=False``, and under chain pushes, each member counts its least distance over the goals.
+
+Under chain pushes (``pushes: chain``) the successors also hold every single push that moves more
+than one movable (:meth:`Search.chain_pushes`), the dead test takes every shape with the ``any``
+contact rule and :func:`frozen` the chain rule; (a) is then no bound (one push may move several
+movables), so the plan has no cost guarantee, but the search stays complete.
 
 The search orders states by f = g + weight * h (:data:`DEFAULT_WEIGHT`; weight 1 is A*) and
 reopens a state reached again at a lower g, so a plan costs at most weight times the cheapest plan
@@ -46,6 +54,7 @@ from typing import NamedTuple
 
 import numpy as np
 from scipy import ndimage
+from scipy.optimize import linear_sum_assignment
 
 from ..backends import Backend
 from ..queries import INF, Costs, PushQuery
@@ -133,11 +142,19 @@ class SearchStats:
 @dataclass(frozen=True)
 class Estimates:
     """Per movable, ``(H, W)`` int64 tables over anchors: ``pushes`` the relaxed push distance to the
-    goal, ``alone`` the one-movable cost to the goal (walls only, robot anywhere); INF where none."""
+    goal, ``alone`` the one-movable cost to the goal (walls only, robot anywhere); INF where none.
+
+    ``groups``: per group of two or more interchangeable movables, its members and ``(G, H, W)``
+    tables of the relaxed push distance to each of its goals. Their push sum is then the assignment
+    bound (a minimum-cost matching of members to goals, ``linear_sum_assignment``, memoized on the
+    members' anchors) instead of each member's least distance: every goal ends with one member, so
+    it is a lower bound too, and at least INF when no matching of finite cost exists (a dead state)."""
 
     pushes: tuple[np.ndarray, ...]
     alone: tuple[np.ndarray, ...]
     push_cost: int
+    groups: tuple[tuple[tuple[int, ...], np.ndarray], ...] = ()
+    memo: dict = field(default_factory=dict, compare=False)
 
     def h(self, anchors: tuple[Cell, ...]) -> int:
         """The admissible estimate of the cost still needed from ``anchors``."""
@@ -145,11 +162,31 @@ class Estimates:
 
     def moved(self, anchors: tuple[Cell, ...], index: int, to: np.ndarray) -> np.ndarray:
         """``(K,)`` int64: the estimate from ``anchors`` with movable ``index`` moved to each of ``to`` ``(K, 2)``."""
-        pushes = sum(int(p[a]) for j, (p, a) in enumerate(zip(self.pushes, anchors, strict=True)) if j != index)
+        matched = {j for members, _ in self.groups for j in members}
+        pushes = sum(int(p[a]) for j, (p, a) in enumerate(zip(self.pushes, anchors, strict=True))
+                     if j != index and j not in matched)
         alone = max((int(c[a]) for j, (c, a) in enumerate(zip(self.alone, anchors, strict=True)) if j != index),
                     default=0)
-        total = (pushes + self.pushes[index][to[:, 0], to[:, 1]]) * self.push_cost
+        own = np.zeros(len(to), dtype=np.int64) if index in matched else self.pushes[index][to[:, 0], to[:, 1]]
+        for members, tables in self.groups:
+            if index in members:
+                own = own + np.asarray([self.matching(members, tables, anchors, index, (int(r), int(c)))
+                                        for r, c in to.tolist()], dtype=np.int64)
+            else:
+                pushes += self.matching(members, tables, anchors)
+        total = (pushes + own) * self.push_cost
         return np.maximum(total, np.maximum(alone, self.alone[index][to[:, 0], to[:, 1]]))
+
+    def matching(self, members: tuple[int, ...], tables: np.ndarray, anchors: tuple[Cell, ...],
+                 index: int = -1, at: Cell = (0, 0)) -> int:
+        """The least total relaxed push distance of ``members`` (``index`` moved to ``at``) to their goals."""
+        cells = tuple(at if j == index else anchors[j] for j in members)
+        value = self.memo.get((members, cells))
+        if value is None:
+            cost = tables[:, [r for r, _ in cells], [c for _, c in cells]].T  # (members, goals)
+            rows, cols = linear_sum_assignment(cost)
+            value = self.memo[(members, cells)] = int(cost[rows, cols].sum())
+        return value
 
     def dead(self, index: int, anchor: Cell) -> bool:
         """Whether movable ``index`` at ``anchor`` can no longer reach its goal, even alone."""
@@ -272,11 +309,13 @@ def goal_set(problem: Problem, index: int) -> tuple[Cell, ...]:
 
 
 def estimates(problem: Problem, backend: Backend, costs: Costs, stats: SearchStats,
-              deadline: Deadline = NO_DEADLINE) -> Estimates:
+              deadline: Deadline = NO_DEADLINE, bound: bool = True) -> Estimates:
     """The heuristic's tables; the one-movable costs from ONE ``cost_maps`` batch (walls only, streamed).
 
-    A movable of a group takes the least over its group's goals (admissible for the set); one without
-    a goal costs nothing and is never dead. Under chain pushes every shape is taken with the ``any``
+    A movable of a group takes the least over its group's goals (admissible for the set), and with
+    ``bound`` (single pushes only: under chain pushes one push moves several movables, so no sum is a
+    bound) a group's pushes are the assignment bound (:class:`Estimates`); one without a goal costs
+    nothing and is never dead. Under chain pushes every shape is taken with the ``any``
     contact rule: a movable pushed along by another may be pushed on any face, so the COF's contacts
     alone would call live anchors dead. OutOfTime once ``deadline`` has passed (looked at after
     each map: 40 maps at 64x64 take about 7 s)."""
@@ -300,7 +339,10 @@ def estimates(problem: Problem, backend: Backend, costs: Costs, stats: SearchSta
     n = len(problem.movables)
     alone = tuple(least(i, lambda shape, goal: maps[(shape, goal)]) for i in range(n))
     pushes = tuple(least(i, lambda shape, goal: push_distances(problem.walls, shape, goal)) for i in range(n))
-    return Estimates(pushes, alone, costs.push)
+    groups = tuple((members, np.stack([push_distances(problem.walls, shapes[members[0]], problem.movables[j].goal)
+                                       for j in members]))
+                   for members in problem.groups.values() if len(members) > 1 and bound and not chain)
+    return Estimates(pushes, alone, costs.push, groups)
 
 
 def chunked_forward_maps(backend: Backend, queries: list[PushQuery], costs: Costs) -> Iterator[np.ndarray]:
@@ -411,6 +453,9 @@ class Search:
             to = anchors[planes]
             steps = fmap[to[:, 0], to[:, 1], cells[:, 0], cells[:, 1]]
             hs = est.moved(state.anchors, i, to)
+            matched = hs < INF  # no finite matching of a group's members to its goals: dead
+            self.stats.pruned += int((~matched).sum())
+            to, cells, steps, hs = to[matched], cells[matched], steps[matched], hs[matched]
             head, tail = state.anchors[:i], state.anchors[i + 1:]
             for (ar, ac), (r, c), step, h in zip(to.tolist(), cells.tolist(), steps.tolist(), hs.tolist(), strict=True):
                 nxt = State((*head, (ar, ac), *tail), (r, c))
@@ -471,6 +516,11 @@ class Search:
         best = {self.start: 0}
         tie = itertools.count()
         h0 = est.h(self.start.anchors)
+        if h0 >= INF:
+            group = next(self.problem.movables[members[0]].group for members, tables in est.groups
+                         if est.matching(members, tables, self.start.anchors) >= INF)
+            return "unsolvable", [], (f"no assignment of group {group!r}'s goals to its movables lets each reach "
+                                      f"its goal, even alone")
         heap = [(h0, h0, next(tie), 0, self.start)]
         while heap:
             f, h, _, g, state = heapq.heappop(heap)
@@ -569,8 +619,10 @@ def merged(segments: list[Segment]) -> list[Segment]:
 
 
 def plan_sequential(problem: Problem, backend: Backend, costs: Costs = Costs(),
-                    budget: Budget = DEFAULT_BUDGET, weight: float = DEFAULT_WEIGHT) -> PlanResult:
+                    budget: Budget = DEFAULT_BUDGET, weight: float = DEFAULT_WEIGHT,
+                    bound: bool = True) -> PlanResult:
     """A plan from the A* search of macro pushes (see the module docstring), or why none was found.
+    ``bound``: the assignment bound for groups of interchangeable movables (:class:`Estimates`).
 
     Counters: the :class:`SearchStats`. Timings: ``heuristic_s`` (the goal tables), ``search_s``,
     ``paths_s``, and the unused Table IV keys at zero. The class is ``linear`` when the plan pushes
@@ -581,7 +633,7 @@ def plan_sequential(problem: Problem, backend: Backend, costs: Costs = Costs(),
     search = Search(problem, backend, costs, budget, stats, weight, deadline)
     try:
         with timed(timings, "heuristic_s"):
-            est = estimates(problem, backend, costs, stats, deadline)
+            est = estimates(problem, backend, costs, stats, deadline, bound)
     except OutOfTime as stop:
         return PlanResult("limit", "sequential", backend.name, problem_class="unsolved",
                           reason=f"{deadline.reason} {stop.args[0]}", counters=stats.as_dict(), timings=timings)
