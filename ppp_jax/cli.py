@@ -163,7 +163,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
                                                                      "--perturbation-budget", 1),
                                   node_budget=configs.int_in(args.node_budget, "--node-budget", 1),
                                   time_budget=time_budget,
-                                  assignments=configs.int_in(args.assignments, "--assignments", 1))
+                                  assignments=configs.int_in(args.assignments, "--assignments", 1),
+                                  anytime=args.anytime)
     except InputError as err:  # the planners name the problem; the user knows the file
         if err.source != problem.name:
             raise
@@ -327,6 +328,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--assignments", type=int, default=DEFAULT_ASSIGNMENTS,
                    help="lplan/elplan on interchangeable movables: goal assignments tried, in order of the "
                         f"assignment bound (default {DEFAULT_ASSIGNMENTS})")
+    p.add_argument("--anytime", action="store_true",
+                   help="sequential/auto: after a plan, search on for cheaper ones within the budgets and return "
+                        "the cheapest (with a lower bound on the cost)")
     p.add_argument("--node-budget", type=int, default=DEFAULT_NODE_BUDGET,
                    help=f"sequential/auto: composite states expanded before giving up (default {DEFAULT_NODE_BUDGET})")
     p.add_argument("--time-budget", type=float, default=None, metavar="SECONDS",

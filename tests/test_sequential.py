@@ -337,3 +337,17 @@ def test_hard_levels_are_deterministic_beyond_elplan_and_solved_by_auto():
     assert random_level(0, cfg).digest == p.digest and len(p.movables) == 4
     assert plan_problem(p, "elplan", learn=True, assignments=1).status != "solved"
     solved(plan_problem(p, "auto"), p)
+
+
+def test_anytime_search_returns_its_cheapest_plan_and_a_bound_that_meets_it_at_the_end():
+    p = problem("one_aside")
+    first = solved(plan_problem(p, "sequential"), p)
+    best = solved(plan_problem(p, "sequential", anytime=True), p)
+    assert first.counters["plans_found"] == 1 and best.counters["plans_found"] >= 2
+    assert len(best.moves) < len(first.moves) and best.counters["plan_g"] < first.counters["plan_g"]
+    assert first.counters["lower_bound"] <= first.counters["plan_g"]
+    assert best.counters["lower_bound"] == best.counters["plan_g"]  # the open list ran out: the bound met it
+    # a node budget that ends the search after its first plan: the best so far, not limit
+    cut = solved(plan_problem(p, "sequential", anytime=True, node_budget=first.counters["expanded"] + 5), p)
+    assert cut.counters["lower_bound"] <= cut.counters["plan_g"] <= first.counters["plan_g"]
+    assert "search: " in cut.summary(p) and "lower bound" in cut.summary(p)

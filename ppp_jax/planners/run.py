@@ -35,7 +35,8 @@ def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backe
                  contacts: ContactsMode = DEFAULT_CONTACTS, dead_ends: bool = DEFAULT_DEAD_ENDS,
                  k: int = DEFAULT_K, perturbation_budget: int = DEFAULT_BUDGET,
                  node_budget: int = DEFAULT_NODE_BUDGET, time_budget: float | None = None,
-                 learn: bool = DEFAULT_LEARN, assignments: int = DEFAULT_ASSIGNMENTS) -> PlanResult:
+                 learn: bool = DEFAULT_LEARN, assignments: int = DEFAULT_ASSIGNMENTS,
+                 anytime: bool = False) -> PlanResult:
     """Plan ``problem`` with ``planner`` (one of :data:`PLANNERS`) on ``backend``.
 
     ``limit`` caps Plan() calls (default n**3), ``null_graph`` searches without precedence, ``eps``
@@ -48,7 +49,8 @@ def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backe
     is the planner's default, :data:`DEFAULT_TIME_BUDGET` for the sequential planner and the whole of
     ``auto`` (see :mod:`.auto` for the split), none for the others (they stop at the Plan() call
     limit, or their own budgets); past it the result is ``limit``. ``assignments`` caps the goal
-    assignments of interchangeable movables that LPLAN and ELPLAN try (:mod:`.assignment`). The result's timings add ``kernel_s``, the time spent in backend queries. Bad input (a malformed
+    assignments of interchangeable movables that LPLAN and ELPLAN try (:mod:`.assignment`); ``anytime``
+    lets the sequential search (also auto's stage) go on after a plan for cheaper ones within its budgets. The result's timings add ``kernel_s``, the time spent in backend queries. Bad input (a malformed
     problem, no movables, a bad argument, an exact instance above its budget) raises InputError;
     any other exception inside a planner becomes status ``error`` with the message in ``reason``.
     """
@@ -56,7 +58,8 @@ def plan_problem(problem: Problem, planner: str = "elplan", backend: str | Backe
                     state_budget, assignments)
     be = TimedBackend(get_backend(backend) if isinstance(backend, str) else backend)
     result = drive(plan_steps(problem, planner, be.name, costs, limit, null_graph, eps, state_budget, contacts,
-                              dead_ends, k, perturbation_budget, node_budget, time_budget, learn, assignments), be)
+                              dead_ends, k, perturbation_budget, node_budget, time_budget, learn, assignments,
+                              anytime), be)
     result.timings["kernel_s"] = be.seconds
     return result
 
@@ -67,7 +70,7 @@ def plan_steps(problem: Problem, planner: str = "elplan", backend_name: str = "r
                dead_ends: bool = DEFAULT_DEAD_ENDS, k: int = DEFAULT_K, perturbation_budget: int = DEFAULT_BUDGET,
                node_budget: int = DEFAULT_NODE_BUDGET,
                time_budget: float | None = None, learn: bool = DEFAULT_LEARN,
-               assignments: int = DEFAULT_ASSIGNMENTS) -> Steps[PlanResult]:
+               assignments: int = DEFAULT_ASSIGNMENTS, anytime: bool = False) -> Steps[PlanResult]:
     """:func:`plan_problem` as a resumable search for :func:`~.scheduler.schedule` (its result without
     ``kernel_s``, which the scheduler measures): LPLAN and ELPLAN are resumed query by query, the
     other planners run as one :class:`~.scheduler.Sync` effect. Bad input raises InputError when
@@ -85,7 +88,8 @@ def plan_steps(problem: Problem, planner: str = "elplan", backend_name: str = "r
                 p, backend_name, costs, limit, null_graph, eps, options, left), assignments, seconds))
         return (yield Sync(lambda be: _dispatch(problem, planner, be, costs, limit, null_graph, eps, state_budget,
                                                 options, Bounds(k, perturbation_budget, seconds=seconds),
-                                                Budget(node_budget, seconds if seconds is not None else math.inf))))
+                                                Budget(node_budget, seconds if seconds is not None else math.inf,
+                                                       bool(anytime)))))
     except InputError:
         raise
     except Exception as err:  # noqa: BLE001 - a failing planner is a result, not a crash

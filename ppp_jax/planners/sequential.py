@@ -111,10 +111,13 @@ Macro = tuple[State, int, State, ChainPush | None]
 
 @dataclass(frozen=True)
 class Budget:
-    """When the search stops with ``limit``: after ``nodes`` expansions or ``seconds`` of wall time."""
+    """When the search stops with ``limit``: after ``nodes`` expansions or ``seconds`` of wall time.
+    ``anytime``: a plan found does not end the search; it goes on for cheaper ones until the budget
+    or the bound ends it, and returns the cheapest (:meth:`Search.run`)."""
 
     nodes: int = DEFAULT_NODE_BUDGET
     seconds: float = DEFAULT_TIME_BUDGET
+    anytime: bool = False
 
 
 DEFAULT_BUDGET = Budget()
@@ -124,7 +127,11 @@ DEFAULT_BUDGET = Budget()
 class SearchStats:
     """The search's counters: states expanded, generated (successors produced), duplicates (a
     successor already known at no greater cost), pruned (dead successors), the f of the last state
-    expanded, and the backend queries sent."""
+    expanded, the backend queries sent, the plans found (more than one only when anytime),
+    ``plan_g``: the search's cost of the plan returned (macro pushes whose legs end on canonical
+    cells: the plan's moves drop the last walk, so they may cost less), and ``lower_bound``: the least
+    g + h over the states left open and the plan returned, a lower bound on that cost of every plan
+    (h is admissible; 0 under chain pushes, where it is not)."""
 
     expanded: int = 0
     generated: int = 0
@@ -134,6 +141,9 @@ class SearchStats:
     forward_map_queries: int = 0
     cost_map_queries: int = 0
     push_c_path_calls: int = 0
+    plans_found: int = 0
+    plan_g: int = 0
+    lower_bound: int = 0
 
     def as_dict(self) -> dict[str, int]:
         return {k: int(v) for k, v in self.__dict__.items()}
@@ -522,24 +532,37 @@ class Search:
             return "unsolvable", [], (f"no assignment of group {group!r}'s goals to its movables lets each reach "
                                       f"its goal, even alone")
         heap = [(h0, h0, next(tie), 0, self.start)]
+        found: tuple[int, list[Macro]] | None = None  # the cheapest plan so far (anytime) and its g
         while heap:
             f, h, _, g, state = heapq.heappop(heap)
             if g > best[state]:
                 continue
+            if found is not None and g + (0 if self.chain else h) >= found[0]:
+                continue  # no cheaper plan below it
             if state != self.start and frozen_off_goal(self.problem, state.anchors):
                 self.stats.pruned += 1  # dead: a movable off its goal can never move again
                 continue
             self.stats.best_f = f
             if self.is_goal(state):
-                return "solved", self.path(state), None
+                self.stats.plans_found += 1
+                found = (g, self.path(state))
+                if not self.budget.anytime:
+                    return self.done(heap, found)
+                continue
+            stop = None
             if self.stats.expanded >= self.budget.nodes:
-                return "limit", [], f"node budget of {self.budget.nodes:,} expanded states reached (f >= {f:g})"
-            if self.deadline.passed():
-                return "limit", [], f"{self.deadline.reason} (f >= {f:g})"
+                stop = f"node budget of {self.budget.nodes:,} expanded states reached (f >= {f:g})"
+            elif self.deadline.passed():
+                stop = f"{self.deadline.reason} (f >= {f:g})"
+            if stop is not None:
+                heapq.heappush(heap, (f, h, next(tie), g, state))
+                return self.done(heap, found) if found else ("limit", [], stop)
             try:
                 successors = self.successors(state, est)
-            except OutOfTime as stop:
-                return "limit", [], f"{self.deadline.reason} {stop.args[0]} (f >= {f:g})"
+            except OutOfTime as out:
+                heapq.heappush(heap, (f, h, next(tie), g, state))
+                return self.done(heap, found) if found else \
+                    ("limit", [], f"{self.deadline.reason} {out.args[0]} (f >= {f:g})")
             self.stats.expanded += 1
             for i, nxt, step, hn, via in successors:
                 self.stats.generated += 1
@@ -550,9 +573,18 @@ class Search:
                 best[nxt] = new
                 self.parent[nxt] = (state, i, via)
                 heapq.heappush(heap, (new + self.weight * hn, hn, next(tie), new, nxt))
+        if found is not None:
+            return self.done(heap, found)
         rule = "with chain pushes" if self.chain else "SP^1"
         return "unsolvable", [], (f"no {rule} plan exists: the search space is exhausted "
                                   f"({self.stats.expanded:,} states expanded)")
+
+    def done(self, heap: list, found: tuple[int, list[Macro]]) -> tuple[str, list[Macro], None]:
+        """``found`` as the search's answer, with :class:`SearchStats`'s ``plan_g`` and ``lower_bound`` set."""
+        self.stats.plan_g = found[0]
+        if not self.chain:
+            self.stats.lower_bound = min([found[0], *(g + h for _, h, _, g, _ in heap)])
+        return "solved", found[1], None
 
     def frozen_names(self) -> list[str]:
         """The names of the start's :func:`frozen` movables."""
