@@ -313,7 +313,9 @@ def test_the_assignment_bound_proves_at_once_that_two_boxes_cannot_share_one_rea
     p = load_problem(Path(__file__).parent / "fixtures" / "groups" / "one_goal_for_two.txt")
     with_bound = plan_problem(p, "sequential")
     assert with_bound.status == "unsolvable" and with_bound.counters["expanded"] == 0
-    assert "no assignment of group 'boxes'" in with_bound.reason
+    assert "no assignment of the goals of group 'boxes'" in with_bound.reason
+    auto = plan_problem(p, "auto")  # the ELPLAN stages' verdicts cover the problem's own assignment only
+    assert auto.status == "unsolvable" and "alone under this assignment of the groups' goals; elplan-k" in auto.reason
     without = plan_sequential(p, get_backend("reference"), bound=False)
     assert without.status == "unsolvable" and without.counters["expanded"] > 100
     assert plan_problem(p, "exact").status == "unsolvable"

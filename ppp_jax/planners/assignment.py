@@ -106,6 +106,13 @@ def assigned(problem: Problem, goals: tuple[Cell | None, ...]) -> Problem:
     return replace(problem, movables=tuple(replace(m, goal=g) for m, g in zip(problem.movables, goals, strict=True)))
 
 
+def one_assignment(problem: Problem, result: PlanResult) -> PlanResult:
+    """``result`` of a planner run on ``problem``'s own assignment only, its verdict worded so."""
+    if not grouped(problem) or result.status == "solved" or result.reason is None:
+        return result
+    return replace(result, reason=f"{result.reason} under this assignment of the groups' goals")
+
+
 def assignment_steps(problem: Problem, run: Callable[[Problem, float | None], Steps[PlanResult]],
                      limit: int = DEFAULT_ASSIGNMENTS, seconds: float | None = None) -> Steps[PlanResult]:
     """``run(problem, seconds left)`` on the problem's own assignment, then, while no plan is found,

@@ -34,6 +34,7 @@ from ..backends import Backend
 from ..queries import Costs
 from ..vocab import AUTO_STAGES, AutoStage
 from ..world import Problem
+from .assignment import one_assignment
 from .elplan import DEFAULT_EPS, plan_elplan
 from .elplan_k import DEFAULT_BOUNDS, Bounds, plan_elplan_k
 from .lplan import DEFAULT_SEARCH, SearchOptions
@@ -61,12 +62,13 @@ def stages(limit: int | None = None, eps: float = DEFAULT_EPS, options: SearchOp
     learning = replace(options, learn=True)
 
     def elplan(problem: Problem, backend: Backend, costs: Costs, budget: Budget) -> PlanResult:
-        return plan_elplan(problem, backend, costs, limit, False, eps, learning, budget.seconds)
+        return one_assignment(problem, plan_elplan(problem, backend, costs, limit, False, eps, learning,
+                                                   budget.seconds))
 
     def elplan_k(problem: Problem, backend: Backend, costs: Costs, budget: Budget) -> PlanResult:
         share = budget.seconds * ELPLAN_K_SHARE
         capped = replace(bounds, seconds=share if bounds.seconds is None else min(bounds.seconds, share))
-        return plan_elplan_k(problem, backend, costs, limit, False, eps, learning, capped)
+        return one_assignment(problem, plan_elplan_k(problem, backend, costs, limit, False, eps, learning, capped))
 
     def sequential(problem: Problem, backend: Backend, costs: Costs, budget: Budget) -> PlanResult:
         return plan_sequential(problem, backend, costs, budget, bound=bound)

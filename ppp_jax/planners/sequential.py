@@ -529,8 +529,8 @@ class Search:
         if h0 >= INF:
             group = next(self.problem.movables[members[0]].group for members, tables in est.groups
                          if est.matching(members, tables, self.start.anchors) >= INF)
-            return "unsolvable", [], (f"no assignment of group {group!r}'s goals to its movables lets each reach "
-                                      f"its goal, even alone")
+            return "unsolvable", [], (f"no assignment of the goals of group {group!r} to its movables lets each "
+                                      f"reach its goal, even alone")
         heap = [(h0, h0, next(tie), 0, self.start)]
         found: tuple[int, list[Macro]] | None = None  # the cheapest plan so far (anytime) and its g
         while heap:
