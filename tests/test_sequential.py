@@ -18,7 +18,7 @@ from ppp_jax.queries import Costs
 from ppp_jax.simulate import replay
 from ppp_jax.sokoban import SokobanConfig, hard_config, random_level
 from ppp_jax.vocab import AUTO_STAGES, INF
-from ppp_jax.world import Shape, problem_errors
+from ppp_jax.world import Movable, Problem, Shape, problem_errors
 
 from .problems import problem
 from .test_planners import tiny_random
@@ -353,3 +353,40 @@ def test_anytime_search_returns_its_cheapest_plan_and_a_bound_that_meets_it_at_t
     cut = solved(plan_problem(p, "sequential", anytime=True, node_budget=first.counters["expanded"] + 5), p)
     assert cut.counters["lower_bound"] <= cut.counters["plan_g"] <= first.counters["plan_g"]
     assert "search: " in cut.summary(p) and "lower bound" in cut.summary(p)
+
+
+def tiny_group(seed: int) -> Problem:
+    """Three interchangeable 1x1 boxes (one group) in a 7x7 room with a few random walls."""
+    rng = np.random.default_rng(seed)
+    walls = rng.random((7, 7)) < 0.08
+    walls[0, :] = walls[-1, :] = walls[:, 0] = walls[:, -1] = True
+    free = [(int(r), int(c)) for r, c in np.argwhere(~walls)]
+    while True:
+        k = rng.permutation(len(free))[:7]
+        boxes = tuple(Movable(n, Shape(((0, 0),)), free[k[1 + i]], free[k[4 + i]], "boxes") for i, n in enumerate("ABC"))
+        p = Problem(f"group{seed}", walls, free[k[0]], None, boxes)
+        if not problem_errors(p):
+            return p
+
+
+def agrees_on_groups(seed: int, pushes: str) -> None:
+    """The sequential planner (assignment bound and its dead test; chain pushes without the bound)
+    gives the exact planner's verdict on a grouped problem; plans replayed."""
+    p = dataclasses.replace(tiny_group(seed), pushes=pushes)
+    exact, seq = plan_problem(p, "exact"), plan_problem(p, "sequential")
+    assert seq.status == exact.status, seq.reason
+    if seq.status == "solved":
+        solved(seq, p)
+
+
+@pytest.mark.parametrize("pushes", ["single", "chain"])
+@pytest.mark.parametrize("seed", [0, 1, 4])
+def test_sequential_agrees_with_exact_on_grouped_boxes(seed, pushes):
+    agrees_on_groups(seed, pushes)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("pushes", ["single", "chain"])
+@pytest.mark.parametrize("seed", range(5, 80))
+def test_sequential_agrees_with_exact_on_more_grouped_boxes(seed, pushes):
+    agrees_on_groups(seed, pushes)
