@@ -164,3 +164,15 @@ def test_sequential_chain_search_agrees_with_exact_on_random_shapes(seed):
     for result in (exact, seq):
         if result.status == "solved":
             assert replay(p, result.moves).ok
+
+
+def test_the_renderer_names_the_rule_and_animates_a_chain_plan(tmp_path, capsys):
+    from ppp_jax.render import ascii_art, plan_gif
+
+    p = load_problem(CHAIN / "tool.txt")
+    assert ascii_art(p).splitlines()[-1].startswith("pushes: chain")
+    assert "pushes" not in ascii_art(replace(p, pushes="single"))
+    run = plan_gif(p, "rrD", tmp_path / "plan.gif")
+    assert run.ok and (tmp_path / "plan.gif").stat().st_size > 0
+    assert main(["show", str(CHAIN / "tool.txt")]) == 0
+    assert "chain_tool: 6x7, 2 movables, chain pushes" in capsys.readouterr().out
