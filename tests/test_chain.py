@@ -176,3 +176,19 @@ def test_the_renderer_names_the_rule_and_animates_a_chain_plan(tmp_path, capsys)
     assert run.ok and (tmp_path / "plan.gif").stat().st_size > 0
     assert main(["show", str(CHAIN / "tool.txt")]) == 0
     assert "chain_tool: 6x7, 2 movables, chain pushes" in capsys.readouterr().out
+
+
+#: Random 7x8 rooms (a target of 1-3 cells, two goal-free movables) that the exact planner proves
+#: unsolvable with single pushes and solvable with chain pushes: 5 of 600 seeds drawn.
+CHAIN_ONLY = sorted((Path(__file__).parent / "fixtures" / "chain").glob("*.json"))
+
+
+@pytest.mark.parametrize("path", CHAIN_ONLY, ids=lambda p: p.stem)
+def test_random_chain_only_rooms_are_solved_by_sequential_and_auto(path):
+    p = load_problem(path)
+    assert p.pushes == "chain"
+    for planner in ("sequential", "auto"):
+        result = plan_problem(p, planner)
+        assert result.status == "solved", result.reason
+        assert replay(p, result.moves).ok and not replay(replace(p, pushes="single"), result.moves).ok
+    assert plan_problem(replace(p, pushes="single"), "sequential").status == "unsolvable"
