@@ -4,12 +4,13 @@ worded by what they cover, every plan replayed on the grouped problem."""
 from __future__ import annotations
 
 import itertools
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from ppp_jax.errors import InputError
-from ppp_jax.io import parse_xsb
+from ppp_jax.io import load_problem, parse_xsb
 from ppp_jax.planners import plan_problem
 from ppp_jax.planners.assignment import assignments, ranked
 from ppp_jax.simulate import replay
@@ -76,3 +77,9 @@ def test_the_assignment_cap_is_checked():
     p = parse_xsb(NONE, "none.xsb")[0]
     with pytest.raises(InputError, match="positive integer"):
         plan_problem(p, "lplan", assignments=0)
+
+
+def test_verdicts_say_when_no_assignment_is_reachable_and_elplan_k_covers_its_own_only():
+    p = load_problem(Path(__file__).parent / "fixtures" / "groups" / "one_goal_for_two.txt")
+    assert plan_problem(p, "elplan").reason.endswith("(in none can each movable reach its goal alone)")
+    assert plan_problem(p, "elplan-k").reason.endswith("under this assignment of the groups' goals")

@@ -124,9 +124,10 @@ def assignment_steps(problem: Problem, run: Callable[[Problem, float | None], St
     first = yield from run(problem, seconds)
     if not grouped(problem) or first.status == "solved":
         return first
-    results, more = [first], False
+    results, more, own = [first], False, False
     for goals in assignments(problem):
         if goals == problem.goal_anchors:
+            own = True  # the problem's own assignment is one each movable can reach alone
             continue
         if len(results) >= limit or deadline.passed():
             more = True
@@ -143,7 +144,9 @@ def assignment_steps(problem: Problem, run: Callable[[Problem, float | None], St
         return replace(last, counters=counters, timings=timings, facts=facts)
     n = len(results)
     if n == 1 and not more:
-        scope = "under every assignment of the groups' goals (the only one a movable can reach)"
+        scope = "under every assignment of the groups' goals (" + (
+            "the only one in which each movable can reach its goal alone)" if own else
+            "in none can each movable reach its goal alone)")
     elif n == 1:
         scope = "under this assignment of the groups' goals"
     elif more:

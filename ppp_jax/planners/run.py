@@ -10,7 +10,7 @@ from ..queries import Costs
 from ..vocab import CONTACTS_MODES, ContactsMode
 from ..world import Problem, problem_errors
 from . import basic, exact
-from .assignment import DEFAULT_ASSIGNMENTS, assignment_steps
+from .assignment import DEFAULT_ASSIGNMENTS, assignment_steps, one_assignment
 from .auto import plan_auto
 from .basic import plan_basic
 from .elplan import DEFAULT_EPS, elplan_steps, plan_elplan
@@ -151,8 +151,8 @@ def _dispatch(problem: Problem, planner: str, be: Backend, costs: Costs, limit: 
               eps: float, state_budget: int, options: SearchOptions, bounds: Bounds, budget: Budget) -> PlanResult:
     if planner == "elplan":
         return plan_elplan(problem, be, costs, limit, null_graph, eps, options, bounds.seconds)
-    if planner == "elplan-k":
-        return plan_elplan_k(problem, be, costs, limit, null_graph, eps, options, bounds)
+    if planner == "elplan-k":  # the problem's own goal assignment only, and its verdict says so
+        return one_assignment(problem, plan_elplan_k(problem, be, costs, limit, null_graph, eps, options, bounds))
     if planner == "lplan":
         return plan_lplan(problem, be, costs, limit, null_graph, options, bounds.seconds)
     if planner == "flat":
