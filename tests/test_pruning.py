@@ -12,6 +12,7 @@ import pytest
 from ppp_jax.backends import get_backend
 from ppp_jax.planners.exact import plan_exact, shortest_plan
 from ppp_jax.planners.pruning import Pruner, live_anchors
+from ppp_jax.planners.sequential import frozen
 from ppp_jax.queries import Costs
 from ppp_jax.simulate import replay
 from ppp_jax.world import Config, Movable, Problem, Shape, problem_errors
@@ -80,3 +81,23 @@ def test_a_corner_is_dead_a_goal_free_movable_never_is_and_a_frozen_pair_is_dead
     pair = Config((1, 1), ((3, 3), (3, 2)))  # side by side on the bottom edge: each blocks the other's pushes
     assert Pruner(p).dead(pair) and plan_exact(p.with_start(pair), REF).status == "unsolvable"
     assert not Pruner(replace(p, pushes="chain")).dead(pair)  # pushed left, A pushes o along
+
+
+def test_dead_anchors_only_add_to_a_frozen_set_and_sometimes_do():
+    """frozen() with the live tables holds every movable it holds without them, and more on some
+    states (pushes into dead anchors ruled out); the soundness tests above cover the verdicts."""
+    grew = 0
+    for seed in range(30):
+        p = tiny_random(seed)
+        if problem_errors(p):
+            continue
+        live = Pruner(p).live
+        free = [(int(r), int(c)) for r, c in np.argwhere(~p.walls)]
+        rng = np.random.default_rng(seed)
+        for _ in range(20):
+            k = rng.permutation(len(free))[:2]
+            anchors = (free[k[0]], free[k[1]])
+            plain, strict = set(frozen(p, anchors)), set(frozen(p, anchors, live))
+            assert plain <= strict
+            grew += strict > plain
+    assert grew > 0

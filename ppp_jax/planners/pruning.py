@@ -4,7 +4,7 @@ A state is dead (no plan from it exists) when a movable stands on an anchor from
 none of its goals even alone with walls only (:func:`live_anchors`: a backward pull search from the
 goals, the robot's reach relaxed to "any contact cell off the walls"; a goal-free movable is never
 dead), or when a set of movables can never move again and one of them is off its goals
-(:func:`~ppp_jax.planners.sequential.frozen_off_goal`). Both hold for any shape, both contact rules
+(:func:`~ppp_jax.planners.sequential.frozen_off_goal`, a push onto a dead anchor counting as none). Both hold for any shape, both contact rules
 and both push rules: under chain pushes a movable pushed along by another may be pushed on any face,
 so the tables take every shape with the ``any`` contact rule, and ``frozen`` takes the chain rule.
 """
@@ -57,7 +57,7 @@ class Pruner:
         verdict = self.memo.get(anchors)
         if verdict is None:
             verdict = any(t is not None and not t[a] for t, a in zip(self.live, anchors, strict=True)) \
-                or bool(frozen_off_goal(self.problem, anchors))
+                or bool(frozen_off_goal(self.problem, anchors, self.live))
             self.memo[anchors] = verdict
         if verdict:
             self.pruned += 1

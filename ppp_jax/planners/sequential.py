@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
@@ -165,6 +165,8 @@ class Estimates:
     push_cost: int
     groups: tuple[tuple[tuple[int, ...], np.ndarray], ...] = ()
     memo: dict = field(default_factory=dict, compare=False)
+    #: per movable, the anchors it is not dead on (``alone`` below INF), None for one without a goal
+    live: tuple[np.ndarray | None, ...] = ()
 
     def h(self, anchors: tuple[Cell, ...]) -> int:
         """The admissible estimate of the cost still needed from ``anchors``."""
@@ -232,7 +234,7 @@ def push_distances(walls: np.ndarray, shape: Shape, goal: Cell) -> np.ndarray:
     return dist
 
 
-def frozen(problem: Problem, anchors: tuple[Cell, ...]) -> list[int]:
+def frozen(problem: Problem, anchors: tuple[Cell, ...], live: Sequence[np.ndarray | None] = ()) -> list[int]:
     """The movables (indices) that can never move again from ``anchors``: the largest set whose every
     member has no push that is free of the walls and of the set's other members (its footprint's new
     cells and one pusher cell in the grid, on no wall and no other member), the robot's reach relaxed.
@@ -245,6 +247,12 @@ def frozen(problem: Problem, anchors: tuple[Cell, ...]) -> list[int]:
     would push is free of walls and one cell behind any of its faces is free of walls and members.
     Sound likewise: the first member to move is pushed by the robot or a non-member, and every
     member in its chain moves with it.
+
+    ``live`` (per movable an ``(H, W)`` bool table of the anchors from which it can still reach a
+    goal, or None for one that may end anywhere; empty: no tables) also rules out a push that puts
+    a member (or, chained, any member it pushes) on a dead anchor: that move leaves no plan either,
+    so the first member to move in any plan still needs a push of the other kind (Sokoban's freeze
+    test with dead squares: a box between two dead squares is stuck along that axis).
     """
     h, w = problem.shape
     n = len(problem.movables)
@@ -272,19 +280,27 @@ def frozen(problem: Problem, anchors: tuple[Cell, ...]) -> list[int]:
         who = occupant[cells[:, 0], cells[:, 1]]
         return ~wall[cells[:, 0], cells[:, 1]] & ((who == index) | ~member[who])
 
+    def lands_live(index: int, d: int) -> bool:
+        """Whether movable ``index`` pushed in direction ``d`` stands on an anchor it can still leave alive."""
+        table = live[index] if live else None
+        if table is None:
+            return True
+        r, c = anchors[index][0] + DIRECTIONS[d][1][0], anchors[index][1] + DIRECTIONS[d][1][1]
+        return 0 <= r < h and 0 <= c < w and bool(table[r, c])
+
     def can_move(index: int) -> bool:
         if chain:
             return any(len(pushers) and free(pushers, index).any() and chain_free(index, d)
                        for d, (_, pushers) in enumerate(pushes[index]))
-        return any(len(pushers) and free(ahead, index).all() and free(pushers, index).any()
-                   for ahead, pushers in pushes[index])
+        return any(len(pushers) and free(ahead, index).all() and free(pushers, index).any() and lands_live(index, d)
+                   for d, (ahead, pushers) in enumerate(pushes[index]))
 
     def chain_free(index: int, d: int) -> bool:
         """Whether ``index`` and the members it would push along in direction ``d`` meet no wall."""
         line, seen = [index], {index}
         for j in line:  # grows while it is read
             ahead = pushes[j][d][0]
-            if wall[ahead[:, 0], ahead[:, 1]].any():
+            if wall[ahead[:, 0], ahead[:, 1]].any() or not lands_live(j, d):
                 return False
             for k in occupant[ahead[:, 0], ahead[:, 1]].tolist():
                 if k >= 0 and member[k] and k not in seen:
@@ -302,9 +318,10 @@ def frozen(problem: Problem, anchors: tuple[Cell, ...]) -> list[int]:
     return [int(i) for i in np.flatnonzero(member[:n])]
 
 
-def frozen_off_goal(problem: Problem, anchors: tuple[Cell, ...]) -> list[int]:
+def frozen_off_goal(problem: Problem, anchors: tuple[Cell, ...],
+                    live: Sequence[np.ndarray | None] = ()) -> list[int]:
     """The movables of :func:`frozen` that stand on none of their goals (so the state is dead)."""
-    return [i for i in frozen(problem, anchors)
+    return [i for i in frozen(problem, anchors, live)
             if goal_set(problem, i) and tuple(anchors[i]) not in map(tuple, goal_set(problem, i))]
 
 
@@ -352,7 +369,8 @@ def estimates(problem: Problem, backend: Backend, costs: Costs, stats: SearchSta
     groups = tuple((members, np.stack([push_distances(problem.walls, shapes[members[0]], problem.movables[j].goal)
                                        for j in members]))
                    for members in problem.groups.values() if len(members) > 1 and bound and not chain)
-    return Estimates(pushes, alone, costs.push, groups)
+    live = tuple(a < INF if goal_set(problem, i) else None for i, a in enumerate(alone))
+    return Estimates(pushes, alone, costs.push, groups, live=live)
 
 
 def chunked_forward_maps(backend: Backend, queries: list[PushQuery], costs: Costs) -> Iterator[np.ndarray]:
@@ -519,10 +537,10 @@ class Search:
         if dead:
             how = " (pushed on any face, as a chain may push it)" if self.chain else ""
             return "unsolvable", [], f"movable {dead[0]!r} cannot be pushed to its goal even alone{how}"
-        stuck = [self.problem.movables[i].name for i in frozen_off_goal(self.problem, self.start.anchors)]
+        stuck = [self.problem.movables[i].name for i in frozen_off_goal(self.problem, self.start.anchors, est.live)]
         if stuck:
-            return "unsolvable", [], (f"movables {', '.join(map(repr, self.frozen_names()))} block each other's "
-                                      f"every push, so {stuck[0]!r} can never reach its goal")
+            return "unsolvable", [], (f"movables {', '.join(map(repr, self.frozen_names(est)))} block each other's "
+                                      f"every push (but into dead positions), so {stuck[0]!r} can never reach its goal")
         best = {self.start: 0}
         tie = itertools.count()
         h0 = est.h(self.start.anchors)
@@ -539,7 +557,7 @@ class Search:
                 continue
             if found is not None and g + (0 if self.chain else h) >= found[0]:
                 continue  # no cheaper plan below it
-            if state != self.start and frozen_off_goal(self.problem, state.anchors):
+            if state != self.start and frozen_off_goal(self.problem, state.anchors, est.live):
                 self.stats.pruned += 1  # dead: a movable off its goal can never move again
                 continue
             self.stats.best_f = f
@@ -586,9 +604,9 @@ class Search:
             self.stats.lower_bound = min([found[0], *(g + h for _, h, _, g, _ in heap)])
         return "solved", found[1], None
 
-    def frozen_names(self) -> list[str]:
+    def frozen_names(self, est: Estimates) -> list[str]:
         """The names of the start's :func:`frozen` movables."""
-        return [self.problem.movables[i].name for i in frozen(self.problem, self.start.anchors)]
+        return [self.problem.movables[i].name for i in frozen(self.problem, self.start.anchors, est.live)]
 
     def path(self, state: State) -> list[Macro]:
         """The macro pushes from the start to ``state``."""
