@@ -70,7 +70,8 @@ def cmd_show(args: argparse.Namespace) -> int:
     configs.output_file(args.png, "--png")
     configs.output_file(args.cost_map, "--cost-map")
     problem = _load(args)
-    print(f"{problem.name}: {problem.shape[0]}x{problem.shape[1]}, {len(problem.movables)} movables", flush=True)
+    rule = f", {problem.pushes} pushes" if problem.pushes != "single" else ""
+    print(f"{problem.name}: {problem.shape[0]}x{problem.shape[1]}, {len(problem.movables)} movables{rule}", flush=True)
     from . import render  # matplotlib: after the first line
 
     print(render.ascii_art(problem))
@@ -144,7 +145,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     try:  # every refusal before the header line, so an error stays one line
         check_arguments(problem, args.planner, limit, eps, args.contacts, args.k, args.perturbation_budget,
-                        args.node_budget, time_budget, state_budget)
+                        args.node_budget, time_budget, state_budget, args.assignments)
     except InputError as err:
         raise InputError(err.message, args.problem if err.source == problem.name else err.source, err.line,
                          err.col, err.field) from None
@@ -161,7 +162,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
                                   perturbation_budget=configs.int_in(args.perturbation_budget,
                                                                      "--perturbation-budget", 1),
                                   node_budget=configs.int_in(args.node_budget, "--node-budget", 1),
-                                  time_budget=time_budget)
+                                  time_budget=time_budget,
+                                  assignments=configs.int_in(args.assignments, "--assignments", 1),
+                                  anytime=args.anytime)
     except InputError as err:  # the planners name the problem; the user knows the file
         if err.source != problem.name:
             raise
@@ -287,6 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="write the plan JSON here")
     p.add_argument("--gif", help="write an animation of the plan")
     from .planners import PLANNERS
+    from .planners.assignment import DEFAULT_ASSIGNMENTS
     from .planners.elplan import DEFAULT_EPS
     from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
     from .planners.exact import DEFAULT_STATE_BUDGET
@@ -321,6 +325,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--learn", action=argparse.BooleanOptionalAction, default=DEFAULT_LEARN,
                    help="lplan/elplan/elplan-k: learn ordering constraints from Plan()'s failures, with restarts "
                         "and proofs that no linear plan exists (beyond the paper; auto always learns)")
+    p.add_argument("--assignments", type=int, default=DEFAULT_ASSIGNMENTS,
+                   help="lplan/elplan on interchangeable movables: goal assignments tried, in order of the "
+                        f"assignment bound (default {DEFAULT_ASSIGNMENTS})")
+    p.add_argument("--anytime", action="store_true",
+                   help="sequential/auto: after a plan, search on for cheaper ones within the budgets and return "
+                        "the cheapest (with a lower bound on the cost)")
     p.add_argument("--node-budget", type=int, default=DEFAULT_NODE_BUDGET,
                    help=f"sequential/auto: composite states expanded before giving up (default {DEFAULT_NODE_BUDGET})")
     p.add_argument("--time-budget", type=float, default=None, metavar="SECONDS",

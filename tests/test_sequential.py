@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -10,13 +11,14 @@ import pytest
 from ppp_jax.backends import get_backend
 from ppp_jax.cli import main
 from ppp_jax.errors import InputError
-from ppp_jax.io import format_xsb, parse_xsb
+from ppp_jax.io import format_xsb, load_problem, parse_xsb
 from ppp_jax.planners import plan_problem
-from ppp_jax.planners.sequential import components, push_distances
+from ppp_jax.planners.sequential import SearchStats, components, estimates, plan_sequential, push_distances
+from ppp_jax.queries import Costs
 from ppp_jax.simulate import replay
-from ppp_jax.sokoban import SokobanConfig, random_level
+from ppp_jax.sokoban import SokobanConfig, hard_config, random_level
 from ppp_jax.vocab import AUTO_STAGES, INF
-from ppp_jax.world import Shape, problem_errors
+from ppp_jax.world import Movable, Problem, Shape, problem_errors
 
 from .problems import problem
 from .test_planners import tiny_random
@@ -305,3 +307,86 @@ def test_sequential_proves_a_frozen_pair_unsolvable_at_once():
     auto = plan_problem(p, "auto", "reference")  # ELPLAN, then straight to the sequential stage's proof
     assert auto.status == "unsolvable" and auto.counters["stage"] == AUTO_STAGES.index("sequential") + 1
     assert "elplan-k_solved" not in auto.facts and not auto.facts["elplan_solved"]
+
+
+def test_the_assignment_bound_proves_at_once_that_two_boxes_cannot_share_one_reachable_goal():
+    p = load_problem(Path(__file__).parent / "fixtures" / "groups" / "one_goal_for_two.txt")
+    with_bound = plan_problem(p, "sequential")
+    assert with_bound.status == "unsolvable" and with_bound.counters["expanded"] == 0
+    assert "no assignment of the goals of group 'boxes'" in with_bound.reason
+    auto = plan_problem(p, "auto")  # the ELPLAN stages' verdicts cover the problem's own assignment only
+    assert auto.status == "unsolvable" and "alone under this assignment of the groups' goals; elplan-k" in auto.reason
+    without = plan_sequential(p, get_backend("reference"), bound=False)
+    assert without.status == "unsolvable" and without.counters["expanded"] > 100
+    assert plan_problem(p, "exact").status == "unsolvable"
+
+
+@pytest.mark.parametrize("seed", [9, 98, 101, 104])
+def test_the_assignment_bound_is_a_lower_bound_above_the_least_distances(seed):
+    """On tiny problems whose two boxes are one group: h at the start (bound on) is at least h with
+    each box's least distance (bound off) and at most the optimal plan's cost (exact, unit costs)."""
+    base = tiny_random(seed)
+    p = dataclasses.replace(base, movables=tuple(dataclasses.replace(m, group="boxes") for m in base.movables))
+    ref = get_backend("reference")
+    on, off = (estimates(p, ref, Costs(), SearchStats(), bound=b).h(p.start.anchors) for b in (True, False))
+    exact = plan_problem(p, "exact")
+    assert exact.status == "solved" and off <= on <= len(exact.moves)
+
+
+def test_hard_levels_are_deterministic_beyond_elplan_and_solved_by_auto():
+    cfg = hard_config(10, 4)
+    p = random_level(0, cfg)
+    assert random_level(0, cfg).digest == p.digest and len(p.movables) == 4
+    assert plan_problem(p, "elplan", learn=True, assignments=1).status != "solved"
+    solved(plan_problem(p, "auto"), p)
+
+
+def test_anytime_search_returns_its_cheapest_plan_and_a_bound_that_meets_it_at_the_end():
+    p = problem("one_aside")
+    first = solved(plan_problem(p, "sequential"), p)
+    best = solved(plan_problem(p, "sequential", anytime=True), p)
+    assert first.counters["plans_found"] == 1 and best.counters["plans_found"] >= 2
+    assert len(best.moves) < len(first.moves) and best.counters["plan_g"] < first.counters["plan_g"]
+    assert first.counters["lower_bound"] <= first.counters["plan_g"]
+    assert best.counters["lower_bound"] == best.counters["plan_g"]  # the open list ran out: the bound met it
+    # a node budget that ends the search after its first plan: the best so far, not limit
+    cut = solved(plan_problem(p, "sequential", anytime=True, node_budget=first.counters["expanded"] + 5), p)
+    assert cut.counters["lower_bound"] <= cut.counters["plan_g"] <= first.counters["plan_g"]
+    assert "search: " in cut.summary(p) and "lower bound" in cut.summary(p)
+
+
+def tiny_group(seed: int) -> Problem:
+    """Three interchangeable 1x1 boxes (one group) in a 7x7 room with a few random walls."""
+    rng = np.random.default_rng(seed)
+    walls = rng.random((7, 7)) < 0.08
+    walls[0, :] = walls[-1, :] = walls[:, 0] = walls[:, -1] = True
+    free = [(int(r), int(c)) for r, c in np.argwhere(~walls)]
+    while True:
+        k = rng.permutation(len(free))[:7]
+        boxes = tuple(Movable(n, Shape(((0, 0),)), free[k[1 + i]], free[k[4 + i]], "boxes") for i, n in enumerate("ABC"))
+        p = Problem(f"group{seed}", walls, free[k[0]], None, boxes)
+        if not problem_errors(p):
+            return p
+
+
+def agrees_on_groups(seed: int, pushes: str) -> None:
+    """The sequential planner (assignment bound and its dead test; chain pushes without the bound)
+    gives the exact planner's verdict on a grouped problem; plans replayed."""
+    p = dataclasses.replace(tiny_group(seed), pushes=pushes)
+    exact, seq = plan_problem(p, "exact"), plan_problem(p, "sequential")
+    assert seq.status == exact.status, seq.reason
+    if seq.status == "solved":
+        solved(seq, p)
+
+
+@pytest.mark.parametrize("pushes", ["single", "chain"])
+@pytest.mark.parametrize("seed", [0, 1, 4])
+def test_sequential_agrees_with_exact_on_grouped_boxes(seed, pushes):
+    agrees_on_groups(seed, pushes)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("pushes", ["single", "chain"])
+@pytest.mark.parametrize("seed", range(5, 80))
+def test_sequential_agrees_with_exact_on_more_grouped_boxes(seed, pushes):
+    agrees_on_groups(seed, pushes)
