@@ -29,9 +29,11 @@ from .lplan import (
     realize_steps,
     search_failure,
 )
+from .pairs import PairOracle
 from .precedence import (
     Precedence,
     alone_query,
+    answers_steps,
     blocking_tests,
     build_steps,
     describe_cycle,
@@ -136,29 +138,40 @@ def admissible_anchors_steps(problem: Problem, costs: Costs, state: Perturbation
     candidates = [c for c in hood if c != anchor]
     if not candidates and eps >= 1:  # a single push moves the anchor by 1
         return "selected movable immovable"
-    admissible = yield from conditions_met_steps(problem, config, index, candidates, counters)
+    admissible = yield from conditions_met_steps(problem, config, index, candidates, counters, state.prec.oracle)
     return admissible or "no admissible perturbation within eps"
 
 
 def conditions_met(problem: Problem, backend: Backend, config: Config, index: int, anchors: list[Cell],
-                   counters: Counters) -> list[Cell]:
+                   counters: Counters, oracle: PairOracle | None = None) -> list[Cell]:
     """The ``anchors`` of movable ``index`` that meet Perturb()'s conditions (1)+(2) and (4), in order
-    (ONE IsPushable batch)."""
-    return drive(conditions_met_steps(problem, config, index, anchors, counters), backend)
+    (ONE IsPushable batch; with ``oracle``, its shortcuts first: the same answers)."""
+    return drive(conditions_met_steps(problem, config, index, anchors, counters, oracle), backend)
 
 
 def conditions_met_steps(problem: Problem, config: Config, index: int, anchors: list[Cell],
-                         counters: Counters) -> Steps[list[Cell]]:
-    """:func:`conditions_met` as a resumable search (one IsPushable request)."""
-    checks = [condition_queries(problem, moved(config, index, c), index) for c in anchors]
-    flat = [q for qs in checks for q in qs]
-    counters.is_pushable_calls += len(flat)
-    answers = [bool(a) for a in (yield from ask("is_pushable", flat))]
+                         counters: Counters, oracle: PairOracle | None = None) -> Steps[list[Cell]]:
+    """:func:`conditions_met` as a resumable search (one IsPushable request without ``oracle``)."""
+    if oracle is None:
+        checks = [condition_queries(problem, moved(config, index, c), index) for c in anchors]
+        flat = [q for qs in checks for q in qs]
+        counters.is_pushable_calls += len(flat)
+        answers = [bool(a) for a in (yield from ask("is_pushable", flat))]
+        sizes = [len(qs) for qs in checks]
+    else:  # the same tests, as the oracle reads them
+        movers = [j for j in others(problem, index) if problem.movables[j].goal is not None]
+        goal = problem.movables[index].goal
+        tests = [[*((j, config.anchors[j], index, c) for j in movers), *(((index, c, -1, None),) if goal not in (None, c)
+                                                                         else ())] for c in anchors]
+        flat_tests = [t for ts in tests for t in ts]
+        counters.is_pushable_calls += len(flat_tests)
+        answers = yield from oracle.answers_steps(flat_tests)
+        sizes = [len(ts) for ts in tests]
     out, k = [], 0
-    for c, qs in zip(anchors, checks, strict=True):
-        if all(answers[k : k + len(qs)]):
+    for c, size in zip(anchors, sizes, strict=True):
+        if all(answers[k : k + size]):
             out.append(c)
-        k += len(qs)
+        k += size
     return out
 
 
@@ -177,7 +190,7 @@ def perturbation_steps(problem: Problem, costs: Costs, state: Perturbation, inde
     for c in anchors:
         tests = moving_tests(problem, moved(config, index, c), index)
         counters.is_pushable_calls += len(tests)
-        answers = [bool(a) for a in (yield from ask("is_pushable", [t.query for t in tests]))]
+        answers = yield from answers_steps(problem, tests, state.prec.oracle)
         prec = state.prec.with_moved(m.name, tests, answers)
         if two_cycle_with(prec.mpg, m.name, state.handled) is not None:
             continue

@@ -61,9 +61,10 @@ from .lplan import (
     pushes,
     search_failure,
 )
-from .precedence import build, empty_graph, find_cycle, gpg_test, ipg_test, obstruction
+from .pairs import PairOracle
+from .precedence import answers_steps, build, empty_graph, find_cycle, gpg_test, ipg_test, obstruction
 from .result import Counters, PlanResult, timed, zero_timings
-from .scheduler import NO_DEADLINE, Deadline
+from .scheduler import NO_DEADLINE, Deadline, drive
 
 #: Default perturbations of one movable, and perturbation nodes per problem (per pass).
 DEFAULT_K = 2
@@ -234,7 +235,7 @@ class PerturbSearch:
                 chunk = anchors[at : at + RELAXED_CHUNK]
                 leaves = self.leaves_cycle(state, i, cycle, chunk) if cycle else [False] * len(chunk)
                 progress = [c for c, out in zip(chunk, leaves, strict=True) if out or opens(p, config, reach, i, c)]
-                for c in self.admissible(config, i, progress):
+                for c in self.admissible(config, i, progress, state.prec.oracle):
                     child = next(perturbations(p, self.backend, self.costs, state, i, [c], self.counters), None)
                     if child is not None:
                         yield child
@@ -254,9 +255,9 @@ class PerturbSearch:
                                              *((gpg_test(p, moved(state.config, index, c), index, j),)
                                                if p.movables[j].goal is not None else ()))]
                  for c in anchors]
-        flat = [t.query for ts in tests for t in ts]
+        flat = [t for ts in tests for t in ts]
         self.counters.is_pushable_calls += len(flat)
-        answers = [bool(a) for a in self.backend.is_pushable(flat)] if flat else []
+        answers = drive(answers_steps(p, flat, state.prec.oracle), self.backend)
         base = state.prec.mpg.subgraph(cycle).copy()
         base.remove_edges_from([e for e in list(base.edges) if name in e])
         base.add_edges_from((a, b) for a, b in state.prec.gpg.subgraph(cycle).edges if b == name)  # GPG in-edges stay
@@ -268,10 +269,10 @@ class PerturbSearch:
             out.append(not any(name in scc for scc in cycle_components(graph)))
         return out
 
-    def admissible(self, config: Config, index: int, anchors: list[Cell]) -> list[Cell]:
+    def admissible(self, config: Config, index: int, anchors: list[Cell], oracle: PairOracle | None = None) -> list[Cell]:
         """The ``anchors`` of movable ``index`` that meet Perturb()'s conditions (1)+(2) and (4), in order
-        (ONE IsPushable batch)."""
-        return conditions_met(self.problem, self.backend, config, index, anchors, self.counters)
+        (ONE IsPushable batch; ``oracle``: the graphs' shortcuts, the same answers)."""
+        return conditions_met(self.problem, self.backend, config, index, anchors, self.counters, oracle)
 
     def stop_reason(self, state: Perturbation) -> Failure:
         """Why a node has no candidate: a goal-goal cycle, or no reachable movable that could help."""

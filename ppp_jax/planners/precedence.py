@@ -9,26 +9,46 @@ rebuild edges from a perturbed start.
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import networkx as nx
 
 from ..backends import Backend
 from ..queries import PushQuery
+from ..vocab import Cell
 from ..world import Config, Problem, paint
 from .geometry import others
+from .pairs import PairOracle, Test, enabled
 from .scheduler import Steps, ask, drive
 
 IPG, GPG = "ipg", "gpg"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class EdgeTest:
-    """An IsPushable query whose negative answer puts ``edge`` into graph ``graph`` (IPG or GPG)."""
+    """An IsPushable test whose negative answer puts ``edge`` into graph ``graph`` (IPG or GPG): movable
+    ``moving`` from anchor ``start`` to its goal with only movable ``frozen`` frozen at anchor ``at``
+    (its :attr:`query` is built when asked for)."""
 
     graph: str
     edge: tuple[str, str]
-    query: PushQuery
+    problem: Problem = field(repr=False)
+    moving: int
+    start: Cell
+    frozen: int
+    at: Cell
+
+    @cached_property
+    def query(self) -> PushQuery:
+        """The backend query of the test (FREEZE of the walls with ``frozen`` at ``at``)."""
+        fm, mm = self.problem.movables[self.frozen], self.problem.movables[self.moving]
+        return PushQuery(paint(self.problem.walls, fm.shape, self.at), mm.shape, self.start, mm.goal)
+
+    @property
+    def test(self) -> Test:
+        """The test as :mod:`.pairs` reads it."""
+        return (self.moving, self.start, self.frozen, self.at)
 
 
 @dataclass(frozen=True)
@@ -44,6 +64,9 @@ class Precedence:
     #: The movables without a goal: LPLAN never moves them, so one that blocks another (an IPG
     #: out-edge) must be perturbed as a cycle would be (:func:`obstruction`).
     fixed: tuple[str, ...] = ()
+    #: The shortcuts that answered the graphs' tests (None: every test asked), for the tests of the
+    #: edges recomputed later (:func:`answers_steps`).
+    oracle: PairOracle | None = field(default=None, compare=False)
 
     @property
     def mpg(self) -> nx.DiGraph:
@@ -67,27 +90,41 @@ class Precedence:
         for test, ok in zip(tests, answers, strict=True):
             if not ok:
                 graphs[test.graph].add_edge(*test.edge)
-        return Precedence(ipg, gpg, self.stuck, self.fixed)
+        return Precedence(ipg, gpg, self.stuck, self.fixed, self.oracle)
+
+
+def answers_steps(problem: Problem, tests: Sequence[EdgeTest], oracle: PairOracle | None,
+                  alone: Sequence[tuple[int, Cell]] = ()) -> Steps[list[bool]]:
+    """The IsPushable answers of ``tests`` and then of the ``alone`` checks ((movable, anchor): to its
+    goal, no other movable present): every query in one request without ``oracle``, else settled by
+    its shortcuts (:mod:`.pairs`; the same answers)."""
+    if oracle is None:
+        queries = [t.query for t in tests] + [alone_at(problem, i, s) for i, s in alone]
+        return [bool(a) for a in (yield from ask("is_pushable", queries))]
+    return (yield from oracle.answers_steps([t.test for t in tests] + [(i, s, -1, None) for i, s in alone]))
 
 
 def alone_query(problem: Problem, config: Config, index: int) -> PushQuery:
     """IsPushable of movable ``index`` from its anchor in ``config`` to its goal, no other movable present."""
+    return alone_at(problem, index, config.anchors[index])
+
+
+def alone_at(problem: Problem, index: int, anchor: Cell) -> PushQuery:
+    """IsPushable of movable ``index`` from ``anchor`` to its goal, no other movable present."""
     m = problem.movables[index]
-    return PushQuery(problem.walls, m.shape, config.anchors[index], m.goal)
+    return PushQuery(problem.walls, m.shape, anchor, m.goal)
 
 
 def ipg_test(problem: Problem, config: Config, moving: int, frozen: int) -> EdgeTest:
     """``moving`` to its goal with only ``frozen`` frozen at its anchor in ``config``; fails: frozen -> moving."""
     fm, mm = problem.movables[frozen], problem.movables[moving]
-    grid = paint(problem.walls, fm.shape, config.anchors[frozen])
-    return EdgeTest(IPG, (fm.name, mm.name), PushQuery(grid, mm.shape, config.anchors[moving], mm.goal))
+    return EdgeTest(IPG, (fm.name, mm.name), problem, moving, config.anchors[moving], frozen, config.anchors[frozen])
 
 
 def gpg_test(problem: Problem, config: Config, moving: int, frozen: int) -> EdgeTest:
     """``moving`` to its goal with only ``frozen`` frozen at its goal; fails: moving -> frozen."""
     fm, mm = problem.movables[frozen], problem.movables[moving]
-    grid = paint(problem.walls, fm.shape, fm.goal)
-    return EdgeTest(GPG, (mm.name, fm.name), PushQuery(grid, mm.shape, config.anchors[moving], mm.goal))
+    return EdgeTest(GPG, (mm.name, fm.name), problem, moving, config.anchors[moving], frozen, fm.goal)
 
 
 def moving_tests(problem: Problem, config: Config, index: int) -> list[EdgeTest]:
@@ -118,29 +155,50 @@ def graph_queries(problem: Problem, config: Config, tests: Sequence[EdgeTest] | 
     return alone + [t.query for t in (pair_tests(problem, config) if tests is None else tests)]
 
 
-def build(problem: Problem, config: Config, backend: Backend) -> tuple[Precedence, int]:
-    """The IPG and GPG at ``config`` from ONE batched IsPushable call; also returns the query count.
+def build(problem: Problem, config: Config, backend: Backend,
+          shortcuts: bool | None = None) -> tuple[Precedence, int]:
+    """The IPG and GPG at ``config``; also returns the number of IsPushable checks they stand for.
 
-    The batch holds the n "alone" checks and the 2·n·(n-1) pair checks (Section VI-B).
+    The checks are the n "alone" checks and the 2·n·(n-1) pair checks (Section VI-B): all in ONE
+    batched IsPushable call without the shortcuts of :mod:`.pairs`, else most of them settled on the
+    host and the rest asked in a few rounds (``shortcuts`` None: from
+    :data:`~.pairs.SHORTCUTS_FROM` movables on). The graphs are the same either way.
     """
-    return drive(build_steps(problem, config), backend)
+    return drive(build_steps(problem, config, shortcuts), backend)
 
 
-def build_steps(problem: Problem, config: Config) -> Steps[tuple[Precedence, int]]:
-    """:func:`build` as a resumable search (one IsPushable request)."""
+def build_steps(problem: Problem, config: Config, shortcuts: bool | None = None) -> Steps[tuple[Precedence, int]]:
+    """:func:`build` as a resumable search (one IsPushable request without the shortcuts)."""
     placed = problem.placed
     n = len(placed)
-    tests = pair_tests(problem, config)
-    queries = graph_queries(problem, config, tests)
-    answers = [bool(a) for a in (yield from ask("is_pushable", queries))]
-    stuck = tuple(problem.movables[i].name for i, ok in zip(placed, answers[:n], strict=True) if not ok)
-    ipg, gpg = empty_graph(problem.names), empty_graph(problem.names)
-    graphs = {IPG: ipg, GPG: gpg}
-    for test, ok in zip(tests, answers[n:], strict=True):
-        if not ok:
-            graphs[test.graph].add_edge(*test.edge)
     fixed = tuple(m.name for m in problem.movables if m.goal is None)
-    return Precedence(ipg, gpg, stuck, fixed), len(queries)
+    ipg, gpg = empty_graph(problem.names), empty_graph(problem.names)
+    if not enabled(problem, shortcuts):
+        tests = pair_tests(problem, config)
+        queries = graph_queries(problem, config, tests)
+        answers = [bool(a) for a in (yield from ask("is_pushable", queries))]
+        edges = [(t.graph, t.edge) for t in tests]
+        oracle = None
+    else:  # the same tests in the same order (pair_tests'), as tuples: no query built unless asked
+        oracle = PairOracle(problem, config)
+        names, anchors, goals = problem.names, config.anchors, problem.goal_anchors
+        tuples: list[Test] = []
+        edges = []
+        for i in placed:
+            for j in others(problem, i):
+                tuples.append((i, anchors[i], j, anchors[j]))
+                edges.append((IPG, (names[j], names[i])))
+                if goals[j] is not None:
+                    tuples.append((i, anchors[i], j, goals[j]))
+                    edges.append((GPG, (names[i], names[j])))
+        got = yield from oracle.answers_steps([*tuples, *((i, anchors[i], -1, None) for i in placed)])
+        answers = got[len(tuples):] + got[: len(tuples)]
+    stuck = tuple(problem.movables[i].name for i, ok in zip(placed, answers[:n], strict=True) if not ok)
+    graphs = {IPG: ipg, GPG: gpg}
+    for (graph, edge), ok in zip(edges, answers[n:], strict=True):
+        if not ok:
+            graphs[graph].add_edge(*edge)
+    return Precedence(ipg, gpg, stuck, fixed, oracle), n + len(edges)
 
 
 def empty_graph(names: Iterable[str]) -> nx.DiGraph:
