@@ -29,6 +29,7 @@ from .lplan import (
     realize_steps,
     search_failure,
 )
+from .neighbourhood import local_neighbourhood, use_local
 from .pairs import PairOracle
 from .precedence import (
     Precedence,
@@ -133,8 +134,9 @@ def admissible_anchors_steps(problem: Problem, costs: Costs, state: Perturbation
     m, config = problem.movables[index], state.config
     anchor = config.anchors[index]
     grid = freeze(problem, config, others(problem, index))
-    hood = (yield from ask("neighbourhoods", [PushQuery(grid, m.shape, anchor, anchor, config.robot)], eps,
-                           costs))[0]
+    query = PushQuery(grid, m.shape, anchor, anchor, config.robot)
+    hood = local_neighbourhood(query, eps, costs) if use_local(query, eps) else \
+        (yield from ask("neighbourhoods", [query], eps, costs))[0]
     candidates = [c for c in hood if c != anchor]
     if not candidates and eps >= 1:  # a single push moves the anchor by 1
         return "selected movable immovable"
