@@ -116,6 +116,12 @@ ACTIVITY_GROWTH = 1.1
 #: faster on JAX, the batched way no faster, and both 6% slower on numba.
 SPECULATE_DEPTH = 0
 SPECULATE_AFTER = 1
+#: Asking ahead at a node whose first candidate failed (:meth:`LinearSearch.prefetch`): with at most
+#: PREFETCH_ALL candidates (the paper tables' problems) the first contact queries of all the others
+#: in one request, as before; with more, of the next 1, 2, 4, ... candidates, each batch once the
+#: ones before failed. At n = 256 asking all of them cost 28,000 queries (68 of 102 s) where the
+#: search read 499.
+PREFETCH_ALL = 17
 
 #: The default search: one recursion per component, failed subtrees memoized.
 DEFAULT_SEARCH = SearchOptions()
@@ -290,9 +296,11 @@ class LinearSearch:
                 self.known(config, order[0], tuple(i for i in remaining if i != order[0])) is None:
             yield from self.speculate(config, remaining, SPECULATE_DEPTH)
         stuck: list[int] = []  # option ``learn``: the candidates without any push
+        asked, width = 1, len(order) - 1 if len(order) <= PREFETCH_ALL else 1
         for k, index in enumerate(order):
-            if k == 1:  # the first candidate failed: ask the others' first contact queries at once
-                yield from self.prefetch(config, order[1:], remaining)
+            if k == asked:  # the candidates so far failed: ask the next ones' first queries ahead, at once
+                yield from self.prefetch(config, order[k : k + width], remaining)
+                asked, width = k + width, 2 * width
             rest = tuple(i for i in remaining if i != index)
             branches = self.choices(config, index, rest)
             item, pushed = resume(branches), False
