@@ -1,11 +1,14 @@
-"""The scale table (issue 15): many movables on big rooms-and-corridors maps, end to end.
+"""The scale table (issues 15, 26): many movables on big rooms-and-corridors maps, end to end.
 
     python benchmarks/scale.py [--n 10 16 32 64] [--sizes 32 48 64] [--seeds 0 1 2] [--timeout 60]
-                               [--backend numba] [--planner elplan] [--generator rooms64] [--no-learn]
+                               [--backend numba] [--planner elplan] [--generator rooms64 ...] [--no-learn]
 
 Problems come from ``conf/generator/<generator>.yaml`` (default ``rooms64``: movables in the rooms
 away from the corridors, goals near their starts, failing movables redrawn; see the file), resized
-to ``size x size`` with ``size // 16`` rooms a side, so every map has rooms of the same sizes.
+to ``size x size`` with ``size // 16`` rooms a side, so every map has rooms of the same sizes; or,
+for a generator ``big:<goals>`` (``big:near``, ``big:mid``, ``big:anywhere``, ``big:dense``), from
+:mod:`ppp_jax.generate_big` (the same maps and placements, drawn in linear time; ``dense`` covers a
+third of the free cells with near goals, whatever ``--n`` says). Several generators make one table.
 Every (n, size, seed) runs in a fresh process (its own peak memory; numba loads its on-disk cache)
 under a limit of ``--timeout`` CPU seconds for the whole process, imports included (``RLIMIT_CPU``;
 status ``timeout``; ``--wall-factor`` times that in wall seconds, status ``wall limit``), in which
@@ -17,7 +20,10 @@ simulator (a plan that fails to replay stops the table). ``total_s = gen_s + pla
 times are CPU seconds (``time.process_time``), so they hold under load. ``peak`` is the process's
 peak RSS. ``status``: the planner's (solved, unsolvable, limit, error), ``no problem`` (the
 generator's attempts ran out), ``timeout`` or ``wall limit``; a run cut off keeps the fields it
-measured before (generation and graph times).
+measured before (generation and graph times). The graph's columns: ``queries``, the IsPushable tests
+it stands for (n alone, 2n(n-1) pairs); ``no-kernel``, the share of its pair tests settled without a
+backend query (a witness, or a movable stuck alone: :mod:`ppp_jax.planners.pairs`, from 16
+movables on); ``kernel q``, the IsPushable queries it sent.
 """
 
 from __future__ import annotations
@@ -41,10 +47,12 @@ from ppp_jax.pushing_task import generator_config
 
 CONF = Path(__file__).resolve().parents[1] / "conf"
 #: The table's columns, in order: (key, header, format).
-COLUMNS = (("n", "n", "d"), ("size", "grid", "d"), ("seed", "seed", "d"), ("status", "status", "s"),
+COLUMNS = (("generator", "generator", "s"), ("n", "n", "d"), ("size", "grid", "d"), ("seed", "seed", "d"),
+           ("status", "status", "s"),
            ("planner", "planner", "s"), ("gen_s", "generate s", ".2f"), ("graph_s", "graph s", ".2f"),
            ("plan_s", "plan s", ".2f"), ("total_s", "total s", ".2f"), ("peak_mib", "peak MiB", ".0f"),
-           ("queries", "graph queries", "d"), ("failure", "failure", "s"))
+           ("queries", "graph queries", "d"), ("settled", "no-kernel", ".3f"), ("kernel_queries", "kernel q", "d"),
+           ("failure", "failure", "s"))
 
 
 def scaled(name: str, size: int, n: int) -> GeneratorConfig:
@@ -56,6 +64,17 @@ def scaled(name: str, size: int, n: int) -> GeneratorConfig:
         settings = OmegaConf.to_container(compose("config", overrides=[f"generator={name}"]), resolve=True)
     side = max(1, size // 16)
     return replace(generator_config(settings, n), height=size, width=size, rooms=(side, side))
+
+
+def generated(generator: str, size: int, n: int, seed: int, backend):
+    """Problem ``seed`` of ``generator`` (a conf/generator/ name, resized, or ``big:<goals>``)."""
+    if generator.startswith("big:"):
+        from ppp_jax.generate_big import BigConfig, big_problem, dense
+
+        goals = generator.split(":", 1)[1]
+        cfg = BigConfig(size=size, movables=n, goals="near" if goals == "dense" else goals)
+        return big_problem(dense(cfg) if goals == "dense" else cfg, seed, backend=backend)
+    return random_problem(scaled(generator, size, n), seed, backend=backend)
 
 
 def planned(problem, planner: str, backend, learn: bool):
@@ -75,8 +94,7 @@ def cell(n: int, size: int, seed: int, backend_name: str, planner: str, generato
     from ppp_jax.simulate import replay
     from ppp_jax.world import Shape
 
-    out: dict = {"n": n, "size": size, "seed": seed, "planner": planner}
-    cfg = scaled(generator, size, n)
+    out: dict = {"generator": generator, "n": n, "size": size, "seed": seed, "planner": planner}
     t0 = time.process_time()
     backend = get_backend(backend_name)
     walls = np.ones((5, 5), bool)
@@ -85,15 +103,22 @@ def cell(n: int, size: int, seed: int, backend_name: str, planner: str, generato
     out["load_s"] = time.process_time() - t0
     t0 = time.process_time()
     try:
-        problem = random_problem(cfg, seed, backend=backend)
+        problem = generated(generator, size, n, seed, backend)
     except GenerationError:
         return {**out, "status": "no problem", "gen_s": time.process_time() - t0, "peak_mib": peak_mib()}
     out["gen_s"] = time.process_time() - t0
     out["attempt"] = problem.meta["attempt"]
+    out["n"] = len(problem.movables)
     emit(out)
     t0 = time.process_time()
-    _, out["queries"] = build(problem, problem.start, backend)
+    prec, out["queries"] = build(problem, problem.start, backend)
     out["graph_s"] = time.process_time() - t0
+    if prec.oracle is not None:
+        stats = prec.oracle.stats
+        out.update(pairs=stats.pairs, settled=stats.settled_share, kernel_queries=stats.queries,
+                   grouped=stats.grouped, witness=stats.witness)
+    else:
+        out.update(pairs=out["queries"] - len(problem.placed), settled=0.0, kernel_queries=out["queries"])
     emit(out)
     t0 = time.process_time()
     result = planned(problem, planner, backend, learn)
@@ -111,7 +136,7 @@ def peak_mib() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
-def run_cell(n: int, size: int, seed: int, args) -> dict:
+def run_cell(generator: str, n: int, size: int, seed: int, args) -> dict:
     """:func:`cell` in a fresh process under the CPU-time limit; ``timeout`` or ``crashed`` if it dies."""
     limit = max(1, int(args.timeout))
 
@@ -119,8 +144,8 @@ def run_cell(n: int, size: int, seed: int, args) -> dict:
         resource.setrlimit(resource.RLIMIT_CPU, (limit, limit + 5))
 
     cmd = [sys.executable, __file__, "--cell", str(n), str(size), str(seed), "--backend", args.backend,
-           "--planner", args.planner, "--generator", args.generator] + ([] if args.learn else ["--no-learn"])
-    base = {"n": n, "size": size, "seed": seed, "planner": args.planner}
+           "--planner", args.planner, "--generator", generator] + ([] if args.learn else ["--no-learn"])
+    base = {"generator": generator, "n": n, "size": size, "seed": seed, "planner": args.planner}
     try:
         done = subprocess.run(cmd, capture_output=True, text=True, timeout=args.wall_factor * limit, preexec_fn=cap)
     except subprocess.TimeoutExpired as err:  # a machine too loaded to tell
@@ -144,15 +169,15 @@ def row(cell_: dict) -> str:
 
 
 def summary(cells: list[dict]) -> str:
-    """Per (n, size): the statuses over the seeds and the median total time of the runs that ended."""
+    """Per (generator, n, size): the statuses over the seeds and the median total time of the runs that ended."""
     out = []
-    for key in dict.fromkeys((c["n"], c["size"]) for c in cells):
-        runs = [c for c in cells if (c["n"], c["size"]) == key]
+    for key in dict.fromkeys((c["generator"], c["n"], c["size"]) for c in cells):
+        runs = [c for c in cells if (c["generator"], c["n"], c["size"]) == key]
         counts = {s: sum(c["status"] == s for c in runs) for s in dict.fromkeys(c["status"] for c in runs)}
         ended = [c["total_s"] for c in runs if "total_s" in c]
         graphs = [c["graph_s"] for c in runs if "graph_s" in c]
         med = lambda xs: f"{statistics.median(xs):.2f}" if xs else "-"  # noqa: E731
-        out.append(f"| {key[0]} | {key[1]}x{key[1]} | " + ", ".join(f"{s} {k}" for s, k in counts.items())
+        out.append(f"| {key[0]} | {key[1]} | {key[2]}x{key[2]} | " + ", ".join(f"{s} {k}" for s, k in counts.items())
                    + f" | {med(graphs)} | {med(ended)} | {max(c.get('peak_mib', 0) for c in runs):.0f} |")
     return "\n".join(out)
 
@@ -167,7 +192,8 @@ def main() -> None:
                     help="wall seconds per run, in multiples of --timeout (status 'wall limit')")
     ap.add_argument("--backend", default="numba")
     ap.add_argument("--planner", default="elplan")
-    ap.add_argument("--generator", default="rooms64", help="a conf/generator/ file, resized")
+    ap.add_argument("--generator", nargs="+", default=["rooms64"],
+                    help="conf/generator/ files (resized) or big:near, big:mid, big:anywhere, big:dense")
     ap.add_argument("--learn", action=argparse.BooleanOptionalAction, default=True,
                     help="LPLAN/ELPLAN with Plan()'s option learn (--no-learn: chronological Plan())")
     ap.add_argument("--json", type=Path, help="also write every run's fields to this JSON file")
@@ -177,18 +203,20 @@ def main() -> None:
         def emit(fields: dict) -> None:
             print(json.dumps(fields), flush=True)
 
-        emit(cell(*args.cell, args.backend, args.planner, args.generator, args.learn, emit))
+        emit(cell(*args.cell, args.backend, args.planner, args.generator[0], args.learn, emit))
         return
-    print(f"# scale: {args.planner}{' (learn)' if args.learn else ''} on {args.backend}, generator {args.generator} (resized), "
+    print(f"# scale: {args.planner}{' (learn)' if args.learn else ''} on {args.backend}, generators {' '.join(args.generator)}, "
           f"{args.timeout:g} CPU s per run; {time.strftime('%Y-%m-%d %H:%M')}")
     print("| " + " | ".join(h for _, h, _ in COLUMNS) + " |\n|" + "---|" * len(COLUMNS))
     cells = []
-    for size in args.sizes:
-        for n in args.n:
-            for seed in args.seeds:
-                cells.append(run_cell(n, size, seed, args))
-                print(row(cells[-1]), flush=True)
-    print("\n| n | grid | statuses | median graph s | median total s | max peak MiB |\n|---|---|---|---|---|---|")
+    for generator in args.generator:
+        for size in args.sizes:
+            for n in args.n:
+                for seed in args.seeds:
+                    cells.append(run_cell(generator, n, size, seed, args))
+                    print(row(cells[-1]), flush=True)
+    print("\n| generator | n | grid | statuses | median graph s | median total s | max peak MiB |\n"
+          "|---|---|---|---|---|---|---|")
     print(summary(cells))
     if args.json:
         args.json.write_text(json.dumps(cells, indent=1))

@@ -13,8 +13,8 @@ draw of n movables costs O(n + H W). Beyond rooms64:
   ``dense`` setting: a third), instead of a count;
 - **filters**, as the paper's generator: every movable pushable to its goal alone (a host-side
   witness, :mod:`ppp_jax.planners.witness`, else one IsPushable batch; the movables that fail get a
-  new start and goal, up to ``repair_rounds`` times) and the flat planner failing (proven at once when
-  a movable's goal covers a later movable's start in problem order; else the flat planner decides).
+  new start and goal, up to ``repair_rounds`` times) and the flat planner failing (proven without
+  the flat planner where a cheaper test can: :func:`_flat_fails`).
 
 A problem is a function of ``(cfg, seed)`` only (attempts are seeded ``(seed, attempt)``).
 """
@@ -29,7 +29,7 @@ from scipy import ndimage
 from .generate import SHAPES, GenerationError, movable_name, narrow_cells, rooms_and_corridors
 from .queries import PushQuery
 from .reference import valid_anchors
-from .world import Cell, Movable, Problem, Shape
+from .world import Cell, Config, Movable, Problem, Shape, freeze
 
 #: Goal distance profiles: the most Manhattan distance (anchor to anchor) of a goal from its start,
 #: None for anywhere on the map.
@@ -252,17 +252,60 @@ def _not_pushable_alone(walls, shapes, starts, goals, backend, among=None) -> li
 
 
 def _flat_fails(problem: Problem, backend) -> bool:
-    """Whether the flat planner fails on ``problem``: at once when some movable's goal covers a later
-    movable's start (problem order: that push is blocked, if the flat planner gets there at all);
-    else the flat planner's verdict."""
+    """Whether the flat planner fails on ``problem`` (its pushes in problem order, each with the later
+    movables at their starts and the earlier ones at their goals), by the cheapest test that decides:
+
+    1. some movable's goal covers a later movable's start: that push is blocked (proof, no backend);
+    2. some movable's start and goal are not connected through the valid anchors of that grid: no
+       push reaches it (proof, no backend);
+    3. the reachable goal contacts of each push in turn (one cheap query each, not a C-path): the
+       flat planner fails at the first push without any; when a push's contacts lie in more than one
+       component of the robot's next free space (which one the optimal path ends in matters), or a
+       movable starts at its goal, this cannot tell and
+    4. the flat planner itself decides (n optimal C-paths: a second each for far goals at 128x128).
+    """
     h, w = problem.shape
     owner = np.full((h, w), -1, np.int64)
     for j, m in enumerate(problem.movables):
         for r, c in m.shape.cells_at(m.start):
             owner[r, c] = j
+    n = len(problem.movables)
     for i, m in enumerate(problem.movables):
         if m.start != m.goal and any(owner[r, c] > i for r, c in m.shape.cells_at(m.goal)):
             return True
+    anchors = [m.start for m in problem.movables]
+    for i, m in enumerate(problem.movables):
+        grid = freeze(problem, Config(problem.robot_start, tuple(anchors)), [j for j in range(n) if j != i])
+        if m.start != m.goal:
+            labels, _ = ndimage.label(valid_anchors(grid, m.shape))
+            if not labels[m.start] or labels[m.start] != labels[m.goal]:
+                return True
+        anchors[i] = m.goal
+    verdict = _contacts_verdict(problem, backend)
+    if verdict is not None:
+        return not verdict
     from .planners import plan_problem
 
     return plan_problem(problem, planner="flat", backend=backend).status != "solved"
+
+
+def _contacts_verdict(problem: Problem, backend) -> bool | None:
+    """Whether the flat planner solves ``problem``, from the reachable goal contacts of its pushes
+    (step 3 of :func:`_flat_fails`); None when they cannot tell."""
+    anchors, robot, n = [m.start for m in problem.movables], problem.robot_start, len(problem.movables)
+    for i, m in enumerate(problem.movables):
+        if m.start == m.goal:
+            return None
+        grid = freeze(problem, Config(robot, tuple(anchors)), [j for j in range(n) if j != i])
+        query = PushQuery(grid, m.shape, m.start, m.goal, robot, problem.robot_goal if i == n - 1 else None)
+        contacts = backend.reachable_contacts([query])[0]
+        if not contacts:
+            return False
+        if i == n - 1:
+            return True
+        anchors[i] = m.goal
+        labels, _ = ndimage.label(~freeze(problem, Config(robot, tuple(anchors)), range(n)))
+        if len({int(labels[c]) for c in contacts}) != 1:
+            return None
+        robot = contacts[0]
+    return True

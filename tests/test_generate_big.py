@@ -75,3 +75,22 @@ def test_generation_is_fast_at_hundreds_of_movables(size, n):
     assert time.process_time() - t0 < 5 and len(p.movables) == n
     assert problem_errors(p) == [] and alone_ok(p, be)
     assert np.mean([abs(m.start[0] - m.goal[0]) + abs(m.start[1] - m.goal[1]) for m in p.movables]) <= 4
+
+
+def test_the_flat_verdict_is_the_flat_planners():
+    """_flat_fails's cheap proofs and the contacts verdict decide as the flat planner does, on draws the
+    filter keeps and on draws it rejects (near and far goals)."""
+    from dataclasses import replace
+
+    from ppp_jax import generate_big
+
+    be = numba()
+    kinds = set()
+    for goals in ("near", "anywhere"):
+        cfg = replace(BigConfig(size=32, movables=6, goals=goals), nontrivial=False)
+        for seed in range(12):
+            p = big_problem(cfg, seed, be)
+            fails = plan_problem(p, "flat", be).status != "solved"
+            assert generate_big._flat_fails(p, be) == fails, (goals, seed)
+            kinds.add(fails)
+    assert kinds == {True, False}

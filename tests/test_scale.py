@@ -172,3 +172,28 @@ def test_the_sequential_planner_asks_forward_maps_in_capped_batches(monkeypatch)
     maps = list(sequential.chunked_forward_maps(Counting(), queries, sequential.Costs()))
     assert sizes == [2, 2, 1]
     assert all(np.array_equal(a, b) for a, b in zip(maps, be.forward_maps(queries), strict=True))
+
+
+def fresh_cell(generator: str, n: int, size: int, seed: int, timeout: float) -> dict:
+    """One scale run in a fresh process (its own peak memory) under a CPU limit of ``timeout`` s."""
+    from types import SimpleNamespace
+
+    args = SimpleNamespace(timeout=timeout, wall_factor=20.0, backend="numba", planner="elplan", learn=True)
+    return scale.run_cell(generator, n, size, seed, args)
+
+
+@pytest.mark.slow
+def test_256_movables_on_128x128_with_near_goals_plan_in_60_s():
+    """Issue 26: seed 0 is solved (replayed by the run) within 60 CPU s, its graph within 5 s, peak under
+    2 GiB; most pair tests settled without a kernel call."""
+    backend()
+    out = fresh_cell("big:near", 256, 128, 0, 60)
+    assert out["status"] == "solved" and out["total_s"] <= 60 and out["graph_s"] <= 5 and out["peak_mib"] < 2048
+    assert out["settled"] > 0.95 and out["gen_s"] < 0.1 * out["plan_s"]
+
+
+@pytest.mark.slow
+def test_400_movables_on_192x192_end_with_a_verdict_in_120_s():
+    backend()
+    out = fresh_cell("big:near", 400, 192, 0, 120)
+    assert out["status"] in ("solved", "unsolvable") and out["total_s"] <= 120 and out["failure"] != "limit"

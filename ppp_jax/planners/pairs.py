@@ -31,7 +31,7 @@ from ..queries import PushQuery
 from ..vocab import Cell
 from ..world import Config, Problem
 from .scheduler import Steps, ask
-from .witness import PAD, Witness, find_witness, padded_free
+from .witness import PAD, REACH, Distances, Witness, find_witness, padded_free
 
 #: The shortcuts run for problems of at least this many movables (``shortcuts=None``, the default of
 #: :func:`~.precedence.build`): below, the graphs' 2n(n-1) queries are cheap, and the paper tables'
@@ -58,7 +58,8 @@ def enabled(problem: Problem, shortcuts: bool | None) -> bool:
 class PairStats:
     """How an oracle's tests were settled (counts of tests, not of backend queries, but ``queries``).
 
-    ``pairs``: pair tests answered; ``witness``, ``stuck``: those settled with no backend query;
+    ``pairs``: pair tests answered; ``witness``, ``detour``, ``stuck``: those settled with no backend
+    query (``detour``: by a second witness that avoids all the partners the first one touched);
     ``grouped``: answered "yes" by a query that covered more than one pair; ``single``: asked alone
     (the backend's answer of that very test). ``alone``: alone tests answered, ``alone_witness`` of
     them by a witness. ``queries``: IsPushable queries sent to the backend in all.
@@ -66,6 +67,7 @@ class PairStats:
 
     pairs: int = 0
     witness: int = 0
+    detour: int = 0
     stuck: int = 0
     grouped: int = 0
     single: int = 0
@@ -75,8 +77,8 @@ class PairStats:
 
     @property
     def settled_share(self) -> float:
-        """The share of pair tests settled without a backend query (witness or stuck)."""
-        return (self.witness + self.stuck) / self.pairs if self.pairs else 0.0
+        """The share of pair tests settled without a backend query (a witness, a detour, or stuck)."""
+        return (self.witness + self.detour + self.stuck) / self.pairs if self.pairs else 0.0
 
     def as_dict(self) -> dict[str, float]:
         return {**asdict(self), "settled_share": self.settled_share}
@@ -99,6 +101,8 @@ class PairOracle:
             self.offsets[i, : len(m.shape.cells)] = m.shape.cells
             self.filled[i, : len(m.shape.cells)] = True
         self.witnesses: dict[tuple[int, Cell], Witness | None] = {}
+        self.fields: Distances | None = None
+        self.to_goal: dict[Cell, list[float] | None] = {}
         self.alone: dict[tuple[int, Cell], bool] = {}
         self.stats = PairStats()
         self.steer(problem.start if config is None else config)
@@ -156,11 +160,30 @@ class PairOracle:
                 for r, c in m.shape.cells_at(a):
                     if 0 <= r < h and 0 <= c < w:
                         pen[(r + PAD) * wp + c + PAD] = 0
-            found = find_witness(self.problem.walls, m.shape, anchor, m.goal, free=self.free, pen=bytes(pen))
+            far = abs(anchor[0] - m.goal[0]) + abs(anchor[1] - m.goal[1]) > REACH and (0, 0) in m.shape.cells
+            # a far goal's witness is not steered: the detours its heuristic cannot see cost too much
+            found = find_witness(self.problem.walls, m.shape, anchor, m.goal, free=self.free,
+                                 pen=None if far else bytes(pen), distances=self.distances(m.goal) if far else None)
             self.witnesses[key] = found
             if found is not None:
                 self.alone[key] = True
         return self.witnesses[key]
+
+    def distances(self, goal: Cell) -> list[float] | None:
+        """:meth:`~.witness.Distances.to` ``goal`` on this problem's walls (memoized)."""
+        if self.fields is None:
+            self.fields = Distances(self.problem.walls)
+        if goal not in self.to_goal:
+            self.to_goal[goal] = self.fields.to(goal)
+        return self.to_goal[goal]
+
+    def detour(self, index: int, start: Cell, frozen: Sequence[tuple[int, Cell]]) -> bool:
+        """Whether a witness of movable ``index`` from ``start`` avoids every ``(movable, anchor)`` of
+        ``frozen`` at once (a plan with all of them frozen: with any one of them too). Only for goals
+        within :data:`~.witness.REACH`: a far goal's search that fails costs more than the queries."""
+        m = self.problem.movables[index]
+        grid = self.group_query(index, start, frozen).obstacles
+        return find_witness(grid, m.shape, start, m.goal) is not None
 
     def query(self, test: Test) -> PushQuery:
         """The backend query of ``test``."""
@@ -210,6 +233,11 @@ class PairOracle:
             far = goals[i]
             for at_goal in (False, True):  # partners at their goals apart: each set a valid configuration
                 part = [k for k in ks if (tests[k][3] == goals[tests[k][2]]) == at_goal]
+                if part and wit is not None and self.detour(i, s, [(tests[k][2], tests[k][3]) for k in part]):
+                    for k in part:
+                        out[k] = True
+                    self.stats.detour += len(part)
+                    continue
                 part.sort(key=lambda k: (min(_gap(tests[k][3], s), _gap(tests[k][3], far)), k))  # nearest first
                 pending += [(i, s, part)] if len(part) >= GROUP_FROM else [(i, s, [k]) for k in part]
         while pending:

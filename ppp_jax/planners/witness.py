@@ -33,6 +33,9 @@ MAX_EXPANSIONS = 4000
 #: no walls, so a goal in another room costs the whole expansion budget for few witnesses (at 9-40
 #: cells on 128x128 maps: 27 ms a search, one in four failing), where one IsPushable query costs 1-3 ms.
 REACH = 12
+#: With a distance heuristic (:class:`Distances`), a far goal's search expands at most this many
+#: states per cell of its Manhattan distance (and at least :data:`MAX_EXPANSIONS`).
+FAR_EXPANSIONS = 200
 #: The A* weight on the heuristic (pushes left, Manhattan): above 1 the search goes straight for the
 #: goal (any witness will do; it need not be the shortest).
 WEIGHT = 1.5
@@ -101,20 +104,64 @@ def padded_penalty(mask: np.ndarray) -> bytes:
     return pen.tobytes()
 
 
+class Distances:
+    """Walking distances on the free cells of one grid (4-connected, walls only), to any goal cell:
+    a lower bound on the pushes that bring an anchor there (a push moves the anchor one cell, onto a
+    free cell), the heuristic of a witness for a far goal (:func:`find_witness`)."""
+
+    def __init__(self, walls: np.ndarray) -> None:
+        from scipy import sparse
+
+        h, w = walls.shape
+        self.shape = (h, w)
+        free = ~np.asarray(walls, bool)
+        index = np.full((h, w), -1, np.int64)
+        index[free] = np.arange(int(free.sum()))
+        src, dst = [], []
+        for a, b in ((index[:, :-1], index[:, 1:]), (index[:-1, :], index[1:, :])):
+            both = (a >= 0) & (b >= 0)
+            src += [a[both], b[both]]
+            dst += [b[both], a[both]]
+        src_all, dst_all = np.concatenate(src), np.concatenate(dst)
+        n = int(free.sum())
+        self.index = index
+        self.graph = sparse.csr_matrix((np.ones(len(src_all)), (src_all, dst_all)), shape=(n, n))
+
+    def to(self, goal: Cell) -> list[float] | None:
+        """Per cell of the padded grid (:func:`padded_free`'s layout): its walking distance to
+        ``goal`` (``inf`` where none, and on walls); None when ``goal`` is not a free cell."""
+        from scipy.sparse import csgraph
+
+        h, w = self.shape
+        if not (0 <= goal[0] < h and 0 <= goal[1] < w) or self.index[goal] < 0:
+            return None
+        dist = csgraph.shortest_path(self.graph, indices=int(self.index[goal]), unweighted=True)
+        out = np.full((h + 2 * PAD, w + 2 * PAD), np.inf)
+        inner = out[PAD:-PAD, PAD:-PAD]
+        inner[self.index >= 0] = dist
+        return out.ravel().tolist()
+
+
 def find_witness(walls: np.ndarray, shape: Shape, start: Cell, goal: Cell, penalty: np.ndarray | None = None,
-                 free: bytes | None = None, pen: bytes | None = None) -> Witness | None:
+                 free: bytes | None = None, pen: bytes | None = None,
+                 distances: list[float] | None = None) -> Witness | None:
     """A :class:`Witness` that ``shape`` can be pushed from anchor ``start`` to ``goal`` amid ``walls``
     ``(H, W)`` (the robot anywhere), going around the cells of ``penalty`` ``(H, W)`` bool where it
     can; None when the bounded search finds none (which proves nothing). ``free`` and ``pen``: the
-    same grids already padded (:func:`padded_free`, :func:`padded_penalty`), to share them."""
+    same grids already padded (:func:`padded_free`, :func:`padded_penalty`), to share them.
+    ``distances`` (:meth:`Distances.to` the goal): the heuristic, which lets it search for a goal
+    farther than :data:`REACH` (with :data:`FAR_EXPANSIONS` states a cell of distance); without it,
+    the Manhattan distance, and no search for such a goal."""
     h, w = walls.shape
     wp = w + 2 * PAD
     if free is None:
         free = padded_free(walls)
     if pen is None and penalty is not None:
         pen = padded_penalty(penalty)
-    if abs(start[0] - goal[0]) + abs(start[1] - goal[1]) > REACH:
+    gap = abs(start[0] - goal[0]) + abs(start[1] - goal[1])
+    if gap > REACH and distances is None:
         return None
+    budget = max(MAX_EXPANSIONS, FAR_EXPANSIONS * gap) if distances is not None else MAX_EXPANSIONS
     t = _tables(shape, wp)
     foot, foot_set = t.foot, t.foot_set
     lo_r, lo_c, hi_r, hi_c = t.box
@@ -144,6 +191,8 @@ def find_witness(walls: np.ndarray, shape: Shape, start: Cell, goal: Cell, penal
     cost_of = (lambda cells: 0) if pen is None else (lambda cells: PENALTY * sum(pen[c] for c in cells))
 
     def h_cost(a: int) -> float:
+        if distances is not None:
+            return WEIGHT * distances[a]
         r, c = divmod(a, wp)
         return WEIGHT * (abs(r - gr) + abs(c - gc))
 
@@ -169,7 +218,7 @@ def find_witness(walls: np.ndarray, shape: Shape, start: Cell, goal: Cell, penal
         if a == g:
             return _witness(key, parent, n, foot, real, wp, w)
         expanded += 1
-        if expanded > MAX_EXPANSIONS:
+        if expanded > budget:
             return None
         box = band_cache.get(a)
         if box is None:
