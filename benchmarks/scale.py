@@ -2,6 +2,7 @@
 
     python benchmarks/scale.py [--n 10 16 32 64] [--sizes 32 48 64] [--seeds 0 1 2] [--timeout 60]
                                [--backend numba] [--planner elplan] [--generator rooms64 ...] [--no-learn]
+                               [--shortcuts auto]
 
 Problems come from ``conf/generator/<generator>.yaml`` (default ``rooms64``: movables in the rooms
 away from the corridors, goals near their starts, failing movables redrawn; see the file), resized
@@ -23,13 +24,16 @@ generator's attempts ran out), ``timeout`` or ``wall limit``; a run cut off keep
 measured before (generation and graph times). The graph's columns: ``queries``, the IsPushable tests
 it stands for (n alone, 2n(n-1) pairs); ``no-kernel``, the share of its pair tests settled without a
 backend query (a witness, or a movable stuck alone: :mod:`ppp_jax.planners.pairs`, from 16
-movables on); ``kernel q``, the IsPushable queries it sent.
+movables on); ``kernel q``, the IsPushable queries it sent. ``--shortcuts off`` (``on``, ``auto``:
+the default) sets ``PPP_PAIR_SHORTCUTS`` for the runs: every pair test to the backend, as before
+issue 26 (the same graphs and plans, slower).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import statistics
 import subprocess
@@ -43,9 +47,11 @@ import numpy as np
 from omegaconf import OmegaConf
 
 from ppp_jax.generate import GenerationError, GeneratorConfig, random_problem
+from ppp_jax.planners.pairs import SWITCH
 from ppp_jax.pushing_task import generator_config
 
-CONF = Path(__file__).resolve().parents[1] / "conf"
+ROOT = Path(__file__).resolve().parents[1]
+CONF = ROOT / "conf"
 #: The table's columns, in order: (key, header, format).
 COLUMNS = (("generator", "generator", "s"), ("n", "n", "d"), ("size", "grid", "d"), ("seed", "seed", "d"),
            ("status", "status", "s"),
@@ -146,8 +152,12 @@ def run_cell(generator: str, n: int, size: int, seed: int, args) -> dict:
     cmd = [sys.executable, __file__, "--cell", str(n), str(size), str(seed), "--backend", args.backend,
            "--planner", args.planner, "--generator", generator] + ([] if args.learn else ["--no-learn"])
     base = {"generator": generator, "n": n, "size": size, "seed": seed, "planner": args.planner}
+    # this checkout's package first (not whichever one is installed), and the shortcuts' switch
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]),
+           SWITCH: getattr(args, "shortcuts", "auto")}
     try:
-        done = subprocess.run(cmd, capture_output=True, text=True, timeout=args.wall_factor * limit, preexec_fn=cap)
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=args.wall_factor * limit, preexec_fn=cap,
+                              env=env)
     except subprocess.TimeoutExpired as err:  # a machine too loaded to tell
         return {**base, **last_json(err.stdout), "status": "wall limit"}
     if done.returncode < 0:  # SIGXCPU: the CPU limit
@@ -196,6 +206,8 @@ def main() -> None:
                     help="conf/generator/ files (resized) or big:near, big:mid, big:anywhere, big:dense")
     ap.add_argument("--learn", action=argparse.BooleanOptionalAction, default=True,
                     help="LPLAN/ELPLAN with Plan()'s option learn (--no-learn: chronological Plan())")
+    ap.add_argument("--shortcuts", choices=("auto", "on", "off"), default="auto",
+                    help=f"the pair shortcuts ({SWITCH}): auto (from 16 movables on), on, off")
     ap.add_argument("--json", type=Path, help="also write every run's fields to this JSON file")
     ap.add_argument("--cell", nargs=3, type=int, metavar=("N", "SIZE", "SEED"), help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -206,7 +218,7 @@ def main() -> None:
         emit(cell(*args.cell, args.backend, args.planner, args.generator[0], args.learn, emit))
         return
     print(f"# scale: {args.planner}{' (learn)' if args.learn else ''} on {args.backend}, generators {' '.join(args.generator)}, "
-          f"{args.timeout:g} CPU s per run; {time.strftime('%Y-%m-%d %H:%M')}")
+          f"{args.timeout:g} CPU s per run, pair shortcuts {args.shortcuts}; {time.strftime('%Y-%m-%d %H:%M')}")
     print("| " + " | ".join(h for _, h, _ in COLUMNS) + " |\n|" + "---|" * len(COLUMNS))
     cells = []
     for generator in args.generator:

@@ -172,14 +172,29 @@ def test_the_shortcuts_run_from_shortcuts_from_movables():
     assert pairs.SHORTCUTS_FROM > 10  # the paper tables' problems (n <= 10) are planned as before
 
 
+def test_the_environment_switches_the_shortcuts_on_and_off(monkeypatch):
+    be = numba()
+    small = random_problem(scale.scaled("rooms64", 32, 12), 0, backend=be)
+    many = random_problem(scale.scaled("rooms64", 32, 16), 0, backend=be)
+    for value, want in (("off", (False, False)), ("on", (True, True)), ("auto", (False, True)), (" AUTO ", (False, True))):
+        monkeypatch.setenv(pairs.SWITCH, value)
+        assert (pairs.enabled(small, None), pairs.enabled(many, None)) == want
+        assert (build(small, small.start, be)[0].oracle is not None) == want[0]
+    monkeypatch.setenv(pairs.SWITCH, "off")
+    assert pairs.enabled(many, True)  # an explicit argument wins
+    monkeypatch.setenv(pairs.SWITCH, "sometimes")
+    with pytest.raises(ValueError, match="PPP_PAIR_SHORTCUTS='sometimes': expected on, off or auto"):
+        pairs.enabled(many, None)
+
+
 def check_same_plans(cases, be, **knobs):
     """Each (problem, planner arguments) planned twice, the shortcuts off and on: identical results."""
     for p, job in cases:
         with pytest.MonkeyPatch.context() as mp:
-            mp.setattr(pairs, "SHORTCUTS_FROM", 10**9)
+            mp.setenv(pairs.SWITCH, "off")
             before = plan_problem(p, backend=be, **job)
         with pytest.MonkeyPatch.context() as mp:
-            mp.setattr(pairs, "SHORTCUTS_FROM", 1)
+            mp.setenv(pairs.SWITCH, "on")
             for module, name, value in knobs.get("patch", ()):
                 mp.setattr(module, name, value)
             after = plan_problem(p, backend=be, **job)
@@ -211,7 +226,7 @@ def test_the_golden_plans_are_identical_with_every_shortcut_forced_on(monkeypatc
     from . import test_scheduler as ts
 
     built = []
-    monkeypatch.setattr(pairs, "SHORTCUTS_FROM", 1)
+    monkeypatch.setenv(pairs.SWITCH, "on")
     monkeypatch.setattr(neighbourhood, "LOCAL_FROM_CELLS", 0)
     monkeypatch.setattr(lplan, "PREFETCH_ALL", 0)
     init = PairOracle.__init__
@@ -259,9 +274,51 @@ def test_elplan_plans_identical_with_the_host_neighbourhood():
     check_same_plans(cases, be, patch=[(neighbourhood, "LOCAL_FROM_CELLS", 0), (lplan, "PREFETCH_ALL", 0)])
 
 
-def test_a_scale_cell_of_the_big_generator_reports_the_shortcuts():
+def test_a_scale_cell_of_the_big_generator_reports_the_shortcuts(monkeypatch):
+    """The benchmark's cell with the shortcuts (auto: n = 32) and switched off (``--shortcuts off``
+    sets the same variable): the same verdict and plan, every query sent to the backend without them."""
     numba()
     out = scale.cell(32, 64, 0, "numba", "elplan", "big:near")
     assert out["status"] in ("solved", "unsolvable", "limit")
     assert out["pairs"] == 2 * 32 * 31 and 0.5 < out["settled"] <= 1
     assert out["queries"] == 32 + 2 * 32 * 31 and out["kernel_queries"] < out["queries"] / 10
+    monkeypatch.setenv(pairs.SWITCH, "off")
+    off = scale.cell(32, 64, 0, "numba", "elplan", "big:near")
+    assert off["settled"] == 0 and off["kernel_queries"] == off["queries"] == out["queries"]
+    assert {k: off[k] for k in ("status", "moves", "failure", "reason")} == {k: out[k] for k in ("status", "moves", "failure", "reason")}
+
+
+def test_graphs_after_a_push_equal_the_graphs_built_there():
+    """Incremental graphs (issue 26): after movable i is pushed, only its own tests are asked again (its
+    IPG in- and out-edges, its GPG out-edges: a pair test freezes one partner, so no other pair's answer
+    depends on i's anchor), through the same oracle, whose memoized witnesses settle the partners' tests
+    the new footprint does not touch; the graphs equal those built from scratch at the new configuration."""
+    from ppp_jax.planners.elplan import moved
+    from ppp_jax.planners.precedence import answers_steps, blocking_tests, moving_tests
+    from ppp_jax.reference import valid_anchors
+
+    be = numba()
+    checked = 0
+    for p in problems(be)[1:5]:
+        for shortcuts in (True, False):
+            prec, _ = build(p, p.start, be, shortcuts=shortcuts)
+            for index in range(shortcuts, len(p.movables), 6):
+                grid = freeze(p, p.start, others(p, index))
+                valid = valid_anchors(grid, p.movables[index].shape)
+                a = p.start.anchors[index]
+                steps = [(a[0] + dr, a[1] + dc) for dr, dc in ((1, 0), (0, 1), (-1, 0), (0, -1))]
+                c = next((s for s in steps if 0 <= s[0] < p.shape[0] and 0 <= s[1] < p.shape[1] and valid[s]), None)
+                if c is None:
+                    continue
+                cfg = moved(p.start, index, c)
+                tests = moving_tests(p, cfg, index) + blocking_tests(p, cfg, index)
+                before = None if prec.oracle is None else prec.oracle.stats.witness
+                answers = drive(answers_steps(p, tests, prec.oracle), be)
+                assert answers == [bool(x) for x in be.is_pushable([t.query for t in tests])]
+                after = prec.with_moved(p.movables[index].name, tests, answers)
+                full, _ = build(p, cfg, be, shortcuts=False)
+                assert set(after.ipg.edges) == set(full.ipg.edges) and set(after.gpg.edges) == set(full.gpg.edges)
+                if prec.oracle is not None:
+                    assert prec.oracle.stats.witness > before  # partners' memoized witnesses reused
+                checked += 1
+    assert checked >= 8

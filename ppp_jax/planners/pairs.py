@@ -22,6 +22,7 @@ movables on; below that, and where they are off, every test goes to the backend 
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
@@ -48,9 +49,25 @@ CHUNK = 1024
 Test = tuple[int, Cell, int, Cell | None]
 
 
+#: The switch for every planner and tool: ``on`` (any n), ``off`` (every test to the backend, as
+#: before issue 26) or ``auto`` (the default: from :data:`SHORTCUTS_FROM` movables on). The answers,
+#: graphs and plans are the same either way; only the time differs.
+SWITCH = "PPP_PAIR_SHORTCUTS"
+
+
+def switch() -> bool | None:
+    """:data:`SWITCH` from the environment: True (``on``), False (``off``) or None (``auto``, unset)."""
+    text = os.environ.get(SWITCH, "auto").strip().lower()
+    if text not in ("on", "off", "auto"):
+        raise ValueError(f"environment variable {SWITCH}={text!r}: expected on, off or auto")
+    return None if text == "auto" else text == "on"
+
+
 def enabled(problem: Problem, shortcuts: bool | None) -> bool:
-    """Whether the shortcuts answer ``problem``'s tests: ``shortcuts``, or when None whether it has at
-    least :data:`SHORTCUTS_FROM` movables."""
+    """Whether the shortcuts answer ``problem``'s tests: ``shortcuts``, or when None the environment's
+    :data:`SWITCH`, and when that says ``auto`` whether it has at least :data:`SHORTCUTS_FROM` movables."""
+    if shortcuts is None:
+        shortcuts = switch()
     return len(problem.movables) >= SHORTCUTS_FROM if shortcuts is None else bool(shortcuts)
 
 
