@@ -68,9 +68,48 @@ def test_c_paths_stop_early_and_equal_the_reference_with_ties_and_edge_cases():
     total, moves = states.c_path_moves(near.obstacles, arr.lut, arr.lo[0], arr.lo[1], arr.port_off, arr.port_dir,
                                        ref.valid_anchors(near.obstacles, near.shape), np.array(near.goal),
                                        np.array([-1, -1]), np.array(near.start), np.array(near.robot_start),
-                                       1, 1, touched)
+                                       1, 1, touched, -1, states.walk_distances(near.obstacles, *near.robot_start))
     assert total == ref.push_c_path(near).cost and len(moves) == total
     assert 0 < np.count_nonzero(touched) < np.count_nonzero(state_map(near, Costs(), True) < ref.INF) // 2
+
+
+def far_walks() -> list[PushQuery]:
+    """C-path queries on 40x40 rooms-and-corridors maps with the robot starting anywhere (often far
+    from the movable: most of the path is its walk), its goal set or anywhere, some unreachable."""
+    from ppp_jax.generate import rooms_and_corridors
+
+    out = []
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        walls = rooms_and_corridors(rng, 40, 40, (3, 3), (6, 10))
+        for name in ("1x1", "2x2", "1x3"):
+            shape = ALL_SHAPES[name]
+            ok = np.argwhere(ref.valid_anchors(walls, shape))
+            free = np.argwhere(~walls)
+            for _ in range(3):
+                start, goal = (tuple(int(v) for v in ok[i]) for i in rng.choice(len(ok), 2, replace=False))
+                goal = goal if rng.random() < 0.3 else min(map(tuple, ok.tolist()),
+                                                             key=lambda a, s=start: abs(a[0] - s[0] - 3) + abs(a[1] - s[1]))
+                cover = set(shape.cells_at(start))
+                robots = [tuple(int(v) for v in c) for c in free[rng.permutation(len(free))[:6]] if tuple(c) not in cover]
+                out.append(PushQuery(walls, shape, start, goal, robots[0], None))
+                out.append(PushQuery(walls, shape, start, goal, robots[1], robots[2]))
+    return out
+
+
+@pytest.mark.parametrize("costs", [Costs(), Costs(1, 3), Costs(3, 1)])
+def test_c_paths_searched_within_bounds_equal_the_unbounded_search(costs, monkeypatch):
+    """The C-path searched within growing cost bounds (only the states that can lie on a path that
+    cheap) returns exactly the path of the search of every state cheaper than the path (the descent
+    and its ties included), also when the robot walks far, and None where there is no path."""
+    from ppp_jax.compiled import backend
+
+    queries = far_walks()
+    bounded = BACKEND.push_c_paths(queries, costs)
+    monkeypatch.setattr(backend, "BOUNDED_TRIES", 0)
+    assert bounded == BACKEND.push_c_paths(queries, costs)
+    assert sum(p is not None for p in bounded) > len(queries) // 2 and any(p is None for p in bounded)
+    assert max(len(p.steps) for p in bounded if p is not None) > 60  # far walks: several bounds tried
 
 
 def test_footprints_that_are_not_disks_use_the_state_search_and_equal_the_reference():

@@ -119,6 +119,37 @@ def state_map(query: PushQuery, costs: Costs, backward: bool, eps: float | None 
     return cost.reshape(h, w, h, w)
 
 
+#: :func:`c_path`'s bounded searches before the unbounded one: the least cost plus a slack of
+#: :data:`FIRST_SLACK` moves, the slack doubled at each next one.
+BOUNDED_TRIES = 8
+FIRST_SLACK = 8
+
+
+def c_path_bounds(query: PushQuery, costs: Costs, walk: np.ndarray) -> Iterator[int]:
+    """The cost bounds :func:`c_path` searches within, in turn, then -1 (none). A C-path's cost is at
+    least the robot's steps to a cell beside the movable (``walk``: :func:`~.states.walk_distances`
+    from its start) and then the pushes its anchor needs, and the robot's steps to its goal; the
+    search of a bound enters only the states that can lie on a path that cheap (the backward search
+    of the whole map enters every state cheaper than the path: gigabytes when the robot walks far)."""
+    h, w = query.obstacles.shape
+    (ar, ac), (gr, gc) = query.start, query.goal
+    step = min(costs.transit, costs.push)
+    least = 0
+    if query.start != query.goal:
+        beside = {(r + dr, c + dc) for r, c in query.shape.cells_at(query.start)
+                  for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1))} - set(query.shape.cells_at(query.start))
+        near = min((int(walk[r * w + c]) for r, c in beside if 0 <= r < h and 0 <= c < w), default=INF)
+        least = step * min(near, INF) + costs.push * (abs(ar - gr) + abs(ac - gc))
+    if query.robot_goal is not None:
+        least = max(least, step * int(walk[query.robot_goal[0] * w + query.robot_goal[1]]))
+    if least < INF:
+        slack = FIRST_SLACK * max(costs.transit, costs.push)
+        for _ in range(BOUNDED_TRIES):
+            yield least + slack
+            slack *= 2
+    yield -1
+
+
 @announced
 def c_path(query: PushQuery, costs: Costs) -> CPath | None:
     """PushCPath of one query (``robot_start`` set), equal to :func:`ppp_jax.reference.push_c_path`,
@@ -127,10 +158,15 @@ def c_path(query: PushQuery, costs: Costs) -> CPath | None:
         return None
     h, w = query.obstacles.shape
     arr = shape_arrays(query.shape)
-    total, moves = states.c_path_moves(query.obstacles, arr.lut, arr.lo[0], arr.lo[1], arr.port_off, arr.port_dir,
-                                       ports.valid_anchors(query.obstacles, arr.foot), _cell(query.goal),
-                                       _cell(query.robot_goal), _cell(query.start), _cell(query.robot_start),
-                                       costs.transit, costs.push, np.zeros((h * w, h * w), np.int32))
+    anchor_ok = ports.valid_anchors(query.obstacles, arr.foot)
+    walk = states.walk_distances(query.obstacles, *query.robot_start)
+    for bound in c_path_bounds(query, costs, walk):
+        total, moves = states.c_path_moves(query.obstacles, arr.lut, arr.lo[0], arr.lo[1], arr.port_off, arr.port_dir,
+                                           anchor_ok, _cell(query.goal), _cell(query.robot_goal), _cell(query.start),
+                                           _cell(query.robot_start), costs.transit, costs.push,
+                                           np.zeros((h * w, h * w), np.int32), bound, walk)
+        if total < INF:
+            break
     if total >= INF:
         return None
     if moves is None:  # pragma: no cover - a consistent cost map always has a descending move

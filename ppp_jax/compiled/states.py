@@ -58,15 +58,63 @@ def state_costs(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, ro
     n = obst.shape[0] * obst.shape[1]
     cost = np.full((n, n), _INF, np.int32)
     _settle(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, robot, backward, transit, push,
-            stop_anchor, stop_robot, cost, False)
+            stop_anchor, stop_robot, cost, False, -1, _NO_WALK, _NO_WALK)
     return cost
+
+
+#: No bound for :func:`_settle` (its ``walk`` argument unread).
+_NO_WALK = np.zeros(1, np.int64)
+
+
+@njit(cache=True)
+def walk_distances(obst, r0, c0):
+    """``(H*W,) int64``: each cell's robot steps from ``(r0, c0)`` on the free cells of ``obst`` (BFS,
+    4-connected), :data:`~ppp_jax.vocab.INF` where none: a lower bound on the moves of any C-path
+    from there (every move steps the robot one cell; a movable only adds obstacles)."""
+    h, w = obst.shape
+    dist = np.full(h * w, np.int64(_INF), np.int64)
+    queue = np.empty(h * w, np.int64)
+    dist[r0 * w + c0] = 0
+    queue[0] = r0 * w + c0
+    head, tail = 0, 1
+    while head < tail:
+        v = queue[head]
+        head += 1
+        r, c = v // w, v % w
+        for d in range(4):
+            r2, c2 = r + DR[d], c + DC[d]
+            if 0 <= r2 < h and 0 <= c2 < w and not obst[r2, c2] and dist[r2 * w + c2] == _INF:
+                dist[r2 * w + c2] = dist[v] + 1
+                queue[tail] = r2 * w + c2
+                tail += 1
+    return dist
+
+
+@njit(cache=True)
+def _beyond(walk, start, bound, key, ar, ac, rr, rc, transit, push):
+    """Whether state ``(ar, ac, rr, rc)`` reached at cost ``key`` lies beyond ``bound``: ``key`` plus a
+    lower bound on its cost from the state ``start`` (anchor row, col, robot row, col) exceeds it. The
+    lower bound: every move steps the robot one cell (``walk``: :func:`walk_distances` from the
+    start's robot cell; at least the cheaper cost a step), every push the anchor one cell; each
+    changes by at most a move's cost along a move (consistent)."""
+    if bound < 0:
+        return False
+    robot = min(transit, push) * walk[rr * start[4] + rc]
+    anchor = push * (abs(ar - start[0]) + abs(ac - start[1]))
+    return key + max(robot, anchor) > bound
 
 
 @njit(cache=True)
 def _settle(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, robot, backward,
-            transit, push, stop_anchor, stop_robot, cost, lazy):
+            transit, push, stop_anchor, stop_robot, cost, lazy, bound, walk, start):
     """:func:`state_costs` into ``cost`` (``(H*W, H*W)`` int32: INF everywhere, or zeros when
-    ``lazy``: costs + 1 are written, so a lazily zeroed array is touched only where reached)."""
+    ``lazy``: costs + 1 are written, so a lazily zeroed array is touched only where reached).
+
+    ``bound`` >= 0: no state :func:`_beyond` it (from state ``start``: anchor row, col, robot row,
+    col, the grid's width; ``walk`` from its robot cell) is entered. Every state whose cost plus its
+    lower bound from ``start`` is at most ``bound`` still gets its exact cost (the states
+    of its least-cost path to the sources have no larger sum: the lower bound is consistent), in the
+    same order; the others are left unreached or at a cost no lower than theirs."""
     h, w = obst.shape
     if not anchor_ok[source[0], source[1]]:
         return
@@ -96,6 +144,8 @@ def _settle(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, robot,
             if robot[0] >= 0 and (rr != robot[0] or rc != robot[1]):
                 continue
             if free[rr, rc] and not _in_foot(lut, lo_r, lo_c, ar0, ac0, rr, rc):
+                if _beyond(walk, start, bound, 0, ar0, ac0, rr, rc, transit, push):
+                    continue
                 _put(cost, ar0 * w + ac0, rr * w + rc, 0, lazy)
                 queue0[tail0] = _pack(ar0, ac0, rr, rc)
                 keys0[tail0] = 0
@@ -121,7 +171,7 @@ def _settle(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, robot,
             r2, c2 = rr + DR[d], rc + DC[d]
             if not (0 <= r2 < h and 0 <= c2 < w and free[r2, c2]) or _in_foot(lut, lo_r, lo_c, ar, ac, r2, c2):
                 continue
-            if nxt < _get(cost, a, r2 * w + c2, lazy):
+            if nxt < _get(cost, a, r2 * w + c2, lazy) and not _beyond(walk, start, bound, nxt, ar, ac, r2, c2, transit, push):
                 _put(cost, a, r2 * w + c2, nxt, lazy)
                 queue0[tail0] = _pack(ar, ac, r2, c2)
                 keys0[tail0] = nxt
@@ -140,7 +190,7 @@ def _settle(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, robot,
             if not (0 <= tr < h and 0 <= tc < w and free[tr, tc]):
                 continue  # backward: the robot's cell before the push must be free
             b, t = br * w + bc, tr * w + tc
-            if nxt < _get(cost, b, t, lazy):
+            if nxt < _get(cost, b, t, lazy) and not _beyond(walk, start, bound, nxt, br, bc, tr, tc, transit, push):
                 _put(cost, b, t, nxt, lazy)
                 if split:
                     queue1[tail1] = _pack(br, bc, tr, tc)
@@ -154,7 +204,7 @@ def _settle(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, robot,
 
 @njit(cache=True)
 def c_path_moves(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, goal, robot_goal, start, robot_start,
-                 transit, push, cost):
+                 transit, push, cost, bound, walk):
     """PushCPath from ``(start, robot_start)`` to ``(goal, robot_goal)``: the start's cost and the
     moves (int8: direction 0..3 = u d l r, plus 4 for a push; None with no descending move).
 
@@ -163,13 +213,20 @@ def c_path_moves(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, goal, rob
     each state the first direction in the order u d l r whose move (a transit into a free cell, else a
     push from a port of that direction to a valid anchor, else none) reaches a state costing exactly
     the move's cost less. ``cost``: a zeroed ``(H*W, H*W)`` int32 array (NumPy's large zeros are
-    mapped lazily: only the pages of reached states are touched).
+    mapped lazily: only the pages of reached states are touched). ``bound`` >= 0: the search enters
+    only states whose cost plus a lower bound on their cost from the start is at most ``bound``
+    (:func:`_settle`); a start cost at most ``bound`` is then the exact one, and so is every cost the
+    descent reads (those of states on least-cost paths from the start), so the moves are the same as
+    unbounded; a larger or no start cost returns INF (try a larger bound). ``walk``:
+    :func:`walk_distances` from ``robot_start`` (read only with a bound).
     """
     h, w = obst.shape
     ar, ac, rr, rc = start[0], start[1], robot_start[0], robot_start[1]
     _settle(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, goal, robot_goal, True, transit, push,
-            ar * w + ac, rr * w + rc, cost, True)
+            ar * w + ac, rr * w + rc, cost, True, bound, walk, np.array([ar, ac, rr, rc, w], np.int64))
     total = _get(cost, ar * w + ac, rr * w + rc, True)
+    if bound >= 0 and total > bound:
+        total = _INF
     moves = np.empty(0 if total >= _INF else total // min(transit, push), np.int8)
     if total >= _INF:
         return total, moves
