@@ -68,7 +68,7 @@ def test_c_paths_stop_early_and_equal_the_reference_with_ties_and_edge_cases():
     total, moves = states.c_path_moves(near.obstacles, arr.lut, arr.lo[0], arr.lo[1], arr.port_off, arr.port_dir,
                                        ref.valid_anchors(near.obstacles, near.shape), np.array(near.goal),
                                        np.array([-1, -1]), np.array(near.start), np.array(near.robot_start),
-                                       1, 1, touched, -1, states.walk_distances(near.obstacles, *near.robot_start))
+                                       1, 1, touched, -1, states.walk_distances(near.obstacles, *near.robot_start), 0)
     assert total == ref.push_c_path(near).cost and len(moves) == total
     assert 0 < np.count_nonzero(touched) < np.count_nonzero(state_map(near, Costs(), True) < ref.INF) // 2
 

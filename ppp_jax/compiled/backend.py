@@ -125,29 +125,29 @@ BOUNDED_TRIES = 8
 FIRST_SLACK = 8
 
 
-def c_path_bounds(query: PushQuery, costs: Costs, walk: np.ndarray) -> Iterator[int]:
-    """The cost bounds :func:`c_path` searches within, in turn, then -1 (none). A C-path's cost is at
-    least the robot's steps to a cell beside the movable (``walk``: :func:`~.states.walk_distances`
-    from its start) and then the pushes its anchor needs, and the robot's steps to its goal; the
-    search of a bound enters only the states that can lie on a path that cheap (the backward search
-    of the whole map enters every state cheaper than the path: gigabytes when the robot walks far)."""
+def c_path_bounds(query: PushQuery, costs: Costs, walk: np.ndarray) -> tuple[int, list[int]]:
+    """The least cost of the robot's walk to a cell beside the movable (``walk``:
+    :func:`~.states.walk_distances` from its start; INF when none), and the cost bounds
+    :func:`c_path` searches within, in turn, ending with -1 (none). A C-path costs at least that walk
+    and then the pushes its anchor needs, and the robot's walk to its goal; the search of a bound
+    enters only the states that can lie on a path that cheap (the backward search of the whole map
+    enters every state cheaper than the path: gigabytes when the robot walks far)."""
     h, w = query.obstacles.shape
     (ar, ac), (gr, gc) = query.start, query.goal
     step = min(costs.transit, costs.push)
-    least = 0
-    if query.start != query.goal:
-        beside = {(r + dr, c + dc) for r, c in query.shape.cells_at(query.start)
-                  for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1))} - set(query.shape.cells_at(query.start))
-        near = min((int(walk[r * w + c]) for r, c in beside if 0 <= r < h and 0 <= c < w), default=INF)
-        least = step * min(near, INF) + costs.push * (abs(ar - gr) + abs(ac - gc))
+    cells = set(query.shape.cells_at(query.start))
+    beside = {(r + dr, c + dc) for r, c in cells for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1))} - cells
+    near = step * min(min((int(walk[r * w + c]) for r, c in beside if 0 <= r < h and 0 <= c < w), default=INF), INF)
+    least = 0 if query.start == query.goal else near + costs.push * (abs(ar - gr) + abs(ac - gc))
     if query.robot_goal is not None:
         least = max(least, step * int(walk[query.robot_goal[0] * w + query.robot_goal[1]]))
-    if least < INF:
+    bounds = []
+    if least < INF and near < INF:
         slack = FIRST_SLACK * max(costs.transit, costs.push)
         for _ in range(BOUNDED_TRIES):
-            yield least + slack
+            bounds.append(least + slack)
             slack *= 2
-    yield -1
+    return min(near, INF), [*bounds, -1]
 
 
 @announced
@@ -160,11 +160,12 @@ def c_path(query: PushQuery, costs: Costs) -> CPath | None:
     arr = shape_arrays(query.shape)
     anchor_ok = ports.valid_anchors(query.obstacles, arr.foot)
     walk = states.walk_distances(query.obstacles, *query.robot_start)
-    for bound in c_path_bounds(query, costs, walk):
+    near, bounds = c_path_bounds(query, costs, walk)
+    for bound in bounds:
         total, moves = states.c_path_moves(query.obstacles, arr.lut, arr.lo[0], arr.lo[1], arr.port_off, arr.port_dir,
                                            anchor_ok, _cell(query.goal), _cell(query.robot_goal), _cell(query.start),
                                            _cell(query.robot_start), costs.transit, costs.push,
-                                           np.zeros((h * w, h * w), np.int32), bound, walk)
+                                           np.zeros((h * w, h * w), np.int32), bound, walk, near)
         if total < INF:
             break
     if total >= INF:

@@ -93,14 +93,20 @@ def walk_distances(obst, r0, c0):
 @njit(cache=True)
 def _beyond(walk, start, bound, key, ar, ac, rr, rc, transit, push):
     """Whether state ``(ar, ac, rr, rc)`` reached at cost ``key`` lies beyond ``bound``: ``key`` plus a
-    lower bound on its cost from the state ``start`` (anchor row, col, robot row, col) exceeds it. The
-    lower bound: every move steps the robot one cell (``walk``: :func:`walk_distances` from the
-    start's robot cell; at least the cheaper cost a step), every push the anchor one cell; each
-    changes by at most a move's cost along a move (consistent)."""
+    lower bound on its cost from the state ``start`` (anchor row, col, robot row, col, the grid's
+    width, the least cost of the robot's walk to a cell beside the movable) exceeds it.
+
+    The lower bound is the larger of the robot's walk (``walk``: :func:`walk_distances` from the
+    start's robot cell, at the cheaper cost a step: every move steps the robot one cell) and, once
+    the anchor has left its start, that walk to the movable's side plus a push a cell of the
+    anchor's distance. Consistent (along a move it grows by at most the move's cost): the first push
+    leaves the robot beside the start's footprint, so its walk there was at least the least one.
+    """
     if bound < 0:
         return False
     robot = min(transit, push) * walk[rr * start[4] + rc]
-    anchor = push * (abs(ar - start[0]) + abs(ac - start[1]))
+    moved = abs(ar - start[0]) + abs(ac - start[1])
+    anchor = start[5] + push * moved if moved else 0
     return key + max(robot, anchor) > bound
 
 
@@ -204,7 +210,7 @@ def _settle(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, robot,
 
 @njit(cache=True)
 def c_path_moves(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, goal, robot_goal, start, robot_start,
-                 transit, push, cost, bound, walk):
+                 transit, push, cost, bound, walk, near):
     """PushCPath from ``(start, robot_start)`` to ``(goal, robot_goal)``: the start's cost and the
     moves (int8: direction 0..3 = u d l r, plus 4 for a push; None with no descending move).
 
@@ -218,12 +224,13 @@ def c_path_moves(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, goal, rob
     (:func:`_settle`); a start cost at most ``bound`` is then the exact one, and so is every cost the
     descent reads (those of states on least-cost paths from the start), so the moves are the same as
     unbounded; a larger or no start cost returns INF (try a larger bound). ``walk``:
-    :func:`walk_distances` from ``robot_start`` (read only with a bound).
+    :func:`walk_distances` from ``robot_start``, ``near`` the least cost of the robot's walk to a cell
+    beside the movable at ``start`` (both read only with a bound).
     """
     h, w = obst.shape
     ar, ac, rr, rc = start[0], start[1], robot_start[0], robot_start[1]
     _settle(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, goal, robot_goal, True, transit, push,
-            ar * w + ac, rr * w + rc, cost, True, bound, walk, np.array([ar, ac, rr, rc, w], np.int64))
+            ar * w + ac, rr * w + rc, cost, True, bound, walk, np.array([ar, ac, rr, rc, w, near], np.int64))
     total = _get(cost, ar * w + ac, rr * w + rc, True)
     if bound >= 0 and total > bound:
         total = _INF
