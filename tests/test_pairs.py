@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from ppp_jax.backends import get_backend
+from ppp_jax.errors import InputError
 from ppp_jax.generate import GeneratorConfig, random_problem
 from ppp_jax.generate_big import BigConfig, big_problem, dense
 from ppp_jax.planners import lplan, neighbourhood, pairs, plan_problem, witness
@@ -183,8 +184,19 @@ def test_the_environment_switches_the_shortcuts_on_and_off(monkeypatch):
     monkeypatch.setenv(pairs.SWITCH, "off")
     assert pairs.enabled(many, True)  # an explicit argument wins
     monkeypatch.setenv(pairs.SWITCH, "sometimes")
-    with pytest.raises(ValueError, match="PPP_PAIR_SHORTCUTS='sometimes': expected on, off or auto"):
+    with pytest.raises(InputError, match="environment variable PPP_PAIR_SHORTCUTS: expected on, off or auto, not 'sometimes'"):
         pairs.enabled(many, None)
+
+
+def test_a_bad_switch_value_is_a_one_line_error_of_the_cli(monkeypatch, capsys):
+    from ppp_jax.cli import main
+
+    monkeypatch.setenv(pairs.SWITCH, "maybe")
+    code = main(["plan", str(ROOT / "examples" / "one_box.txt"), "--backend", "numba"])
+    err = capsys.readouterr().err
+    assert code == 2 and "Traceback" not in err
+    assert err.strip().splitlines()[-1] == ("ppp-jax: error: environment variable PPP_PAIR_SHORTCUTS: expected on, off "
+                                            "or auto, not 'maybe'")
 
 
 def check_same_plans(cases, be, **knobs):

@@ -28,6 +28,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ..errors import InputError
 from ..queries import PushQuery
 from ..vocab import Cell
 from ..world import Config, Problem
@@ -57,9 +58,10 @@ SWITCH = "PPP_PAIR_SHORTCUTS"
 
 def switch() -> bool | None:
     """:data:`SWITCH` from the environment: True (``on``), False (``off``) or None (``auto``, unset)."""
-    text = os.environ.get(SWITCH, "auto").strip().lower()
-    if text not in ("on", "off", "auto"):
-        raise ValueError(f"environment variable {SWITCH}={text!r}: expected on, off or auto")
+    raw = os.environ.get(SWITCH, "auto")
+    text = raw.strip().lower()
+    if text not in ("on", "off", "auto"):  # a user's mistake: one line, exit code 2 from the CLI
+        raise InputError(f"expected on, off or auto, not {raw!r}", f"environment variable {SWITCH}")
     return None if text == "auto" else text == "on"
 
 
