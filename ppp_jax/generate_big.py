@@ -26,7 +26,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy import ndimage
 
-from .generate import SHAPES, GenerationError, movable_name, narrow_cells, rooms_and_corridors
+from .generate import SHAPES, GenerationError, _flat_verdict, movable_name, narrow_cells, rooms_and_corridors
 from .queries import PushQuery
 from .reference import valid_anchors
 from .world import Cell, Config, Movable, Problem, Shape, freeze
@@ -258,11 +258,12 @@ def _flat_fails(problem: Problem, backend) -> bool:
     1. some movable's goal covers a later movable's start: that push is blocked (proof, no backend);
     2. some movable's start and goal are not connected through the valid anchors of that grid: no
        push reaches it (proof, no backend);
-    3. the reachable goal contacts of each push in turn (one cheap query each, not a C-path): the
-       flat planner fails at the first push without any; when a push's contacts lie in more than one
+    3. the reachable goal contacts of each push in turn (one cheap query each, not a C-path;
+       :func:`~ppp_jax.generate._flat_verdict`, the paper generator's): the flat planner fails at
+       the first push without any; when a push's contacts lie in more than one
        component of the robot's next free space (which one the optimal path ends in matters), or a
        movable starts at its goal, this cannot tell and
-    4. the flat planner itself decides (n optimal C-paths: a second each for far goals at 128x128).
+    4. the flat planner itself decides (n optimal C-paths).
     """
     h, w = problem.shape
     owner = np.full((h, w), -1, np.int64)
@@ -281,31 +282,10 @@ def _flat_fails(problem: Problem, backend) -> bool:
             if not labels[m.start] or labels[m.start] != labels[m.goal]:
                 return True
         anchors[i] = m.goal
-    verdict = _contacts_verdict(problem, backend)
+    verdict = _flat_verdict(problem, backend)
     if verdict is not None:
         return not verdict
     from .planners import plan_problem
 
     return plan_problem(problem, planner="flat", backend=backend).status != "solved"
 
-
-def _contacts_verdict(problem: Problem, backend) -> bool | None:
-    """Whether the flat planner solves ``problem``, from the reachable goal contacts of its pushes
-    (step 3 of :func:`_flat_fails`); None when they cannot tell."""
-    anchors, robot, n = [m.start for m in problem.movables], problem.robot_start, len(problem.movables)
-    for i, m in enumerate(problem.movables):
-        if m.start == m.goal:
-            return None
-        grid = freeze(problem, Config(robot, tuple(anchors)), [j for j in range(n) if j != i])
-        query = PushQuery(grid, m.shape, m.start, m.goal, robot, problem.robot_goal if i == n - 1 else None)
-        contacts = backend.reachable_contacts([query])[0]
-        if not contacts:
-            return False
-        if i == n - 1:
-            return True
-        anchors[i] = m.goal
-        labels, _ = ndimage.label(~freeze(problem, Config(robot, tuple(anchors)), range(n)))
-        if len({int(labels[c]) for c in contacts}) != 1:
-            return None
-        robot = contacts[0]
-    return True
