@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib.util
+import os
 import subprocess
 import sys
 from dataclasses import replace
@@ -146,8 +147,10 @@ def test_64_movables_on_64x64_end_in_60_s_with_the_graph_in_5_s(seed):
 @pytest.mark.slow
 def test_the_scale_table_runs_each_cell_in_its_own_process():
     done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "scale.py"), "--n", "6", "10", "--sizes", "32",
-                           "--seeds", "0", "--timeout", "60"], capture_output=True, text=True, check=True, timeout=600)
-    rows = [line for line in done.stdout.splitlines() if line.startswith(("| 6 | 32 |", "| 10 | 32 |"))]  # not the summary
+                           "--seeds", "0", "--timeout", "60"], capture_output=True, text=True, check=True, timeout=600,
+                          env={**os.environ, "PYTHONPATH": str(ROOT)})  # this checkout's package
+    rows = [line for line in done.stdout.splitlines()
+            if line.startswith(("| rooms64 | 6 | 32 |", "| rooms64 | 10 | 32 |"))]  # not the summary
     assert len(rows) == 2 and all("| solved |" in r or "| unsolvable |" in r for r in rows), done.stdout
 
 
