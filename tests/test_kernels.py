@@ -53,12 +53,12 @@ def query_from(seed: int, shape_name: str) -> PushQuery:
 
 
 def test_port_connectivity_equals_connected_components_of_the_free_space(backend):
-    """The planar rule of kernels.tables against SciPy's labelling, for every anchor and port pair."""
+    """The planar rule of port_tables against SciPy's labelling, for every anchor and port pair."""
     import jax
 
     from ppp_jax.kernels import bits, ports
     from ppp_jax.kernels.batch import TABLE_KEYS, bucket_of, pack
-    from ppp_jax.kernels.tables import PortTables
+    from ppp_jax.port_tables import PortTables
 
     rng = np.random.default_rng(7)
     checked = 0
@@ -291,7 +291,7 @@ def test_long_batches_run_in_calls_of_the_search_capacity_with_the_reference_ans
 
     def counted(items, launch):
         items = list(items)
-        calls.append([len(item[1]) for item in items if isinstance(item, tuple)])  # search calls: (bucket, part, graphs)
+        calls.append([len(item[0]) for item in items if isinstance(item, tuple)])  # search calls: (part, graphs)
         return pipelined(items, launch)
 
     monkeypatch.setattr(batch, "pipelined", counted)
@@ -299,13 +299,22 @@ def test_long_batches_run_in_calls_of_the_search_capacity_with_the_reference_ans
     assert fresh.is_pushable(queries).tolist() == [ref.is_pushable(q) for q in queries]
     assert fresh.reachable_contacts(queries) == [ref.reachable_contacts(q) for q in queries]
     assert [c for c in calls if c] == [[8, 8, 3], [8, 8, 3]]
-    assert any(k[0] == "port_search" and k[1][0] == 8 for k in batch.TRACES)  # a program of capacity 8
+    assert any(k[0] == "port_search" and k[2] == (8, 12) for k in batch.TRACES)  # query rows: capacity 8
+    # a call also holds at most GRAPH_CAPACITY distinct graphs: queries in order, split at either bound
+    asked = [(i, f"g{i // 2}") for i in range(20)]  # 10 graphs, two queries each
+    cut = batch.search_calls(asked)
+    assert [len(part) for part, _ in cut] == [8, 8, 4] and [len(rows) for _, rows in cut] == [4, 4, 2]
+    monkeypatch.setattr(batch, "GRAPH_CAPACITY", 3)
+    cut = batch.search_calls(asked)
+    assert [len(part) for part, _ in cut] == [6, 6, 6, 2] and all(len(rows) <= 3 for _, rows in cut)
+    assert [i for part, _ in cut for i, _ in part] == list(range(20))
+    assert all(rows[key] < len(rows) for part, rows in cut for _, key in part)
 
 
 def test_stacked_labels_equal_labelling_each_grid():
     """One labelling call over a stack of grids gives each grid the labels it would get alone: the
     same partition of its obstacle cells, with the outside and the margin one component."""
-    from ppp_jax.kernels.tables import obstacle_labels
+    from ppp_jax.port_tables import obstacle_labels
 
     rng = np.random.default_rng(3)
     grids = [rng.random((int(rng.integers(3, 17)), int(rng.integers(3, 17)))) < 0.4 for _ in range(5)]
@@ -348,7 +357,7 @@ def test_cost_maps_compile_once_per_grid_size_and_anchor_cap(backend):
     anchors are those pushes join to the source, so a forward map may have another cap)."""
     from ppp_jax.kernels.batch import traces
     from ppp_jax.kernels.costmap import _anchors
-    from ppp_jax.kernels.tables import grid_bucket
+    from ppp_jax.port_tables import grid_bucket
 
     fresh = jax_backend()
     queries = [query_from(s, "2x2") for s in range(500, 530)]
@@ -395,7 +404,7 @@ import ppp_jax.kernels
 print("jax" in sys.modules)
 import jax
 before = dict(jax.config.values)
-from ppp_jax.kernels import backend, batch, bits, config, costmap, ports, tables, tabletop  # noqa: F401
+from ppp_jax.kernels import backend, batch, bits, config, costmap, ports, tabletop  # noqa: F401
 print(dict(jax.config.values) == before, config.APPLIED is None)
 """
 
@@ -428,7 +437,7 @@ FAR_SHAPES = [
 
 def test_port_slots_shared_port_cells_and_wide_margins_equal_the_reference(backend):
     from ppp_jax.kernels.batch import bucket_of
-    from ppp_jax.kernels.tables import shape_tables
+    from ppp_jax.port_tables import shape_tables
 
     t = shape_tables(FAR_SHAPES[0])
     assert t.sizes[2] == 16 and sorted(t.slot_port.tolist()) == list(range(16))  # 3 ports up: 4 slots each

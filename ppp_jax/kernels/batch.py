@@ -8,7 +8,7 @@ pair of lanes, no ``while_loop``) and keeps it in the :data:`GRAPHS` cache for l
 :func:`search_ports` answers IsPushable and the contacts, a call's queries searched one after
 another by one looped program (:func:`looped`).
 
-Grids are padded with walls up to multiples of :data:`~.tables.GRID_QUANTUM`, shape tables to size
+Grids are padded with walls up to multiples of :data:`~ppp_jax.port_tables.GRID_QUANTUM`, shape tables to size
 classes (:data:`MIN_SIZES`), and calls to fixed capacities whose use is data (the query count), so
 a sweep compiles each kernel once per grid bucket (see docs/kernels.md, "Cold start"). Results
 return to NumPy once per call, one array each.
@@ -26,11 +26,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..port_tables import PortTables, grid_bucket, obstacle_labels, shape_tables, table_stack
 from ..queries import PushQuery
 from ..world import Shape
 from . import bits, ports
 from .config import ensure_configured, env_int
-from .tables import PortTables, grid_bucket, obstacle_labels, shape_tables, table_stack
 
 #: Queries per port-search call (``PPP_JAX_SEARCH_CAPACITY``): a batch is cut into calls of at most
 #: this many queries, which the kernel searches one after another in a ``fori_loop`` whose trip
@@ -137,7 +137,7 @@ def group(queries: Sequence[PushQuery]) -> dict[Bucket, list[int]]:
 
 def pack(grids: Sequence[tuple[np.ndarray, Shape]], bucket: Bucket, size: int) -> dict[str, np.ndarray]:
     """Stack ``(grid, shape)`` pairs (grids at most the bucket's size, padded with walls) into the
-    inputs of :func:`~.ports.port_planes` (:class:`~.tables.PortTables` fields), ``size`` rows: the
+    inputs of :func:`~.ports.port_planes` (:class:`~ppp_jax.port_tables.PortTables` fields), ``size`` rows: the
     rows past ``len(grids)`` (padding lanes) are all walls with the first row's shape."""
     obst, labels = obstacle_labels([g for g, _ in grids], bucket.height, bucket.width, bucket.margin, size)
     shapes = [shape for _, shape in grids]
@@ -287,35 +287,39 @@ def search_ports(queries: Sequence[PushQuery], first_only: bool, cached: dict) -
     (:func:`looped`): one program per grid bucket, whatever the batch."""
     results: list = [None] * len(queries)
     fn = _compiled("port_search", looped(ports.search_row), cached, static_argnames=("layout",))
-    calls = []
     for bucket, idx in group(queries).items():
         keys, records = port_graphs([queries[i] for i in idx], bucket, cached)
-        part: list[int] = []
-        rows: dict[tuple, int] = {}  # this call's graphs, by key -> record row
-        for i, key in zip(idx, keys, strict=True):
-            if len(part) == SEARCH_CAPACITY or (key not in rows and len(rows) == GRAPH_CAPACITY):
-                calls.append((bucket, part, rows))
-                part, rows = [], {}
-            part.append(i)
-            rows.setdefault(key, len(rows))
-        calls.append((bucket, part, rows))
-        graph_of = dict(zip(idx, keys, strict=True))
         layout = layout_of(bucket)
 
-        def launch(call, device, records=records, graph_of=graph_of, layout=layout):
-            _, part, rows = call
+        def launch(call, device, records=records, layout=layout):
+            part, rows = call
             # rows past the call's graphs are never read: empty, not zeros (a fresh 77 KiB of zeros
             # cost 60 us a call, half of a one-query call's host work)
             table = np.empty((GRAPH_CAPACITY, layout.size), np.uint32)
             table[: len(rows)] = [records[key] for key in rows]
-            q = query_rows([queries[i] for i in part], [rows[graph_of[i]] for i in part], first_only, SEARCH_CAPACITY)
+            q = query_rows([queries[i] for i, _ in part], [rows[key] for _, key in part], first_only, SEARCH_CAPACITY)
             return fn(placed(table, device), placed(q, device), np.int32(len(part)), layout=layout)
 
-        for (_, part, _), out in pipelined(calls, launch):
-            for j, i in enumerate(part):
+        for (part, _), out in pipelined(search_calls(list(zip(idx, keys, strict=True))), launch):
+            for j, (i, _) in enumerate(part):
                 results[i] = out[j]
-        calls = []
     return results
+
+
+def search_calls(asked: list[tuple[int, tuple]]) -> list[tuple[list[tuple[int, tuple]], dict[tuple, int]]]:
+    """``(query index, graph key)`` pairs cut, in order, into calls of at most :data:`SEARCH_CAPACITY`
+    queries on at most :data:`GRAPH_CAPACITY` distinct graphs: ``(part, rows)``, ``rows`` giving
+    each graph of the call its record row."""
+    calls: list = []
+    part: list[tuple[int, tuple]] = []
+    rows: dict[tuple, int] = {}
+    for i, key in asked:
+        if len(part) == SEARCH_CAPACITY or (key not in rows and len(rows) == GRAPH_CAPACITY):
+            calls.append((part, rows))
+            part, rows = [], {}
+        part.append((i, key))
+        rows.setdefault(key, len(rows))
+    return [*calls, (part, rows)] if part else calls
 
 
 def looped(one: Callable) -> Callable:

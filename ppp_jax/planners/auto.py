@@ -11,7 +11,8 @@ checked before each perturbation and at every Plan() call); ELPLAN-k stops (``li
 budget or when it has spent :data:`ELPLAN_K_SHARE` of the seconds left (checked at each perturbation
 node and Plan() call), and the sequential stage gets the seconds left (and the full node budget); a
 stage is skipped when no time is left.
-ELPLAN-k is also skipped when the start is dead by the sequential planner's pairwise test
+Under chain pushes (``pushes: chain``) only the sequential stage runs: the precedence-graph planners
+are SP^1-only. ELPLAN-k is also skipped when the start is dead by the sequential planner's pairwise test
 (:func:`~ppp_jax.planners.sequential.frozen_off_goal`: movables that block each other's every push,
 one off its goal), which the sequential stage then reports at once as ``unsolvable``.
 :func:`stages` is the one place that lists them. The result is the
@@ -33,6 +34,7 @@ from ..backends import Backend
 from ..queries import Costs
 from ..vocab import AUTO_STAGES, AutoStage
 from ..world import Problem
+from .assignment import one_assignment
 from .elplan import DEFAULT_EPS, plan_elplan
 from .elplan_k import DEFAULT_BOUNDS, Bounds, plan_elplan_k
 from .lplan import DEFAULT_SEARCH, SearchOptions
@@ -54,20 +56,24 @@ class Stage:
 
 
 def stages(limit: int | None = None, eps: float = DEFAULT_EPS, options: SearchOptions = DEFAULT_SEARCH,
-           bounds: Bounds = DEFAULT_BOUNDS) -> tuple[Stage, ...]:
-    """The stages in AUTO_STAGES order."""
+           bounds: Bounds = DEFAULT_BOUNDS, bound: bool = True) -> tuple[Stage, ...]:
+    """The stages in AUTO_STAGES order; ``bound``: the sequential stage's assignment bound."""
 
     learning = replace(options, learn=True)
 
     def elplan(problem: Problem, backend: Backend, costs: Costs, budget: Budget) -> PlanResult:
-        return plan_elplan(problem, backend, costs, limit, False, eps, learning, budget.seconds)
+        return one_assignment(problem, plan_elplan(problem, backend, costs, limit, False, eps, learning,
+                                                   budget.seconds))
 
     def elplan_k(problem: Problem, backend: Backend, costs: Costs, budget: Budget) -> PlanResult:
         share = budget.seconds * ELPLAN_K_SHARE
         capped = replace(bounds, seconds=share if bounds.seconds is None else min(bounds.seconds, share))
-        return plan_elplan_k(problem, backend, costs, limit, False, eps, learning, capped)
+        return one_assignment(problem, plan_elplan_k(problem, backend, costs, limit, False, eps, learning, capped))
 
-    return (Stage("elplan", elplan), Stage("elplan-k", elplan_k), Stage("sequential", plan_sequential))
+    def sequential(problem: Problem, backend: Backend, costs: Costs, budget: Budget) -> PlanResult:
+        return plan_sequential(problem, backend, costs, budget, bound=bound)
+
+    return (Stage("elplan", elplan), Stage("elplan-k", elplan_k), Stage("sequential", sequential))
 
 
 def summed(results: list[PlanResult], attr: str) -> dict:
@@ -81,13 +87,16 @@ def summed(results: list[PlanResult], attr: str) -> dict:
 
 def plan_auto(problem: Problem, backend: Backend, costs: Costs = Costs(), limit: int | None = None,
               eps: float = DEFAULT_EPS, budget: Budget = DEFAULT_BUDGET, options: SearchOptions = DEFAULT_SEARCH,
-              bounds: Bounds = DEFAULT_BOUNDS) -> PlanResult:
+              bounds: Bounds = DEFAULT_BOUNDS, bound: bool = True) -> PlanResult:
     """The first stage's plan that solves ``problem``, or why none did (see the module docstring)."""
     deadline = time.perf_counter() + budget.seconds
     results: list[PlanResult] = []
     names: list[AutoStage] = []
+    chain = problem.pushes == "chain"
     dead = bool(frozen_off_goal(problem, problem.start.anchors))
-    for stage in stages(limit, eps, options, bounds):
+    for stage in stages(limit, eps, options, bounds, bound):
+        if chain and stage.name != "sequential":
+            continue  # the precedence-graph planners are SP^1-only
         if dead and stage.name == "elplan-k":
             continue  # no perturbation can help: the sequential stage proves it unsolvable
         left = deadline - time.perf_counter()

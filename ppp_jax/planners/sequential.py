@@ -23,8 +23,16 @@ pusher must stand); they can never move again, so a state where one of them is o
 dead (checked when the state is popped).
 
 Movables without a goal are moved as the search needs and cost nothing in the heuristic; a movable
-of a group may end on any of its group's goals (its estimate is the least over them) and the goal
-test is :func:`~ppp_jax.world.misplaced`'s, so the set is honoured.
+of a group may end on any of its group's goals and the goal test is
+:func:`~ppp_jax.world.misplaced`'s, so the set is honoured. In (a) a group of two or more counts
+the assignment bound (a minimum-cost matching of its members to its goals on those push distances;
+each goal ends with one member), and a state where no matching of finite cost exists is pruned;
+with ``bound=False``, and under chain pushes, each member counts its least distance over the goals.
+
+Under chain pushes (``pushes: chain``) the successors also hold every single push that moves more
+than one movable (:meth:`Search.chain_pushes`), the dead test takes every shape with the ``any``
+contact rule and :func:`frozen` the chain rule; (a) is then no bound (one push may move several
+movables), so the plan has no cost guarantee, but the search stays complete.
 
 The search orders states by f = g + weight * h (:data:`DEFAULT_WEIGHT`; weight 1 is A*) and
 reopens a state reached again at a lower g, so a plan costs at most weight times the cheapest plan
@@ -40,20 +48,22 @@ from __future__ import annotations
 
 import heapq
 import itertools
-from collections.abc import Iterator
-from dataclasses import dataclass, field
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
 from scipy import ndimage
+from scipy.optimize import linear_sum_assignment
 
 from ..backends import Backend
 from ..queries import INF, Costs, PushQuery
 from ..reference import valid_anchors
-from ..vocab import ProblemClass
-from ..world import DIRECTIONS, Cell, Config, Problem, Shape, freeze, misplaced, shifted
-from .assemble import Push, join, realize
-from .geometry import free_contacts, others
+from ..simulate import InvalidMove, chained
+from ..vocab import DIR_VECTORS, ProblemClass
+from ..world import DIRECTIONS, Cell, Config, Problem, Shape, freeze, misplaced, occupancy, shifted
+from .assemble import Leg, Push, join, realize
+from .geometry import free_contacts, others, walk, walk_tree
 from .result import PlanResult, Segment, timed, zero_timings
 from .scheduler import NO_DEADLINE, Deadline
 
@@ -86,12 +96,28 @@ class State(NamedTuple):
     robot: Cell
 
 
+class ChainPush(NamedTuple):
+    """A successor that is one chain push (``pushes: chain``): the robot walks to ``cell`` and steps
+    ``letter``, moving the movable there and every movable it runs into."""
+
+    cell: Cell
+    letter: str
+
+
+#: One step of a plan: the state before, the movable pushed (the one the robot touches), the state
+#: after, and the chain push when it is one (None: a macro push).
+Macro = tuple[State, int, State, ChainPush | None]
+
+
 @dataclass(frozen=True)
 class Budget:
-    """When the search stops with ``limit``: after ``nodes`` expansions or ``seconds`` of wall time."""
+    """When the search stops with ``limit``: after ``nodes`` expansions or ``seconds`` of wall time.
+    ``anytime``: a plan found does not end the search; it goes on for cheaper ones until the budget
+    or the bound ends it, and returns the cheapest (:meth:`Search.run`)."""
 
     nodes: int = DEFAULT_NODE_BUDGET
     seconds: float = DEFAULT_TIME_BUDGET
+    anytime: bool = False
 
 
 DEFAULT_BUDGET = Budget()
@@ -101,7 +127,11 @@ DEFAULT_BUDGET = Budget()
 class SearchStats:
     """The search's counters: states expanded, generated (successors produced), duplicates (a
     successor already known at no greater cost), pruned (dead successors), the f of the last state
-    expanded, and the backend queries sent."""
+    expanded, the backend queries sent, the plans found (more than one only when anytime),
+    ``plan_g``: the search's cost of the plan returned (macro pushes whose legs end on canonical
+    cells: the plan's moves drop the last walk, so they may cost less), and ``lower_bound``: the least
+    g + h over the states left open and the plan returned, a lower bound on that cost of every plan
+    (h is admissible; 0 under chain pushes, where it is not)."""
 
     expanded: int = 0
     generated: int = 0
@@ -111,6 +141,9 @@ class SearchStats:
     forward_map_queries: int = 0
     cost_map_queries: int = 0
     push_c_path_calls: int = 0
+    plans_found: int = 0
+    plan_g: int = 0
+    lower_bound: int = 0
 
     def as_dict(self) -> dict[str, int]:
         return {k: int(v) for k, v in self.__dict__.items()}
@@ -119,11 +152,21 @@ class SearchStats:
 @dataclass(frozen=True)
 class Estimates:
     """Per movable, ``(H, W)`` int64 tables over anchors: ``pushes`` the relaxed push distance to the
-    goal, ``alone`` the one-movable cost to the goal (walls only, robot anywhere); INF where none."""
+    goal, ``alone`` the one-movable cost to the goal (walls only, robot anywhere); INF where none.
+
+    ``groups``: per group of two or more interchangeable movables, its members and ``(G, H, W)``
+    tables of the relaxed push distance to each of its goals. Their push sum is then the assignment
+    bound (a minimum-cost matching of members to goals, ``linear_sum_assignment``, memoized on the
+    members' anchors) instead of each member's least distance: every goal ends with one member, so
+    it is a lower bound too, and at least INF when no matching of finite cost exists (a dead state)."""
 
     pushes: tuple[np.ndarray, ...]
     alone: tuple[np.ndarray, ...]
     push_cost: int
+    groups: tuple[tuple[tuple[int, ...], np.ndarray], ...] = ()
+    memo: dict = field(default_factory=dict, compare=False)
+    #: per movable, the anchors it is not dead on (``alone`` below INF), None for one without a goal
+    live: tuple[np.ndarray | None, ...] = ()
 
     def h(self, anchors: tuple[Cell, ...]) -> int:
         """The admissible estimate of the cost still needed from ``anchors``."""
@@ -131,11 +174,31 @@ class Estimates:
 
     def moved(self, anchors: tuple[Cell, ...], index: int, to: np.ndarray) -> np.ndarray:
         """``(K,)`` int64: the estimate from ``anchors`` with movable ``index`` moved to each of ``to`` ``(K, 2)``."""
-        pushes = sum(int(p[a]) for j, (p, a) in enumerate(zip(self.pushes, anchors, strict=True)) if j != index)
+        matched = {j for members, _ in self.groups for j in members}
+        pushes = sum(int(p[a]) for j, (p, a) in enumerate(zip(self.pushes, anchors, strict=True))
+                     if j != index and j not in matched)
         alone = max((int(c[a]) for j, (c, a) in enumerate(zip(self.alone, anchors, strict=True)) if j != index),
                     default=0)
-        total = (pushes + self.pushes[index][to[:, 0], to[:, 1]]) * self.push_cost
+        own = np.zeros(len(to), dtype=np.int64) if index in matched else self.pushes[index][to[:, 0], to[:, 1]]
+        for members, tables in self.groups:
+            if index in members:
+                own = own + np.asarray([self.matching(members, tables, anchors, index, (int(r), int(c)))
+                                        for r, c in to.tolist()], dtype=np.int64)
+            else:
+                pushes += self.matching(members, tables, anchors)
+        total = (pushes + own) * self.push_cost
         return np.maximum(total, np.maximum(alone, self.alone[index][to[:, 0], to[:, 1]]))
+
+    def matching(self, members: tuple[int, ...], tables: np.ndarray, anchors: tuple[Cell, ...],
+                 index: int = -1, at: Cell = (0, 0)) -> int:
+        """The least total relaxed push distance of ``members`` (``index`` moved to ``at``) to their goals."""
+        cells = tuple(at if j == index else anchors[j] for j in members)
+        value = self.memo.get((members, cells))
+        if value is None:
+            cost = tables[:, [r for r, _ in cells], [c for _, c in cells]].T  # (members, goals)
+            rows, cols = linear_sum_assignment(cost)
+            value = self.memo[(members, cells)] = int(cost[rows, cols].sum())
+        return value
 
     def dead(self, index: int, anchor: Cell) -> bool:
         """Whether movable ``index`` at ``anchor`` can no longer reach its goal, even alone."""
@@ -171,13 +234,25 @@ def push_distances(walls: np.ndarray, shape: Shape, goal: Cell) -> np.ndarray:
     return dist
 
 
-def frozen(problem: Problem, anchors: tuple[Cell, ...]) -> list[int]:
+def frozen(problem: Problem, anchors: tuple[Cell, ...], live: Sequence[np.ndarray | None] = ()) -> list[int]:
     """The movables (indices) that can never move again from ``anchors``: the largest set whose every
     member has no push that is free of the walls and of the set's other members (its footprint's new
     cells and one pusher cell in the grid, on no wall and no other member), the robot's reach relaxed.
 
     Sound: a member's first move would need such a push while every other member still stands where
     it is. The fixpoint starts from every movable and drops those with a possible push.
+
+    Under chain pushes a member may instead be pushed along, on any face, by a movable outside the
+    set, and may push other members along: it can move in direction d when the chain of members it
+    would push is free of walls and one cell behind any of its faces is free of walls and members.
+    Sound likewise: the first member to move is pushed by the robot or a non-member, and every
+    member in its chain moves with it.
+
+    ``live`` (per movable an ``(H, W)`` bool table of the anchors from which it can still reach a
+    goal, or None for one that may end anywhere; empty: no tables) also rules out a push that puts
+    a member (or, chained, any member it pushes) on a dead anchor: that move leaves no plan either,
+    so the first member to move in any plan still needs a push of the other kind (Sokoban's freeze
+    test with dead squares: a box between two dead squares is stuck along that axis).
     """
     h, w = problem.shape
     n = len(problem.movables)
@@ -188,10 +263,11 @@ def frozen(problem: Problem, anchors: tuple[Cell, ...]) -> list[int]:
         cells = m.shape.footprint(anchors[i]) + 1
         occupant[cells[:, 0], cells[:, 1]] = i
     # per movable and direction: the padded cells ahead of it and its pusher cells
+    chain = problem.pushes == "chain"
     pushes = []
     for i, m in enumerate(problem.movables):
         r, c = anchors[i]
-        ports = m.shape.pusher_offsets
+        ports = (replace(m.shape, contact="any") if chain else m.shape).pusher_offsets
         pushes.append([(np.clip(m.shape.footprint((r + dr + 1, c + dc + 1)), 0, (h + 1, w + 1)),
                         np.clip(np.asarray([(r + pr + 1, c + pc + 1) for d, (pr, pc) in ports if d == letter],
                                            dtype=np.int64).reshape(-1, 2), 0, (h + 1, w + 1)))
@@ -204,9 +280,33 @@ def frozen(problem: Problem, anchors: tuple[Cell, ...]) -> list[int]:
         who = occupant[cells[:, 0], cells[:, 1]]
         return ~wall[cells[:, 0], cells[:, 1]] & ((who == index) | ~member[who])
 
+    def lands_live(index: int, d: int) -> bool:
+        """Whether movable ``index`` pushed in direction ``d`` stands on an anchor it can still leave alive."""
+        table = live[index] if live else None
+        if table is None:
+            return True
+        r, c = anchors[index][0] + DIRECTIONS[d][1][0], anchors[index][1] + DIRECTIONS[d][1][1]
+        return 0 <= r < h and 0 <= c < w and bool(table[r, c])
+
     def can_move(index: int) -> bool:
-        return any(len(pushers) and free(ahead, index).all() and free(pushers, index).any()
-                   for ahead, pushers in pushes[index])
+        if chain:
+            return any(len(pushers) and free(pushers, index).any() and chain_free(index, d)
+                       for d, (_, pushers) in enumerate(pushes[index]))
+        return any(len(pushers) and free(ahead, index).all() and free(pushers, index).any() and lands_live(index, d)
+                   for d, (ahead, pushers) in enumerate(pushes[index]))
+
+    def chain_free(index: int, d: int) -> bool:
+        """Whether ``index`` and the members it would push along in direction ``d`` meet no wall."""
+        line, seen = [index], {index}
+        for j in line:  # grows while it is read
+            ahead = pushes[j][d][0]
+            if wall[ahead[:, 0], ahead[:, 1]].any() or not lands_live(j, d):
+                return False
+            for k in occupant[ahead[:, 0], ahead[:, 1]].tolist():
+                if k >= 0 and member[k] and k not in seen:
+                    seen.add(k)
+                    line.append(k)
+        return True
 
     changed = True
     while changed:
@@ -218,9 +318,10 @@ def frozen(problem: Problem, anchors: tuple[Cell, ...]) -> list[int]:
     return [int(i) for i in np.flatnonzero(member[:n])]
 
 
-def frozen_off_goal(problem: Problem, anchors: tuple[Cell, ...]) -> list[int]:
+def frozen_off_goal(problem: Problem, anchors: tuple[Cell, ...],
+                    live: Sequence[np.ndarray | None] = ()) -> list[int]:
     """The movables of :func:`frozen` that stand on none of their goals (so the state is dead)."""
-    return [i for i in frozen(problem, anchors)
+    return [i for i in frozen(problem, anchors, live)
             if goal_set(problem, i) and tuple(anchors[i]) not in map(tuple, goal_set(problem, i))]
 
 
@@ -235,14 +336,20 @@ def goal_set(problem: Problem, index: int) -> tuple[Cell, ...]:
 
 
 def estimates(problem: Problem, backend: Backend, costs: Costs, stats: SearchStats,
-              deadline: Deadline = NO_DEADLINE) -> Estimates:
+              deadline: Deadline = NO_DEADLINE, bound: bool = True) -> Estimates:
     """The heuristic's tables; the one-movable costs from ONE ``cost_maps`` batch (walls only, streamed).
 
-    A movable of a group takes the least over its group's goals (admissible for the set); one without
-    a goal costs nothing and is never dead. OutOfTime once ``deadline`` has passed (looked at after
+    A movable of a group takes the least over its group's goals (admissible for the set), and with
+    ``bound`` (single pushes only: under chain pushes one push moves several movables, so no sum is a
+    bound) a group's pushes are the assignment bound (:class:`Estimates`); one without a goal costs
+    nothing and is never dead. Under chain pushes every shape is taken with the ``any``
+    contact rule: a movable pushed along by another may be pushed on any face, so the COF's contacts
+    alone would call live anchors dead. OutOfTime once ``deadline`` has passed (looked at after
     each map: 40 maps at 64x64 take about 7 s)."""
     relaxed = Costs(min(costs.transit, costs.push), costs.push)
-    keys = list(dict.fromkeys((m.shape, g) for i, m in enumerate(problem.movables) for g in goal_set(problem, i)))
+    chain = problem.pushes == "chain"
+    shapes = [replace(m.shape, contact="any") if chain else m.shape for m in problem.movables]
+    keys = list(dict.fromkeys((shapes[i], g) for i in range(len(shapes)) for g in goal_set(problem, i)))
     queries = [PushQuery(problem.walls, shape, goal, goal) for shape, goal in keys]
     stats.cost_map_queries += len(queries)
     maps = {}
@@ -253,14 +360,17 @@ def estimates(problem: Problem, backend: Backend, costs: Costs, stats: SearchSta
     zero = np.zeros(problem.shape, dtype=np.int64)
 
     def least(index: int, table) -> np.ndarray:
-        m = problem.movables[index]
-        return np.min([table(m.shape, g) for g in goal_set(problem, index)], axis=0) if goal_set(problem, index) \
-            else zero
+        return np.min([table(shapes[index], g) for g in goal_set(problem, index)], axis=0) \
+            if goal_set(problem, index) else zero
 
     n = len(problem.movables)
     alone = tuple(least(i, lambda shape, goal: maps[(shape, goal)]) for i in range(n))
     pushes = tuple(least(i, lambda shape, goal: push_distances(problem.walls, shape, goal)) for i in range(n))
-    return Estimates(pushes, alone, costs.push)
+    groups = tuple((members, np.stack([push_distances(problem.walls, shapes[members[0]], problem.movables[j].goal)
+                                       for j in members]))
+                   for members in problem.groups.values() if len(members) > 1 and bound and not chain)
+    live = tuple(a < INF if goal_set(problem, i) else None for i, a in enumerate(alone))
+    return Estimates(pushes, alone, costs.push, groups, live=live)
 
 
 def chunked_forward_maps(backend: Backend, queries: list[PushQuery], costs: Costs) -> Iterator[np.ndarray]:
@@ -310,7 +420,9 @@ class Search:
     def __post_init__(self) -> None:
         p = self.problem
         self.start = State(p.start.anchors, canonical(freeze(p, p.start, range(len(p.movables))), p.robot_start))
-        self.parent: dict[State, tuple[State, int]] = {}
+        self.parent: dict[State, tuple[State, int, ChainPush | None]] = {}
+        #: chain pushes (``pushes: chain``): one-step chain successors beside the macro pushes
+        self.chain = p.pushes == "chain"
 
     def cell(self, state: State) -> Cell:
         """The robot's actual cell in ``state``: its start cell in the start state, else the canonical one."""
@@ -341,19 +453,21 @@ class Search:
         return [i for i, m in enumerate(self.problem.movables)
                 if any(labels[c] == own for c in free_contacts(grid, m.shape, state.anchors[i]))]
 
-    def successors(self, state: State, est: Estimates) -> list[tuple[int, State, int, int]]:
-        """``(movable, next state, step cost, h)`` of every macro push from ``state``; successors that
-        put the movable on a dead anchor are pruned (counted once per anchor). The movable that the
-        last macro pushed is skipped: its forward map from the state before already reached every
+    def successors(self, state: State, est: Estimates) -> list[tuple[int, State, int, int, ChainPush | None]]:
+        """``(movable, next state, step cost, h, chain push or None)`` of every macro push from
+        ``state`` (and, under chain pushes, of every chain push: :meth:`chain_pushes`); successors
+        that put the movable on a dead anchor are pruned (counted once per anchor). The movable that
+        the last macro pushed is skipped: its forward map from the state before already reached every
         state that pushing it again reaches, at no greater cost."""
-        last = self.parent[state][1] if state in self.parent else None
+        came = self.parent.get(state)
+        last = came[1] if came is not None and came[2] is None else None
         movables = [i for i in self.touchable(state) if i != last]
         queries = [PushQuery(self.grid(state, i), self.problem.movables[i].shape, state.anchors[i],
                              state.anchors[i], self.cell(state)) for i in movables]
+        out = self.chain_pushes(state, est) if self.chain else []
         if not queries:
-            return []
+            return out
         self.stats.forward_map_queries += len(queries)
-        out = []
         for i, fmap in zip(movables, chunked_forward_maps(self.backend, queries, self.costs), strict=True):
             if self.deadline.passed():  # one map and its successors take up to a second on big maps
                 raise OutOfTime(f"while expanding state {self.stats.expanded + 1:,}")
@@ -367,82 +481,167 @@ class Search:
             to = anchors[planes]
             steps = fmap[to[:, 0], to[:, 1], cells[:, 0], cells[:, 1]]
             hs = est.moved(state.anchors, i, to)
+            matched = hs < INF  # no finite matching of a group's members to its goals: dead
+            self.stats.pruned += int((~matched).sum())
+            to, cells, steps, hs = to[matched], cells[matched], steps[matched], hs[matched]
             head, tail = state.anchors[:i], state.anchors[i + 1:]
             for (ar, ac), (r, c), step, h in zip(to.tolist(), cells.tolist(), steps.tolist(), hs.tolist(), strict=True):
                 nxt = State((*head, (ar, ac), *tail), (r, c))
                 if nxt != state:
-                    out.append((i, nxt, step, h))
+                    out.append((i, nxt, step, h, None))
         return out
 
-    def run(self, est: Estimates) -> tuple[str, list[tuple[State, int, State]], str | None]:
-        """``(status, macro pushes (before, movable, after), reason)``; the pushes when ``solved``."""
+    def chain_pushes(self, state: State, est: Estimates) -> list[tuple[int, State, int, int, ChainPush | None]]:
+        """The successors of one push that moves more than one movable (a one-movable push is a
+        macro push's first step): from every contact the robot can reach, the walk to it, the push,
+        and the walk to the next state's canonical cell. Pruned when a moved movable lands dead."""
+        p, costs = self.problem, self.costs
+        n = len(p.movables)
+        config = Config(self.cell(state), state.anchors)
+        grid = self.grid(state)
+        dist, _ = walk_tree(grid, config.robot)
+        occ = occupancy(p, config)
+        h, w = grid.shape
+        best: dict[State, tuple[int, int, int, ChainPush]] = {}
+        for i, m in enumerate(p.movables):
+            ar, ac = state.anchors[i]
+            for letter, (pr, pc) in m.shape.pusher_offsets:
+                cell = (ar + pr, ac + pc)
+                if not (0 <= cell[0] < h and 0 <= cell[1] < w) or dist[cell] >= INF:
+                    continue
+                dr, dc = DIR_VECTORS[letter]
+                try:
+                    moved = chained(p, config, occ, i, (dr, dc))
+                except InvalidMove:
+                    continue
+                if len(moved) == 1:
+                    continue
+                anchors = list(state.anchors)
+                for j in moved:
+                    anchors[j] = (anchors[j][0] + dr, anchors[j][1] + dc)
+                if any(est.dead(j, anchors[j]) for j in moved):
+                    self.stats.pruned += 1
+                    continue
+                robot = (cell[0] + dr, cell[1] + dc)
+                after = freeze(p, Config(robot, tuple(anchors)), range(n))
+                home = canonical(after, robot)
+                step = int(dist[cell] + walk_tree(after, robot)[0][home]) * costs.transit + costs.push
+                nxt = State(tuple(anchors), home)
+                if nxt not in best or step < best[nxt][1]:
+                    best[nxt] = (i, step, est.h(nxt.anchors), ChainPush(cell, letter))
+        return [(i, nxt, step, hn, via) for nxt, (i, step, hn, via) in best.items()]
+
+    def run(self, est: Estimates) -> tuple[str, list[Macro], str | None]:
+        """``(status, macro pushes (before, movable, after, chain push), reason)``; the pushes when ``solved``."""
         dead = [self.problem.movables[i].name for i, a in enumerate(self.start.anchors) if est.dead(i, a)]
         if dead:
-            return "unsolvable", [], f"movable {dead[0]!r} cannot be pushed to its goal even alone"
-        stuck = [self.problem.movables[i].name for i in frozen_off_goal(self.problem, self.start.anchors)]
+            how = " (pushed on any face, as a chain may push it)" if self.chain else ""
+            return "unsolvable", [], f"movable {dead[0]!r} cannot be pushed to its goal even alone{how}"
+        stuck = [self.problem.movables[i].name for i in frozen_off_goal(self.problem, self.start.anchors, est.live)]
         if stuck:
-            return "unsolvable", [], (f"movables {', '.join(map(repr, self.frozen_names()))} block each other's "
-                                      f"every push, so {stuck[0]!r} can never reach its goal")
+            return "unsolvable", [], (f"movables {', '.join(map(repr, self.frozen_names(est)))} block each other's "
+                                      f"every push (but into dead positions), so {stuck[0]!r} can never reach its goal")
         best = {self.start: 0}
         tie = itertools.count()
         h0 = est.h(self.start.anchors)
+        if h0 >= INF:
+            group = next(self.problem.movables[members[0]].group for members, tables in est.groups
+                         if est.matching(members, tables, self.start.anchors) >= INF)
+            return "unsolvable", [], (f"no assignment of the goals of group {group!r} to its movables lets each "
+                                      f"reach its goal, even alone")
         heap = [(h0, h0, next(tie), 0, self.start)]
+        found: tuple[int, list[Macro]] | None = None  # the cheapest plan so far (anytime) and its g
         while heap:
             f, h, _, g, state = heapq.heappop(heap)
             if g > best[state]:
                 continue
-            if state != self.start and frozen_off_goal(self.problem, state.anchors):
+            if found is not None and g + (0 if self.chain else h) >= found[0]:
+                continue  # no cheaper plan below it
+            if state != self.start and frozen_off_goal(self.problem, state.anchors, est.live):
                 self.stats.pruned += 1  # dead: a movable off its goal can never move again
                 continue
             self.stats.best_f = f
             if self.is_goal(state):
-                return "solved", self.path(state), None
+                self.stats.plans_found += 1
+                found = (g, self.path(state))
+                if not self.budget.anytime:
+                    return self.done(heap, found)
+                continue
+            stop = None
             if self.stats.expanded >= self.budget.nodes:
-                return "limit", [], f"node budget of {self.budget.nodes:,} expanded states reached (f >= {f:g})"
-            if self.deadline.passed():
-                return "limit", [], f"{self.deadline.reason} (f >= {f:g})"
+                stop = f"node budget of {self.budget.nodes:,} expanded states reached (f >= {f:g})"
+            elif self.deadline.passed():
+                stop = f"{self.deadline.reason} (f >= {f:g})"
+            if stop is not None:
+                heapq.heappush(heap, (f, h, next(tie), g, state))
+                return self.done(heap, found) if found else ("limit", [], stop)
             try:
                 successors = self.successors(state, est)
-            except OutOfTime as stop:
-                return "limit", [], f"{self.deadline.reason} {stop.args[0]} (f >= {f:g})"
+            except OutOfTime as out:
+                heapq.heappush(heap, (f, h, next(tie), g, state))
+                return self.done(heap, found) if found else \
+                    ("limit", [], f"{self.deadline.reason} {out.args[0]} (f >= {f:g})")
             self.stats.expanded += 1
-            for i, nxt, step, hn in successors:
+            for i, nxt, step, hn, via in successors:
                 self.stats.generated += 1
                 new = g + step
                 if new >= best.get(nxt, INF):
                     self.stats.duplicates += 1
                     continue
                 best[nxt] = new
-                self.parent[nxt] = (state, i)
+                self.parent[nxt] = (state, i, via)
                 heapq.heappush(heap, (new + self.weight * hn, hn, next(tie), new, nxt))
-        return "unsolvable", [], (f"no SP^1 plan exists: the search space is exhausted "
+        if found is not None:
+            return self.done(heap, found)
+        rule = "with chain pushes" if self.chain else "SP^1"
+        return "unsolvable", [], (f"no {rule} plan exists: the search space is exhausted "
                                   f"({self.stats.expanded:,} states expanded)")
 
-    def frozen_names(self) -> list[str]:
-        """The names of the start's :func:`frozen` movables."""
-        return [self.problem.movables[i].name for i in frozen(self.problem, self.start.anchors)]
+    def done(self, heap: list, found: tuple[int, list[Macro]]) -> tuple[str, list[Macro], None]:
+        """``found`` as the search's answer, with :class:`SearchStats`'s ``plan_g`` and ``lower_bound`` set."""
+        self.stats.plan_g = found[0]
+        if not self.chain:
+            self.stats.lower_bound = min([found[0], *(g + h for _, h, _, g, _ in heap)])
+        return "solved", found[1], None
 
-    def path(self, state: State) -> list[tuple[State, int, State]]:
+    def frozen_names(self, est: Estimates) -> list[str]:
+        """The names of the start's :func:`frozen` movables."""
+        return [self.problem.movables[i].name for i in frozen(self.problem, self.start.anchors, est.live)]
+
+    def path(self, state: State) -> list[Macro]:
         """The macro pushes from the start to ``state``."""
         out = []
         while state != self.start:
-            before, i = self.parent[state]
-            out.append((before, i, state))
+            before, i, via = self.parent[state]
+            out.append((before, i, state, via))
             state = before
         return out[::-1]
 
-    def legs(self, macros: list[tuple[State, int, State]]) -> list[Push]:
+    def legs(self, macros: list[Macro]) -> list[Push | Leg]:
         """One query per macro push, from the robot's cell to the next canonical cell; the last one
         ends at the robot's goal, or anywhere optimal when it has none. A robot goal reached
-        without any push is one walk beside the first movable."""
+        without any push is one walk beside the first movable. A chain push is its moves: the walk
+        to its contact and the push; the next leg starts where the push left the robot (the same
+        component: the walk back to the canonical cell that the search priced is left out), the last
+        one walks on to the robot's goal if it has one."""
         p = self.problem
-        out = []
-        for k, (before, i, after) in enumerate(macros):
+        out: list[Push | Leg] = []
+        robot = self.cell(self.start)
+        for k, (before, i, after, via) in enumerate(macros):
             last = k == len(macros) - 1
             m = p.movables[i]
             goal = p.robot_goal if last else after.robot
+            if via is not None:
+                moves = walk(self.grid(before), robot, via.cell) + via.letter.upper()
+                dr, dc = DIR_VECTORS[via.letter]
+                robot = (via.cell[0] + dr, via.cell[1] + dc)
+                if last and goal is not None:
+                    moves += walk(self.grid(after), robot, goal)
+                out.append(Leg(m.name, moves))
+                continue
             out.append(Push(m.name, PushQuery(self.grid(before, i), m.shape, before.anchors[i], after.anchors[i],
-                                              self.cell(before), goal)))
+                                              robot, goal)))
+            robot = after.robot
         if not macros and p.robot_goal is not None:
             m = p.movables[0]
             out.append(Push(m.name, PushQuery(self.grid(self.start, 0), m.shape, m.start, m.start,
@@ -470,8 +669,10 @@ def merged(segments: list[Segment]) -> list[Segment]:
 
 
 def plan_sequential(problem: Problem, backend: Backend, costs: Costs = Costs(),
-                    budget: Budget = DEFAULT_BUDGET, weight: float = DEFAULT_WEIGHT) -> PlanResult:
+                    budget: Budget = DEFAULT_BUDGET, weight: float = DEFAULT_WEIGHT,
+                    bound: bool = True) -> PlanResult:
     """A plan from the A* search of macro pushes (see the module docstring), or why none was found.
+    ``bound``: the assignment bound for groups of interchangeable movables (:class:`Estimates`).
 
     Counters: the :class:`SearchStats`. Timings: ``heuristic_s`` (the goal tables), ``search_s``,
     ``paths_s``, and the unused Table IV keys at zero. The class is ``linear`` when the plan pushes
@@ -482,7 +683,7 @@ def plan_sequential(problem: Problem, backend: Backend, costs: Costs = Costs(),
     search = Search(problem, backend, costs, budget, stats, weight, deadline)
     try:
         with timed(timings, "heuristic_s"):
-            est = estimates(problem, backend, costs, stats, deadline)
+            est = estimates(problem, backend, costs, stats, deadline, bound)
     except OutOfTime as stop:
         return PlanResult("limit", "sequential", backend.name, problem_class="unsolved",
                           reason=f"{deadline.reason} {stop.args[0]}", counters=stats.as_dict(), timings=timings)
@@ -493,7 +694,7 @@ def plan_sequential(problem: Problem, backend: Backend, costs: Costs = Costs(),
                           counters=stats.as_dict(), timings=timings)
     with timed(timings, "paths_s"):
         pushes = search.legs(macros)
-        stats.push_c_path_calls += len(pushes)
+        stats.push_c_path_calls += sum(isinstance(leg, Push) for leg in pushes)
         moves, segments = join(realize(pushes, backend, costs))
     segments = merged(segments)
     return PlanResult("solved", "sequential", backend.name, moves, segments, plan_class(segments),

@@ -12,7 +12,8 @@ from typing import NamedTuple, TypeVar
 import numpy as np
 
 from .. import reference
-from ..kernels.tables import c_path_of_moves, contacts_of_ports, shape_tables, supports_ports
+from ..backends import BackendBase
+from ..port_tables import c_path_of_moves, contacts_of_ports, shape_tables, supports_ports
 from ..queries import INF, Costs, CPath, PushQuery
 from ..world import DIR_LETTERS, Cell, Shape
 from . import ports, states
@@ -119,6 +120,37 @@ def state_map(query: PushQuery, costs: Costs, backward: bool, eps: float | None 
     return cost.reshape(h, w, h, w)
 
 
+#: :func:`c_path`'s bounded searches before the unbounded one: the least cost plus a slack of
+#: :data:`FIRST_SLACK` moves, the slack doubled at each next one.
+BOUNDED_TRIES = 8
+FIRST_SLACK = 8
+
+
+def c_path_bounds(query: PushQuery, costs: Costs, walk: np.ndarray) -> tuple[int, list[int]]:
+    """The least cost of the robot's walk to a cell beside the movable (``walk``:
+    :func:`~.states.walk_distances` from its start; INF when none), and the cost bounds
+    :func:`c_path` searches within, in turn, ending with -1 (none). A C-path costs at least that walk
+    and then the pushes its anchor needs, and the robot's walk to its goal; the search of a bound
+    enters only the states that can lie on a path that cheap (the backward search of the whole map
+    enters every state cheaper than the path: gigabytes when the robot walks far)."""
+    h, w = query.obstacles.shape
+    (ar, ac), (gr, gc) = query.start, query.goal
+    step = min(costs.transit, costs.push)
+    cells = set(query.shape.cells_at(query.start))
+    beside = {(r + dr, c + dc) for r, c in cells for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1))} - cells
+    near = step * min(min((int(walk[r * w + c]) for r, c in beside if 0 <= r < h and 0 <= c < w), default=INF), INF)
+    least = 0 if query.start == query.goal else near + costs.push * (abs(ar - gr) + abs(ac - gc))
+    if query.robot_goal is not None:
+        least = max(least, step * int(walk[query.robot_goal[0] * w + query.robot_goal[1]]))
+    bounds = []
+    if least < INF and near < INF:
+        slack = FIRST_SLACK * max(costs.transit, costs.push)
+        for _ in range(BOUNDED_TRIES):
+            bounds.append(least + slack)
+            slack *= 2
+    return min(near, INF), [*bounds, -1]
+
+
 @announced
 def c_path(query: PushQuery, costs: Costs) -> CPath | None:
     """PushCPath of one query (``robot_start`` set), equal to :func:`ppp_jax.reference.push_c_path`,
@@ -127,10 +159,16 @@ def c_path(query: PushQuery, costs: Costs) -> CPath | None:
         return None
     h, w = query.obstacles.shape
     arr = shape_arrays(query.shape)
-    total, moves = states.c_path_moves(query.obstacles, arr.lut, arr.lo[0], arr.lo[1], arr.port_off, arr.port_dir,
-                                       ports.valid_anchors(query.obstacles, arr.foot), _cell(query.goal),
-                                       _cell(query.robot_goal), _cell(query.start), _cell(query.robot_start),
-                                       costs.transit, costs.push, np.zeros((h * w, h * w), np.int32))
+    anchor_ok = ports.valid_anchors(query.obstacles, arr.foot)
+    walk = states.walk_distances(query.obstacles, *query.robot_start)
+    near, bounds = c_path_bounds(query, costs, walk)
+    for bound in bounds:
+        total, moves = states.c_path_moves(query.obstacles, arr.lut, arr.lo[0], arr.lo[1], arr.port_off, arr.port_dir,
+                                           anchor_ok, _cell(query.goal), _cell(query.robot_goal), _cell(query.start),
+                                           _cell(query.robot_start), costs.transit, costs.push,
+                                           np.zeros((h * w, h * w), np.int32), bound, walk, near)
+        if total < INF:
+            break
     if total >= INF:
         return None
     if moves is None:  # pragma: no cover - a consistent cost map always has a descending move
@@ -169,7 +207,7 @@ def reachable_contacts(query: PushQuery) -> tuple[Cell, ...]:
     return contacts_of_ports(query, _bits(at_goal, len(arr.port_dir)), bool(robot_ok))
 
 
-class NumbaBackend:
+class NumbaBackend(BackendBase):
     """Compiled kernels on one core, one query at a time; returns NumPy."""
 
     name = "numba"
@@ -180,9 +218,6 @@ class NumbaBackend:
     def reachable_contacts(self, queries: Sequence[PushQuery]) -> list[tuple[Cell, ...]]:
         return [reachable_contacts(q) for q in queries]
 
-    def cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
-        return list(self.iter_cost_maps(queries, costs))
-
     def iter_cost_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> Iterator[np.ndarray]:
         return (state_map(q, costs, backward=True) for q in queries)
 
@@ -192,8 +227,5 @@ class NumbaBackend:
     def neighbourhoods(self, queries: Sequence[PushQuery], eps: float, costs: Costs = Costs()) -> list[dict[Cell, int]]:
         return [reference.neighbourhood_from_forward(q, state_map(q, costs, False, eps=eps), eps) for q in queries]
 
-    def push_c_paths(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[CPath | None]:
-        for q in queries:
-            if q.robot_start is None:
-                raise ValueError("push_c_path needs the robot's start cell")
+    def _c_paths(self, queries: Sequence[PushQuery], costs: Costs) -> list[CPath | None]:
         return [c_path(q, costs) for q in queries]
