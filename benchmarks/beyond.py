@@ -60,7 +60,9 @@ def run(problem: Problem, planner: str, backend: Backend, **kw):
     """``(result, wall s, cpu s)``; a solved plan must replay. ``elplan-k`` takes ``seconds``."""
     t0, c0 = time.perf_counter(), time.process_time()
     if planner == "elplan-k":
-        result = plan_elplan_k(problem, backend, bounds=dataclasses.replace(DEFAULT_BOUNDS, seconds=kw["seconds"]))
+        result = plan_elplan_k(
+            problem, backend, bounds=dataclasses.replace(DEFAULT_BOUNDS, seconds=kw["seconds"])
+        )
     else:
         result = plan_problem(problem, planner, backend, **kw)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -77,8 +79,10 @@ def median(values) -> float:
 def part_tiny(args, backend: Backend) -> None:
     cfg = config("beyond_paper")
     print("## (a) tiny problems (generator tiny): auto against the exact planner's labels")
-    print(f"{'n':>2} {'labelled':>8} {'solvable':>8} {'auto':>5} {'share':>6} {'elplan':>6} "
-          f"{'auto med s':>10} {'exact med s':>11} {'wrong':>5}")
+    print(
+        f"{'n':>2} {'labelled':>8} {'solvable':>8} {'auto':>5} {'share':>6} {'elplan':>6} "
+        f"{'auto med s':>10} {'exact med s':>11} {'wrong':>5}"
+    )
     total_solvable = total_auto = 0
     for n, count in zip((2, 3), args.tiny, strict=False):
         labelled = solvable = by_auto = by_elplan = wrong = 0
@@ -100,23 +104,32 @@ def part_tiny(args, backend: Backend) -> None:
                 by_auto += auto.status == "solved"
                 by_elplan += auto.status == "solved" and auto.counters.get("stage") == 1
             wrong += (exact.status == "unsolvable") != (auto.status == "unsolvable")
-            if auto.status not in ("solved", "unsolvable") or ((exact.status == "solved") != (auto.status == "solved")):
+            if auto.status not in ("solved", "unsolvable") or (
+                (exact.status == "solved") != (auto.status == "solved")
+            ):
                 print(f"   {p.name}: exact {exact.status}, auto {auto.status} ({auto.reason})", flush=True)
         total_solvable += solvable
         total_auto += by_auto
         share = 100 * by_auto / solvable if solvable else float("nan")
-        print(f"{n:2d} {labelled:8d} {solvable:8d} {by_auto:5d} {share:5.1f}% {by_elplan:6d} "
-              f"{median(auto_t):10.3f} {median(exact_t):11.3f} {wrong:5d}", flush=True)
+        print(
+            f"{n:2d} {labelled:8d} {solvable:8d} {by_auto:5d} {share:5.1f}% {by_elplan:6d} "
+            f"{median(auto_t):10.3f} {median(exact_t):11.3f} {wrong:5d}",
+            flush=True,
+        )
     if total_solvable:
-        print(f"all: auto solves {total_auto}/{total_solvable} = {100 * total_auto / total_solvable:.1f}% "
-              f"of the truly solvable tiny problems (cpu s)\n")
+        print(
+            f"all: auto solves {total_auto}/{total_solvable} = {100 * total_auto / total_solvable:.1f}% "
+            f"of the truly solvable tiny problems (cpu s)\n"
+        )
 
 
 def part_maze(args, backend: Backend) -> None:
     cfg = config("paper_tables")
     print("## (b) paper_tables problems (maze32) whose maximal precedence graph has a cycle")
-    print(f"{'n':>2} {'cyclic':>6} {'proven':>6} {'elplan':>6} {'elpk':>5} {'auto':>5} {'by seq':>6} "
-          f"{'elplan wall':>11} {'elpk wall':>9} {'auto wall':>9} {'auto med':>8} {'auto cpu':>8}")
+    print(
+        f"{'n':>2} {'cyclic':>6} {'proven':>6} {'elplan':>6} {'elpk':>5} {'auto':>5} {'by seq':>6} "
+        f"{'elplan wall':>11} {'elpk wall':>9} {'auto wall':>9} {'auto med':>8} {'auto cpu':>8}"
+    )
     tot = {"cyclic": 0, "unsolvable": 0, "elplan": 0, "elplan-k": 0, "auto": 0}
     for n in range(args.n[0], args.n[1] + 1):
         rows = []
@@ -133,27 +146,52 @@ def part_maze(args, backend: Backend) -> None:
             ek, ek_wall, _ = run(p, "elplan-k", backend, seconds=args.seconds)
             au, au_wall, au_cpu = run(p, "auto", backend, time_budget=args.seconds)
             by_seq = au.status == "solved" and au.counters.get("stage") == AUTO_STAGES.index("sequential") + 1
-            rows.append((au.status == "unsolvable", el.status == "solved", ek.status == "solved",
-                         au.status == "solved", by_seq, el_wall, ek_wall, au_wall, au_cpu))
-            print(f"   {p.name}: elplan {el.status} {el_wall:.2f}s, elplan-k {ek.status} {ek_wall:.2f}s "
-                  f"({ek.counters.get('perturbation_nodes')} nodes, {ek.counters.get('relaxed_nodes')} relaxed), "
-                  f"auto {au.status} {au_wall:.2f}s stage {au.counters.get('stage')}"
-                  + ("" if au.status == "solved" else f" ({au.reason})"), flush=True)
+            rows.append(
+                (
+                    au.status == "unsolvable",
+                    el.status == "solved",
+                    ek.status == "solved",
+                    au.status == "solved",
+                    by_seq,
+                    el_wall,
+                    ek_wall,
+                    au_wall,
+                    au_cpu,
+                )
+            )
+            print(
+                f"   {p.name}: elplan {el.status} {el_wall:.2f}s, elplan-k {ek.status} {ek_wall:.2f}s "
+                f"({ek.counters.get('perturbation_nodes')} nodes, {ek.counters.get('relaxed_nodes')} relaxed), "
+                f"auto {au.status} {au_wall:.2f}s stage {au.counters.get('stage')}"
+                + ("" if au.status == "solved" else f" ({au.reason})"),
+                flush=True,
+            )
         if not rows:
             continue
         uns, els, eks, aus, seqs, elw, ekw, auw, auc = zip(*rows, strict=True)
-        for key, col in (("cyclic", [1] * len(rows)), ("unsolvable", uns), ("elplan", els), ("elplan-k", eks),
-                         ("auto", aus)):
+        for key, col in (
+            ("cyclic", [1] * len(rows)),
+            ("unsolvable", uns),
+            ("elplan", els),
+            ("elplan-k", eks),
+            ("auto", aus),
+        ):
             tot[key] += sum(col)
-        print(f"{n:2d} {len(rows):6d} {sum(uns):6d} {sum(els):6d} {sum(eks):5d} {sum(aus):5d} {sum(seqs):6d} "
-              f"{statistics.fmean(elw):10.2f}s {statistics.fmean(ekw):8.2f}s {statistics.fmean(auw):8.2f}s "
-              f"{median(auw):7.2f}s {statistics.fmean(auc):7.2f}s", flush=True)
+        print(
+            f"{n:2d} {len(rows):6d} {sum(uns):6d} {sum(els):6d} {sum(eks):5d} {sum(aus):5d} {sum(seqs):6d} "
+            f"{statistics.fmean(elw):10.2f}s {statistics.fmean(ekw):8.2f}s {statistics.fmean(auw):8.2f}s "
+            f"{median(auw):7.2f}s {statistics.fmean(auc):7.2f}s",
+            flush=True,
+        )
     if tot["cyclic"]:
         c, u = tot["cyclic"], tot["unsolvable"]
         rate = " ".join(f"{k} {tot[k]}/{c} = {100 * tot[k] / c:.0f}%" for k in ("elplan", "elplan-k", "auto"))
-        print(f"all: {c} cyclic problems: {rate}; {u} proven unsolvable (by auto's sequential stage); of the "
-              f"other {c - u}: " + " ".join(f"{k} {100 * tot[k] / (c - u):.0f}%" for k in ("elplan", "elplan-k", "auto"))
-              + " (times: mean wall s per problem, auto also median wall and mean cpu)\n")
+        print(
+            f"all: {c} cyclic problems: {rate}; {u} proven unsolvable (by auto's sequential stage); of the "
+            f"other {c - u}: "
+            + " ".join(f"{k} {100 * tot[k] / (c - u):.0f}%" for k in ("elplan", "elplan-k", "auto"))
+            + " (times: mean wall s per problem, auto also median wall and mean cpu)\n"
+        )
 
 
 def part_sokoban(args, backend: Backend) -> None:
@@ -163,15 +201,20 @@ def part_sokoban(args, backend: Backend) -> None:
         kw = {} if planner == "elplan" else {"time_budget": args.seconds}
         res = [run(p, planner, backend, **kw) for p in levels]
         ok = [(r, w, c) for r, w, c in res if r.status == "solved"]
-        print(f"{planner:>10}: solved {len(ok)}/{len(levels)} = {100 * len(ok) / len(levels):.0f}%, median time of "
-              f"the solved {median(w for _, w, _ in ok):.2f} s wall, {median(c for _, _, c in ok):.2f} s cpu; "
-              f"median over all {median(w for _, w, _ in res):.2f} s wall", flush=True)
+        print(
+            f"{planner:>10}: solved {len(ok)}/{len(levels)} = {100 * len(ok) / len(levels):.0f}%, median time of "
+            f"the solved {median(w for _, w, _ in ok):.2f} s wall, {median(c for _, _, c in ok):.2f} s cpu; "
+            f"median over all {median(w for _, w, _ in res):.2f} s wall",
+            flush=True,
+        )
     print()
 
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--parts", nargs="+", default=["tiny", "maze", "sokoban"], choices=["tiny", "maze", "sokoban"])
+    ap.add_argument(
+        "--parts", nargs="+", default=["tiny", "maze", "sokoban"], choices=["tiny", "maze", "sokoban"]
+    )
     ap.add_argument("--backend", default="jax")
     ap.add_argument("--tiny", type=int, nargs="+", default=[40, 20], help="problems for n = 2 and 3")
     ap.add_argument("--maze-per-n", type=int, default=5)
@@ -179,7 +222,12 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--sokoban", type=int, default=25)
     ap.add_argument("--seconds", type=float, default=60.0, help="auto's and sequential's time budget")
     args = ap.parse_args(argv)
-    print("# " + " ".join(["python", "benchmarks/beyond.py", *map(shlex.quote, sys.argv[1:] if argv is None else argv)]))
+    print(
+        "# "
+        + " ".join(
+            ["python", "benchmarks/beyond.py", *map(shlex.quote, sys.argv[1:] if argv is None else argv)]
+        )
+    )
     backend = get_backend(args.backend)
     parts = {"tiny": part_tiny, "maze": part_maze, "sokoban": part_sokoban}
     for name in args.parts:

@@ -45,7 +45,13 @@ def run_job(backend: str, cache: Path, out: Path, overrides: list[str]) -> Run:
     env = {**os.environ, "JAX_PLATFORMS": os.environ.get("JAX_PLATFORMS", "cpu")}
     env["PPP_JAX_CACHE" if backend == "jax" else "NUMBA_CACHE_DIR"] = str(cache)
     env["PPP_JAX_COMPILE_REPORT"] = str(report)
-    cmd = [sys.executable, str(ROOT / "experiments" / "sweep.py"), f"backend={backend}", f"out_dir={out}", *overrides]
+    cmd = [
+        sys.executable,
+        str(ROOT / "experiments" / "sweep.py"),
+        f"backend={backend}",
+        f"out_dir={out}",
+        *overrides,
+    ]
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     first = None
@@ -65,16 +71,26 @@ def run_job(backend: str, cache: Path, out: Path, overrides: list[str]) -> Run:
     if os.waitstatus_to_exitcode(status) != 0:
         raise SystemExit(f"{' '.join(cmd)} failed:\n{tail.decode(errors='replace')}")
     data = json.loads(report.read_text()) if report.exists() else None
-    return Run(wall, usage.ru_utime + usage.ru_stime, first if first is not None else wall, usage.ru_maxrss / 1024, data)
+    return Run(
+        wall,
+        usage.ru_utime + usage.ru_stime,
+        first if first is not None else wall,
+        usage.ru_maxrss / 1024,
+        data,
+    )
 
 
 def describe(label: str, run: Run) -> str:
-    text = (f"{label:12} wall {run.wall_s:6.1f} s  cpu {run.cpu_s:6.1f} s  first output {run.first_output_s:4.1f} s  "
-            f"peak {run.peak_mib:6.0f} MiB")
+    text = (
+        f"{label:12} wall {run.wall_s:6.1f} s  cpu {run.cpu_s:6.1f} s  first output {run.first_output_s:4.1f} s  "
+        f"peak {run.peak_mib:6.0f} MiB"
+    )
     if run.report is not None:
         r = run.report
-        text += (f"  programs compiled {sum(r['compiled'].values())} ({r['compile_s']:.1f} s), "
-                 f"loaded {sum(r['loaded'].values())}")
+        text += (
+            f"  programs compiled {sum(r['compiled'].values())} ({r['compile_s']:.1f} s), "
+            f"loaded {sum(r['loaded'].values())}"
+        )
     return text
 
 
@@ -85,8 +101,11 @@ def main() -> None:
     parser.add_argument("--override", nargs="*", default=["tables.print=true"], help="extra Hydra overrides")
     args = parser.parse_args()
     summary: dict[str, dict[str, float]] = {}
-    print(f"# coldstart: python experiments/sweep.py backend=<b> {' '.join(args.override)}; "
-          f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}", flush=True)
+    print(
+        f"# coldstart: python experiments/sweep.py backend=<b> {' '.join(args.override)}; "
+        f"{os.cpu_count()} cores, load {os.getloadavg()[0]:.1f}",
+        flush=True,
+    )
     with tempfile.TemporaryDirectory(prefix="ppp-coldstart-") as tmp:
         for backend in args.backends:
             cache = Path(tmp) / f"cache-{backend}"

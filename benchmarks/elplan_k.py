@@ -47,10 +47,15 @@ def main() -> None:
             solved["elplan-k"] += k.status == "solved"
             total += 1
             if k.status == "solved" and a.status != "solved":
-                print(f"n={n} seed={seed}: ELPLAN {a.failure}; ELPLAN-k solved after "
-                      f"{k.counters['perturbation_nodes']} nodes", flush=True)
-    print(f"{total} problems: ELPLAN solved {solved['elplan']}, ELPLAN-k {solved['elplan-k']}; k = 1 without "
-          f"backtracking equals ELPLAN on all; {time.process_time() - t0:.0f} s CPU")
+                print(
+                    f"n={n} seed={seed}: ELPLAN {a.failure}; ELPLAN-k solved after "
+                    f"{k.counters['perturbation_nodes']} nodes",
+                    flush=True,
+                )
+    print(
+        f"{total} problems: ELPLAN solved {solved['elplan']}, ELPLAN-k {solved['elplan-k']}; k = 1 without "
+        f"backtracking equals ELPLAN on all; {time.process_time() - t0:.0f} s CPU"
+    )
 
 
 if __name__ == "__main__":

@@ -46,7 +46,9 @@ def solve(problem, backend, seconds: float, bound: bool) -> tuple[bool, float, f
         run = replay(problem, result.moves)
         assert run.ok, run.reason
     search = result.timings.get("search_s", 0.0)
-    rate = result.counters.get("expanded", 0) / search if search > 0 and "expanded" in result.counters else None
+    rate = (
+        result.counters.get("expanded", 0) / search if search > 0 and "expanded" in result.counters else None
+    )
     return solved, cpu if solved else max(cpu, seconds), rate, sum(m.isupper() for m in result.moves)
 
 
@@ -70,25 +72,34 @@ def main() -> None:
     parser.add_argument("--backend", default="numba")
     args = parser.parse_args()
     backend = get_backend(args.backend)
-    sets = [(f"hard {spec}", drawn(hard_config(*map(int, spec.split(":"))), args.levels, backend))
-            for spec in args.configs]
+    sets = [
+        (f"hard {spec}", drawn(hard_config(*map(int, spec.split(":"))), args.levels, backend))
+        for spec in args.configs
+    ]
     if args.easy:
-        sets.append(("easy 10:4", [random_level(seed, SokobanConfig(), backend) for seed in range(args.easy)]))
+        sets.append(
+            ("easy 10:4", [random_level(seed, SokobanConfig(), backend) for seed in range(args.easy)])
+        )
     for label, problems in sets:
         for bound in (True, False):
             rows = [solve(p, backend, args.seconds, bound) for p in problems]
             cpu = [r[1] for r in rows]
             rates = [r[2] for r in rows if r[2] is not None]
             pushes = [r[3] for r in rows if r[0]]
-            print(f"{label}, bound {'on ' if bound else 'off'}: solved "
-                  f"{sum(r[0] for r in rows)}/{len(rows)} within {args.seconds:g} s; CPU median "
-                  f"{statistics.median(cpu):.2f} s, p90 {np.percentile(cpu, 90):.2f} s; expansions/s median "
-                  f"{statistics.median(rates) if rates else 0:.0f}; plan pushes median "
-                  f"{statistics.median(pushes) if pushes else 0:.0f}", flush=True)
+            print(
+                f"{label}, bound {'on ' if bound else 'off'}: solved "
+                f"{sum(r[0] for r in rows)}/{len(rows)} within {args.seconds:g} s; CPU median "
+                f"{statistics.median(cpu):.2f} s, p90 {np.percentile(cpu, 90):.2f} s; expansions/s median "
+                f"{statistics.median(rates) if rates else 0:.0f}; plan pushes median "
+                f"{statistics.median(pushes) if pushes else 0:.0f}",
+                flush=True,
+            )
     for path in sorted(CHAIN.glob("*.txt")):
         p = load_problem(path)
         solved, cpu, _, pushes = solve(p, backend, args.seconds, True)
-        print(f"chain puzzle {p.name}: {'solved' if solved else 'not solved'} in {cpu:.3f} s CPU, {pushes} pushes")
+        print(
+            f"chain puzzle {p.name}: {'solved' if solved else 'not solved'} in {cpu:.3f} s CPU, {pushes} pushes"
+        )
     print(f"peak RSS {peak_rss_mib():.0f} MiB")
 
 

@@ -72,14 +72,21 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--ref-sample", type=int, default=40)
     ap.add_argument("--kernels", nargs="+", default=["is_pushable", "cost_map"])
-    ap.add_argument("--hold", action="store_true",
-                    help="keep a batch's cost maps in a list (cost_maps) instead of streaming them")
+    ap.add_argument(
+        "--hold",
+        action="store_true",
+        help="keep a batch's cost maps in a list (cost_maps) instead of streaming them",
+    )
     args = ap.parse_args()
-    print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, JAX on "
-          f"{len(jax.local_devices())} {jax.default_backend()} device(s); median of {args.repeats} warm runs; "
-          f"{time.strftime('%Y-%m-%d %H:%M')}")
-    print(f"{'kernel':12} {'grid':6} {'shape':5} {'batch':>5} | {'jax ms/q':>9} {'jax q/s':>9} "
-          f"{'compile s':>9} {'peak MiB':>9} | {'ref ms/q':>9} {'ref q/s':>8} {'ref MiB':>8} | {'speedup':>7}")
+    print(
+        f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, JAX on "
+        f"{len(jax.local_devices())} {jax.default_backend()} device(s); median of {args.repeats} warm runs; "
+        f"{time.strftime('%Y-%m-%d %H:%M')}"
+    )
+    print(
+        f"{'kernel':12} {'grid':6} {'shape':5} {'batch':>5} | {'jax ms/q':>9} {'jax q/s':>9} "
+        f"{'compile s':>9} {'peak MiB':>9} | {'ref ms/q':>9} {'ref q/s':>8} {'ref MiB':>8} | {'speedup':>7}"
+    )
     headline = {}
     for size in args.sizes:
         walls = maze(size)
@@ -103,9 +110,12 @@ def main() -> None:
                     jq = warm / batch
                     rq = ref_warm / len(sample)
                     speedup = rq / jq
-                    print(f"{kernel:12} {size}x{size:<3} {name:5} {batch:5d} | {1e3 * jq:9.3f} {1 / jq:9.0f} "
-                          f"{max(0.0, first - warm):9.2f} {peak:9.0f} | {1e3 * rq:9.2f} {1 / rq:8.1f} "
-                          f"{ref_peak:8.0f} | {speedup:7.1f}", flush=True)
+                    print(
+                        f"{kernel:12} {size}x{size:<3} {name:5} {batch:5d} | {1e3 * jq:9.3f} {1 / jq:9.0f} "
+                        f"{max(0.0, first - warm):9.2f} {peak:9.0f} | {1e3 * rq:9.2f} {1 / rq:8.1f} "
+                        f"{ref_peak:8.0f} | {speedup:7.1f}",
+                        flush=True,
+                    )
                     if size == 32 and name == "2x2" and batch == 180:
                         headline[kernel] = speedup
     x = headline.get("is_pushable", float("nan"))

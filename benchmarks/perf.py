@@ -65,9 +65,19 @@ def generator(size: int, movables: int, shapes=None, filtered: bool = False) -> 
     """A rooms-and-corridors generator for ``size x size`` maps (3x3 rooms up to 32, 4x4 above)."""
     rooms = (3, 3) if size <= 32 else (4, 4)
     extra = {"shapes": shapes} if shapes else {}
-    return GeneratorConfig(height=size, width=size, rooms=rooms, room_size=(5, 8), corridor_width=3,
-                           movables=movables, narrow_bias=1.0, require_pushable_alone=filtered,
-                           nontrivial=False, max_attempts=400, **extra)
+    return GeneratorConfig(
+        height=size,
+        width=size,
+        rooms=rooms,
+        room_size=(5, 8),
+        corridor_width=3,
+        movables=movables,
+        narrow_bias=1.0,
+        require_pushable_alone=filtered,
+        nontrivial=False,
+        max_attempts=400,
+        **extra,
+    )
 
 
 def precedence_batch(size: int, shape: str, movables: int, problems: int) -> list[PushQuery]:
@@ -85,7 +95,7 @@ def interleaved(fns: dict[str, Callable[[], object]], repeats: int) -> dict[str,
     times: dict[str, list[float]] = {k: [] for k in fns}
     keys = list(fns)
     for r in range(repeats):
-        for k in keys[r % len(keys):] + keys[: r % len(keys)]:
+        for k in keys[r % len(keys) :] + keys[: r % len(keys)]:
             t0 = time.process_time()
             fns[k]()
             times[k].append(time.process_time() - t0)
@@ -103,8 +113,10 @@ def check_equal(what: str, answers: dict[str, Sequence], sample: int) -> None:
 def query_times(backends: dict[str, Backend], sizes: Sequence[int], args) -> dict[tuple, dict[str, float]]:
     """Section 1: per-query CPU ms, by (kernel, size, shape)."""
     print(f"\n## Per query, one core (CPU ms, median of {args.repeats} interleaved runs)")
-    print(f"{'kernel':11} {'grid':6} {'shape':5} {'queries':>7} | {'jax':>8} {'jax cold':>8} {'numba':>8} "
-          f"{'ref':>8} | {'jax/numba':>9} {'cold/numba':>10} {'ref/numba':>9} {'jax compile s':>13}")
+    print(
+        f"{'kernel':11} {'grid':6} {'shape':5} {'queries':>7} | {'jax':>8} {'jax cold':>8} {'numba':>8} "
+        f"{'ref':>8} | {'jax/numba':>9} {'cold/numba':>10} {'ref/numba':>9} {'jax compile s':>13}"
+    )
     out = {}
     for size in sizes:
         for shape in ("1x1", "2x2"):
@@ -112,25 +124,36 @@ def query_times(backends: dict[str, Backend], sizes: Sequence[int], args) -> dic
             maps = pool[: args.map_queries]
             for kernel, qs in (("is_pushable", pool), ("cost_map", maps)):
                 sample = qs[: args.ref_sample if kernel == "is_pushable" else args.ref_map_sample]
-                call = (lambda be, q: be.is_pushable(q)) if kernel == "is_pushable" else \
-                    (lambda be, q: list(be.cost_maps(q)))
+                call = (
+                    (lambda be, q: be.is_pushable(q))
+                    if kernel == "is_pushable"
+                    else (lambda be, q: list(be.cost_maps(q)))
+                )
                 t0 = time.process_time()
                 answers = {k: call(be, sample if k == "reference" else qs) for k, be in backends.items()}
                 compile_s = time.process_time() - t0  # first calls: JAX compiles, numba loads its cache
                 check_equal(f"{kernel} {size}x{size} {shape}", answers, len(sample))
                 del answers
-                fns = {k: (lambda be=be, q=(sample if k == "reference" else qs), call=call: call(be, q))
-                       for k, be in backends.items()}
+                fns = {
+                    k: (lambda be=be, q=(sample if k == "reference" else qs), call=call: call(be, q))
+                    for k, be in backends.items()
+                }
                 if kernel == "is_pushable":
                     fns["jax_cold"] = lambda q=qs, call=call: (clear_grid_caches(), call(backends["jax"], q))
                 med = interleaved(fns, args.repeats)
                 ms = {k: 1e3 * med[k] / len(sample if k == "reference" else qs) for k in med}
                 out[(kernel, size, shape)] = ms
-                cold, cold_ratio = (f"{ms['jax_cold']:8.3f}", f"{ms['jax_cold'] / ms['numba']:10.1f}") \
-                    if "jax_cold" in ms else (f"{'-':>8}", f"{'-':>10}")
-                print(f"{kernel:11} {size}x{size:<3} {shape:5} {len(qs):7d} | {ms['jax']:8.3f} {cold} "
-                      f"{ms['numba']:8.3f} {ms['reference']:8.2f} | {ms['jax'] / ms['numba']:9.1f} {cold_ratio} "
-                      f"{ms['reference'] / ms['numba']:9.0f} {compile_s:13.1f}", flush=True)
+                cold, cold_ratio = (
+                    (f"{ms['jax_cold']:8.3f}", f"{ms['jax_cold'] / ms['numba']:10.1f}")
+                    if "jax_cold" in ms
+                    else (f"{'-':>8}", f"{'-':>10}")
+                )
+                print(
+                    f"{kernel:11} {size}x{size:<3} {shape:5} {len(qs):7d} | {ms['jax']:8.3f} {cold} "
+                    f"{ms['numba']:8.3f} {ms['reference']:8.2f} | {ms['jax'] / ms['numba']:9.1f} {cold_ratio} "
+                    f"{ms['reference'] / ms['numba']:9.0f} {compile_s:13.1f}",
+                    flush=True,
+                )
     return out
 
 
@@ -150,12 +173,22 @@ def generator_shortcuts(backend: str, repeats: int) -> None:
 
     from ppp_jax import generate
 
-    cases = [(replace(generator(32, n, filtered=True), nontrivial=True), seed) for n in (3, 6, 10) for seed in range(6)]
+    cases = [
+        (replace(generator(32, n, filtered=True), nontrivial=True), seed)
+        for n in (3, 6, 10)
+        for seed in range(6)
+    ]
 
     def draw(cheap: bool) -> list:
-        off = [] if cheap else [mock.patch.object(generate, "_connected_alone", lambda p: True),
-                                mock.patch.object(generate, "_flat_may_solve", lambda p: True),
-                                mock.patch.object(generate, "_flat_verdict", lambda p, b: None)]
+        off = (
+            []
+            if cheap
+            else [
+                mock.patch.object(generate, "_connected_alone", lambda p: True),
+                mock.patch.object(generate, "_flat_may_solve", lambda p: True),
+                mock.patch.object(generate, "_flat_verdict", lambda p, b: None),
+            ]
+        )
         for patch in off:
             patch.start()
         try:
@@ -167,17 +200,34 @@ def generator_shortcuts(backend: str, repeats: int) -> None:
     if draw(True) != draw(False):
         raise SystemExit("the cheap tests changed a problem")
     med = interleaved({"plain": lambda: draw(False), "cheap": lambda: draw(True)}, repeats)
-    print(f"\n## Generator, {len(cases)} problems (32x32, n = 3, 6, 10, filters on), {backend}: plain "
-          f"{med['plain']:.2f} s, cheap tests first {med['cheap']:.2f} s CPU (same problems), "
-          f"{med['plain'] / med['cheap']:.1f}x", flush=True)
+    print(
+        f"\n## Generator, {len(cases)} problems (32x32, n = 3, 6, 10, filters on), {backend}: plain "
+        f"{med['plain']:.2f} s, cheap tests first {med['cheap']:.2f} s CPU (same problems), "
+        f"{med['plain'] / med['cheap']:.1f}x",
+        flush=True,
+    )
 
 
 def scale_table(args) -> None:
     """Section 4: the scale table of ``benchmarks/scale.py`` (a fresh process per run, a CPU limit each)."""
     print(flush=True)
-    subprocess.run([sys.executable, str(Path(__file__).with_name("scale.py")), "--n", *map(str, args.scale_n),
-                    "--sizes", *map(str, args.scale_sizes), "--backend", args.scale_backend,
-                    "--timeout", str(args.scale_timeout), "--seeds", "0"], check=True)
+    subprocess.run(
+        [
+            sys.executable,
+            str(Path(__file__).with_name("scale.py")),
+            "--n",
+            *map(str, args.scale_n),
+            "--sizes",
+            *map(str, args.scale_sizes),
+            "--backend",
+            args.scale_backend,
+            "--timeout",
+            str(args.scale_timeout),
+            "--seeds",
+            "0",
+        ],
+        check=True,
+    )
 
 
 def main() -> None:
@@ -199,8 +249,10 @@ def main() -> None:
     args = ap.parse_args()
     import jax
 
-    print(f"# {platform.processor() or platform.machine()}, pinned to core {CORE}, JAX {jax.__version__} on "
-          f"{len(jax.local_devices())} {jax.default_backend()} device(s); {time.strftime('%Y-%m-%d %H:%M')}")
+    print(
+        f"# {platform.processor() or platform.machine()}, pinned to core {CORE}, JAX {jax.__version__} on "
+        f"{len(jax.local_devices())} {jax.default_backend()} device(s); {time.strftime('%Y-%m-%d %H:%M')}"
+    )
     if args.scale_only:
         scale_table(args)
         return
@@ -210,10 +262,21 @@ def main() -> None:
     generator_shortcuts("numba", args.repeats)
     if args.scale:
         scale_table(args)
-    ratio = {k: max((v.get("jax_cold", v["jax"]) / v["numba"] for (kk, s, _), v in ms.items()
-                     if kk == k and s in (32, 48)), default=float("nan")) for k in ("is_pushable", "cost_map")}
-    print(f"jax_time_over_numba is_pushable={ratio['is_pushable']:.1f} cost_map={ratio['cost_map']:.1f} "
-          f"batched_speedup={c:.2f}")
+    ratio = {
+        k: max(
+            (
+                v.get("jax_cold", v["jax"]) / v["numba"]
+                for (kk, s, _), v in ms.items()
+                if kk == k and s in (32, 48)
+            ),
+            default=float("nan"),
+        )
+        for k in ("is_pushable", "cost_map")
+    }
+    print(
+        f"jax_time_over_numba is_pushable={ratio['is_pushable']:.1f} cost_map={ratio['cost_map']:.1f} "
+        f"batched_speedup={c:.2f}"
+    )
 
 
 if __name__ == "__main__":

@@ -30,8 +30,13 @@ from ppp_jax.world import DIR_VECTORS, Movable, Problem, Shape
 
 ONE = Shape(((0, 0),))
 SPLIT = ("precedence_s", "perturb_s", "search_s", "paths_s")
-COUNTERS = {"plan_calls": "plan", "backtracks": "backtr", "push_c_path_calls": "pushcp",
-            "is_pushable_calls": "ispush", "perturbed_movables": "perturb"}
+COUNTERS = {
+    "plan_calls": "plan",
+    "backtracks": "backtr",
+    "push_c_path_calls": "pushcp",
+    "is_pushable_calls": "ispush",
+    "perturbed_movables": "perturb",
+}
 
 
 def big_problem(rng: np.random.Generator) -> Problem:
@@ -66,7 +71,9 @@ def main() -> None:
     ap.add_argument("--planner", choices=("elplan", "lplan", "flat"), default="elplan")
     ap.add_argument("--size", type=int, default=24, help="side of the square random maps (default 24)")
     ap.add_argument("--per-n", type=int, default=3, help="problems per n (default 3)")
-    ap.add_argument("--n", type=int, nargs=2, default=(3, 10), metavar=("LO", "HI"), help="range of n (default 3 10)")
+    ap.add_argument(
+        "--n", type=int, nargs=2, default=(3, 10), metavar=("LO", "HI"), help="range of n (default 3 10)"
+    )
     ap.add_argument("--nontrivial", action="store_true", help="keep only problems the flat planner fails")
     ap.add_argument("--no-big", action="store_true", help="skip the 32-movable problem")
     ap.add_argument("--seed", type=int, default=0)
@@ -75,23 +82,35 @@ def main() -> None:
     backend = get_backend(args.backend)
     rng = np.random.default_rng(args.seed)
     print("$ python " + " ".join(shlex.quote(a) for a in sys.argv))
-    print(f"{args.planner} on the {backend.name} backend, {args.size}x{args.size} rooms-and-corridors maps, "
-          f"{args.per_n} problems per n{' (non-trivial only)' if args.nontrivial else ''}")
-    head = (f"{'n':>3} {'lin':>4} {'eps':>4} {'uns':>4} {'lim':>4} {'total s':>8} "
-            + " ".join(f"{k[:-2]:>10}" for k in SPLIT) + " " + " ".join(f"{v:>7}" for v in COUNTERS.values()))
+    print(
+        f"{args.planner} on the {backend.name} backend, {args.size}x{args.size} rooms-and-corridors maps, "
+        f"{args.per_n} problems per n{' (non-trivial only)' if args.nontrivial else ''}"
+    )
+    head = (
+        f"{'n':>3} {'lin':>4} {'eps':>4} {'uns':>4} {'lim':>4} {'total s':>8} "
+        + " ".join(f"{k[:-2]:>10}" for k in SPLIT)
+        + " "
+        + " ".join(f"{v:>7}" for v in COUNTERS.values())
+    )
     print(head)
     for n in range(args.n[0], args.n[1] + 1):
         cfg = GeneratorConfig(height=args.size, width=args.size, movables=n, nontrivial=args.nontrivial)
-        results = [run(random_problem(cfg, args.seed + k, backend, name=f"n{n}-{k}"), args.planner, backend)
-                   for k in range(args.per_n)]
+        results = [
+            run(random_problem(cfg, args.seed + k, backend, name=f"n{n}-{k}"), args.planner, backend)
+            for k in range(args.per_n)
+        ]
         classes = [r.problem_class for r, _ in results]
         total = mean(t for _, t in results)
         split = [mean(r.timings.get(k, 0.0) for r, _ in results) for k in SPLIT]
         share = [f"{s:6.2f} {100 * s / total if total else 0:2.0f}%" for s in split]
         counts = [mean(r.counters.get(k, 0) for r, _ in results) for k in COUNTERS]
-        print(f"{n:3d} {classes.count('linear') + classes.count('flat'):4d} {classes.count('eps-linear'):4d} "
-              f"{classes.count('unsolved'):4d} {sum(r.status == 'limit' for r, _ in results):4d} {total:8.2f} "
-              + " ".join(f"{s:>10}" for s in share) + " " + " ".join(f"{c:7.1f}" for c in counts))
+        print(
+            f"{n:3d} {classes.count('linear') + classes.count('flat'):4d} {classes.count('eps-linear'):4d} "
+            f"{classes.count('unsolved'):4d} {sum(r.status == 'limit' for r, _ in results):4d} {total:8.2f} "
+            + " ".join(f"{s:>10}" for s in share)
+            + " "
+            + " ".join(f"{c:7.1f}" for c in counts)
+        )
         if args.verbose:
             for r, _ in results:
                 if r.status != "solved":
@@ -101,8 +120,10 @@ def main() -> None:
         result, elapsed = run(problem, args.planner, backend)
         split = ", ".join(f"{k}={result.timings.get(k, 0.0):.2f}" for k in SPLIT)
         counts = ", ".join(f"{k}={result.counters.get(k, 0)}" for k in COUNTERS)
-        print(f"{problem.name}: {len(problem.movables)} movables, {result.status} ({result.problem_class}), "
-              f"{len(result.moves)} moves in {elapsed:.2f}s [{split}] [{counts}]")
+        print(
+            f"{problem.name}: {len(problem.movables)} movables, {result.status} ({result.problem_class}), "
+            f"{len(result.moves)} moves in {elapsed:.2f}s [{split}] [{counts}]"
+        )
     print(time.strftime("%Y-%m-%d %H:%M"))
 
 

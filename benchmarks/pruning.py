@@ -36,8 +36,10 @@ def problem(seed: int, movables: int, pushes: str) -> Problem:
     free = [(int(r), int(c)) for r, c in np.argwhere(~walls)]
     while True:
         picks = [free[k] for k in rng.permutation(len(free))[: 2 * movables + 1]]
-        ms = tuple(Movable(f"m{k}", SHAPES[k % 3], picks[1 + 2 * k], None if k % 3 == 2 else picks[2 + 2 * k])
-                   for k in range(movables))
+        ms = tuple(
+            Movable(f"m{k}", SHAPES[k % 3], picks[1 + 2 * k], None if k % 3 == 2 else picks[2 + 2 * k])
+            for k in range(movables)
+        )
         p = Problem(f"prune{seed}", walls, picks[0], None, ms, pushes=pushes)
         if not problem_errors(p):
             return p
@@ -62,20 +64,31 @@ def main() -> None:
             assert plain.status == pruned.status, (seed, plain.status, pruned.status)
             if plain.status == "solved":
                 assert len(plain.moves) == len(pruned.moves) and replay(p, pruned.moves).ok
-            rows.append((plain.counters["states"], pruned.counters["states"], t_plain, t_pruned,
-                         plain.status == "solved"))
+            rows.append(
+                (
+                    plain.counters["states"],
+                    pruned.counters["states"],
+                    t_plain,
+                    t_pruned,
+                    plain.status == "solved",
+                )
+            )
         states = [r[0] for r in rows], [r[1] for r in rows]
         cpu = [r[2] for r in rows], [r[3] for r in rows]
-        print(f"{pushes:6s} {args.seeds} problems ({sum(r[4] for r in rows)} solvable): states median "
-              f"{statistics.median(states[0]):,.0f} -> {statistics.median(states[1]):,.0f} "
-              f"(total {sum(states[0]):,} -> {sum(states[1]):,}, x{sum(states[0]) / max(1, sum(states[1])):.2f}); "
-              f"CPU median {statistics.median(cpu[0]):.3f} -> {statistics.median(cpu[1]):.3f} s "
-              f"(total {sum(cpu[0]):.1f} -> {sum(cpu[1]):.1f} s, x{sum(cpu[0]) / max(1e-9, sum(cpu[1])):.2f})")
+        print(
+            f"{pushes:6s} {args.seeds} problems ({sum(r[4] for r in rows)} solvable): states median "
+            f"{statistics.median(states[0]):,.0f} -> {statistics.median(states[1]):,.0f} "
+            f"(total {sum(states[0]):,} -> {sum(states[1]):,}, x{sum(states[0]) / max(1, sum(states[1])):.2f}); "
+            f"CPU median {statistics.median(cpu[0]):.3f} -> {statistics.median(cpu[1]):.3f} s "
+            f"(total {sum(cpu[0]):.1f} -> {sum(cpu[1]):.1f} s, x{sum(cpu[0]) / max(1e-9, sum(cpu[1])):.2f})"
+        )
         solvable = [r for r in rows if r[4]]
         if solvable:
-            print(f"       solvable only: states median {statistics.median(r[0] for r in solvable):,.0f} -> "
-                  f"{statistics.median(r[1] for r in solvable):,.0f}; CPU median "
-                  f"{statistics.median(r[2] for r in solvable):.3f} -> {statistics.median(r[3] for r in solvable):.3f} s")
+            print(
+                f"       solvable only: states median {statistics.median(r[0] for r in solvable):,.0f} -> "
+                f"{statistics.median(r[1] for r in solvable):,.0f}; CPU median "
+                f"{statistics.median(r[2] for r in solvable):.3f} -> {statistics.median(r[3] for r in solvable):.3f} s"
+            )
     print(f"peak RSS {peak_rss_mib():.0f} MiB")
 
 

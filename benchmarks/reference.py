@@ -26,10 +26,14 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     args = ap.parse_args()
     walls = maze(args.size)
-    print(f"reference backend, {args.size}x{args.size} rooms-and-corridors maze, "
-          f"{args.queries} queries, median of {args.repeats} runs")
-    print(f"{'shape':6} {'states':>8} {'is_pushable ms':>15} {'cost_map ms':>12} {'build ms':>9} "
-          f"{'peak MiB/query':>15}")
+    print(
+        f"reference backend, {args.size}x{args.size} rooms-and-corridors maze, "
+        f"{args.queries} queries, median of {args.repeats} runs"
+    )
+    print(
+        f"{'shape':6} {'states':>8} {'is_pushable ms':>15} {'cost_map ms':>12} {'build ms':>9} "
+        f"{'peak MiB/query':>15}"
+    )
     for name, shape in SHAPES.items():
         qs = pair_queries(walls, shape, args.queries, seed=1)
         ip, _ = timed(lambda qs=qs: [reference.is_pushable(q) for q in qs], args.repeats)
@@ -46,7 +50,9 @@ def main() -> None:
         peak = tracemalloc.get_traced_memory()[1] / 2**20
         tracemalloc.stop()
         n = len(qs)
-        print(f"{name:6} {states:8d} {1e3 * ip / n:15.2f} {1e3 * cm / n:12.2f} {1e3 * bd / n:9.2f} {peak:15.1f}")
+        print(
+            f"{name:6} {states:8d} {1e3 * ip / n:15.2f} {1e3 * cm / n:12.2f} {1e3 * bd / n:9.2f} {peak:15.1f}"
+        )
     print(f"process peak RSS {peak_rss_mib():.0f} MiB; {time.strftime('%Y-%m-%d %H:%M')}")
 
 

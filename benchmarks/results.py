@@ -47,10 +47,18 @@ RUNS: dict[str, dict] = {
     "lee_kim_table1": {"args": ["experiment=lee_kim_table1"]},
     "lee_kim_table1_scene": {"args": ["experiment=lee_kim_table1_scene"]},
     # the upper bracket: blind sampled grasps (slow: a median of about 40 s a run), 3 runs a size
-    "lee_kim_table1_scene_sampled": {"args": ["experiment=lee_kim_table1_scene", "experiment.modes=[srivastava_sampled]",
-                                              "experiment.problems_per_n=3"]},
+    "lee_kim_table1_scene_sampled": {
+        "args": [
+            "experiment=lee_kim_table1_scene",
+            "experiment.modes=[srivastava_sampled]",
+            "experiment.problems_per_n=3",
+        ]
+    },
     "paper_tables_jax": {"args": ["experiment=paper_tables", "backend=jax"], "timing": True},
-    "paper_tables_improved_jax": {"args": ["experiment=paper_tables_improved", "backend=jax"], "timing": True},
+    "paper_tables_improved_jax": {
+        "args": ["experiment=paper_tables_improved", "backend=jax"],
+        "timing": True,
+    },
 }
 
 LABELS = ("paper-mode", "improved", "calibrated")
@@ -62,25 +70,32 @@ POINTS, FACTOR = 5.0, 1.5
 #: Why a Table II or III row stays outside the tolerance in both paper mode and calibrated mode:
 #: (table key, row) -> the cause, measured where the text says (docs/results.md explains each).
 CAUSES: dict[tuple[str, str], str] = {
-    ("table2", "Planning success rate - sequential problems"):
-        "dead starts, eps and Select()'s tie-break (the sensitivity table): eps 6 with the best of ties reaches "
-        "68.6% of all sequential problems and 75.1% of those not proven unsolvable (paper mode's problems); "
-        "calibrated mode 76.1% of those not proven unsolvable",
-    ("table3_null", "More than n^2 Plan() backtracks"):
-        "the paper's null-graph search ran on to its n^3 limit where ours is exhausted below it (next row): "
-        "those problems land in the 1-n and n-n^2 rows here (13.0% and 11.5% against 7.2% and 5.2%)",
-    ("table3_null", "Problems that reached resource limit"):
-        "our null-graph search is exhausted below the limit on 7-21% of the problems per n (paper mode); the "
-        "paper's reached the limit already at n = 3 (4% at 27 Plan() calls), so its Plan() branched more per "
-        "node than the literal contact loop",
+    (
+        "table2",
+        "Planning success rate - sequential problems",
+    ): "dead starts, eps and Select()'s tie-break (the sensitivity table): eps 6 with the best of ties reaches "
+    "68.6% of all sequential problems and 75.1% of those not proven unsolvable (paper mode's problems); "
+    "calibrated mode 76.1% of those not proven unsolvable",
+    (
+        "table3_null",
+        "More than n^2 Plan() backtracks",
+    ): "the paper's null-graph search ran on to its n^3 limit where ours is exhausted below it (next row): "
+    "those problems land in the 1-n and n-n^2 rows here (13.0% and 11.5% against 7.2% and 5.2%)",
+    (
+        "table3_null",
+        "Problems that reached resource limit",
+    ): "our null-graph search is exhausted below the limit on 7-21% of the problems per n (paper mode); the "
+    "paper's reached the limit already at n = 3 (4% at 27 Plan() calls), so its Plan() branched more per "
+    "node than the literal contact loop",
 }
 
 
 # ---------------------------------------------------------------------------------- the doc
 
 BEGIN, END = "<!-- results.py: {} -->", "<!-- /results.py: {} -->"
-_BLOCK = re.compile(r"<!-- results\.py: (?P<name>[\w-]+) -->\n(?P<body>.*?)<!-- /results\.py: (?P=name) -->",
-                    re.DOTALL)
+_BLOCK = re.compile(
+    r"<!-- results\.py: (?P<name>[\w-]+) -->\n(?P<body>.*?)<!-- /results\.py: (?P=name) -->", re.DOTALL
+)
 
 
 def blocks(doc: str) -> dict[str, str]:
@@ -90,8 +105,14 @@ def blocks(doc: str) -> dict[str, str]:
 
 def replace_blocks(doc: str, new: Mapping[str, str]) -> str:
     """``doc`` with each block named in ``new`` replaced (the others kept)."""
-    return _BLOCK.sub(lambda m: (BEGIN.format(m["name"]) + "\n" + new[m["name"]] + END.format(m["name"]))
-                      if m["name"] in new else m[0], doc)
+    return _BLOCK.sub(
+        lambda m: (
+            (BEGIN.format(m["name"]) + "\n" + new[m["name"]] + END.format(m["name"]))
+            if m["name"] in new
+            else m[0]
+        ),
+        doc,
+    )
 
 
 def markdown_cells(text: str) -> dict[tuple[str, str], str]:
@@ -101,8 +122,10 @@ def markdown_cells(text: str) -> dict[tuple[str, str], str]:
     suffixed by the table's number."""
     cells: dict[tuple[str, str], str] = {}
     for count, (header, rows) in enumerate(_tables(text), start=1):
-        width = next((k for k in range(1, len(header) + 1) if len({tuple(r[:k]) for r in rows}) == len(rows)),
-                     len(header))
+        width = next(
+            (k for k in range(1, len(header) + 1) if len({tuple(r[:k]) for r in rows}) == len(rows)),
+            len(header),
+        )
         for parts in rows:
             name = " / ".join(parts[:width])
             row = name if count == 1 else f"{name} #{count}"
@@ -128,7 +151,9 @@ def _tables(text: str) -> list[tuple[list[str], list[list[str]]]]:
     return tables
 
 
-def differing_cells(committed: Mapping[str, str], fresh: Mapping[str, str]) -> list[tuple[str, str, str, str, str]]:
+def differing_cells(
+    committed: Mapping[str, str], fresh: Mapping[str, str]
+) -> list[tuple[str, str, str, str, str]]:
     """``(block, row, column, committed, fresh)`` for every cell of ``committed``'s blocks that
     ``fresh`` gives otherwise (or lacks); a block missing from ``fresh`` is one entry."""
     out = []
@@ -146,6 +171,7 @@ def differing_cells(committed: Mapping[str, str], fresh: Mapping[str, str]) -> l
 
 
 # ------------------------------------------------------------------------------- the blocks
+
 
 def _read(root: Path, name: str) -> pd.DataFrame | None:
     from ppp_jax import records
@@ -178,8 +204,11 @@ def compare_block(root: Path, keys: Sequence[str], sets: Sequence[str], labels: 
     present = [(b, label) for b, label in zip(built, labels, strict=True) if b is not None]
     if not present:
         return "(no records)\n"
-    parts = [compare_markdown(k, [b[k] for b, _ in present], [label for _, label in present])
-             for k in keys if all(k in b for b, _ in present)]
+    parts = [
+        compare_markdown(k, [b[k] for b, _ in present], [label for _, label in present])
+        for k in keys
+        if all(k in b for b, _ in present)
+    ]
     return "\n".join(p.replace("## ", "### ", 1) for p in parts)
 
 
@@ -189,20 +218,29 @@ def problems_block(root: Path) -> str:
     first, second = _read(root, "paper_tables"), _read(root, "paper_tables_improved")
     if first is None or second is None:
         return "(no records)\n"
-    table = compare_problems(first, second).rename(columns={"first only": "paper-mode only",
-                                                            "second only": "improved only"})
+    table = compare_problems(first, second).rename(
+        columns={"first only": "paper-mode only", "second only": "improved only"}
+    )
     return table.to_markdown() + "\n"
 
 
 def table4_block(root: Path) -> str:
     """Table IV per backend: paper mode / improved mode on the numba records, then on the JAX ones."""
     out = []
-    for sets in (("paper_tables", "paper_tables_improved"), ("paper_tables_jax", "paper_tables_improved_jax")):
+    for sets in (
+        ("paper_tables", "paper_tables_improved"),
+        ("paper_tables_jax", "paper_tables_improved_jax"),
+    ):
         if _read(root, sets[0]) is None:
             continue
         text = compare_block(root, ["table4"], sets, LABELS[:2])
-        out.append(text.replace("### Table IV: time performance", f"### Table IV: time performance, "
-                                f"{_backend(root, sets[0])} backend", 1))
+        out.append(
+            text.replace(
+                "### Table IV: time performance",
+                f"### Table IV: time performance, {_backend(root, sets[0])} backend",
+                1,
+            )
+        )
     return "\n".join(out) if out else "(no records)\n"
 
 
@@ -232,16 +270,28 @@ def rows_check(root: Path) -> pd.DataFrame | None:
             if calibrated is not None:
                 values["calibrated"] = float(calibrated[key].loc[(row.label, "ours")][AVG])
             share = unit(row.label) == PERCENT
-            ok = {name: (abs(v - target) <= POINTS) if share else (target / FACTOR <= v <= target * FACTOR)
-                  for name, v in values.items() if np.isfinite(v)}
+            ok = {
+                name: (abs(v - target) <= POINTS) if share else (target / FACTOR <= v <= target * FACTOR)
+                for name, v in values.items()
+                if np.isfinite(v)
+            }
             within = [name for name, good in ok.items() if good]
-            verdict = ("within: " + ", ".join(within)) if within else \
-                f"outside: {CAUSES.get((key, row.label), 'NO CAUSE WRITTEN')}"
+            verdict = (
+                ("within: " + ", ".join(within))
+                if within
+                else f"outside: {CAUSES.get((key, row.label), 'NO CAUSE WRITTEN')}"
+            )
             fmt = (lambda v: f"{v:.1f}%") if share else (lambda v: f"{v:.1f}")
-            out.append({"table": {"table2": "II", "table3_graph": "III, graphs", "table3_null": "III, null"}[key],
-                        "row": row.label, "paper": fmt(target),
-                        **{name: fmt(v) for name, v in values.items()},
-                        "tolerance": f"+-{POINTS:g} points" if share else f"x{FACTOR:g}", "verdict": verdict})
+            out.append(
+                {
+                    "table": {"table2": "II", "table3_graph": "III, graphs", "table3_null": "III, null"}[key],
+                    "row": row.label,
+                    "paper": fmt(target),
+                    **{name: fmt(v) for name, v in values.items()},
+                    "tolerance": f"+-{POINTS:g} points" if share else f"x{FACTOR:g}",
+                    "verdict": verdict,
+                }
+            )
     return pd.DataFrame(out)
 
 
@@ -267,17 +317,33 @@ def lee_kim_block(root: Path, names: Sequence[str], bootstrap: int) -> str:
         return "(no records)\n"
     df = pd.concat(frames, ignore_index=True)
     built = build_table1(df[df["status"] != "error"], bootstrap)
-    methods = [(k, m) for k, m in (("table1_srivastava", "Srivastava (baseline)"), ("table1_clearance", "ours"),
-                                   ("table1_srivastava_sampled", "sampled (upper bracket)")) if k in built]
+    methods = [
+        (k, m)
+        for k, m in (
+            ("table1_srivastava", "Srivastava (baseline)"),
+            ("table1_clearance", "ours"),
+            ("table1_srivastava_sampled", "sampled (upper bracket)"),
+        )
+        if k in built
+    ]
     rows = []
     for n in [c for c in built[methods[0][0]].columns if c != "Avg."]:
         for key, method in methods:
             t = built[key]
-            line: dict[str, str] = {"Objects": str(n), "method": method, "runs": f"{t.loc[('Scenes', 'ours')][n]:.0f}"}
-            for label, short in (("Average clearances", "clearances"), ("Average duplicated clearances", "duplicated"),
-                                 ("Average distinct objects moved", "distinct"),
-                                 ("Average new obstacles created", "new obstacles")):
-                ours, lo, hi, pap = (float(t.loc[(label, q)][n]) for q in ("ours", "ci_low", "ci_high", "paper"))
+            line: dict[str, str] = {
+                "Objects": str(n),
+                "method": method,
+                "runs": f"{t.loc[('Scenes', 'ours')][n]:.0f}",
+            }
+            for label, short in (
+                ("Average clearances", "clearances"),
+                ("Average duplicated clearances", "duplicated"),
+                ("Average distinct objects moved", "distinct"),
+                ("Average new obstacles created", "new obstacles"),
+            ):
+                ours, lo, hi, pap = (
+                    float(t.loc[(label, q)][n]) for q in ("ours", "ci_low", "ci_high", "paper")
+                )
                 line[short] = f"{ours:.1f} [{lo:.1f}, {hi:.1f}]" if np.isfinite(lo) else f"{ours:.1f}"
                 if short != "new obstacles":  # the paper has no such row
                     shown = np.isfinite(pap) and key != "table1_srivastava_sampled"
@@ -289,16 +355,25 @@ def lee_kim_block(root: Path, names: Sequence[str], bootstrap: int) -> str:
 #: The generated blocks of docs/results.md: name -> (builder of (records root, bootstrap), checked,
 #: the runs of :data:`RUNS` it reads: a check of some blocks runs only theirs).
 BLOCKS: dict[str, tuple[Callable[[Path, int], str], bool, tuple[str, ...]]] = {
-    "tables-2-3": (lambda root, b: compare_block(root, ["table2", "table3_graph", "table3_null"], PAPER_SETS, LABELS),
-                   True, PAPER_SETS),
+    "tables-2-3": (
+        lambda root, b: compare_block(root, ["table2", "table3_graph", "table3_null"], PAPER_SETS, LABELS),
+        True,
+        PAPER_SETS,
+    ),
     "rows": (lambda root, b: rows_block(root), True, ("paper_tables", "paper_tables_calibrated")),
     "problems": (lambda root, b: problems_block(root), True, ("paper_tables", "paper_tables_improved")),
-    "table4": (lambda root, b: table4_block(root), False,
-               ("paper_tables", "paper_tables_improved", "paper_tables_jax", "paper_tables_improved_jax")),
+    "table4": (
+        lambda root, b: table4_block(root),
+        False,
+        ("paper_tables", "paper_tables_improved", "paper_tables_jax", "paper_tables_improved_jax"),
+    ),
     "sensitivity": (sensitivity_block, True, ("paper_sensitivity",)),
     "lee-kim-random": (lambda root, b: lee_kim_block(root, ["lee_kim_table1"], b), True, ("lee_kim_table1",)),
-    "lee-kim-scene": (lambda root, b: lee_kim_block(root, ["lee_kim_table1_scene", "lee_kim_table1_scene_sampled"], b),
-                      True, ("lee_kim_table1_scene", "lee_kim_table1_scene_sampled")),
+    "lee-kim-scene": (
+        lambda root, b: lee_kim_block(root, ["lee_kim_table1_scene", "lee_kim_table1_scene_sampled"], b),
+        True,
+        ("lee_kim_table1_scene", "lee_kim_table1_scene_sampled"),
+    ),
 }
 
 
@@ -310,14 +385,26 @@ def runs_of(names: Sequence[str]) -> list[str]:
 
 # --------------------------------------------------------------------------------- the runs
 
+
 def run_sweeps(root: Path, names: Sequence[str], extra: Sequence[str] = ()) -> None:
     """Run the sweeps of :data:`RUNS` ``names`` into ``root/<name>`` (each resumes what is there)."""
     for name in names:
         run = RUNS[name]
         out = root / name
-        where = ([f"out_dir={out}/${{planner.select}}-eps${{planner.eps}}", f"tables.sensitivity={out}"]
-                 if run.get("sensitivity") else [f"out_dir={out}"])
-        command = [sys.executable, str(SWEEP), *run["args"], *where, "progress=false", "tables.print=false", *extra]
+        where = (
+            [f"out_dir={out}/${{planner.select}}-eps${{planner.eps}}", f"tables.sensitivity={out}"]
+            if run.get("sensitivity")
+            else [f"out_dir={out}"]
+        )
+        command = [
+            sys.executable,
+            str(SWEEP),
+            *run["args"],
+            *where,
+            "progress=false",
+            "tables.print=false",
+            *extra,
+        ]
         t0, cpu0 = time.perf_counter(), _children_cpu()
         print(f"results.py: {' '.join(command[1:])}", file=sys.stderr, flush=True)
         done = subprocess.run(command, cwd=ROOT)
@@ -326,8 +413,12 @@ def run_sweeps(root: Path, names: Sequence[str], extra: Sequence[str] = ()) -> N
         # the sweep's CPU time includes its joblib workers' (reaped before it exits); peak RSS is the
         # largest of any process this script has waited for so far
         peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-        print(f"results.py: {name} done in {time.perf_counter() - t0:.0f} s wall, "
-              f"{_children_cpu() - cpu0:.0f} s CPU, peak RSS so far {peak:.0f} MiB", file=sys.stderr, flush=True)
+        print(
+            f"results.py: {name} done in {time.perf_counter() - t0:.0f} s wall, "
+            f"{_children_cpu() - cpu0:.0f} s CPU, peak RSS so far {peak:.0f} MiB",
+            file=sys.stderr,
+            flush=True,
+        )
 
 
 def _children_cpu() -> float:
@@ -341,15 +432,25 @@ def build(root: Path, bootstrap: int, names: Sequence[str]) -> dict[str, str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--records", type=Path, default=None, help="the records root (default results/; "
-                   "--check: a fresh temporary folder)")
+    p.add_argument(
+        "--records",
+        type=Path,
+        default=None,
+        help="the records root (default results/; --check: a fresh temporary folder)",
+    )
     p.add_argument("--doc", type=Path, default=ROOT / "docs" / "results.md")
     p.add_argument("--bootstrap", type=int, default=1000)
     p.add_argument("--run", action="store_true", help="run the sweeps first (they resume)")
     p.add_argument("--check", action="store_true", help="compare the committed blocks with a fresh run's")
-    p.add_argument("--blocks", default=None, help="only these blocks, comma-separated (default: all); "
-                   "--run and --check then run only the sweeps they read")
-    p.add_argument("--override", action="append", default=[], help="extra sweep overrides (tests: small runs)")
+    p.add_argument(
+        "--blocks",
+        default=None,
+        help="only these blocks, comma-separated (default: all); "
+        "--run and --check then run only the sweeps they read",
+    )
+    p.add_argument(
+        "--override", action="append", default=[], help="extra sweep overrides (tests: small runs)"
+    )
     args = p.parse_args(argv)
     doc = args.doc.read_text()
     committed = blocks(doc)
@@ -369,12 +470,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         diffs += [(b, "", "", "(missing)", "(block)") for b in names if b not in committed]
         for block, row, column, old, new in diffs:
             print(f"differs: {block} | {row} | {column}: committed {old!r}, fresh {new!r}")
-        missing = [] if causeless is None else causeless[causeless["verdict"].str.contains("NO CAUSE")]["row"].tolist()
+        missing = (
+            []
+            if causeless is None
+            else causeless[causeless["verdict"].str.contains("NO CAUSE")]["row"].tolist()
+        )
         for row in missing:
             print(f"no cause written: {row} is outside the tolerance in paper and calibrated mode")
         cells = sum(len(markdown_cells(committed.get(b, ""))) for b in names)
-        print(f"results.py --check: {cells} cells in {len(names)} blocks, {len(diffs)} differ, "
-              f"{len(missing)} rows outside the tolerance without a cause")
+        print(
+            f"results.py --check: {cells} cells in {len(names)} blocks, {len(diffs)} differ, "
+            f"{len(missing)} rows outside the tolerance without a cause"
+        )
         return 1 if diffs or missing else 0
     root = args.records or ROOT / "results"
     if args.run:
@@ -382,8 +489,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     new = build(root, args.bootstrap, names)
     absent = [b for b in names if b not in committed]
     if absent:
-        raise SystemExit(f"results.py: {args.doc} lacks the markers of {', '.join(absent)} "
-                         f"({BEGIN.format(absent[0])} ... {END.format(absent[0])})")
+        raise SystemExit(
+            f"results.py: {args.doc} lacks the markers of {', '.join(absent)} "
+            f"({BEGIN.format(absent[0])} ... {END.format(absent[0])})"
+        )
     args.doc.write_text(replace_blocks(doc, new))
     print(f"results.py: wrote {len(new)} blocks into {args.doc}", file=sys.stderr)
     return 0

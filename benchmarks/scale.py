@@ -53,12 +53,23 @@ from ppp_jax.pushing_task import generator_config
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
 #: The table's columns, in order: (key, header, format).
-COLUMNS = (("generator", "generator", "s"), ("n", "n", "d"), ("size", "grid", "d"), ("seed", "seed", "d"),
-           ("status", "status", "s"),
-           ("planner", "planner", "s"), ("gen_s", "generate s", ".2f"), ("graph_s", "graph s", ".2f"),
-           ("plan_s", "plan s", ".2f"), ("total_s", "total s", ".2f"), ("peak_mib", "peak MiB", ".0f"),
-           ("queries", "graph queries", "d"), ("settled", "no-kernel", ".3f"), ("kernel_queries", "kernel q", "d"),
-           ("failure", "failure", "s"))
+COLUMNS = (
+    ("generator", "generator", "s"),
+    ("n", "n", "d"),
+    ("size", "grid", "d"),
+    ("seed", "seed", "d"),
+    ("status", "status", "s"),
+    ("planner", "planner", "s"),
+    ("gen_s", "generate s", ".2f"),
+    ("graph_s", "graph s", ".2f"),
+    ("plan_s", "plan s", ".2f"),
+    ("total_s", "total s", ".2f"),
+    ("peak_mib", "peak MiB", ".0f"),
+    ("queries", "graph queries", "d"),
+    ("settled", "no-kernel", ".3f"),
+    ("kernel_queries", "kernel q", "d"),
+    ("failure", "failure", "s"),
+)
 
 
 def scaled(name: str, size: int, n: int) -> GeneratorConfig:
@@ -87,11 +98,21 @@ def planned(problem, planner: str, backend, learn: bool):
     """``planner``'s result on ``problem``: LPLAN and ELPLAN with option ``learn`` when ``learn``."""
     from ppp_jax.planners import plan_problem
 
-    return plan_problem(problem, planner=planner, backend=backend, learn=learn and planner in ("elplan", "lplan"))
+    return plan_problem(
+        problem, planner=planner, backend=backend, learn=learn and planner in ("elplan", "lplan")
+    )
 
 
-def cell(n: int, size: int, seed: int, backend_name: str, planner: str, generator: str, learn: bool = True,
-         emit: Callable[[dict], None] = lambda fields: None) -> dict:
+def cell(
+    n: int,
+    size: int,
+    seed: int,
+    backend_name: str,
+    planner: str,
+    generator: str,
+    learn: bool = True,
+    emit: Callable[[dict], None] = lambda fields: None,
+) -> dict:
     """One run, in this (fresh) process: load, generate, graph, plan, replay (see the module docstring);
     ``emit`` gets the fields measured so far after each step (what a run cut off leaves)."""
     from ppp_jax.backends import get_backend
@@ -121,8 +142,13 @@ def cell(n: int, size: int, seed: int, backend_name: str, planner: str, generato
     out["graph_s"] = time.process_time() - t0
     if prec.oracle is not None:
         stats = prec.oracle.stats
-        out.update(pairs=stats.pairs, settled=stats.settled_share, kernel_queries=stats.queries,
-                   grouped=stats.grouped, witness=stats.witness)
+        out.update(
+            pairs=stats.pairs,
+            settled=stats.settled_share,
+            kernel_queries=stats.queries,
+            grouped=stats.grouped,
+            witness=stats.witness,
+        )
     else:
         out.update(pairs=out["queries"] - len(problem.placed), settled=0.0, kernel_queries=out["queries"])
     emit(out)
@@ -133,8 +159,14 @@ def cell(n: int, size: int, seed: int, backend_name: str, planner: str, generato
     if result.status == "solved" and not replay(problem, result.moves).ok:
         raise SystemExit(f"n={n} size={size} seed={seed}: a plan failed to replay")
     out["total_s"] = out["gen_s"] + out["plan_s"] + time.process_time() - t0
-    out.update(status=result.status, failure=result.failure or "", problem_class=result.problem_class,
-               moves=len(result.moves), peak_mib=peak_mib(), reason=result.reason or "")
+    out.update(
+        status=result.status,
+        failure=result.failure or "",
+        problem_class=result.problem_class,
+        moves=len(result.moves),
+        peak_mib=peak_mib(),
+        reason=result.reason or "",
+    )
     return out
 
 
@@ -149,21 +181,39 @@ def run_cell(generator: str, n: int, size: int, seed: int, args) -> dict:
     def cap() -> None:
         resource.setrlimit(resource.RLIMIT_CPU, (limit, limit + 5))
 
-    cmd = [sys.executable, __file__, "--cell", str(n), str(size), str(seed), "--backend", args.backend,
-           "--planner", args.planner, "--generator", generator] + ([] if args.learn else ["--no-learn"])
+    cmd = [
+        sys.executable,
+        __file__,
+        "--cell",
+        str(n),
+        str(size),
+        str(seed),
+        "--backend",
+        args.backend,
+        "--planner",
+        args.planner,
+        "--generator",
+        generator,
+    ] + ([] if args.learn else ["--no-learn"])
     base = {"generator": generator, "n": n, "size": size, "seed": seed, "planner": args.planner}
     # this checkout's package first (not whichever one is installed), and the shortcuts' switch
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]),
-           SWITCH: getattr(args, "shortcuts", "auto")}
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])]),
+        SWITCH: getattr(args, "shortcuts", "auto"),
+    }
     try:
-        done = subprocess.run(cmd, capture_output=True, text=True, timeout=args.wall_factor * limit, preexec_fn=cap,
-                              env=env)
+        done = subprocess.run(
+            cmd, capture_output=True, text=True, timeout=args.wall_factor * limit, preexec_fn=cap, env=env
+        )
     except subprocess.TimeoutExpired as err:  # a machine too loaded to tell
         return {**base, **last_json(err.stdout), "status": "wall limit"}
     if done.returncode < 0:  # SIGXCPU: the CPU limit
         return {**base, **last_json(done.stdout), "status": "timeout"}
     if done.returncode != 0:
-        raise SystemExit(f"n={n} size={size} seed={seed} crashed: {(done.stderr.strip().splitlines() or ['?'])[-1]}")
+        raise SystemExit(
+            f"n={n} size={size} seed={seed} crashed: {(done.stderr.strip().splitlines() or ['?'])[-1]}"
+        )
     return last_json(done.stdout)
 
 
@@ -187,8 +237,11 @@ def summary(cells: list[dict]) -> str:
         ended = [c["total_s"] for c in runs if "total_s" in c]
         graphs = [c["graph_s"] for c in runs if "graph_s" in c]
         med = lambda xs: f"{statistics.median(xs):.2f}" if xs else "-"  # noqa: E731
-        out.append(f"| {key[0]} | {key[1]} | {key[2]}x{key[2]} | " + ", ".join(f"{s} {k}" for s, k in counts.items())
-                   + f" | {med(graphs)} | {med(ended)} | {max(c.get('peak_mib', 0) for c in runs):.0f} |")
+        out.append(
+            f"| {key[0]} | {key[1]} | {key[2]}x{key[2]} | "
+            + ", ".join(f"{s} {k}" for s, k in counts.items())
+            + f" | {med(graphs)} | {med(ended)} | {max(c.get('peak_mib', 0) for c in runs):.0f} |"
+        )
     return "\n".join(out)
 
 
@@ -198,27 +251,46 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[32, 48, 64])
     ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     ap.add_argument("--timeout", type=float, default=60.0, help="CPU seconds per run")
-    ap.add_argument("--wall-factor", type=float, default=20.0,
-                    help="wall seconds per run, in multiples of --timeout (status 'wall limit')")
+    ap.add_argument(
+        "--wall-factor",
+        type=float,
+        default=20.0,
+        help="wall seconds per run, in multiples of --timeout (status 'wall limit')",
+    )
     ap.add_argument("--backend", default="numba")
     ap.add_argument("--planner", default="elplan")
-    ap.add_argument("--generator", nargs="+", default=["rooms64"],
-                    help="conf/generator/ files (resized) or big:near, big:mid, big:anywhere, big:dense")
-    ap.add_argument("--learn", action=argparse.BooleanOptionalAction, default=True,
-                    help="LPLAN/ELPLAN with Plan()'s option learn (--no-learn: chronological Plan())")
-    ap.add_argument("--shortcuts", choices=("auto", "on", "off"), default="auto",
-                    help=f"the pair shortcuts ({SWITCH}): auto (from 16 movables on), on, off")
+    ap.add_argument(
+        "--generator",
+        nargs="+",
+        default=["rooms64"],
+        help="conf/generator/ files (resized) or big:near, big:mid, big:anywhere, big:dense",
+    )
+    ap.add_argument(
+        "--learn",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="LPLAN/ELPLAN with Plan()'s option learn (--no-learn: chronological Plan())",
+    )
+    ap.add_argument(
+        "--shortcuts",
+        choices=("auto", "on", "off"),
+        default="auto",
+        help=f"the pair shortcuts ({SWITCH}): auto (from 16 movables on), on, off",
+    )
     ap.add_argument("--json", type=Path, help="also write every run's fields to this JSON file")
     ap.add_argument("--cell", nargs=3, type=int, metavar=("N", "SIZE", "SEED"), help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.cell:
+
         def emit(fields: dict) -> None:
             print(json.dumps(fields), flush=True)
 
         emit(cell(*args.cell, args.backend, args.planner, args.generator[0], args.learn, emit))
         return
-    print(f"# scale: {args.planner}{' (learn)' if args.learn else ''} on {args.backend}, generators {' '.join(args.generator)}, "
-          f"{args.timeout:g} CPU s per run, pair shortcuts {args.shortcuts}; {time.strftime('%Y-%m-%d %H:%M')}")
+    print(
+        f"# scale: {args.planner}{' (learn)' if args.learn else ''} on {args.backend}, generators {' '.join(args.generator)}, "
+        f"{args.timeout:g} CPU s per run, pair shortcuts {args.shortcuts}; {time.strftime('%Y-%m-%d %H:%M')}"
+    )
     print("| " + " | ".join(h for _, h, _ in COLUMNS) + " |\n|" + "---|" * len(COLUMNS))
     cells = []
     for generator in args.generator:
@@ -227,8 +299,10 @@ def main() -> None:
                 for seed in args.seeds:
                     cells.append(run_cell(generator, n, size, seed, args))
                     print(row(cells[-1]), flush=True)
-    print("\n| generator | n | grid | statuses | median graph s | median total s | max peak MiB |\n"
-          "|---|---|---|---|---|---|---|")
+    print(
+        "\n| generator | n | grid | statuses | median graph s | median total s | max peak MiB |\n"
+        "|---|---|---|---|---|---|---|"
+    )
     print(summary(cells))
     if args.json:
         args.json.write_text(json.dumps(cells, indent=1))

@@ -51,9 +51,18 @@ def config(out_dir: str, n: int, problems: int, batched: bool, backend: str) -> 
     from hydra import compose, initialize_config_dir
 
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        cfg = compose("config", overrides=[f"out_dir={out_dir}", f"n={n}", "chunk=0", "progress=false",
-                                           f"experiment.problems_per_n={problems}", f"backend={backend}",
-                                           f"experiment.batch_across_problems={str(batched).lower()}"])
+        cfg = compose(
+            "config",
+            overrides=[
+                f"out_dir={out_dir}",
+                f"n={n}",
+                "chunk=0",
+                "progress=false",
+                f"experiment.problems_per_n={problems}",
+                f"backend={backend}",
+                f"experiment.batch_across_problems={str(batched).lower()}",
+            ],
+        )
     plain = OmegaConf.to_container(cfg, resolve=False)
     plain.pop("hydra", None)
     return OmegaConf.to_container(OmegaConf.create(plain), resolve=True)
@@ -115,7 +124,9 @@ def make_sample(backend_name: str, n_values: list[int], problems: int) -> Sample
 
     backend = get_backend(backend_name)
     cfgs = {n: config(tempfile.gettempdir(), n, problems, True, backend_name) for n in n_values}
-    made = {n: {i: pushing_task.make_problem(cfgs[n], n, i, backend) for i in range(problems)} for n in n_values}
+    made = {
+        n: {i: pushing_task.make_problem(cfgs[n], n, i, backend) for i in range(problems)} for n in n_values
+    }
     return Sample(backend, n_values, cfgs, made)
 
 
@@ -136,7 +147,7 @@ def plan_sample(sample: Sample, way: str, backend=None) -> list[dict]:
     for n in sample.n_values:
         memo = MemoBackend(inner)
         made = sample.made[n]
-        for group in ([made] if way == "batched" else [{i: p} for i, p in made.items()]):
+        for group in [made] if way == "batched" else [{i: p} for i, p in made.items()]:
             out = pushing_task.plan_chunk(sample.cfgs[n], n, 0, "sample", memo, group)
             rows += [r for i in group for r in out[i]]
     return rows
@@ -162,7 +173,7 @@ def chunk_sample(backend_name: str, n_values: list[int], problems: int, repeats:
         raise SystemExit("a plan failed to replay")
     times: dict[bool, list[float]] = {True: [], False: []}
     for r in range(repeats):
-        for batched in ((True, False) if r % 2 == 0 else (False, True)):
+        for batched in (True, False) if r % 2 == 0 else (False, True):
             t0 = time.process_time()
             plan(batched)
             times[batched].append(time.process_time() - t0)
@@ -174,22 +185,33 @@ def chunk_sample(backend_name: str, n_values: list[int], problems: int, repeats:
         plan(batched, tally)
         tally_s[batched] = time.process_time() - t0
     statuses = Counter(r["status"] for r in first[True])
-    print(f"# chunk sample: {problems} problems per n at n = {', '.join(map(str, n_values))} "
-          f"({problems * len(n_values)} problems, ELPLAN, both modes; {dict(statuses)}), backend {backend_name}, "
-          f"one core, CPU s, median of {repeats} interleaved runs")
+    print(
+        f"# chunk sample: {problems} problems per n at n = {', '.join(map(str, n_values))} "
+        f"({problems * len(n_values)} problems, ELPLAN, both modes; {dict(statuses)}), backend {backend_name}, "
+        f"one core, CPU s, median of {repeats} interleaved runs"
+    )
     print(f"batched {b:.2f} s   one problem at a time {o:.2f} s   one-at-a-time / batched {o / b:.2f}")
-    print(f"{'method':19} | {'calls b':>8} {'calls 1':>8} | {'queries':>8} | {'backend s b':>11} {'backend s 1':>11} | "
-          f"{'ms/call 1':>9} {'ms/query 1':>10}")
+    print(
+        f"{'method':19} | {'calls b':>8} {'calls 1':>8} | {'queries':>8} | {'backend s b':>11} {'backend s 1':>11} | "
+        f"{'ms/call 1':>9} {'ms/query 1':>10}"
+    )
     for method in sorted(tallies[False].calls):
         tb, t1 = tallies[True], tallies[False]
         per_call, per_query = split_time(t1.samples, method)
-        print(f"{method:19} | {tb.calls[method]:8d} {t1.calls[method]:8d} | {t1.queries[method]:8d} | "
-              f"{tb.seconds[method]:11.2f} {t1.seconds[method]:11.2f} | {per_call:9.3f} {per_query:10.3f}")
-    print("(one more run each, CPU s inside the backend; ms/call and ms/query: least-squares fit over the one-at-a-time "
-          "calls of each method)")
+        print(
+            f"{method:19} | {tb.calls[method]:8d} {t1.calls[method]:8d} | {t1.queries[method]:8d} | "
+            f"{tb.seconds[method]:11.2f} {t1.seconds[method]:11.2f} | {per_call:9.3f} {per_query:10.3f}"
+        )
+    print(
+        "(one more run each, CPU s inside the backend; ms/call and ms/query: least-squares fit over the one-at-a-time "
+        "calls of each method)"
+    )
     outside = {way: tally_s[way] - sum(t.seconds.values()) for way, t in tallies.items()}
-    print(f"in that run, outside the backend (planners, scheduler, records, replays): batched {outside[True]:.2f} s "
-          f"of {tally_s[True]:.2f}, one at a time {outside[False]:.2f} s of {tally_s[False]:.2f}", flush=True)
+    print(
+        f"in that run, outside the backend (planners, scheduler, records, replays): batched {outside[True]:.2f} s "
+        f"of {tally_s[True]:.2f}, one at a time {outside[False]:.2f} s of {tally_s[False]:.2f}",
+        flush=True,
+    )
     return o / b
 
 
@@ -242,10 +264,14 @@ def ceiling(backend_name: str, n_values: list[int], problems: int, repeats: int)
         recorder = Recorder(backend)
         plan_sample(sample, way, recorder)
         calls[way] = recorder.calls
-    print(f"# ceiling: the chunk sample's queries ({problems * len(n_values)} problems), backend {backend_name}, one core, "
-          f"CPU s, caches cleared before each, median of {repeats} interleaved runs")
-    print(f"{'method':19} | {'queries b':>9} {'queries 1':>9} | {'calls b':>7} {'calls 1':>7} {'calls all':>9} | "
-          f"{'batched':>8} {'one':>8} {'one call':>8} | {'one/call':>8} {'b/call':>6}")
+    print(
+        f"# ceiling: the chunk sample's queries ({problems * len(n_values)} problems), backend {backend_name}, one core, "
+        f"CPU s, caches cleared before each, median of {repeats} interleaved runs"
+    )
+    print(
+        f"{'method':19} | {'queries b':>9} {'queries 1':>9} | {'calls b':>7} {'calls 1':>7} {'calls all':>9} | "
+        f"{'batched':>8} {'one':>8} {'one call':>8} | {'one/call':>8} {'b/call':>6}"
+    )
     saved = 0.0  # what answering every query in one call saves against the one-at-a-time way
     for method in QUERY_METHODS:
         asked = {way: [(qs, args) for m, qs, args in calls[way] if m == method] for way in calls}
@@ -256,37 +282,48 @@ def ceiling(backend_name: str, n_values: list[int], problems: int, repeats: int)
         for qs, args in asked["one"]:
             merged.setdefault(args, []).extend(qs)
         piece = MAP_PIECE if method in MAP_METHODS else max(len(qs) for qs in merged.values())
-        whole = [(qs[lo : lo + piece], args) for args, qs in merged.items() for lo in range(0, len(qs), piece)]
+        whole = [
+            (qs[lo : lo + piece], args) for args, qs in merged.items() for lo in range(0, len(qs), piece)
+        ]
 
         runs = {"batched": asked["batched"], "one": asked["one"], "call": whole}
         _replay(fn, whole, backend_name)  # warm: compile every chunk size once
         times: dict[str, list[float]] = {k: [] for k in runs}
         for r in range(repeats):
-            for k in (list(runs) if r % 2 == 0 else list(runs)[::-1]):
+            for k in list(runs) if r % 2 == 0 else list(runs)[::-1]:
                 times[k].append(_replay(fn, runs[k], backend_name))
         t = {k: statistics.median(v) for k, v in times.items()}
         saved += max(t["one"] - t["call"], 0.0)
-        print(f"{method:19} | {sum(len(q) for q, _ in asked['batched']):9d} {sum(len(q) for q, _ in asked['one']):9d} | "
-              f"{len(asked['batched']):7d} {len(asked['one']):7d} {len(whole):9d} | "
-              f"{t['batched']:8.3f} {t['one']:8.3f} {t['call']:8.3f} | {t['one'] / t['call']:8.2f} "
-              f"{t['batched'] / t['call']:6.2f}", flush=True)
+        print(
+            f"{method:19} | {sum(len(q) for q, _ in asked['batched']):9d} {sum(len(q) for q, _ in asked['one']):9d} | "
+            f"{len(asked['batched']):7d} {len(asked['one']):7d} {len(whole):9d} | "
+            f"{t['batched']:8.3f} {t['one']:8.3f} {t['call']:8.3f} | {t['one'] / t['call']:8.2f} "
+            f"{t['batched'] / t['call']:6.2f}",
+            flush=True,
+        )
     ways = ("all", "batched", "one")
     if stable(plan_sample(sample, "all")) != stable(plan_sample(sample, "batched")):
         raise SystemExit("one schedule of the whole sample and one per n give different records")
     times = {way: [] for way in ways}
     for r in range(repeats):
-        for way in (ways if r % 2 == 0 else ways[::-1]):
+        for way in ways if r % 2 == 0 else ways[::-1]:
             t0 = time.process_time()
             plan_sample(sample, way)
             times[way].append(time.process_time() - t0)
     t = {way: statistics.median(v) for way, v in times.items()}
     tally = Tally(backend)
     plan_sample(sample, "all", tally)
-    print(f"whole sample in ONE schedule: {t['all']:.2f} s (contacts {tally.calls['reachable_contacts']} calls), one "
-          f"schedule per n {t['batched']:.2f} s, problem by problem {t['one']:.2f} s; one-at-a-time / one schedule "
-          f"{t['one'] / t['all']:.2f}", flush=True)
-    print(f"bound of batching: every method's queries in one call would save {saved:.2f} s of the {t['one']:.2f} s "
-          f"problem by problem; one-at-a-time / batched at most {t['one'] / max(t['one'] - saved, 1e-9):.2f}", flush=True)
+    print(
+        f"whole sample in ONE schedule: {t['all']:.2f} s (contacts {tally.calls['reachable_contacts']} calls), one "
+        f"schedule per n {t['batched']:.2f} s, problem by problem {t['one']:.2f} s; one-at-a-time / one schedule "
+        f"{t['one'] / t['all']:.2f}",
+        flush=True,
+    )
+    print(
+        f"bound of batching: every method's queries in one call would save {saved:.2f} s of the {t['one']:.2f} s "
+        f"problem by problem; one-at-a-time / batched at most {t['one'] / max(t['one'] - saved, 1e-9):.2f}",
+        flush=True,
+    )
 
 
 def _replay(fn, batches: list[tuple[list, tuple]], backend_name: str) -> float:
@@ -311,11 +348,15 @@ def chunk_table(n_values: list[int], problems: int, repeats: int, sizes=(1, 4, 8
     backend = sample.backend
     recorder = Recorder(backend)
     plan_sample(sample, "batched", recorder)
-    asked = {m: [q for method, qs, _ in recorder.calls if method == m for q in qs]
-             for m in ("is_pushable", "reachable_contacts")}
+    asked = {
+        m: [q for method, qs, _ in recorder.calls if method == m for q in qs]
+        for m in ("is_pushable", "reachable_contacts")
+    }
     saved = batch.SEARCH_CAPACITY
-    print(f"# port search, JAX, one core: CPU ms per query against the queries a call holds (min of {repeats}); "
-          f"'a call each': one backend call per query")
+    print(
+        f"# port search, JAX, one core: CPU ms per query against the queries a call holds (min of {repeats}); "
+        f"'a call each': one backend call per query"
+    )
     print(f"{'method':19} {'queries':>7} | " + " ".join(f"{s:>7d}" for s in sizes) + " | a call each")
     try:
         for method, queries in asked.items():
@@ -331,8 +372,12 @@ def chunk_table(n_values: list[int], problems: int, repeats: int, sizes=(1, 4, 8
                 row.append(min(_cpu(fn, queries) for _ in range(repeats)) / len(queries))
             batch.SEARCH_CAPACITY = saved
             each = min(_cpu(_one_by_one, fn, queries[:300]) for _ in range(repeats)) / 300
-            print(f"{method:19} {len(queries):7d} | " + " ".join(f"{1e3 * t:7.3f}" for t in row) + f" | {1e3 * each:7.3f}",
-                  flush=True)
+            print(
+                f"{method:19} {len(queries):7d} | "
+                + " ".join(f"{1e3 * t:7.3f}" for t in row)
+                + f" | {1e3 * each:7.3f}",
+                flush=True,
+            )
     finally:
         batch.SEARCH_CAPACITY = saved
 
@@ -352,8 +397,10 @@ def _one_by_one(fn, queries: list) -> None:
 def sample(args) -> None:
     from ppp_jax import experiment
 
-    print(f"# jobs: {args.problems} problems per n, both modes, backend {args.backend}, "
-          f"median of {args.repeats}")
+    print(
+        f"# jobs: {args.problems} problems per n, both modes, backend {args.backend}, "
+        f"median of {args.repeats}"
+    )
     print(f"{'n':>3} {'batched s':>10} {'one-by-one s':>13} {'ratio':>6}")
     for n in args.n:
         times: dict[bool, list[float]] = {True: [], False: []}
@@ -375,8 +422,15 @@ def full(overrides: list[str], keep: str | None = None) -> None:
     if keep is not None:
         Path(keep).mkdir(parents=True)
     with tempfile.TemporaryDirectory() if keep is None else contextlib.nullcontext(keep) as tmp:
-        cmd = [sys.executable, str(ROOT / "experiments" / "sweep.py"), "experiment=paper_tables",
-               f"out_dir={tmp}/records", f"hydra.sweep.dir={tmp}/multirun", "progress=false", *overrides]
+        cmd = [
+            sys.executable,
+            str(ROOT / "experiments" / "sweep.py"),
+            "experiment=paper_tables",
+            f"out_dir={tmp}/records",
+            f"hydra.sweep.dir={tmp}/multirun",
+            "progress=false",
+            *overrides,
+        ]
         with open(f"{tmp}/out.txt", "w") as out:
             t0 = time.perf_counter()
             proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, text=True)
@@ -384,12 +438,14 @@ def full(overrides: list[str], keep: str | None = None) -> None:
             wall = time.perf_counter() - t0
         usage = resource.getrusage(resource.RUSAGE_CHILDREN)
         text = Path(f"{tmp}/out.txt").read_text()
-        print(text[text.find("# PPP experiments"):] if proc.returncode == 0 else text[-3000:])
+        print(text[text.find("# PPP experiments") :] if proc.returncode == 0 else text[-3000:])
         jobs = text.count("[job]")
-        print(f"full paper_tables reproduction ({' '.join(overrides) or 'as configured'}): exit {proc.returncode}, "
-              f"{jobs} jobs, {wall:.0f} s wall ({wall / 60:.1f} min), CPU {usage.ru_utime + usage.ru_stime:.0f} s in all "
-              f"(per process: {', '.join(f'{c:.0f}' for c in sorted(cpu.values(), reverse=True) if c >= 1)} s), "
-              f"peak memory of all processes together {peak / 2**20:.0f} MiB, load {os.getloadavg()[0]:.1f}")
+        print(
+            f"full paper_tables reproduction ({' '.join(overrides) or 'as configured'}): exit {proc.returncode}, "
+            f"{jobs} jobs, {wall:.0f} s wall ({wall / 60:.1f} min), CPU {usage.ru_utime + usage.ru_stime:.0f} s in all "
+            f"(per process: {', '.join(f'{c:.0f}' for c in sorted(cpu.values(), reverse=True) if c >= 1)} s), "
+            f"peak memory of all processes together {peak / 2**20:.0f} MiB, load {os.getloadavg()[0]:.1f}"
+        )
 
 
 def watch(proc: subprocess.Popen, every: float = 0.1) -> tuple[int, dict[int, float]]:
@@ -405,7 +461,7 @@ def watch(proc: subprocess.Popen, every: float = 0.1) -> tuple[int, dict[int, fl
                 rss += int(Path(f"/proc/{pid}/statm").read_text().split()[1]) * page
             except (OSError, IndexError, ValueError):
                 continue  # it just ended
-            fields = stat[stat.rfind(")") + 2:].split()
+            fields = stat[stat.rfind(")") + 2 :].split()
             cpu[pid] = (int(fields[11]) + int(fields[12])) / tick
         peak = max(peak, rss)
         time.sleep(every)
@@ -421,7 +477,7 @@ def _tree(root: int) -> list[int]:
                 stat = (entry / "stat").read_text()
             except OSError:
                 continue
-            children.setdefault(int(stat[stat.rfind(")") + 2:].split()[1]), []).append(int(entry.name))
+            children.setdefault(int(stat[stat.rfind(")") + 2 :].split()[1]), []).append(int(entry.name))
     out, todo = [], [root]
     while todo:
         pid = todo.pop()
@@ -445,11 +501,17 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--backend", default="jax")
     ap.add_argument("--jobs", action="store_true", help="also time whole sweep jobs each way")
-    ap.add_argument("--chunks", action="store_true",
-                    help="also time the port search against the queries a call holds (JAX)")
-    ap.add_argument("--ceiling", action="store_true",
-                    help="also time the sample's queries as each way asked them and all in one call, and the whole "
-                         "sample in one schedule")
+    ap.add_argument(
+        "--chunks",
+        action="store_true",
+        help="also time the port search against the queries a call holds (JAX)",
+    )
+    ap.add_argument(
+        "--ceiling",
+        action="store_true",
+        help="also time the sample's queries as each way asked them and all in one call, and the whole "
+        "sample in one schedule",
+    )
     ap.add_argument("--full", action="store_true")
     ap.add_argument("--full-only", action="store_true", help="--full without the sample")
     ap.add_argument("--override", nargs="*", default=[], help="--full: overrides of its command")

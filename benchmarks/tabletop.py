@@ -50,9 +50,17 @@ def config(out_dir: str, scenes: int, planner: str, backend: str) -> dict:
     from hydra import compose, initialize_config_dir
 
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        cfg = compose("config", overrides=["experiment=lee_kim_table1", f"out_dir={out_dir}", "progress=false",
-                                           f"experiment.problems_per_n={scenes}", f"backend={backend}",
-                                           f"experiment.task_planner={planner}"])
+        cfg = compose(
+            "config",
+            overrides=[
+                "experiment=lee_kim_table1",
+                f"out_dir={out_dir}",
+                "progress=false",
+                f"experiment.problems_per_n={scenes}",
+                f"backend={backend}",
+                f"experiment.task_planner={planner}",
+            ],
+        )
     plain = OmegaConf.to_container(cfg, resolve=False)
     plain.pop("hydra", None)
     return OmegaConf.to_container(OmegaConf.create(plain), resolve=True)
@@ -88,10 +96,14 @@ def compare_search(objects: int, seed: int) -> None:
         def puts(plan: list | None) -> int:
             return sum(a.name.startswith("PutDown") for a in plan or [])
 
-        print(f"round {k}: helpful actions {c1 - c0:.2f} s, unified-planning {c2 - c1:.2f} s CPU; plan length "
-              f"{len(fast or [])} vs {len(plain or [])}, put-downs {puts(fast)} vs {puts(plain)}")
-    print(f"Object-{objects} seed {seed}, {len(run.rounds)} rounds: {total[0]:.2f} s against {total[1]:.2f} s CPU "
-          f"({total[1] / max(total[0], 1e-9):.1f}x)")
+        print(
+            f"round {k}: helpful actions {c1 - c0:.2f} s, unified-planning {c2 - c1:.2f} s CPU; plan length "
+            f"{len(fast or [])} vs {len(plain or [])}, put-downs {puts(fast)} vs {puts(plain)}"
+        )
+    print(
+        f"Object-{objects} seed {seed}, {len(run.rounds)} rounds: {total[0]:.2f} s against {total[1]:.2f} s CPU "
+        f"({total[1] / max(total[0], 1e-9):.1f}x)"
+    )
 
 
 def trace(sizes: list[int], seeds: int) -> None:
@@ -107,10 +119,12 @@ def trace(sizes: list[int], seeds: int) -> None:
                 for f in facts:
                     first.setdefault(f[1], f[3])
                 of_target = sum(first.get(o) == scene.target for o in run.moves)
-                parts.append(f"{method}: {run.clearances} clearances = {of_target} of the target's grasp + "
-                             f"{len(run.moves) - of_target} of obstacles' + {run.duplicated} duplicated, "
-                             f"{run.new_obstacles} new obstacles, "
-                             f"{sum(f[3] != scene.target for f in facts)} facts on obstacles' grasps")
+                parts.append(
+                    f"{method}: {run.clearances} clearances = {of_target} of the target's grasp + "
+                    f"{len(run.moves) - of_target} of obstacles' + {run.duplicated} duplicated, "
+                    f"{run.new_obstacles} new obstacles, "
+                    f"{sum(f[3] != scene.target for f in facts)} facts on obstacles' grasps"
+                )
             same = set(runs["srivastava"].moves) == set(runs["clearance"].moves)
             print(f"Object-{n} seed {seed}: same objects moved: {same}; " + "; ".join(parts))
 
@@ -124,7 +138,9 @@ def main() -> None:
     ap.add_argument("--objects", type=int, default=35, help="--search-only: the scene's objects (default 35)")
     ap.add_argument("--seed", type=int, default=0, help="--search-only: the scene's seed (default 0)")
     ap.add_argument("--trace", action="store_true", help="only trace where the clearances come from")
-    ap.add_argument("--sizes", type=int, nargs="+", default=[35, 40], help="--trace: scene sizes (default 35 40)")
+    ap.add_argument(
+        "--sizes", type=int, nargs="+", default=[35, 40], help="--trace: scene sizes (default 35 40)"
+    )
     ap.add_argument("--seeds", type=int, default=3, help="--trace: scenes per size (default 3)")
     args = ap.parse_args()
     if args.trace:
@@ -139,14 +155,20 @@ def main() -> None:
         records = experiment.run(cfg)
         elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
     runs = len(records)
-    print(f"Table 1: {args.scenes} scenes per size x {records['n'].nunique()} sizes x 2 methods = {runs} runs, "
-          f"planner {args.planner}, backend {args.backend}: {elapsed:.1f} s wall, {cpu:.1f} s CPU "
-          f"({elapsed / runs:.2f} s per run); {int(records['plan_valid'].sum())}/{runs} plans replayed valid")
-    print(f"per run (median): task planner {records['planner_s'].median():.3f} s over "
-          f"{records['planner_calls'].median():.0f} calls, motion level {records['motion_s'].median():.3f} s over "
-          f"{records['motion_checks'].median():.0f} checks")
-    print(f"motion tables per call on Object-40: reference {motion_call_ms('reference'):.2f} ms, "
-          f"jax {motion_call_ms('jax'):.2f} ms")
+    print(
+        f"Table 1: {args.scenes} scenes per size x {records['n'].nunique()} sizes x 2 methods = {runs} runs, "
+        f"planner {args.planner}, backend {args.backend}: {elapsed:.1f} s wall, {cpu:.1f} s CPU "
+        f"({elapsed / runs:.2f} s per run); {int(records['plan_valid'].sum())}/{runs} plans replayed valid"
+    )
+    print(
+        f"per run (median): task planner {records['planner_s'].median():.3f} s over "
+        f"{records['planner_calls'].median():.0f} calls, motion level {records['motion_s'].median():.3f} s over "
+        f"{records['motion_checks'].median():.0f} checks"
+    )
+    print(
+        f"motion tables per call on Object-40: reference {motion_call_ms('reference'):.2f} ms, "
+        f"jax {motion_call_ms('jax'):.2f} ms"
+    )
     print()
     print(tables.markdown_report(tables.build_tables(records)))
     print(f"\n{time.strftime('%Y-%m-%d %H:%M')}")

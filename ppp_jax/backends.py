@@ -21,8 +21,15 @@ from .world import Cell
 BACKENDS = ("numba", "jax", "reference")
 #: The methods of the :class:`Backend` protocol that answer a batch of queries (first argument), the
 #: ones a proxy (timing, counting) wraps.
-QUERY_METHODS = ("is_pushable", "cost_maps", "iter_cost_maps", "forward_maps", "reachable_contacts",
-                 "neighbourhoods", "push_c_paths")
+QUERY_METHODS = (
+    "is_pushable",
+    "cost_maps",
+    "iter_cost_maps",
+    "forward_maps",
+    "reachable_contacts",
+    "neighbourhoods",
+    "push_c_paths",
+)
 
 
 class Backend(Protocol):
@@ -51,7 +58,9 @@ class Backend(Protocol):
         in the order of :func:`~ppp_jax.queries.contact_cells`; only ``robot_goal`` when it is set."""
         ...
 
-    def neighbourhoods(self, queries: Sequence[PushQuery], eps: float, costs: Costs = Costs()) -> list[dict[Cell, int]]:
+    def neighbourhoods(
+        self, queries: Sequence[PushQuery], eps: float, costs: Costs = Costs()
+    ) -> list[dict[Cell, int]]:
         """Per query, the anchors within ``eps`` of the start reachable by pushing, with costs."""
         ...
 
@@ -99,7 +108,9 @@ class ReferenceBackend(BackendBase):
     def reachable_contacts(self, queries: Sequence[PushQuery]) -> list[tuple[Cell, ...]]:
         return [reference.reachable_contacts(q) for q in queries]
 
-    def neighbourhoods(self, queries: Sequence[PushQuery], eps: float, costs: Costs = Costs()) -> list[dict[Cell, int]]:
+    def neighbourhoods(
+        self, queries: Sequence[PushQuery], eps: float, costs: Costs = Costs()
+    ) -> list[dict[Cell, int]]:
         return [reference.neighbourhood(q, eps, costs) for q in queries]
 
     def _c_paths(self, queries: Sequence[PushQuery], costs: Costs) -> list[CPath | None]:

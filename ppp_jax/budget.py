@@ -67,7 +67,11 @@ JAX_PLANES = 24
 #: problem peaks at 166 / 267 MiB (reference / numba), a 32x32 one with 8 movables at 270 MiB on
 #: numba and 338 MiB on JAX; JAX's base rises with the grid (its programs for the bucket, compiling:
 #: 0.39-0.54 GiB at 48x48 and 64x64 with maps of 21 and 67 MiB), so its base is taken at 500 MiB.
-BASE = {"reference": 200 * MIB, "numba": 300 * MIB, "jax": 500 * MIB}#: The sequential planner's open list and its maps of states, per second of its time budget (a
+BASE = {
+    "reference": 200 * MIB,
+    "numba": 300 * MIB,
+    "jax": 500 * MIB,
+}  #: The sequential planner's open list and its maps of states, per second of its time budget (a
 #: 32x32 map with 8 movables: 140 MiB in 10 s on numba).
 SEARCH_BYTES_PER_S = 16 * MIB
 #: The default budget: this share of the machine's (or the container's) memory.
@@ -80,16 +84,24 @@ DEFAULT_SHARE = 0.5
 AUTO_JAX_WORK = 2000
 #: What each planner asks beyond IsPushable and contact queries: C-paths only, one
 #: eps-neighbourhood at a time, one full forward map at a time, or batches of maps (see above).
-PLANNER_QUERIES = {"lplan": "c_path", "flat": "c_path", "basic": "c_path", "exact": "c_path",
-                   "elplan": "neighbourhood", "elplan-k": "forward", "sequential": "maps", "auto": "maps",
-                   "cost-map": "forward"}  # ppp-jax show --cost-map
+PLANNER_QUERIES = {
+    "lplan": "c_path",
+    "flat": "c_path",
+    "basic": "c_path",
+    "exact": "c_path",
+    "elplan": "neighbourhood",
+    "elplan-k": "forward",
+    "sequential": "maps",
+    "auto": "maps",
+    "cost-map": "forward",
+}  # ppp-jax show --cost-map
 
 
 class Estimate(NamedTuple):
     """The peak memory of planning a problem on one backend (see the module docstring)."""
 
     bytes: int
-    states: int     # (anchor, robot cell) states of its largest query
+    states: int  # (anchor, robot cell) states of its largest query
     backend: str
     in_flight: int  # dense maps held at once
 
@@ -138,8 +150,9 @@ def _anchors(problem: Problem) -> int:
     return max(counts, default=0)
 
 
-def estimate(problem: Problem, backend: str, planner: str = "elplan", seconds: float | None = None,
-             queues: int = 1) -> Estimate:
+def estimate(
+    problem: Problem, backend: str, planner: str = "elplan", seconds: float | None = None, queues: int = 1
+) -> Estimate:
     """The peak memory of planning ``problem`` with ``planner`` on ``backend`` (see the module
     docstring); ``seconds`` is the sequential planner's time budget (its default when None), and
     ``queues`` 2 when the transit and push costs differ (numba's two FIFO queues)."""
@@ -197,7 +210,9 @@ def preference(supported: Sequence[str] = BACKENDS, problem: Problem | None = No
         order.insert(0, "jax")
     elif problem is not None and "jax" in order and "reference" in order:
         free = int((~np.asarray(problem.walls, dtype=bool)).sum())
-        if free * max(len(problem.movables), 1) < AUTO_JAX_WORK and order.index("jax") < order.index("reference"):
+        if free * max(len(problem.movables), 1) < AUTO_JAX_WORK and order.index("jax") < order.index(
+            "reference"
+        ):
             order.remove("reference")
             order.insert(order.index("jax"), "reference")
     return order
@@ -212,8 +227,16 @@ def default_backend(supported: Sequence[str] = BACKENDS) -> str:
     return order[0]
 
 
-def choose(problem: Problem, backend: str, budget: int, source: str, planner: str = "elplan",
-           supported: Sequence[str] = BACKENDS, seconds: float | None = None, queues: int = 1) -> Estimate:
+def choose(
+    problem: Problem,
+    backend: str,
+    budget: int,
+    source: str,
+    planner: str = "elplan",
+    supported: Sequence[str] = BACKENDS,
+    seconds: float | None = None,
+    queues: int = 1,
+) -> Estimate:
     """The backend that plans ``problem`` and its estimate: ``backend`` itself, or for ``auto`` the
     first of :func:`preference` that fits ``budget``. InputError (naming ``source``) when it does not
     fit, with every supported backend's estimate and the one that would fit, if any."""
@@ -224,7 +247,11 @@ def choose(problem: Problem, backend: str, budget: int, source: str, planner: st
         if est.bytes <= budget:
             return est
         tried.append(est)
-    others = [estimate(problem, b, planner, seconds, queues) for b in preference(supported, problem) if b not in order]
+    others = [
+        estimate(problem, b, planner, seconds, queues)
+        for b in preference(supported, problem)
+        if b not in order
+    ]
     fits = [e for e in others if e.bytes <= budget]
     h, w = problem.shape
     needs = ", ".join(f"{gib(e.bytes)} on {e.backend}" for e in tried + [e for e in others if e not in fits])
@@ -232,8 +259,11 @@ def choose(problem: Problem, backend: str, budget: int, source: str, planner: st
         advice = f"the {fits[0].backend} backend would fit (about {gib(fits[0].bytes)}): use --backend {fits[0].backend}"
     else:
         advice = "no installed backend fits: use a smaller map"
-    raise InputError(f"this {h}x{w} problem needs about {needs} ({tried[0].states:,} composite states a query), "
-                     f"above the memory budget of {gib(budget)}: {advice}, or raise --memory-budget", source)
+    raise InputError(
+        f"this {h}x{w} problem needs about {needs} ({tried[0].states:,} composite states a query), "
+        f"above the memory budget of {gib(budget)}: {advice}, or raise --memory-budget",
+        source,
+    )
 
 
 def choose_backend(problem: Problem, supported: Sequence[str] = BACKENDS, planner: str = "elplan") -> str:

@@ -25,15 +25,18 @@ def _load(args: argparse.Namespace):
     return io.load_problem(args.problem, level=args.level)
 
 
-def _backend(args: argparse.Namespace, problem, planner: str = "cost-map", seconds: float | None = None,
-             costs=None):
+def _backend(
+    args: argparse.Namespace, problem, planner: str = "cost-map", seconds: float | None = None, costs=None
+):
     """The backend ``--backend`` names (``auto``: the fastest installed one that fits, see
     :func:`ppp_jax.budget.preference`) once its memory estimate is known to fit ``--memory-budget``,
     and that estimate; a one-line note on stderr says which backend runs and why."""
     from . import budget
     from .backends import BACKENDS, get_backend
 
-    limit = budget.parse_size(args.memory_budget) if args.memory_budget is not None else budget.default_budget()
+    limit = (
+        budget.parse_size(args.memory_budget) if args.memory_budget is not None else budget.default_budget()
+    )
     queues = 2 if costs is not None and costs.transit != costs.push else 1
     est = budget.choose(problem, args.backend, limit, args.problem, planner, BACKENDS, seconds, queues)
     why = ""
@@ -43,9 +46,13 @@ def _backend(args: argparse.Namespace, problem, planner: str = "cost-map", secon
             why += "; pip install '.[numba]' for the faster CPU backend"
         why += ")"
     h, w = problem.shape
-    print(f"ppp-jax: {problem.name}: {h}x{w}, {len(problem.movables)} movables; backend {est.backend}{why}, "
-          f"about {budget.gib(est.bytes)} of the {budget.gib(limit)} memory budget"
-          + (f"; {_time_note(args, problem)}" if planner != "cost-map" else ""), file=sys.stderr, flush=True)
+    print(
+        f"ppp-jax: {problem.name}: {h}x{w}, {len(problem.movables)} movables; backend {est.backend}{why}, "
+        f"about {budget.gib(est.bytes)} of the {budget.gib(limit)} memory budget"
+        + (f"; {_time_note(args, problem)}" if planner != "cost-map" else ""),
+        file=sys.stderr,
+        flush=True,
+    )
     try:
         return get_backend(est.backend)
     except ImportError as err:
@@ -58,7 +65,9 @@ def _time_note(args: argparse.Namespace, problem) -> str:
     from .planners.run import time_limit
 
     seconds = time_limit(args.planner, args.time_budget)
-    text = f"planner {args.planner}, " + (f"time budget {seconds:g} s" if seconds is not None else "no time budget")
+    text = f"planner {args.planner}, " + (
+        f"time budget {seconds:g} s" if seconds is not None else "no time budget"
+    )
     if args.planner in ("elplan", "lplan", "elplan-k") and seconds is None:
         text += f" (Plan() call limit {call_limit(problem, args.limit):,})"
     return text
@@ -71,7 +80,10 @@ def cmd_show(args: argparse.Namespace) -> int:
     configs.output_file(args.cost_map, "--cost-map")
     problem = _load(args)
     rule = f", {problem.pushes} pushes" if problem.pushes != "single" else ""
-    print(f"{problem.name}: {problem.shape[0]}x{problem.shape[1]}, {len(problem.movables)} movables{rule}", flush=True)
+    print(
+        f"{problem.name}: {problem.shape[0]}x{problem.shape[1]}, {len(problem.movables)} movables{rule}",
+        flush=True,
+    )
     from . import render  # matplotlib: after the first line
 
     print(render.ascii_art(problem))
@@ -89,7 +101,9 @@ def cmd_show(args: argparse.Namespace) -> int:
 
         query = PushQuery(freeze(problem, problem.start, others), movable.shape, movable.start, movable.goal)
         cmap = _backend(args, problem).cost_maps([query])[0]
-        render.cost_map_png(query.obstacles, cmap, args.cost_map, title=f"{problem.name}: cost map of {movable.name}")
+        render.cost_map_png(
+            query.obstacles, cmap, args.cost_map, title=f"{problem.name}: cost map of {movable.name}"
+        )
         print(f"wrote {args.cost_map}")
     return EXIT_OK
 
@@ -100,7 +114,9 @@ def _single(problem, name: str | None):
             raise InputError(f"no movable named {name!r} (movables: {', '.join(problem.names)})", "--movable")
         return problem.movables[problem.index(name)]
     if len(problem.movables) != 1:
-        raise InputError(f"the problem has {len(problem.movables)} movables: choose one with --movable", "--movable")
+        raise InputError(
+            f"the problem has {len(problem.movables)} movables: choose one with --movable", "--movable"
+        )
     return problem.movables[0]
 
 
@@ -108,14 +124,21 @@ def cmd_convert(args: argparse.Namespace) -> int:
     from . import configs, io
 
     source, target = Path(args.input), Path(args.output)
-    if target.resolve() == source.resolve() or (target.exists() and source.exists() and target.samefile(source)):
-        raise InputError("is the input file: write the conversion to another file (a rewrite would lose what "
-                         "the output format cannot hold, such as comments)", args.output)
+    if target.resolve() == source.resolve() or (
+        target.exists() and source.exists() and target.samefile(source)
+    ):
+        raise InputError(
+            "is the input file: write the conversion to another file (a rewrite would lose what "
+            "the output format cannot hold, such as comments)",
+            args.output,
+        )
     configs.output_file(args.output, "OUT")
     problems = io.load_problems(args.input)
     if args.level is not None:
         if not 1 <= args.level <= len(problems):
-            raise InputError(f"--level {args.level} is out of range: the file has {len(problems)} levels", args.input)
+            raise InputError(
+                f"--level {args.level} is out of range: the file has {len(problems)} levels", args.input
+            )
         problems = [problems[args.level - 1]]
     if Path(args.output).suffix.lower() == ".xsb":
         io.save_problems(problems, args.output)
@@ -139,32 +162,61 @@ def cmd_plan(args: argparse.Namespace) -> int:
     costs, limit = _costs(args), configs.limit(args.limit)
     eps = configs.float_in(args.eps, "--eps", 0)
     state_budget = configs.int_in(args.state_budget, "--state-budget", 1)
-    time_budget = None if args.time_budget is None else configs.float_in(args.time_budget, "--time-budget", 1e-3)
+    time_budget = (
+        None if args.time_budget is None else configs.float_in(args.time_budget, "--time-budget", 1e-3)
+    )
     problem = _load(args)
     from .planners.run import check_arguments, time_limit
 
     try:  # every refusal before the header line, so an error stays one line
-        check_arguments(problem, args.planner, limit, eps, args.contacts, args.k, args.perturbation_budget,
-                        args.node_budget, time_budget, state_budget, args.assignments)
+        check_arguments(
+            problem,
+            args.planner,
+            limit,
+            eps,
+            args.contacts,
+            args.k,
+            args.perturbation_budget,
+            args.node_budget,
+            time_budget,
+            state_budget,
+            args.assignments,
+        )
     except InputError as err:
-        raise InputError(err.message, args.problem if err.source == problem.name else err.source, err.line,
-                         err.col, err.field) from None
+        raise InputError(
+            err.message,
+            args.problem if err.source == problem.name else err.source,
+            err.line,
+            err.col,
+            err.field,
+        ) from None
     show = args.progress or sys.stderr.isatty()
-    backend = CountingBackend(_backend(args, problem, args.planner, time_limit(args.planner, time_budget), costs),
-                              piece=PIECE if show else None)
+    backend = CountingBackend(
+        _backend(args, problem, args.planner, time_limit(args.planner, time_budget), costs),
+        piece=PIECE if show else None,
+    )
     t0 = time.perf_counter()
     try:
         with Progress(backend) if show else nullcontext():
-            result = plan_problem(problem, planner=args.planner, backend=backend, costs=costs, limit=limit,
-                                  null_graph=args.null_graph, eps=eps, state_budget=state_budget,
-                                  contacts=args.contacts, dead_ends=args.dead_ends, learn=args.learn,
-                                  k=configs.int_in(args.k, "--k", 1),
-                                  perturbation_budget=configs.int_in(args.perturbation_budget,
-                                                                     "--perturbation-budget", 1),
-                                  node_budget=configs.int_in(args.node_budget, "--node-budget", 1),
-                                  time_budget=time_budget,
-                                  assignments=configs.int_in(args.assignments, "--assignments", 1),
-                                  anytime=args.anytime)
+            result = plan_problem(
+                problem,
+                planner=args.planner,
+                backend=backend,
+                costs=costs,
+                limit=limit,
+                null_graph=args.null_graph,
+                eps=eps,
+                state_budget=state_budget,
+                contacts=args.contacts,
+                dead_ends=args.dead_ends,
+                learn=args.learn,
+                k=configs.int_in(args.k, "--k", 1),
+                perturbation_budget=configs.int_in(args.perturbation_budget, "--perturbation-budget", 1),
+                node_budget=configs.int_in(args.node_budget, "--node-budget", 1),
+                time_budget=time_budget,
+                assignments=configs.int_in(args.assignments, "--assignments", 1),
+                anytime=args.anytime,
+            )
     except InputError as err:  # the planners name the problem; the user knows the file
         if err.source != problem.name:
             raise
@@ -190,13 +242,18 @@ def cmd_validate(args: argparse.Namespace) -> int:
     problem = _load(args)
     plan = io.load_plan(args.plan)
     if plan.get("problem_hash") not in (None, problem.digest):
-        print(f"warning: the plan was made for another problem (hash {plan['problem_hash'][:12]}...)", file=sys.stderr)
+        print(
+            f"warning: the plan was made for another problem (hash {plan['problem_hash'][:12]}...)",
+            file=sys.stderr,
+        )
     if plan["status"] != "solved":
         print(f"invalid: the plan's status is {plan['status']!r}, not 'solved'")
         return EXIT_NO
     result = replay(problem, plan["moves"])
     if result.ok:
-        print(f"valid: {len(plan['moves'])} moves ({result.pushes} pushes, {result.transits} transits) reach the goal")
+        print(
+            f"valid: {len(plan['moves'])} moves ({result.pushes} pushes, {result.transits} transits) reach the goal"
+        )
         return EXIT_OK
     k = result.error_index
     what = f"move {k + 1} ({plan['moves'][k]!r})" if k < len(plan["moves"]) else "the end of the plan"
@@ -217,7 +274,9 @@ def cmd_warmup(args: argparse.Namespace) -> int:
     names = ("jax", "numba") if args.backend == "all" else (args.backend,)
     for name in names:
         try:
-            done = warmup.warm(grids, [Shape(SHAPES[k]) for k in args.shapes], costs, name, warmup.stderr_line)
+            done = warmup.warm(
+                grids, [Shape(SHAPES[k]) for k in args.shapes], costs, name, warmup.stderr_line
+            )
         except ImportError as err:
             raise InputError(f"the {name} backend is not available: {err}", "--backend") from None
         print(done.describe())
@@ -247,9 +306,11 @@ class OneLineParser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
-        prog="ppp-jax", description="PPP, the Practical Pushing Planner: plan, check, convert and draw "
+        prog="ppp-jax",
+        description="PPP, the Practical Pushing Planner: plan, check, convert and draw "
         "pushing rearrangements; build the paper's tables from sweep records.",
-        epilog="exit codes: 0 solved / valid, 1 no plan / invalid, 2 bad input")
+        epilog="exit codes: 0 solved / valid, 1 no plan / invalid, 2 bad input",
+    )
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     def add(name: str, func: Callable[[argparse.Namespace], int], help_: str) -> argparse.ArgumentParser:
@@ -264,14 +325,22 @@ def build_parser() -> argparse.ArgumentParser:
     def backend_arg(p: argparse.ArgumentParser) -> None:
         from .backends import BACKENDS
 
-        p.add_argument("--backend", choices=("auto", *BACKENDS), default="auto",
-                       help="kernel backend; auto (default): numba when installed (the fastest on a CPU), "
-                            "JAX when JAX_PLATFORMS names an accelerator, else jax for problems large enough "
-                            "to repay its start-up and reference for the others; the first of these whose "
-                            "memory estimate fits --memory-budget")
-        p.add_argument("--memory-budget", default=None, metavar="SIZE",
-                       help="refuse problems that need more memory on every backend (e.g. 4G, 512M; "
-                            "default: half of this machine's memory)")
+        p.add_argument(
+            "--backend",
+            choices=("auto", *BACKENDS),
+            default="auto",
+            help="kernel backend; auto (default): numba when installed (the fastest on a CPU), "
+            "JAX when JAX_PLATFORMS names an accelerator, else jax for problems large enough "
+            "to repay its start-up and reference for the others; the first of these whose "
+            "memory estimate fits --memory-budget",
+        )
+        p.add_argument(
+            "--memory-budget",
+            default=None,
+            metavar="SIZE",
+            help="refuse problems that need more memory on every backend (e.g. 4G, 512M; "
+            "default: half of this machine's memory)",
+        )
 
     p = add("show", cmd_show, "print a problem as ASCII; optionally draw it or a cost map as PNG")
     problem_arg(p)
@@ -298,63 +367,141 @@ def build_parser() -> argparse.ArgumentParser:
     from .planners.sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET
     from .vocab import CONTACTS_MODES
 
-    p.add_argument("--planner", choices=PLANNERS, default="elplan",
-                   help="elplan (default): perturb if the precedence graph has a cycle, then LPLAN; "
-                        "elplan-k: a bounded search over perturbations (LP_eps^k), then LPLAN; "
-                        "lplan: precedence-guided search of push orders; flat: one fixed order; "
-                        "exact: optimal search of the full composite space (tiny problems); "
-                        "basic: PPP's one-movable planner; sequential: complete search of macro pushes; "
-                        "auto: elplan, then elplan-k, then sequential (within --time-budget and --node-budget)")
+    p.add_argument(
+        "--planner",
+        choices=PLANNERS,
+        default="elplan",
+        help="elplan (default): perturb if the precedence graph has a cycle, then LPLAN; "
+        "elplan-k: a bounded search over perturbations (LP_eps^k), then LPLAN; "
+        "lplan: precedence-guided search of push orders; flat: one fixed order; "
+        "exact: optimal search of the full composite space (tiny problems); "
+        "basic: PPP's one-movable planner; sequential: complete search of macro pushes; "
+        "auto: elplan, then elplan-k, then sequential (within --time-budget and --node-budget)",
+    )
     backend_arg(p)
     p.add_argument("--limit", type=int, default=None, help="Plan() call limit (default n**3)")
-    p.add_argument("--null-graph", action="store_true",
-                   help="search without the precedence graph (every movable allowed at every level)")
-    p.add_argument("--eps", type=float, default=DEFAULT_EPS,
-                   help=f"ELPLAN's perturbation radius in cells, Euclidean on anchors (default {DEFAULT_EPS:g})")
-    p.add_argument("--state-budget", type=int, default=DEFAULT_STATE_BUDGET,
-                   help=f"the exact planner refuses problems with more estimated states (default {DEFAULT_STATE_BUDGET})")
-    p.add_argument("--transit-cost", type=int, default=1, help=f"cost of a transit step, 1..{MAX_COST} (default 1)")
-    p.add_argument("--progress", action="store_true",
-                   help="print a progress line on stderr every 2 s (default: only when stderr is a terminal)")
-    p.add_argument("--push-cost", type=int, default=1, help=f"cost of a pushing step, 1..{MAX_COST} (default 1)")
-    p.add_argument("--contacts", choices=CONTACTS_MODES, default=DEFAULT_CONTACTS,
-                   help=f"Plan()'s contacts (default {DEFAULT_CONTACTS}): components: one recursion per "
-                        "free-space component; all: every reachable contact; literal: the paper's pseudo-code")
-    p.add_argument("--dead-ends", action=argparse.BooleanOptionalAction, default=DEFAULT_DEAD_ENDS,
-                   help="memoize Plan() nodes whose subtree failed (beyond the paper)")
-    p.add_argument("--learn", action=argparse.BooleanOptionalAction, default=DEFAULT_LEARN,
-                   help="lplan/elplan/elplan-k: learn ordering constraints from Plan()'s failures, with restarts "
-                        "and proofs that no linear plan exists (beyond the paper; auto always learns)")
-    p.add_argument("--assignments", type=int, default=DEFAULT_ASSIGNMENTS,
-                   help="lplan/elplan on interchangeable movables: goal assignments tried, in order of the "
-                        f"assignment bound (default {DEFAULT_ASSIGNMENTS})")
-    p.add_argument("--anytime", action="store_true",
-                   help="sequential/auto: after a plan, search on for cheaper ones within the budgets and return "
-                        "the cheapest (with a lower bound on the cost)")
-    p.add_argument("--node-budget", type=int, default=DEFAULT_NODE_BUDGET,
-                   help=f"sequential/auto: composite states expanded before giving up (default {DEFAULT_NODE_BUDGET})")
-    p.add_argument("--time-budget", type=float, default=None, metavar="SECONDS",
-                   help=f"wall seconds before any planner gives up with status limit (default: "
-                        f"{DEFAULT_TIME_BUDGET:g} for sequential and auto, none for the others)")
-    p.add_argument("--k", type=int, default=DEFAULT_K,
-                   help=f"elplan-k: how many times one movable may be perturbed (default {DEFAULT_K})")
-    p.add_argument("--perturbation-budget", type=int, default=DEFAULT_BUDGET,
-                   help=f"elplan-k: perturbation nodes searched before giving up (default {DEFAULT_BUDGET})")
+    p.add_argument(
+        "--null-graph",
+        action="store_true",
+        help="search without the precedence graph (every movable allowed at every level)",
+    )
+    p.add_argument(
+        "--eps",
+        type=float,
+        default=DEFAULT_EPS,
+        help=f"ELPLAN's perturbation radius in cells, Euclidean on anchors (default {DEFAULT_EPS:g})",
+    )
+    p.add_argument(
+        "--state-budget",
+        type=int,
+        default=DEFAULT_STATE_BUDGET,
+        help=f"the exact planner refuses problems with more estimated states (default {DEFAULT_STATE_BUDGET})",
+    )
+    p.add_argument(
+        "--transit-cost", type=int, default=1, help=f"cost of a transit step, 1..{MAX_COST} (default 1)"
+    )
+    p.add_argument(
+        "--progress",
+        action="store_true",
+        help="print a progress line on stderr every 2 s (default: only when stderr is a terminal)",
+    )
+    p.add_argument(
+        "--push-cost", type=int, default=1, help=f"cost of a pushing step, 1..{MAX_COST} (default 1)"
+    )
+    p.add_argument(
+        "--contacts",
+        choices=CONTACTS_MODES,
+        default=DEFAULT_CONTACTS,
+        help=f"Plan()'s contacts (default {DEFAULT_CONTACTS}): components: one recursion per "
+        "free-space component; all: every reachable contact; literal: the paper's pseudo-code",
+    )
+    p.add_argument(
+        "--dead-ends",
+        action=argparse.BooleanOptionalAction,
+        default=DEFAULT_DEAD_ENDS,
+        help="memoize Plan() nodes whose subtree failed (beyond the paper)",
+    )
+    p.add_argument(
+        "--learn",
+        action=argparse.BooleanOptionalAction,
+        default=DEFAULT_LEARN,
+        help="lplan/elplan/elplan-k: learn ordering constraints from Plan()'s failures, with restarts "
+        "and proofs that no linear plan exists (beyond the paper; auto always learns)",
+    )
+    p.add_argument(
+        "--assignments",
+        type=int,
+        default=DEFAULT_ASSIGNMENTS,
+        help="lplan/elplan on interchangeable movables: goal assignments tried, in order of the "
+        f"assignment bound (default {DEFAULT_ASSIGNMENTS})",
+    )
+    p.add_argument(
+        "--anytime",
+        action="store_true",
+        help="sequential/auto: after a plan, search on for cheaper ones within the budgets and return "
+        "the cheapest (with a lower bound on the cost)",
+    )
+    p.add_argument(
+        "--node-budget",
+        type=int,
+        default=DEFAULT_NODE_BUDGET,
+        help=f"sequential/auto: composite states expanded before giving up (default {DEFAULT_NODE_BUDGET})",
+    )
+    p.add_argument(
+        "--time-budget",
+        type=float,
+        default=None,
+        metavar="SECONDS",
+        help=f"wall seconds before any planner gives up with status limit (default: "
+        f"{DEFAULT_TIME_BUDGET:g} for sequential and auto, none for the others)",
+    )
+    p.add_argument(
+        "--k",
+        type=int,
+        default=DEFAULT_K,
+        help=f"elplan-k: how many times one movable may be perturbed (default {DEFAULT_K})",
+    )
+    p.add_argument(
+        "--perturbation-budget",
+        type=int,
+        default=DEFAULT_BUDGET,
+        help=f"elplan-k: perturbation nodes searched before giving up (default {DEFAULT_BUDGET})",
+    )
 
     p = add("validate", cmd_validate, "replay a plan in the simulator; exit 0 if it reaches the goal")
     problem_arg(p)
     p.add_argument("plan", help="plan JSON")
 
-    p = add("warmup", cmd_warmup, "compile the kernels for the given grid sizes now (JAX: into its persistent "
-            "cache, so that later runs and other processes sharing the cache start at once)")
-    p.add_argument("--grid", nargs="+", default=["32x32"], metavar="HxW",
-                   help="grid sizes to compile for (each rounds up to its 16-cell bucket; default 32x32, the "
-                        "default sweep's maps)")
-    p.add_argument("--shapes", nargs="+", default=["1x1", "2x2", "1x2", "2x1"], metavar="NAME",
-                   help="movable shapes (default: the generator's 1x1 2x2 1x2 2x1)")
-    p.add_argument("--backend", choices=("jax", "numba", "all"), default="jax", help="which kernels (default jax)")
-    p.add_argument("--transit-cost", type=int, default=1, help=f"cost of a transit step, 1..{MAX_COST} (default 1)")
-    p.add_argument("--push-cost", type=int, default=1, help=f"cost of a pushing step, 1..{MAX_COST} (default 1)")
+    p = add(
+        "warmup",
+        cmd_warmup,
+        "compile the kernels for the given grid sizes now (JAX: into its persistent "
+        "cache, so that later runs and other processes sharing the cache start at once)",
+    )
+    p.add_argument(
+        "--grid",
+        nargs="+",
+        default=["32x32"],
+        metavar="HxW",
+        help="grid sizes to compile for (each rounds up to its 16-cell bucket; default 32x32, the "
+        "default sweep's maps)",
+    )
+    p.add_argument(
+        "--shapes",
+        nargs="+",
+        default=["1x1", "2x2", "1x2", "2x1"],
+        metavar="NAME",
+        help="movable shapes (default: the generator's 1x1 2x2 1x2 2x1)",
+    )
+    p.add_argument(
+        "--backend", choices=("jax", "numba", "all"), default="jax", help="which kernels (default jax)"
+    )
+    p.add_argument(
+        "--transit-cost", type=int, default=1, help=f"cost of a transit step, 1..{MAX_COST} (default 1)"
+    )
+    p.add_argument(
+        "--push-cost", type=int, default=1, help=f"cost of a pushing step, 1..{MAX_COST} (default 1)"
+    )
 
     from .tables import add_tables_parser
 

@@ -31,6 +31,7 @@ from .vocab import RESUME_MODES
 
 # ------------------------------------------------------------------------------------ checks
 
+
 def _fail(key: str, rule: str, value: object) -> InputError:
     return InputError(f"must be {rule}, got {value!r}", key)
 
@@ -95,8 +96,11 @@ def output_file(path: str | os.PathLike | None, key: str) -> None:
         raise InputError(f"{str(target)!r} is a folder, not a file", key)
     parent = target.parent
     if not parent.is_dir():
-        raise write_error(FileNotFoundError(2, "No such file or directory"), path) if not parent.exists() \
+        raise (
+            write_error(FileNotFoundError(2, "No such file or directory"), path)
+            if not parent.exists()
             else write_error(NotADirectoryError(20, "Not a directory"), path)
+        )
 
 
 def backend(name: object, supported: tuple[str, ...], key: str = "backend.name") -> str:
@@ -114,11 +118,15 @@ def backend(name: object, supported: tuple[str, ...], key: str = "backend.name")
 
 def empty_dict(key: str) -> InputError:
     """The error of an empty ``{}`` given to a dict setting with defaults (it would merge into them)."""
-    return InputError("an empty {} leaves the defaults in place (a dict setting merges into them): give each "
-                      "entry its value, 0 to leave a shape out", key)
+    return InputError(
+        "an empty {} leaves the defaults in place (a dict setting merges into them): give each "
+        "entry its value, 0 to leave a shape out",
+        key,
+    )
 
 
 # ----------------------------------------------------------------------------------- schemas
+
 
 def _generator_default(name: str) -> Any:
     return next(f.default for f in fields(GeneratorConfig) if f.name == name)
@@ -187,7 +195,7 @@ class BackendConf:
 @dataclass
 class ExperimentConf:
     name: str = "default"
-    kind: str = "ppp"                      # ppp (Tables II-IV) | tabletop (Lee & Kim Table 1)
+    kind: str = "ppp"  # ppp (Tables II-IV) | tabletop (Lee & Kim Table 1)
     n_values: list[int] = field(default_factory=lambda: list(range(3, 11)))
     problems_per_n: int = 8
     chunks: int = 1
@@ -195,10 +203,10 @@ class ExperimentConf:
     seed: int = 0
     exact_labels: bool = False
     exact_budget: int = DEFAULT_STATE_BUDGET
-    fail_index: int | None = None          # tests: make this problem index fail
-    batch_across_problems: bool = True     # all the searches of a job side by side (planners.scheduler)
-    allow_errors: bool = False             # a sweep with error rows exits 0, not 3 (exploratory runs)
-    task_planner: str = "pyperplan"        # tabletop: the PDDL planner
+    fail_index: int | None = None  # tests: make this problem index fail
+    batch_across_problems: bool = True  # all the searches of a job side by side (planners.scheduler)
+    allow_errors: bool = False  # a sweep with error rows exits 0, not 3 (exploratory runs)
+    task_planner: str = "pyperplan"  # tabletop: the PDDL planner
     room: dict[str, Any] = field(default_factory=dict)  # tabletop: the scenes' room (tabletop.generate.Room)
     #: tabletop: None, each problem index its own scene (seed = seed + index); a number, every index
     #: runs on the one scene of each size drawn from it, the index seeding only the run (the baseline's
@@ -235,8 +243,13 @@ class SweepConf:
 
 
 #: The schema of each config group.
-GROUPS: dict[str, type] = {"generator": GeneratorConf, "planner": PlannerConf, "backend": BackendConf,
-                           "experiment": ExperimentConf, "tables": TablesConf}
+GROUPS: dict[str, type] = {
+    "generator": GeneratorConf,
+    "planner": PlannerConf,
+    "backend": BackendConf,
+    "experiment": ExperimentConf,
+    "tables": TablesConf,
+}
 
 
 def register() -> None:
@@ -268,7 +281,9 @@ def normalize(cfg: Mapping, strict: bool = True) -> dict:
         if unknown and strict:
             raise InputError(f"unknown key (known: {', '.join(sorted(known))})", f"{group}.{unknown[0]}")
         try:
-            merged = OmegaConf.merge(OmegaConf.structured(schema), {k: v for k, v in value.items() if k in known})
+            merged = OmegaConf.merge(
+                OmegaConf.structured(schema), {k: v for k, v in value.items() if k in known}
+            )
         except OmegaConfBaseException as err:
             key = f"{group}.{err.key}" if getattr(err, "key", None) else group
             raise InputError(str(err).strip().splitlines()[0], key) from None
@@ -277,6 +292,7 @@ def normalize(cfg: Mapping, strict: bool = True) -> dict:
 
 
 # -------------------------------------------------------------------------------- validation
+
 
 def validate(cfg: Mapping) -> dict:
     """Check a resolved sweep config (a plain dict): its keys, types and ranges; InputError naming the
@@ -320,8 +336,15 @@ def validate(cfg: Mapping) -> dict:
     planner = cfg["planner"]
     limit(planner.get("limit"), "planner.limit")
     float_in(planner.get("eps", DEFAULT_EPS), "planner.eps", 0)
-    costs(planner.get("transit_cost", 1), planner.get("push_cost", 1), ("planner.transit_cost", "planner.push_cost"))
-    cfg["backend"] = {**cfg["backend"], "name": backend(cfg["backend"]["name"], tuple(getattr(task, "backends", BACKENDS)))}
+    costs(
+        planner.get("transit_cost", 1),
+        planner.get("push_cost", 1),
+        ("planner.transit_cost", "planner.push_cost"),
+    )
+    cfg["backend"] = {
+        **cfg["backend"],
+        "name": backend(cfg["backend"]["name"], tuple(getattr(task, "backends", BACKENDS))),
+    }
     one_of(cfg.get("resume", "check"), "resume", RESUME_MODES)
     int_in(cfg.get("tables", {}).get("bootstrap", 1000), "tables.bootstrap", 0)
     check = getattr(task, "validate", None)  # what only the task's world knows (its planners, generator)

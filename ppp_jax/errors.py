@@ -10,8 +10,14 @@ class InputError(Exception):
     ``source: field F: message`` for structured (JSON) fields.
     """
 
-    def __init__(self, message: str, source: str = "<input>", line: int | None = None,
-                 col: int | None = None, field: str | None = None) -> None:
+    def __init__(
+        self,
+        message: str,
+        source: str = "<input>",
+        line: int | None = None,
+        col: int | None = None,
+        field: str | None = None,
+    ) -> None:
         self.message = message
         self.source = source
         self.line = line

@@ -80,10 +80,15 @@ def record_config(cfg: dict) -> dict:
     settings, the slice, nor the backend (both backends give identical records)."""
     body = normalize({g: cfg.get(g, {}) for g in RECORD_GROUPS}, strict=False)
     body["experiment"] = {k: v for k, v in body["experiment"].items() if k not in BOOKKEEPING_KEYS}
-    for group, late in (("generator", LATE_DEFAULTS), ("planner", LATE_PLANNER_DEFAULTS),
-                        ("experiment", LATE_EXPERIMENT_DEFAULTS)):
+    for group, late in (
+        ("generator", LATE_DEFAULTS),
+        ("planner", LATE_PLANNER_DEFAULTS),
+        ("experiment", LATE_EXPERIMENT_DEFAULTS),
+    ):
         body[group] = {k: v for k, v in body[group].items() if not (k in late and v == late[k])}
-    body["planner"].update({k: v for k, v in NULL_PLANNER_DEFAULTS.items() if body["planner"].get(k, v) is None})
+    body["planner"].update(
+        {k: v for k, v in NULL_PLANNER_DEFAULTS.items() if body["planner"].get(k, v) is None}
+    )
     return body
 
 
@@ -125,8 +130,10 @@ def error_summary(df: pd.DataFrame) -> str | None:
         return None
     first = bad.sort_values(["n", "index"], kind="stable").iloc[0]
     noun = "row is an error" if len(bad) == 1 else "rows are errors"
-    return (f"{len(bad)} of {len(df)} {noun}; first: n={first['n']} index {first['index']} {first['mode']}: "
-            f"{first['reason']}")
+    return (
+        f"{len(bad)} of {len(df)} {noun}; first: n={first['n']} index {first['index']} {first['mode']}: "
+        f"{first['reason']}"
+    )
 
 
 def check_existing(cfg: dict) -> None:
@@ -148,8 +155,9 @@ def _stderr(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
 
-def run_slice(cfg: dict, n: int, chunk: int, path: Path, backend: Backend,
-              done: pd.DataFrame | None = None) -> pd.DataFrame:
+def run_slice(
+    cfg: dict, n: int, chunk: int, path: Path, backend: Backend, done: pd.DataFrame | None = None
+) -> pd.DataFrame:
     """Run the problems of one ``(n, chunk)``, resuming from ``path`` (or the rows ``done`` read
     from it) and rewriting it as it goes."""
     task = tasks.get(cfg["experiment"].get("kind", "ppp"))
@@ -174,8 +182,11 @@ def run_slice(cfg: dict, n: int, chunk: int, path: Path, backend: Backend,
         records.write(df, path)
     solved = int((df["status"] == "solved").sum()) if len(df) else 0
     errors = int((df["status"] == "error").sum()) if len(df) else 0
-    print(f"[job] {label}: {len(df)} rows ({len(todo)} problems planned, {len(done)} rows resumed), "
-          f"{solved} solved, {errors} errors, {time.perf_counter() - t0:.1f}s -> {path}", flush=True)
+    print(
+        f"[job] {label}: {len(df)} rows ({len(todo)} problems planned, {len(done)} rows resumed), "
+        f"{solved} solved, {errors} errors, {time.perf_counter() - t0:.1f}s -> {path}",
+        flush=True,
+    )
     return df
 
 
@@ -197,8 +208,11 @@ def _resume(path: Path, cfg: dict, digest: str, columns: dict[str, str], quiet: 
             if not quiet:
                 print(f"[job] {path}: unreadable records ({_first_line(err)}): re-running them", flush=True)
             return records.empty(columns)
-        raise InputError(f"the records cannot be read ({_first_line(err)}): remove the file, or run "
-                         "again with resume=redo-corrupt to re-run its problems", str(path)) from None
+        raise InputError(
+            f"the records cannot be read ({_first_line(err)}): remove the file, or run "
+            "again with resume=redo-corrupt to re-run its problems",
+            str(path),
+        ) from None
     redo = cfg.get("resume", "check") == "redo-errors"
     stale = sorted(set(df["config_hash"]) - {digest})
     for old in stale:
@@ -213,11 +227,19 @@ def _resume(path: Path, cfg: dict, digest: str, columns: dict[str, str], quiet: 
             continue
         changed = _changes(record_config(then), record_config(cfg)) if then is not None else []
         what = f" ({'; '.join(changed[:3])})" if changed else ""
-        advice = ("they are all error rows: run again with resume=redo-errors to replace them, or pick "
-                  "another out_dir") if errors_only else "remove them or pick another out_dir"
+        advice = (
+            (
+                "they are all error rows: run again with resume=redo-errors to replace them, or pick "
+                "another out_dir"
+            )
+            if errors_only
+            else "remove them or pick another out_dir"
+        )
         raise ConfigMismatch(
             f"records there were made with another configuration{what} (hash {old[:12]}, now "
-            f"{digest[:12]}): {advice}", str(path))
+            f"{digest[:12]}): {advice}",
+            str(path),
+        )
     if redo:
         df = df[df["status"] != "error"]
     for column in columns:  # records made before a column was added: missing there (NA), not an error
@@ -256,15 +278,26 @@ def columns_of(cfg: dict) -> dict[str, str]:
     return dict(tasks.get(cfg["experiment"].get("kind", "ppp")).columns)
 
 
-def base_row(cfg: dict, columns: dict[str, str], n: int, chunk: int, index: int, seed: int, digest: str) -> dict:
+def base_row(
+    cfg: dict, columns: dict[str, str], n: int, chunk: int, index: int, seed: int, digest: str
+) -> dict:
     """A record of problem ``index`` before it is run: the slice, the provenance, every counter at
     zero (int64 columns 0, float64 columns 0.0), everything else None; only ``columns`` are kept."""
-    row: dict = {k: 0 if t.lower() == "int64" else 0.0 if t == "float64" else None for k, t in columns.items()}
+    row: dict = {
+        k: 0 if t.lower() == "int64" else 0.0 if t == "float64" else None for k, t in columns.items()
+    }
     row.update(
-        experiment=cfg["experiment"]["name"], config_hash=digest, n=n, chunk=chunk, index=index, seed=seed,
-        planner=cfg["planner"]["name"], backend=cfg["backend"]["name"], moves="",
+        experiment=cfg["experiment"]["name"],
+        config_hash=digest,
+        n=n,
+        chunk=chunk,
+        index=index,
+        seed=seed,
+        planner=cfg["planner"]["name"],
+        backend=cfg["backend"]["name"],
+        moves="",
         config=json.dumps({k: v for k, v in cfg.items() if k not in SLICE_KEYS}, sort_keys=True, default=str),
-        versions=records.versions(), git_revision=records.git_revision(),
+        versions=records.versions(),
+        git_revision=records.git_revision(),
     )
     return {k: v for k, v in row.items() if k in columns}
-

@@ -54,11 +54,12 @@ def remove_stale_temps(target: str | os.PathLike) -> list[Path]:
         name = entry.name
         if not (name.startswith(prefix) and name.endswith(".tmp")):
             continue
-        tag = name[len(prefix):-len(".tmp")].split(".")[0]
+        tag = name[len(prefix) : -len(".tmp")].split(".")[0]
         host, _, pid = tag.rpartition("-")
         try:
-            stale = (host == here and pid.isdigit() and int(pid) != os.getpid() and not _alive(int(pid))) \
-                or now - entry.stat(follow_symlinks=False).st_mtime > STALE_AGE_S
+            stale = (
+                host == here and pid.isdigit() and int(pid) != os.getpid() and not _alive(int(pid))
+            ) or now - entry.stat(follow_symlinks=False).st_mtime > STALE_AGE_S
             if stale:
                 os.unlink(entry.path)
                 removed.append(Path(entry.path))
@@ -95,8 +96,9 @@ def atomic_write(path: str | os.PathLike, write: Callable[[str], object]) -> Pat
             umask = os.umask(0)
             os.umask(umask)
             mode = 0o666 & ~umask
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.{_host()}-{os.getpid()}.", suffix=".tmp",
-                                   dir=target.parent)
+        fd, tmp = tempfile.mkstemp(
+            prefix=f".{target.name}.{_host()}-{os.getpid()}.", suffix=".tmp", dir=target.parent
+        )
         os.close(fd)
     except OSError as err:
         raise write_error(err, path) from None

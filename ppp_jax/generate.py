@@ -49,10 +49,17 @@ def _centre(box: tuple[int, int, int, int]) -> tuple[int, int]:
     return top + rh // 2, left + rw // 2
 
 
-def _doors(rng: np.random.Generator, ry: int, rx: int, extra: float) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+def _doors(
+    rng: np.random.Generator, ry: int, rx: int, extra: float
+) -> list[tuple[tuple[int, int], tuple[int, int]]]:
     """A random spanning tree of the room lattice (randomized DFS) plus extra edges."""
-    pairs = [((i, j), (i + di, j + dj)) for i in range(ry) for j in range(rx)
-             for di, dj in ((0, 1), (1, 0)) if i + di < ry and j + dj < rx]
+    pairs = [
+        ((i, j), (i + di, j + dj))
+        for i in range(ry)
+        for j in range(rx)
+        for di, dj in ((0, 1), (1, 0))
+        if i + di < ry and j + dj < rx
+    ]
     seen = {(0, 0)}
     stack = [(0, 0)]
     tree = []
@@ -102,8 +109,13 @@ def movable_name(k: int) -> str:
 
 #: The settings added after sweeps first wrote records, at their do-nothing values: a record's
 #: config omits them there, so older records keep their ``config_hash`` (``experiment.record_config``).
-LATE_DEFAULTS: dict[str, object] = {"goal_radius": None, "repair_rounds": 0, "corridor_margin": 0, "wall_margin": 0,
-                                    "reject_dead_starts": False}
+LATE_DEFAULTS: dict[str, object] = {
+    "goal_radius": None,
+    "repair_rounds": 0,
+    "corridor_margin": 0,
+    "wall_margin": 0,
+    "reject_dead_starts": False,
+}
 
 
 class GenerationError(Exception):
@@ -220,13 +232,16 @@ def random_problem(cfg: GeneratorConfig, seed: int, backend="reference", name: s
         if cfg.reject_dead_starts and dead_start(problem):
             continue
         return replace(problem, meta={"seed": seed, "attempt": attempt})
-    raise GenerationError(f"no problem with {cfg.movables} movables passed the filters in "
-                          f"{cfg.max_attempts} attempts (seed {seed})")
+    raise GenerationError(
+        f"no problem with {cfg.movables} movables passed the filters in "
+        f"{cfg.max_attempts} attempts (seed {seed})"
+    )
 
 
 def _draw(cfg: GeneratorConfig, rng: np.random.Generator, name: str, backend=None) -> Problem | None:
-    walls = rooms_and_corridors(rng, cfg.height, cfg.width, cfg.rooms, cfg.room_size, cfg.corridor_width,
-                                cfg.extra_doors)
+    walls = rooms_and_corridors(
+        rng, cfg.height, cfg.width, cfg.rooms, cfg.room_size, cfg.corridor_width, cfg.extra_doors
+    )
     names, weights = zip(*cfg.shapes, strict=True)
     p = np.asarray(weights, dtype=float) / sum(weights)
     shapes = [Shape(SHAPES[names[int(rng.choice(len(names), p=p))]]) for _ in range(cfg.movables)]
@@ -234,11 +249,15 @@ def _draw(cfg: GeneratorConfig, rng: np.random.Generator, name: str, backend=Non
     if cfg.corridor_margin:
         from scipy import ndimage
 
-        narrow = ndimage.binary_dilation(narrow, np.ones((3, 3), bool), iterations=cfg.corridor_margin) & ~walls
+        narrow = (
+            ndimage.binary_dilation(narrow, np.ones((3, 3), bool), iterations=cfg.corridor_margin) & ~walls
+        )
     if cfg.wall_margin:
         from scipy import ndimage
 
-        narrow = narrow | (ndimage.binary_dilation(walls, np.ones((3, 3), bool), iterations=cfg.wall_margin) & ~walls)
+        narrow = narrow | (
+            ndimage.binary_dilation(walls, np.ones((3, 3), bool), iterations=cfg.wall_margin) & ~walls
+        )
     starts = _place(rng, walls, shapes, narrow, cfg.narrow_bias)
     goals = _place(rng, walls, shapes, narrow, cfg.narrow_bias, starts, cfg.goal_radius)
     if starts is None or goals is None:
@@ -269,8 +288,14 @@ def _place(rng, walls, shapes, narrow, bias, near=None, radius=None) -> list[tup
     return out
 
 
-def _pick_anchor(rng, taken: np.ndarray, shape: Shape, narrow: np.ndarray, bias: float,
-                 near: tuple[tuple[int, int], int] | None = None) -> tuple[int, int] | None:
+def _pick_anchor(
+    rng,
+    taken: np.ndarray,
+    shape: Shape,
+    narrow: np.ndarray,
+    bias: float,
+    near: tuple[tuple[int, int], int] | None = None,
+) -> tuple[int, int] | None:
     """A random valid anchor of ``shape`` among the free cells of ``taken`` ``(H, W)``, ``1 + bias * (its
     share of narrow cells)`` times as likely as others; with ``near = (cell, radius)`` only anchors at
     most ``radius`` from ``cell`` (Manhattan). None when there is none (or all weigh 0)."""
@@ -313,19 +338,31 @@ def _repair(cfg: GeneratorConfig, rng, walls, shapes, narrow, starts: list, goal
     be = get_backend("reference") if backend is None else backend
     n = len(shapes)
     for _ in range(cfg.repair_rounds):
-        ok = be.is_pushable([PushQuery(walls, s, a, g) for s, a, g in zip(shapes, starts, goals, strict=True)])
+        ok = be.is_pushable(
+            [PushQuery(walls, s, a, g) for s, a, g in zip(shapes, starts, goals, strict=True)]
+        )
         bad = [i for i in range(n) if not ok[i]]
         if not bad:
             return
         for i in bad:
             rest = [j for j in range(n) if j != i]
-            start = _pick_anchor(rng, _cover(walls.shape, [shapes[j] for j in rest], [starts[j] for j in rest]) | walls,
-                                 shapes[i], narrow, cfg.narrow_bias)
+            start = _pick_anchor(
+                rng,
+                _cover(walls.shape, [shapes[j] for j in rest], [starts[j] for j in rest]) | walls,
+                shapes[i],
+                narrow,
+                cfg.narrow_bias,
+            )
             if start is None:
                 continue
-            goal = _pick_anchor(rng, _cover(walls.shape, [shapes[j] for j in rest], [goals[j] for j in rest]) | walls,
-                                shapes[i], narrow, cfg.narrow_bias,
-                                None if cfg.goal_radius is None else (start, cfg.goal_radius))
+            goal = _pick_anchor(
+                rng,
+                _cover(walls.shape, [shapes[j] for j in rest], [goals[j] for j in rest]) | walls,
+                shapes[i],
+                narrow,
+                cfg.narrow_bias,
+                None if cfg.goal_radius is None else (start, cfg.goal_radius),
+            )
             if goal is not None:
                 starts[i], goals[i] = start, goal
 
@@ -358,8 +395,10 @@ def _same_component(obstacles: np.ndarray, shape: Shape, start, goal) -> bool:
 
 def _connected_alone(problem: Problem) -> bool:
     """A necessary test of :func:`_pushable_alone`, in NumPy."""
-    return all(m.start == m.goal or _same_component(problem.walls, m.shape, m.start, m.goal)
-               for m in problem.movables)
+    return all(
+        m.start == m.goal or _same_component(problem.walls, m.shape, m.start, m.goal)
+        for m in problem.movables
+    )
 
 
 def _flat_may_solve(problem: Problem) -> bool:
@@ -368,7 +407,9 @@ def _flat_may_solve(problem: Problem) -> bool:
     starts (the grids of the flat planner's pushes)."""
     anchors = [m.start for m in problem.movables]
     for i, m in enumerate(problem.movables):
-        grid = freeze(problem, Config(problem.robot_start, tuple(anchors)), [j for j in range(len(anchors)) if j != i])
+        grid = freeze(
+            problem, Config(problem.robot_start, tuple(anchors)), [j for j in range(len(anchors)) if j != i]
+        )
         if m.start != m.goal and not _same_component(grid, m.shape, m.start, m.goal):
             return False
         anchors[i] = m.goal

@@ -134,8 +134,12 @@ class _Placer:
         keep = np.abs(rows) + np.abs(cols) <= radius
         anchors = np.stack([rows[keep] + r0, cols[keep] + c0], axis=1)
         lo_r, lo_c, hi_r, hi_c = shape.bbox
-        inside = ((anchors[:, 0] + lo_r >= 0) & (anchors[:, 0] + hi_r < h) & (anchors[:, 1] + lo_c >= 0)
-                  & (anchors[:, 1] + hi_c < w))
+        inside = (
+            (anchors[:, 0] + lo_r >= 0)
+            & (anchors[:, 0] + hi_r < h)
+            & (anchors[:, 1] + lo_c >= 0)
+            & (anchors[:, 1] + hi_c < w)
+        )
         anchors = anchors[inside]
         cells = anchors[:, None, :] + shape.offsets[None]
         ok = ~self.taken[cells[..., 0], cells[..., 1]].any(axis=1)
@@ -169,16 +173,21 @@ def big_problem(cfg: BigConfig, seed: int, backend="numba", name: str | None = N
         if cfg.nontrivial and not _flat_fails(problem, be):
             continue
         return replace(problem, meta={"seed": seed, "attempt": attempt})
-    raise GenerationError(f"no big problem of {cfg} passed the filters in {cfg.max_attempts} attempts (seed {seed})")
+    raise GenerationError(
+        f"no big problem of {cfg} passed the filters in {cfg.max_attempts} attempts (seed {seed})"
+    )
 
 
 def _draw(cfg: BigConfig, rng: np.random.Generator, name: str, backend) -> Problem | None:
     side = max(1, cfg.size // 16)
-    walls = rooms_and_corridors(rng, cfg.size, cfg.size, (side, side), cfg.room_size, cfg.corridor_width,
-                                cfg.extra_doors)
+    walls = rooms_and_corridors(
+        rng, cfg.size, cfg.size, (side, side), cfg.room_size, cfg.corridor_width, cfg.extra_doors
+    )
     narrow = narrow_cells(walls, cfg.corridor_width)
     if cfg.corridor_margin:
-        narrow = ndimage.binary_dilation(narrow, np.ones((3, 3), bool), iterations=cfg.corridor_margin) & ~walls
+        narrow = (
+            ndimage.binary_dilation(narrow, np.ones((3, 3), bool), iterations=cfg.corridor_margin) & ~walls
+        )
     if cfg.wall_margin:
         narrow |= ndimage.binary_dilation(walls, np.ones((3, 3), bool), iterations=cfg.wall_margin) & ~walls
     names, weights = zip(*cfg.shapes, strict=True)
@@ -232,8 +241,11 @@ def _draw(cfg: BigConfig, rng: np.random.Generator, name: str, backend) -> Probl
     if not len(free_start) or not len(free_goal):
         return None
     robot = tuple(int(v) for v in free_start[int(rng.integers(len(free_start)))])
-    robot_goal = (tuple(int(v) for v in free_goal[int(rng.integers(len(free_goal)))])
-                  if rng.random() < cfg.robot_goal_probability else None)
+    robot_goal = (
+        tuple(int(v) for v in free_goal[int(rng.integers(len(free_goal)))])
+        if rng.random() < cfg.robot_goal_probability
+        else None
+    )
     order = sorted(range(n), key=lambda i: starts[i])  # row-major anchors, as the text format orders them
     movables = tuple(Movable(movable_name(k), shapes[i], starts[i], goals[i]) for k, i in enumerate(order))
     return Problem(name, walls, robot, robot_goal, movables)
@@ -245,8 +257,11 @@ def _not_pushable_alone(walls, shapes, starts, goals, backend, among=None) -> li
     from .planners.witness import find_witness, padded_free
 
     free = padded_free(walls)
-    todo = [i for i in (range(len(shapes)) if among is None else among)
-            if find_witness(walls, shapes[i], starts[i], goals[i], free=free) is None]
+    todo = [
+        i
+        for i in (range(len(shapes)) if among is None else among)
+        if find_witness(walls, shapes[i], starts[i], goals[i], free=free) is None
+    ]
     ok = backend.is_pushable([PushQuery(walls, shapes[i], starts[i], goals[i]) for i in todo]) if todo else []
     return [i for i, good in zip(todo, ok, strict=True) if not good]
 
@@ -288,4 +303,3 @@ def _flat_fails(problem: Problem, backend) -> bool:
     from .planners import plan_problem
 
     return plan_problem(problem, planner="flat", backend=backend).status != "solved"
-

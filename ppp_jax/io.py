@@ -327,11 +327,19 @@ def parse_text(text: str, source: str = "<input>") -> Problem:
     contact = _text_contact(lines, source)
     pushes = _text_pushes(lines, source)
     movables = tuple(
-        Movable(n, Shape(shapes[n], cofs.get(n), contact), start.cells[n][0],
-                goal.cells[n][0] if n in goal.cells else None, groups.get(n)) for n in shapes
+        Movable(
+            n,
+            Shape(shapes[n], cofs.get(n), contact),
+            start.cells[n][0],
+            goal.cells[n][0] if n in goal.cells else None,
+            groups.get(n),
+        )
+        for n in shapes
     )
     robot_goal = goal.robots[0] if goal.robots else None
-    problem = Problem(name or Path(source).stem, start.walls, start.robots[0], robot_goal, movables, pushes=pushes)
+    problem = Problem(
+        name or Path(source).stem, start.walls, start.robots[0], robot_goal, movables, pushes=pushes
+    )
     names = list(shapes)
 
     def locate(index: int | None, what: str) -> dict:
@@ -369,7 +377,10 @@ def format_text(problem: Problem, source: str = "<output>") -> str:
     if cofs:
         out += ["[cof]", *(f"{n} {float(y)!r} {float(x)!r}" for n, (y, x) in cofs), ""]
     if problem.groups:
-        out += ["[groups]", *(f"{g} {' '.join(problem.names[i] for i in ix)}" for g, ix in problem.groups.items())]
+        out += [
+            "[groups]",
+            *(f"{g} {' '.join(problem.names[i] for i in ix)}" for g, ix in problem.groups.items()),
+        ]
     return "\n".join(out).rstrip("\n") + "\n"
 
 
@@ -411,7 +422,10 @@ def _sections(lines: list[str], source: str) -> tuple[dict[str, Section], str | 
             current = header[1]
             if current not in ("start", "goal", "cof", "groups"):
                 raise InputError(
-                    f"unknown section [{current}]: expected [start], [goal], [cof] or [groups]", source, number, col
+                    f"unknown section [{current}]: expected [start], [goal], [cof] or [groups]",
+                    source,
+                    number,
+                    col,
                 )
             if current in sections:
                 first = sections[current][0]
@@ -548,7 +562,9 @@ def _groups(section: Section, shapes: dict, source: str) -> dict[str, str]:
         for col, name in members:
             if name not in shapes:
                 known = ", ".join(shapes) or "none"
-                raise InputError(f"unknown movable {name!r} in [groups] (movables: {known})", source, number, col)
+                raise InputError(
+                    f"unknown movable {name!r} in [groups] (movables: {known})", source, number, col
+                )
             if name in out:
                 raise InputError(f"movable {name!r} is in two groups", source, number, col)
             out[name] = group
@@ -713,7 +729,8 @@ def _xsb_level(lines: list[str], first: int, last: int, name: str, source: str) 
     targets = _assign_goals(walls, boxes, goals)
     single = Shape(((0, 0),))
     movables = tuple(  # every box may end on any goal: one group (the assignment is the planners' fast path)
-        Movable(_BOX_NAMES[i], single, b, g, XSB_GROUP) for i, (b, g) in enumerate(zip(boxes, targets, strict=True))
+        Movable(_BOX_NAMES[i], single, b, g, XSB_GROUP)
+        for i, (b, g) in enumerate(zip(boxes, targets, strict=True))
     )
     problem = Problem(name, walls, robots[0], None, movables)
     return _validated(problem, source, lambda index, what: {"line": line})

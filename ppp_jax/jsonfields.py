@@ -19,7 +19,18 @@ from .vocab import Cell
 #: Integers in files are 31-bit signed at most (the kernels' int32 arithmetic).
 INT_LIMIT = 2**31
 
-__all__ = ["INT_LIMIT", "cell", "decode", "integer", "json_object", "member", "number", "pair", "plain", "string"]
+__all__ = [
+    "INT_LIMIT",
+    "cell",
+    "decode",
+    "integer",
+    "json_object",
+    "member",
+    "number",
+    "pair",
+    "plain",
+    "string",
+]
 
 
 def decode(text: str, source: str, expected: str) -> dict:

@@ -26,9 +26,11 @@ from matplotlib.figure import Figure
 from .files import atomic_write_bytes, make_dir
 
 Tables = Mapping[str, pd.DataFrame]
-SPLIT = (("For the precedence graph calculation", "precedence graph"),
-         ("For the PerturbConfiguration() routine", "PerturbConfiguration()"),
-         ("For the Plan() search routine", "Plan() search"))
+SPLIT = (
+    ("For the precedence graph calculation", "precedence graph"),
+    ("For the PerturbConfiguration() routine", "PerturbConfiguration()"),
+    ("For the Plan() search routine", "Plan() search"),
+)
 MODES = (("table3_graph", "with graphs", "C0"), ("table3_null", "without graphs", "C3"))
 
 
@@ -66,8 +68,9 @@ def calls_figure(tables: Tables) -> Figure:
     """Average Plan() and PushCPath() calls with and without graphs vs n, log scale (Table III)."""
     fig = Figure(figsize=(10, 4))
     axes = fig.subplots(1, 2)
-    for ax, row in zip(axes, ("Average number of Plan() calls", "Average number of PushCPath() calls"),
-                       strict=True):
+    for ax, row in zip(
+        axes, ("Average number of Plan() calls", "Average number of PushCPath() calls"), strict=True
+    ):
         for key, label, colour in MODES:
             plot_row(ax, tables[key], row, label, colour)
         ax.set_yscale("log", nonpositive="mask")
@@ -87,8 +90,16 @@ def time_figure(tables: Tables) -> Figure:
         for (row, label), colour in zip(SPLIT, ("C0", "C1", "C2"), strict=True):
             s = series(table, row)[quantity].fillna(0)
             ns = np.asarray(s.index, dtype=float)
-            ax.bar(ns + offset, s, width, bottom=bottom, color=colour, hatch=hatch, edgecolor="white",
-                   label=f"{label} ({quantity})")
+            ax.bar(
+                ns + offset,
+                s,
+                width,
+                bottom=bottom,
+                color=colour,
+                hatch=hatch,
+                edgecolor="white",
+                label=f"{label} ({quantity})",
+            )
             bottom = s if bottom is None else bottom + s
     ax.set_xticks(np.asarray(series(table, SPLIT[0][0]).index, dtype=float))
     ax.set_xlabel("number of movables n (left bar ours, right bar the paper's)")
@@ -99,7 +110,10 @@ def time_figure(tables: Tables) -> Figure:
 
 
 FIGURES: dict[str, Callable[[Tables], Figure]] = {
-    "success": success_figure, "calls": calls_figure, "time_split": time_figure}
+    "success": success_figure,
+    "calls": calls_figure,
+    "time_split": time_figure,
+}
 
 
 def figures(tables: Tables) -> dict[str, Figure]:

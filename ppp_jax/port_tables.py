@@ -127,17 +127,17 @@ class PortTables(NamedTuple):
     """One query's inputs of the port-graph kernels (NumPy when packed, JAX arrays inside a kernel;
     a leading batch axis when stacked): the grid and the :class:`ShapeTables` of its movable."""
 
-    obst: Any        # (H, W) bool: walls and frozen movables
-    labels: Any      # (H + 2R, W + 2R) int32 obstacle labels, see obstacle_labels (R: the margin)
-    foot: Any        # (K, 2) int32 footprint offsets
-    foot_mask: Any   # (K,) bool
-    walk: Any        # (M, 2) int32 boundary walk
-    walk_len: Any    # () int32
-    port_off: Any    # (P, 2) int32
-    port_mask: Any   # (P,) bool
-    port_rank: Any   # (P,) int32 rank of each port in walk order
-    rank_walk: Any   # (P,) int32 walk position of each rank
-    port_slot: Any   # (P,) int32 slot of each port; port_off, port_mask and port_rank are by slot
+    obst: Any  # (H, W) bool: walls and frozen movables
+    labels: Any  # (H + 2R, W + 2R) int32 obstacle labels, see obstacle_labels (R: the margin)
+    foot: Any  # (K, 2) int32 footprint offsets
+    foot_mask: Any  # (K,) bool
+    walk: Any  # (M, 2) int32 boundary walk
+    walk_len: Any  # () int32
+    port_off: Any  # (P, 2) int32
+    port_mask: Any  # (P,) bool
+    port_rank: Any  # (P,) int32 rank of each port in walk order
+    rank_walk: Any  # (P,) int32 walk position of each rank
+    port_slot: Any  # (P,) int32 slot of each port; port_off, port_mask and port_rank are by slot
 
 
 @lru_cache(maxsize=256)
@@ -183,9 +183,24 @@ def shape_tables(shape: Shape, sizes: tuple[int, int, int] | None = None) -> Sha
         mine = [i for i in range(len(ports)) if port_dir[i] == d]
         slot_port[d * (p // 4) : (d + 1) * (p // 4)] = mine + [next(spare) for _ in range(p // 4 - len(mine))]
     port_slot = np.argsort(slot_port).astype(np.int32)
-    margin = 1 + int(np.abs(np.concatenate([np.asarray(walk), port_off[: len(ports)], foot[: len(shape.cells)]])).max())
-    return ShapeTables(foot, foot_mask, walk_arr, n, port_off, port_dir, port_mask, port_walk, port_rank,
-                       rank_walk, slot_port, port_slot, margin)
+    margin = 1 + int(
+        np.abs(np.concatenate([np.asarray(walk), port_off[: len(ports)], foot[: len(shape.cells)]])).max()
+    )
+    return ShapeTables(
+        foot,
+        foot_mask,
+        walk_arr,
+        n,
+        port_off,
+        port_dir,
+        port_mask,
+        port_walk,
+        port_rank,
+        rank_walk,
+        slot_port,
+        port_slot,
+        margin,
+    )
 
 
 #: Structure of :func:`obstacle_labels`: 8-connected within each grid, nothing across the stack.
@@ -193,8 +208,9 @@ _PLANAR = np.zeros((3, 3, 3), bool)
 _PLANAR[1] = True
 
 
-def padded_grids(grids: Sequence[np.ndarray], height: int, width: int, margin: int = 0,
-                 size: int | None = None) -> np.ndarray:
+def padded_grids(
+    grids: Sequence[np.ndarray], height: int, width: int, margin: int = 0, size: int | None = None
+) -> np.ndarray:
     """``(S, height + 2 margin, width + 2 margin) bool``: each ``(h, w)`` grid (``h <= height, w <=
     width``) at ``(margin, margin)`` amid walls; ``S = size`` (default ``len(grids)``), the rows past
     ``len(grids)`` all walls."""
@@ -205,8 +221,9 @@ def padded_grids(grids: Sequence[np.ndarray], height: int, width: int, margin: i
     return out
 
 
-def obstacle_labels(grids: Sequence[np.ndarray], height: int, width: int, margin: int,
-                    size: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+def obstacle_labels(
+    grids: Sequence[np.ndarray], height: int, width: int, margin: int, size: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """The padded grids and obstacle labels of a stack of grids, in one SciPy labelling call.
 
     Returns ``obst (S, height, width) bool`` (each grid, ``(h, w)`` with ``h <= height, w <=
@@ -226,8 +243,17 @@ def obstacle_labels(grids: Sequence[np.ndarray], height: int, width: int, margin
 
 #: The fields of :class:`ShapeTables` a kernel reads (those of :class:`PortTables` past the grid),
 #: and those stored by slot rather than by port.
-KERNEL_FIELDS = ("foot", "foot_mask", "walk", "walk_len", "port_off", "port_mask", "port_rank", "rank_walk",
-                 "port_slot")
+KERNEL_FIELDS = (
+    "foot",
+    "foot_mask",
+    "walk",
+    "walk_len",
+    "port_off",
+    "port_mask",
+    "port_rank",
+    "rank_walk",
+    "port_slot",
+)
 _BY_SLOT = ("port_off", "port_mask", "port_rank")
 
 
@@ -273,8 +299,11 @@ def contacts_of_ports(query: PushQuery, at_goal, robot_ok: bool) -> tuple[Cell, 
     ``robot_goal``, that cell alone when ``robot_ok``."""
     if query.robot_goal is not None:
         return (query.robot_goal,) if robot_ok else ()
-    reached = {(query.goal[0] + o[0], query.goal[1] + o[1])
-               for (_, o), hit in zip(query.shape.pusher_offsets, at_goal, strict=False) if hit}
+    reached = {
+        (query.goal[0] + o[0], query.goal[1] + o[1])
+        for (_, o), hit in zip(query.shape.pusher_offsets, at_goal, strict=False)
+        if hit
+    }
     return tuple(c for c in contact_cells(query.shape, query.goal) if c in reached)
 
 
@@ -287,6 +316,8 @@ def c_path_of_moves(query: PushQuery, moves, total: int) -> CPath:
     robot = (np.asarray(query.robot_start, np.int64) + np.cumsum(step, axis=0)).tolist()
     anchor = (np.asarray(query.start, np.int64) + np.cumsum(step * (codes[:, None] >= 4), axis=0)).tolist()
     letters = [letter for letter, _ in DIRECTIONS] + [letter.upper() for letter, _ in DIRECTIONS]
-    steps = tuple(Step(letters[code], (a[0], a[1]), (r[0], r[1]))
-                  for code, a, r in zip(codes.tolist(), anchor, robot, strict=True))
+    steps = tuple(
+        Step(letters[code], (a[0], a[1]), (r[0], r[1]))
+        for code, a, r in zip(codes.tolist(), anchor, robot, strict=True)
+    )
     return CPath(query.start, query.robot_start, steps, int(total))

@@ -59,12 +59,16 @@ class CountingBackend:
     def line(self, elapsed: float) -> str:
         total = sum(self.counts.values())
         parts = ", ".join(f"{k} {v}" for k, v in sorted(self.counts.items()))
-        return f"ppp-jax: planning on {self.name}, {elapsed:.0f} s: {total} queries answered" + \
-            (f" ({parts})" if parts else "") + f"; now {self.phase}"
+        return (
+            f"ppp-jax: planning on {self.name}, {elapsed:.0f} s: {total} queries answered"
+            + (f" ({parts})" if parts else "")
+            + f"; now {self.phase}"
+        )
 
 
 def _counted(kind: str):
     """A query method of :class:`CountingBackend` that notes the batch and counts it once answered."""
+
     def call(self: CountingBackend, queries, *args, **kwargs):
         self._batch(kind, queries)
         out = getattr(self.inner, kind)(queries, *args, **kwargs)
@@ -83,7 +87,9 @@ for _kind in QUERY_METHODS:  # the plain ones; is_pushable and iter_cost_maps ar
 class Progress:
     """A context manager that prints ``backend.line()`` to ``stream`` every :data:`PERIOD_S` seconds."""
 
-    def __init__(self, backend: CountingBackend, stream: TextIO | None = None, period: float = PERIOD_S) -> None:
+    def __init__(
+        self, backend: CountingBackend, stream: TextIO | None = None, period: float = PERIOD_S
+    ) -> None:
         self.backend = backend
         self.stream = stream if stream is not None else sys.stderr
         self.period = period

@@ -46,22 +46,22 @@ MODES = ("graph", "null")
 
 #: The records' columns: column name -> pandas dtype. Counters are the paper's (Section VIII); times are seconds.
 COLUMNS: dict[str, str] = {
-    "experiment": "string",        # experiment name
-    "config_hash": "string",       # sha256 of experiment.record_config(cfg): what changes a record
-    "n": "int64",                  # number of movables
-    "chunk": "int64",              # which chunk of the problems of this n
-    "index": "int64",              # problem index within its n (seed = base seed + index)
+    "experiment": "string",  # experiment name
+    "config_hash": "string",  # sha256 of experiment.record_config(cfg): what changes a record
+    "n": "int64",  # number of movables
+    "chunk": "int64",  # which chunk of the problems of this n
+    "index": "int64",  # problem index within its n (seed = base seed + index)
     "seed": "int64",
-    "attempt": "int64",            # generator attempt that passed the filters
-    "problem": "string",           # problem name
-    "problem_hash": "string",      # Problem.digest
-    "mode": "string",              # graph (maximal precedence graph) | null (null graph)
+    "attempt": "int64",  # generator attempt that passed the filters
+    "problem": "string",  # problem name
+    "problem_hash": "string",  # Problem.digest
+    "mode": "string",  # graph (maximal precedence graph) | null (null graph)
     "planner": "string",
     "backend": "string",
-    "status": "string",            # one of OUTCOMES
-    "problem_class": "string",     # linear | eps-linear | unsolved | ... (planners.result.CLASSES)
-    "reason": "string",            # why not solved (or the error message)
-    "graph_acyclic": "boolean",    # the maximal precedence graph of the start is cycle-free
+    "status": "string",  # one of OUTCOMES
+    "problem_class": "string",  # linear | eps-linear | unsolved | ... (planners.result.CLASSES)
+    "reason": "string",  # why not solved (or the error message)
+    "graph_acyclic": "boolean",  # the maximal precedence graph of the start is cycle-free
     "plan_calls": "int64",
     "backtracks": "int64",
     "push_c_path_calls": "int64",
@@ -69,32 +69,32 @@ COLUMNS: dict[str, str] = {
     "is_pushable_calls": "int64",
     "perturbed_movables": "int64",
     "perturbation_pushes": "int64",
-    "limit": "int64",              # the Plan() call limit in force
+    "limit": "int64",  # the Plan() call limit in force
     "precedence_s": "float64",
     "perturb_s": "float64",
     "search_s": "float64",
     "paths_s": "float64",
     "total_s": "float64",
-    "exact_solvable": "boolean",   # the exact planner's label (NA unless the experiment asks for it)
-    "exact_linear": "boolean",     # some permutation of non-preemptive pushes solves it (exact label)
-    "moves": "string",             # the LURD plan ("" unless solved)
-    "plan_valid": "boolean",       # the simulator replayed the plan to the goal
-    "problem_json": "string",      # the problem's canonical JSON (records are self-contained)
-    "config": "string",            # the job's resolved config as JSON
-    "versions": "string",          # JSON: python, ppp_jax, jax, numpy, ...
+    "exact_solvable": "boolean",  # the exact planner's label (NA unless the experiment asks for it)
+    "exact_linear": "boolean",  # some permutation of non-preemptive pushes solves it (exact label)
+    "moves": "string",  # the LURD plan ("" unless solved)
+    "plan_valid": "boolean",  # the simulator replayed the plan to the goal
+    "problem_json": "string",  # the problem's canonical JSON (records are self-contained)
+    "config": "string",  # the job's resolved config as JSON
+    "versions": "string",  # JSON: python, ppp_jax, jax, numpy, ...
     "git_revision": "string",
     # added by issue 10 (older records lack them; readers treat them as missing)
-    "contacts": "string",          # Plan()'s contact mode: components | all | literal (vocab.CONTACTS_MODES)
-    "dead_ends": "boolean",        # Plan() memoized failed subtrees (beyond the paper)
-    "failure": "string",           # why LPLAN/ELPLAN found no plan (vocab.FAILURES), NA when solved
-    "branches": "Int64",           # recursions Plan() made (push_c_path_calls counts every contact examined)
-    "dead_end_skips": "Int64",     # recursions the dead-end memo saved
-    "kernel_s": "float64",         # time in backend queries (a part of the four times above)
+    "contacts": "string",  # Plan()'s contact mode: components | all | literal (vocab.CONTACTS_MODES)
+    "dead_ends": "boolean",  # Plan() memoized failed subtrees (beyond the paper)
+    "failure": "string",  # why LPLAN/ELPLAN found no plan (vocab.FAILURES), NA when solved
+    "branches": "Int64",  # recursions Plan() made (push_c_path_calls counts every contact examined)
+    "dead_end_skips": "Int64",  # recursions the dead-end memo saved
+    "kernel_s": "float64",  # time in backend queries (a part of the four times above)
     # added by issue 15
-    "learn": "boolean",            # Plan() learned ordering constraints from its failures (beyond the paper)
+    "learn": "boolean",  # Plan() learned ordering constraints from its failures (beyond the paper)
     # added by issue 24
-    "dead_start": "boolean",       # the start is proven unsolvable: movables that can never move, off goal
-    "select": "string",            # how Select() broke beta ties: nearest | random | best (vocab.SELECT_MODES)
+    "dead_start": "boolean",  # the start is proven unsolvable: movables that can never move, off goal
+    "select": "string",  # how Select() broke beta ties: nearest | random | best (vocab.SELECT_MODES)
 }
 
 
@@ -107,8 +107,10 @@ def generator_config(cfg: dict, n: int) -> GeneratorConfig:
     known = {f.name for f in fields(GeneratorConfig)}
     unknown = sorted(set(gen) - known - {"name"})
     if unknown:
-        raise InputError(f"unknown generator setting (known: {', '.join(sorted(known - {'movables'}))})",
-                         f"generator.{unknown[0]}")
+        raise InputError(
+            f"unknown generator setting (known: {', '.join(sorted(known - {'movables'}))})",
+            f"generator.{unknown[0]}",
+        )
     defaults = GeneratorConfig()
     value = {k: gen.get(k, getattr(defaults, k)) for k in known - {"movables"}}
 
@@ -124,12 +126,17 @@ def generator_config(cfg: dict, n: int) -> GeneratorConfig:
     for key, count in (("height", rooms[0]), ("width", rooms[1])):
         least = 2 + 3 * count  # the border, and three cells a room at least
         if int_in(value[key], f"generator.{key}", 1) < least:
-            raise InputError(f"must be at least {least} for {count} rooms across it (3 cells a room and the "
-                             f"border), got {value[key]!r}", f"generator.{key}")
+            raise InputError(
+                f"must be at least {least} for {count} rooms across it (3 cells a room and the "
+                f"border), got {value[key]!r}",
+                f"generator.{key}",
+            )
     shapes = value["shapes"]
     shapes = dict(shapes) if isinstance(shapes, dict) else dict(shapes or ())
     if not shapes:
-        raise InputError(f"must give at least one shape a weight (shapes: {', '.join(SHAPES)})", "generator.shapes")
+        raise InputError(
+            f"must give at least one shape a weight (shapes: {', '.join(SHAPES)})", "generator.shapes"
+        )
     for name, weight in shapes.items():
         if name not in SHAPES:
             raise InputError(f"unknown shape (known: {', '.join(SHAPES)})", f"generator.shapes.{name}")
@@ -146,14 +153,26 @@ def generator_config(cfg: dict, n: int) -> GeneratorConfig:
     for key in ("repair_rounds", "corridor_margin", "wall_margin"):
         int_in(value[key], f"generator.{key}", 0)
     int_in(n, "experiment.n_values", 1, MAX_MOVABLES)
-    config = GeneratorConfig(**{**value, "shapes": tuple((k, float(v)) for k, v in shapes.items()), "movables": n})
-    walls = rooms_and_corridors(np.random.default_rng([int(cfg["experiment"].get("seed", 0)), 0]), config.height,
-                                config.width, config.rooms, config.room_size, config.corridor_width, config.extra_doors)
+    config = GeneratorConfig(
+        **{**value, "shapes": tuple((k, float(v)) for k, v in shapes.items()), "movables": n}
+    )
+    walls = rooms_and_corridors(
+        np.random.default_rng([int(cfg["experiment"].get("seed", 0)), 0]),
+        config.height,
+        config.width,
+        config.rooms,
+        config.room_size,
+        config.corridor_width,
+        config.extra_doors,
+    )
     need = n * min(len(SHAPES[k]) for k, w in shapes.items() if float(w) > 0) + 1  # n of the smallest shape
     if int((~walls).sum()) < need:
-        raise InputError(f"its {config.height}x{config.width} map of {rooms[0]}x{rooms[1]} rooms has "
-                         f"{int((~walls).sum())} free cells, too few for {n} movables and the robot: make it "
-                         f"bigger or n smaller", "generator")
+        raise InputError(
+            f"its {config.height}x{config.width} map of {rooms[0]}x{rooms[1]} rooms has "
+            f"{int((~walls).sum())} free cells, too few for {n} movables and the robot: make it "
+            f"bigger or n smaller",
+            "generator",
+        )
     return config
 
 
@@ -185,20 +204,23 @@ def make_problem(cfg: dict, n: int, index: int, backend: Backend) -> Problem | s
     try:
         if exp.get("fail_index") is not None and int(exp["fail_index"]) == index:
             raise RuntimeError(f"injected failure at problem {index}")
-        return random_problem(generator_config(cfg, n), int(exp["seed"]) + index, backend=backend,
-                              name=f"n{n}-{index:04d}")
+        return random_problem(
+            generator_config(cfg, n), int(exp["seed"]) + index, backend=backend, name=f"n{n}-{index:04d}"
+        )
     except (GenerationError, InputError, RuntimeError, ValueError) as err:
         return f"{type(err).__name__}: {err}"
 
 
-def plan_one(cfg: dict, n: int, chunk: int, index: int, digest: str, backend: Backend,
-             problem: Problem | str) -> list[dict]:
+def plan_one(
+    cfg: dict, n: int, chunk: int, index: int, digest: str, backend: Backend, problem: Problem | str
+) -> list[dict]:
     """The records of one problem, one per mode; failures become rows, never exceptions."""
     return plan_chunk(cfg, n, chunk, digest, backend, {index: problem})[index]
 
 
-def plan_chunk(cfg: dict, n: int, chunk: int, digest: str, backend: Backend,
-               problems: Mapping[int, Problem | str]) -> dict[int, list[dict]]:
+def plan_chunk(
+    cfg: dict, n: int, chunk: int, digest: str, backend: Backend, problems: Mapping[int, Problem | str]
+) -> dict[int, list[dict]]:
     """The records of ``problems`` (index -> problem, or why it could not be made), one per mode, from
     ONE :func:`~ppp_jax.planners.scheduler.schedule` of all their searches; failures become rows.
 
@@ -232,7 +254,9 @@ def plan_chunks(chunks: Sequence[Chunk], backend: Backend) -> list[dict[int, lis
             if cfg["planner"].get("name") in ("lplan", "elplan"):
                 base.update(_search_options(cfg["planner"]))
             if isinstance(problem, str):
-                out[index] = [{**base, "mode": mode, "status": "error", "reason": problem} for mode in exp["modes"]]
+                out[index] = [
+                    {**base, "mode": mode, "status": "error", "reason": problem} for mode in exp["modes"]
+                ]
                 continue
             labels = _exact_labels(problem, backend, cfg) if exp.get("exact_labels") else {}
             out[index] = []
@@ -246,9 +270,15 @@ def plan_chunks(chunks: Sequence[Chunk], backend: Backend) -> list[dict[int, lis
 
 def _row_head(problem: Problem, mode: str, cfg: dict) -> dict:
     """The columns of a record known before planning."""
-    return {"mode": mode, "problem": problem.name, "problem_hash": problem.digest, "limit": _limit(problem, cfg),
-            "attempt": int(problem.meta.get("attempt", 0)), "problem_json": json.dumps(problem.to_dict()),
-            "dead_start": bool(dead_start(problem))}
+    return {
+        "mode": mode,
+        "problem": problem.name,
+        "problem_hash": problem.digest,
+        "limit": _limit(problem, cfg),
+        "attempt": int(problem.meta.get("attempt", 0)),
+        "problem_json": json.dumps(problem.to_dict()),
+        "dead_start": bool(dead_start(problem)),
+    }
 
 
 def _limit(problem: Problem, cfg: dict) -> int:
@@ -259,13 +289,20 @@ def _plan_search(problem: Problem, mode: str, cfg: dict, backend_name: str) -> S
     """The resumable search planning ``problem`` in ``mode`` with the config's planner."""
     planner = cfg["planner"]
     costs = Costs(int(planner.get("transit_cost", 1)), int(planner.get("push_cost", 1)))
-    return plan_steps(problem, planner["name"], backend_name, costs=costs, limit=_limit(problem, cfg),
-                      null_graph=(mode == "null"), eps=float(planner.get("eps", DEFAULT_EPS)),
-                      k=int(planner.get("k", DEFAULT_K)),
-                      perturbation_budget=int(planner.get("perturbation_budget", DEFAULT_BUDGET)),
-                      node_budget=int(planner.get("node_budget", DEFAULT_NODE_BUDGET)),
-                      time_budget=planner.get("time_budget"),
-                      **_search_options(planner))
+    return plan_steps(
+        problem,
+        planner["name"],
+        backend_name,
+        costs=costs,
+        limit=_limit(problem, cfg),
+        null_graph=(mode == "null"),
+        eps=float(planner.get("eps", DEFAULT_EPS)),
+        k=int(planner.get("k", DEFAULT_K)),
+        perturbation_budget=int(planner.get("perturbation_budget", DEFAULT_BUDGET)),
+        node_budget=int(planner.get("node_budget", DEFAULT_NODE_BUDGET)),
+        time_budget=planner.get("time_budget"),
+        **_search_options(planner),
+    )
 
 
 def _result_row(problem: Problem, done: Finished[PlanResult]) -> dict:
@@ -273,14 +310,24 @@ def _result_row(problem: Problem, done: Finished[PlanResult]) -> dict:
     ``total_s`` and ``kernel_s`` are the search's own time and its share of the backend calls."""
     if done.error is not None:  # bad input to the planner: an error row
         err = done.error
-        return {"status": "error", "reason": f"{type(err).__name__}: {err}", "total_s": done.seconds,
-                "problem_class": "unsolved"}
+        return {
+            "status": "error",
+            "reason": f"{type(err).__name__}: {err}",
+            "total_s": done.seconds,
+            "problem_class": "unsolved",
+        }
     result = done.value
     assert result is not None
     result.timings["kernel_s"] = done.kernel_s
-    row = dict(status=result.status, problem_class=result.problem_class, reason=result.reason, failure=result.failure,
-               moves=result.moves if result.status == "solved" else "", total_s=done.seconds,
-               graph_acyclic=result.facts.get("graph_acyclic"))
+    row = dict(
+        status=result.status,
+        problem_class=result.problem_class,
+        reason=result.reason,
+        failure=result.failure,
+        moves=result.moves if result.status == "solved" else "",
+        total_s=done.seconds,
+        graph_acyclic=result.facts.get("graph_acyclic"),
+    )
     row.update({k: int(v) for k, v in result.counters.items() if k in COLUMNS})
     row.update({k: float(v) for k, v in result.timings.items() if k in COLUMNS and k != "total_s"})
     if result.status == "solved":
@@ -294,10 +341,12 @@ def _search_options(planner: dict) -> dict:
     from .planners.elplan import DEFAULT_SELECT
     from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS, DEFAULT_LEARN
 
-    return {"contacts": str(planner.get("contacts") or DEFAULT_CONTACTS),
-            "dead_ends": bool(planner.get("dead_ends", DEFAULT_DEAD_ENDS)),
-            "learn": bool(planner.get("learn", DEFAULT_LEARN)),
-            "select": str(planner.get("select") or DEFAULT_SELECT)}
+    return {
+        "contacts": str(planner.get("contacts") or DEFAULT_CONTACTS),
+        "dead_ends": bool(planner.get("dead_ends", DEFAULT_DEAD_ENDS)),
+        "learn": bool(planner.get("learn", DEFAULT_LEARN)),
+        "select": str(planner.get("select") or DEFAULT_SELECT),
+    }
 
 
 def _exact_labels(problem: Problem, backend: Backend, cfg: dict) -> dict:
@@ -305,8 +354,12 @@ def _exact_labels(problem: Problem, backend: Backend, cfg: dict) -> dict:
     from .planners import plan_problem
 
     try:
-        result = plan_problem(problem, planner="exact", backend=backend,
-                              state_budget=int(cfg["experiment"].get("exact_budget", 2_000_000)))
+        result = plan_problem(
+            problem,
+            planner="exact",
+            backend=backend,
+            state_budget=int(cfg["experiment"].get("exact_budget", 2_000_000)),
+        )
     except InputError:
         return {}
     solvable = result.status == "solved"
@@ -334,7 +387,9 @@ class PushingTask:
 
         return SPECS
 
-    def runner(self, cfg: dict, n: int, chunk: int, digest: str, backend: Backend, todo: Sequence[int]) -> Rows:
+    def runner(
+        self, cfg: dict, n: int, chunk: int, digest: str, backend: Backend, todo: Sequence[int]
+    ) -> Rows:
         return runner(cfg, n, chunk, digest, backend, todo)
 
     def validate(self, cfg: dict) -> None:
@@ -369,13 +424,19 @@ class PushingTask:
         gens = [generator_config(cfg, n) for n in sorted({n for n, _ in job_slices(cfg)})]
         shapes = [Shape(SHAPES[name]) for name in dict.fromkeys(k for g in gens for k, _ in g.shapes)]
         planner = cfg["planner"]
-        done = warm({(g.height, g.width) for g in gens}, shapes,
-                    costs(planner.get("transit_cost", 1), planner.get("push_cost", 1)), backend, report)
+        done = warm(
+            {(g.height, g.width) for g in gens},
+            shapes,
+            costs(planner.get("transit_cost", 1), planner.get("push_cost", 1)),
+            backend,
+            report,
+        )
         if report is not None and done.asked:
             report(done.describe())
 
-    def tables(self, records: pd.DataFrame, bootstrap: int, seed: int,
-               n_values: Iterable[int] | None = None) -> dict[str, pd.DataFrame]:
+    def tables(
+        self, records: pd.DataFrame, bootstrap: int, seed: int, n_values: Iterable[int] | None = None
+    ) -> dict[str, pd.DataFrame]:
         from .tables import build_paper_tables
 
         return build_paper_tables(records, range(3, 11) if n_values is None else n_values, bootstrap, seed)

@@ -35,7 +35,11 @@ class Costs:
     def __post_init__(self) -> None:
         for name in ("transit", "push"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | np.integer) or not 1 <= value <= MAX_COST:
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, int | np.integer)
+                or not 1 <= value <= MAX_COST
+            ):
                 raise ValueError(f"the {name} cost must be an integer from 1 to {MAX_COST}, got {value!r}")
 
 
@@ -55,8 +59,15 @@ class PushQuery:
     robot_start: Cell | None = None
     robot_goal: Cell | None = None
 
-    def __init__(self, obstacles: np.ndarray, shape: Shape, start: Cell, goal: Cell,
-                 robot_start: Cell | None = None, robot_goal: Cell | None = None) -> None:
+    def __init__(
+        self,
+        obstacles: np.ndarray,
+        shape: Shape,
+        start: Cell,
+        goal: Cell,
+        robot_start: Cell | None = None,
+        robot_goal: Cell | None = None,
+    ) -> None:
         # Written out (the dataclass's own __init__ plus a __post_init__ cost twice as much): queries
         # are made tens of thousands of times a run. A grid that is already a private read-only bool
         # array (FREEZE's and paint's, another query's as ``dataclasses.replace`` passes it) is
@@ -64,14 +75,21 @@ class PushQuery:
         if not _frozen_grid(obstacles):
             obstacles = np.array(obstacles, dtype=bool)
             obstacles.setflags(write=False)
-        self.__dict__.update(obstacles=obstacles, shape=shape, start=_int_cell(start), goal=_int_cell(goal),
-                             robot_start=None if robot_start is None else _int_cell(robot_start),
-                             robot_goal=None if robot_goal is None else _int_cell(robot_goal))
+        self.__dict__.update(
+            obstacles=obstacles,
+            shape=shape,
+            start=_int_cell(start),
+            goal=_int_cell(goal),
+            robot_start=None if robot_start is None else _int_cell(robot_start),
+            robot_goal=None if robot_goal is None else _int_cell(robot_goal),
+        )
 
 
 def _frozen_grid(grid: object) -> bool:
     """Whether ``grid`` is a bool ndarray that owns its read-only data (nobody can change it)."""
-    return type(grid) is np.ndarray and grid.dtype == np.bool_ and grid.base is None and not grid.flags.writeable
+    return (
+        type(grid) is np.ndarray and grid.dtype == np.bool_ and grid.base is None and not grid.flags.writeable
+    )
 
 
 def _int_cell(cell) -> Cell:

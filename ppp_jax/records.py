@@ -80,8 +80,13 @@ def read(paths: Iterable[str | os.PathLike]) -> pd.DataFrame:
     df = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
     types = tasks.all_columns()
     # records of two worlds read together: a counter one world lacks is NA in the other's rows
-    df = df.astype({k: "Int64" if v == "int64" and df[k].isna().any() else v for k, v in types.items()
-                    if k in df.columns})
+    df = df.astype(
+        {
+            k: "Int64" if v == "int64" and df[k].isna().any() else v
+            for k, v in types.items()
+            if k in df.columns
+        }
+    )
     return df.sort_values(["experiment", "n", "index", "mode"], kind="stable").reset_index(drop=True)
 
 
@@ -95,8 +100,12 @@ def versions() -> str:
 
     from . import __version__
 
-    out = {"python": platform.python_version(), "ppp_jax": __version__, "numpy": numpy.__version__,
-           "pandas": pd.__version__}
+    out = {
+        "python": platform.python_version(),
+        "ppp_jax": __version__,
+        "numpy": numpy.__version__,
+        "pandas": pd.__version__,
+    }
     # the installed version, without importing jax (1.4 s and 115 MiB in a numba worker)
     with contextlib.suppress(importlib.metadata.PackageNotFoundError):
         out["jax"] = importlib.metadata.version("jax")
@@ -109,10 +118,16 @@ def git_revision() -> str:
     ``+dirty`` for uncommitted changes; "unknown" outside a checkout."""
     for here in (Path(__file__).resolve().parent, Path.cwd()):
         try:
-            rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True,
-                                 timeout=5, check=True).stdout.strip()
-            dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=here,
-                                   capture_output=True, text=True, timeout=5).stdout.strip()
+            rev = subprocess.run(
+                ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5, check=True
+            ).stdout.strip()
+            dirty = subprocess.run(
+                ["git", "status", "--porcelain", "--untracked-files=no"],
+                cwd=here,
+                capture_output=True,
+                text=True,
+                timeout=5,
+            ).stdout.strip()
             return rev + ("+dirty" if dirty else "")
         except (OSError, subprocess.SubprocessError):
             continue

@@ -71,7 +71,9 @@ class CompositeGraph:
         na = len(self.anchors)
         ok = np.broadcast_to(~self.obstacles, (na, h, w)).copy()
         cells = self.anchors[:, None, :] + self.shape.offsets[None, :, :]  # (Na, k, 2)
-        ok[np.repeat(np.arange(na), len(self.shape.cells)), cells[..., 0].ravel(), cells[..., 1].ravel()] = False
+        ok[np.repeat(np.arange(na), len(self.shape.cells)), cells[..., 0].ravel(), cells[..., 1].ravel()] = (
+            False
+        )
         sid = np.full((na, h, w), -1, dtype=np.int64)
         sid[ok] = np.arange(int(ok.sum()))
         return sid

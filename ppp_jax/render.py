@@ -39,8 +39,17 @@ from .simulate import Replay, replay
 from .vocab import INF
 from .world import Cell, Config, Problem, Shape, in_bounds
 
-__all__ = ["INF", "Scene", "ascii_art", "cost_map_png", "figure_size", "movable_colour", "plan_gif", "quantize",
-           "problem_png"]
+__all__ = [
+    "INF",
+    "Scene",
+    "ascii_art",
+    "cost_map_png",
+    "figure_size",
+    "movable_colour",
+    "plan_gif",
+    "quantize",
+    "problem_png",
+]
 
 WALL_COLOUR = "#404040"
 FREE_COLOUR = "#ffffff"
@@ -52,6 +61,7 @@ TRAIL_LENGTH = 8
 
 
 # ----------------------------------------------------------------------------------------- text
+
 
 def ascii_art(problem: Problem, config: Config | None = None, goals: bool = True) -> str:
     """The grid as text, one line per row, then one legend line per movable.
@@ -65,7 +75,7 @@ def ascii_art(problem: Problem, config: Config | None = None, goals: bool = True
     rows = [["#" if problem.walls[r, c] else " " for c in range(w)] for r in range(h)]
     if goals:
         for m in problem.movables:
-            for r, c in (_cells_inside(problem.shape, m.shape, m.goal) if m.goal is not None else ()):
+            for r, c in _cells_inside(problem.shape, m.shape, m.goal) if m.goal is not None else ():
                 if rows[r][c] == " ":
                     rows[r][c] = "."
         if problem.robot_goal is not None and _inside(problem.shape, problem.robot_goal):
@@ -96,8 +106,14 @@ def ascii_art(problem: Problem, config: Config | None = None, goals: bool = True
 
 # ---------------------------------------------------------------------------------------- scene
 
-def figure_size(grid_shape: tuple[int, int], title_lines: int = 0, inch_per_cell: float = 0.3,
-                min_side: float = 2.5, max_side: float = 16.0) -> tuple[float, float, float]:
+
+def figure_size(
+    grid_shape: tuple[int, int],
+    title_lines: int = 0,
+    inch_per_cell: float = 0.3,
+    min_side: float = 2.5,
+    max_side: float = 16.0,
+) -> tuple[float, float, float]:
     """``(width, height, cell)`` in inches of a picture of an ``(H, W)`` grid.
 
     About ``inch_per_cell`` per cell, scaled so that the grid's longer side lies within
@@ -130,7 +146,8 @@ class Scene:
         self.figure = Figure(figsize=(width, height), dpi=DPI)
         FigureCanvasAgg(self.figure)
         self.axes = ax = self.figure.add_axes(
-            (_PAD / width, _PAD / height, w * cell / width, h * cell / height))
+            (_PAD / width, _PAD / height, w * cell / width, h * cell / height)
+        )
         ax.imshow(_wall_image(problem.walls), extent=(0, w, h, 0), interpolation="nearest", zorder=0)
         ax.set_xlim(0, w)
         ax.set_ylim(h, 0)
@@ -147,38 +164,87 @@ class Scene:
             colour = movable_colour(i, n)
             if m.goal is not None:  # a movable without a goal has no outline to reach
                 goal = Affine2D().translate(m.goal[1], m.goal[0]) + ax.transData
-                ax.add_patch(PathPatch(_cells_path(m.shape), facecolor=colour, alpha=0.15, edgecolor="none",
-                                       transform=goal, zorder=2))
-                ax.add_collection(LineCollection(_outline(m.shape), colors=[colour], linewidths=1.6,
-                                                 linestyles=(0, (3, 2)), transform=goal, zorder=3))
+                ax.add_patch(
+                    PathPatch(
+                        _cells_path(m.shape),
+                        facecolor=colour,
+                        alpha=0.15,
+                        edgecolor="none",
+                        transform=goal,
+                        zorder=2,
+                    )
+                )
+                ax.add_collection(
+                    LineCollection(
+                        _outline(m.shape),
+                        colors=[colour],
+                        linewidths=1.6,
+                        linestyles=(0, (3, 2)),
+                        transform=goal,
+                        zorder=3,
+                    )
+                )
             offset = Affine2D()
             moving = offset + ax.transData
-            body = PathPatch(_cells_path(m.shape), facecolor=colour, edgecolor="none", transform=moving,
-                             zorder=4)
-            edge = LineCollection(_outline(m.shape), colors=[_darker(colour)], linewidths=1.0,
-                                  transform=moving, zorder=5)
+            body = PathPatch(
+                _cells_path(m.shape), facecolor=colour, edgecolor="none", transform=moving, zorder=4
+            )
+            edge = LineCollection(
+                _outline(m.shape), colors=[_darker(colour)], linewidths=1.0, transform=moving, zorder=5
+            )
             ty, tx = _label_cell(m.shape)
-            label = ax.text(tx + 0.5, ty + 0.5, m.name, ha="center", va="center", fontsize=text_size,
-                            color=_ink(colour), fontweight="bold", transform=moving, zorder=6, clip_on=True)
+            label = ax.text(
+                tx + 0.5,
+                ty + 0.5,
+                m.name,
+                ha="center",
+                va="center",
+                fontsize=text_size,
+                color=_ink(colour),
+                fontweight="bold",
+                transform=moving,
+                zorder=6,
+                clip_on=True,
+            )
             for artist in (body, edge):
                 ax.add_artist(artist)
             self._movables.append((offset, (body, edge, label)))
 
         if problem.robot_goal is not None:
             gr, gc = problem.robot_goal
-            ax.plot([gc + 0.5], [gr + 0.5], marker="x", markersize=0.6 * cell_points, color=ROBOT_COLOUR,
-                    markeredgewidth=1.5, linestyle="none", zorder=7)
-        (self._trail,) = ax.plot([], [], color="#d62728", linewidth=1.5, alpha=0.6, marker="o",
-                                 markersize=0.15 * cell_points, solid_capstyle="round", zorder=8)
-        self._robot = Circle((0.5, 0.5), 0.35, facecolor=ROBOT_COLOUR, edgecolor="white", linewidth=1.0,
-                             zorder=9)
+            ax.plot(
+                [gc + 0.5],
+                [gr + 0.5],
+                marker="x",
+                markersize=0.6 * cell_points,
+                color=ROBOT_COLOUR,
+                markeredgewidth=1.5,
+                linestyle="none",
+                zorder=7,
+            )
+        (self._trail,) = ax.plot(
+            [],
+            [],
+            color="#d62728",
+            linewidth=1.5,
+            alpha=0.6,
+            marker="o",
+            markersize=0.15 * cell_points,
+            solid_capstyle="round",
+            zorder=8,
+        )
+        self._robot = Circle(
+            (0.5, 0.5), 0.35, facecolor=ROBOT_COLOUR, edgecolor="white", linewidth=1.0, zorder=9
+        )
         ax.add_patch(self._robot)
-        self._title = self.figure.text(0.5, 1 - 0.5 * _PAD / height, "", ha="center", va="top",
-                                       fontsize=_TITLE_FONT, linespacing=1.1)
+        self._title = self.figure.text(
+            0.5, 1 - 0.5 * _PAD / height, "", ha="center", va="top", fontsize=_TITLE_FONT, linespacing=1.1
+        )
         self.width_chars = max(int(width * 72 / (0.6 * _TITLE_FONT)), 12)
 
-    def show(self, config: Config | None = None, title: str | None = None,
-             trail: Sequence[Cell] = ()) -> Scene:
+    def show(
+        self, config: Config | None = None, title: str | None = None, trail: Sequence[Cell] = ()
+    ) -> Scene:
         """Place the movables and the robot at ``config`` (default: the start), with a trail and title."""
         config = self.problem.start if config is None else config
         _check_config(self.problem, config)
@@ -203,8 +269,9 @@ class Scene:
         self.figure.clear()
 
 
-def problem_png(problem: Problem, path: str | os.PathLike, config: Config | None = None,
-                title: str | None = None) -> Path:
+def problem_png(
+    problem: Problem, path: str | os.PathLike, config: Config | None = None, title: str | None = None
+) -> Path:
     """Write a PNG of ``problem`` at ``config`` (default: its start)."""
     title_lines = 0 if not title else len(title.splitlines())
     scene = Scene(problem, title_lines=title_lines).show(config, title=title)
@@ -216,8 +283,15 @@ def problem_png(problem: Problem, path: str | os.PathLike, config: Config | None
 
 # ------------------------------------------------------------------------------------- cost map
 
-def cost_map_png(obstacles: np.ndarray, cost_map: np.ndarray, path: str | os.PathLike,
-                 title: str | None = None, robot: Cell | None = None, inf: int = INF) -> Path:
+
+def cost_map_png(
+    obstacles: np.ndarray,
+    cost_map: np.ndarray,
+    path: str | os.PathLike,
+    title: str | None = None,
+    robot: Cell | None = None,
+    inf: int = INF,
+) -> Path:
     """Write a heat map of a cost map ``[anchor_row, anchor_col, robot_row, robot_col]``.
 
     Each anchor shows its least cost over robot cells, or with ``robot=(r, c)`` the cost with the
@@ -229,8 +303,9 @@ def cost_map_png(obstacles: np.ndarray, cost_map: np.ndarray, path: str | os.Pat
         raise ValueError(f"obstacles must be an (H, W) array, got shape {obstacles.shape}")
     h, w = obstacles.shape
     if cost_map.shape != (h, w, h, w):
-        raise ValueError(f"cost map of shape {cost_map.shape} does not match the {h}x{w} grid: "
-                         f"expected {(h, w, h, w)}")
+        raise ValueError(
+            f"cost map of shape {cost_map.shape} does not match the {h}x{w} grid: expected {(h, w, h, w)}"
+        )
     if robot is None:
         heat = cost_map.min(axis=(2, 3)) if cost_map.size else np.zeros((h, w), dtype=cost_map.dtype)
         label = "least cost over robot cells"
@@ -261,13 +336,21 @@ def cost_map_png(obstacles: np.ndarray, cost_map: np.ndarray, path: str | os.Pat
             ticks = np.arange(lo, lo + levels, max(1, levels // 8))
         else:
             norm = Normalize(lo, hi)
-        image = ax.imshow(masked, extent=(0, w, h, 0), interpolation="nearest", cmap=cmap, norm=norm,
-                          zorder=1)
+        image = ax.imshow(
+            masked, extent=(0, w, h, 0), interpolation="nearest", cmap=cmap, norm=norm, zorder=1
+        )
         lines = [((0, r), (w, r)) for r in range(h + 1)] + [((c, 0), (c, h)) for c in range(w + 1)]
         ax.add_collection(LineCollection(lines, colors=GRID_COLOUR, linewidths=0.5, zorder=2))
         if robot is not None:
-            ax.plot([robot[1] + 0.5], [robot[0] + 0.5], marker="o", color=ROBOT_COLOUR,
-                    markeredgecolor="white", markersize=max(0.5 * cell * 72, 3), zorder=3)
+            ax.plot(
+                [robot[1] + 0.5],
+                [robot[0] + 0.5],
+                marker="o",
+                color=ROBOT_COLOUR,
+                markeredgecolor="white",
+                markersize=max(0.5 * cell * 72, 3),
+                zorder=3,
+            )
         ax.set_xlim(0, w)
         ax.set_ylim(h, 0)
         ax.set_aspect("equal")
@@ -282,8 +365,15 @@ def cost_map_png(obstacles: np.ndarray, cost_map: np.ndarray, path: str | os.Pat
 
 # ------------------------------------------------------------------------------------------ gif
 
-def plan_gif(problem: Problem, moves: str, path: str | os.PathLike, fps: float = 8, max_frames: int = 400,
-             start: Config | None = None) -> Replay:
+
+def plan_gif(
+    problem: Problem,
+    moves: str,
+    path: str | os.PathLike,
+    fps: float = 8,
+    max_frames: int = 400,
+    start: Config | None = None,
+) -> Replay:
     """Write a GIF of ``moves`` replayed on ``problem``: one frame per configuration, evenly subsampled.
 
     The frames are the start and the configuration after each valid move; with more than
@@ -312,10 +402,12 @@ def plan_gif(problem: Problem, moves: str, path: str | os.PathLike, fps: float =
     try:
         frames = []
         for k in indices:
-            title = f"step {k}/{total}  pushes {pushes[k]}" + ("  (chain)" if problem.pushes == "chain" else "")
+            title = f"step {k}/{total}  pushes {pushes[k]}" + (
+                "  (chain)" if problem.pushes == "chain" else ""
+            )
             if invalid and k == len(configs) - 1:
                 title += "\n" + failure
-            trail = [c.robot for c in configs[max(0, k - TRAIL_LENGTH): k + 1]]
+            trail = [c.robot for c in configs[max(0, k - TRAIL_LENGTH) : k + 1]]
             frames.append(scene.show(configs[k], title=title, trail=trail).pixels())
     finally:
         scene.close()
@@ -326,8 +418,16 @@ def plan_gif(problem: Problem, moves: str, path: str | os.PathLike, fps: float =
     durations[-1] = max(step_ms, 1500)  # hold the last frame
 
     def write(tmp: str) -> None:
-        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=durations,
-                       loop=0, disposal=1, optimize=False)
+        images[0].save(
+            tmp,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            duration=durations,
+            loop=0,
+            disposal=1,
+            optimize=False,
+        )
 
     atomic_write(path, write)
     return result
@@ -347,6 +447,7 @@ def quantize(frames: list[np.ndarray]) -> list[Image.Image]:
     flat colours (free, walls, movables, robot) come out exact and the same frame always gives the
     same pixels; any other colour (antialiased edges, text) goes to its nearest palette entry.
     """
+
     def pack(rgb: np.ndarray) -> np.ndarray:
         rgb = rgb.reshape(-1, 3).astype(np.int64)
         return (rgb[:, 0] << 16) | (rgb[:, 1] << 8) | rgb[:, 2]
@@ -371,10 +472,12 @@ def quantize(frames: list[np.ndarray]) -> list[Image.Image]:
 
 # -------------------------------------------------------------------------------------- helpers
 
+
 def _check_config(problem: Problem, config: Config) -> None:
     if len(config.anchors) != len(problem.movables):
-        raise ValueError(f"configuration has {len(config.anchors)} anchors for "
-                         f"{len(problem.movables)} movables")
+        raise ValueError(
+            f"configuration has {len(config.anchors)} anchors for {len(problem.movables)} movables"
+        )
 
 
 def _inside(shape: tuple[int, int], cell: Cell) -> bool:

@@ -101,10 +101,14 @@ def _single(problem: Problem, occ: np.ndarray, index: int, anchor, d, move: str)
     others = sorted({v for v in hit if v >= 0 and v != index})
     if others:
         names = ", ".join(repr(problem.movables[o].name) for o in others)
-        raise InvalidMove(f"push {move!r} of {movable.name!r} would push {names} as well: one movable at a time")
+        raise InvalidMove(
+            f"push {move!r} of {movable.name!r} would push {names} as well: one movable at a time"
+        )
 
 
-def chained(problem: Problem, config: Config, occ: np.ndarray, index: int, d, move: str = "push") -> tuple[int, ...]:
+def chained(
+    problem: Problem, config: Config, occ: np.ndarray, index: int, d, move: str = "push"
+) -> tuple[int, ...]:
     """The movables a chain push of movable ``index`` by ``d`` moves: ``index``, then every movable a
     moved one runs into (any face: a movable pushes what it touches), in the order they are reached.
     InvalidMove when any of them would leave the grid or enter a wall (the wall blocks the whole chain)."""
@@ -118,8 +122,10 @@ def chained(problem: Problem, config: Config, occ: np.ndarray, index: int, d, mo
                 raise InvalidMove(f"push {move!r} moves movable {m.name!r} out of the grid")
             v = int(occ[r, c])
             if v == -1:
-                raise InvalidMove(f"push {move!r} moves movable {m.name!r} into a wall"
-                                  + ("" if i == index else f" (pushed along by {problem.movables[index].name!r})"))
+                raise InvalidMove(
+                    f"push {move!r} moves movable {m.name!r} into a wall"
+                    + ("" if i == index else f" (pushed along by {problem.movables[index].name!r})")
+                )
             if v >= 0 and v not in seen:
                 seen.add(v)
                 order.append(v)
@@ -162,7 +168,8 @@ def replay(problem: Problem, moves: str, start: Config | None = None, require_go
 
 #: Move letter -> (row step, column step, whether it pushes).
 _STEPS = {letter: (dr, dc, False) for letter, (dr, dc) in DIR_VECTORS.items()} | {
-    letter.upper(): (dr, dc, True) for letter, (dr, dc) in DIR_VECTORS.items()}
+    letter.upper(): (dr, dc, True) for letter, (dr, dc) in DIR_VECTORS.items()
+}
 
 
 def _valid_step(problem: Problem, config: Config, move: str, cells: list[int]) -> Config | None:
@@ -215,7 +222,9 @@ def _move_cells(problem: Problem, occ: np.ndarray, before: Config, after: Config
             if 0 <= r < h and 0 <= c < w:
                 occ[r, c] = -2
     for i in moved:
-        for r, c in problem.movables[i].shape.cells_at(after.anchors[i]):  # inside the grid: apply_move checked it
+        for r, c in problem.movables[i].shape.cells_at(
+            after.anchors[i]
+        ):  # inside the grid: apply_move checked it
             occ[r, c] = i
 
 

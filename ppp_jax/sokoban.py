@@ -54,7 +54,9 @@ def room(rng: np.random.Generator, cfg: SokobanConfig) -> np.ndarray | None:
     return None if keep.sum() < cfg.min_free else ~keep
 
 
-def reverse_play(rng: np.random.Generator, walls: np.ndarray, cfg: SokobanConfig) -> tuple[Cell, list[Cell], list[Cell]] | None:
+def reverse_play(
+    rng: np.random.Generator, walls: np.ndarray, cfg: SokobanConfig
+) -> tuple[Cell, list[Cell], list[Cell]] | None:
     """``(robot, box starts, their goals)`` after a random pulling walk from boxes on their goals."""
     free = [tuple(int(v) for v in c) for c in np.argwhere(~walls)]
     picks = rng.choice(len(free), cfg.boxes + 1, replace=False)
@@ -105,8 +107,10 @@ def random_level(seed: int, cfg: SokobanConfig = SokobanConfig(), backend="refer
             continue
         if cfg.nontrivial and plan_problem(problem, "flat", backend).status == "solved":
             continue
-        if cfg.beyond_elplan and plan_problem(problem, "elplan", backend, learn=True,
-                                              assignments=1).status == "solved":
+        if (
+            cfg.beyond_elplan
+            and plan_problem(problem, "elplan", backend, learn=True, assignments=1).status == "solved"
+        ):
             continue
         return replace(problem, meta={"seed": seed, "attempt": attempt})
     raise GenerationError(f"no Sokoban level passed the filters in {cfg.max_attempts} attempts (seed {seed})")
@@ -117,10 +121,18 @@ def hard_config(size: int, boxes: int) -> SokobanConfig:
     a reverse-play walk of ``100 * boxes + 5 * size**2`` steps (longer walks, longer solutions), a
     third of the room free at least, any pairing of boxes and goals (the level is solvable as a
     grouped one), and only levels that auto's ELPLAN stage cannot solve (so its complete stage must)."""
-    return SokobanConfig(size=size, boxes=boxes, min_free=size * size // 3, steps=100 * boxes + 5 * size * size,
-                         paired=False, beyond_elplan=True)
+    return SokobanConfig(
+        size=size,
+        boxes=boxes,
+        min_free=size * size // 3,
+        steps=100 * boxes + 5 * size * size,
+        paired=False,
+        beyond_elplan=True,
+    )
 
 
-def levels(count: int, first_seed: int = 0, cfg: SokobanConfig = SokobanConfig(), backend="reference") -> list[Problem]:
+def levels(
+    count: int, first_seed: int = 0, cfg: SokobanConfig = SokobanConfig(), backend="reference"
+) -> list[Problem]:
     """``count`` levels of consecutive seeds from ``first_seed``."""
     return [random_level(first_seed + k, cfg, backend) for k in range(count)]

@@ -41,12 +41,16 @@ def start_line(cfg: dict) -> str:
     exp = cfg.get("experiment", {})
     ns = [cfg["n"]] if cfg.get("n") is not None else list(exp.get("n_values", []))
     span = f"{min(ns)}..{max(ns)}" if len(ns) > 1 else ", ".join(map(str, ns))
-    return (f"ppp-jax sweep: experiment {exp.get('name')!r}, n = {span}, {exp.get('problems_per_n')} problems "
-            f"per n, modes {', '.join(exp.get('modes', []))}; planner {cfg.get('planner', {}).get('name')}, "
-            f"backend {cfg.get('backend', {}).get('name')}; records in {cfg.get('out_dir')}")
+    return (
+        f"ppp-jax sweep: experiment {exp.get('name')!r}, n = {span}, {exp.get('problems_per_n')} problems "
+        f"per n, modes {', '.join(exp.get('modes', []))}; planner {cfg.get('planner', {}).get('name')}, "
+        f"backend {cfg.get('backend', {}).get('name')}; records in {cfg.get('out_dir')}"
+    )
 
 
-def check_command_line(argv: Sequence[str], config_dir: str | Path, config_name: str = "config") -> str | None:
+def check_command_line(
+    argv: Sequence[str], config_dir: str | Path, config_name: str = "config"
+) -> str | None:
     """Check the command line before Hydra runs any job: every override parses, composes with
     ``conf/`` and passes :func:`ppp_jax.configs.validate`, each value of each sweep (the command
     line's and the config's own ``hydra.sweeper.params``) in turn with the others at their first
@@ -60,7 +64,6 @@ def check_command_line(argv: Sequence[str], config_dir: str | Path, config_name:
 
     from . import experiment
 
-
     try:
         with contextlib.redirect_stderr(io.StringIO()):  # Hydra prints its own usage message
             args = get_args_parser().parse_args(list(argv))
@@ -70,15 +73,20 @@ def check_command_line(argv: Sequence[str], config_dir: str | Path, config_name:
     try:
         parsed = parser.parse_overrides(args.overrides)
     except OverrideParseException as err:
-        lines = [line for line in str(err.message).splitlines() if not line.startswith(("Error parsing", "See "))]
+        lines = [
+            line for line in str(err.message).splitlines() if not line.startswith(("Error parsing", "See "))
+        ]
         return f"override {err.override!r}: {(lines or ['cannot be parsed'])[0].split(' expecting ')[0]}"
     mine = [o for o in parsed if o.key_or_group.split(".")[0].split("/")[0] != "hydra"]
     empty = [o for o in mine if not o.is_sweep_override() and o.value() == {}]
     if empty:
         return str(configs.empty_dict(empty[0].key_or_group))
     fixed = [o.input_line for o in parsed if o not in mine or not o.is_sweep_override()]  # hydra's too
-    sweeps = {o.key_or_group: (o, [f"{'+' * o.is_add()}{o.key_or_group}={v}" for v in o.sweep_string_iterator()])
-              for o in mine if o.is_sweep_override()}
+    sweeps = {
+        o.key_or_group: (o, [f"{'+' * o.is_add()}{o.key_or_group}={v}" for v in o.sweep_string_iterator()])
+        for o in mine
+        if o.is_sweep_override()
+    }
     try:
         with initialize_config_dir(config_dir=str(Path(config_dir).resolve()), version_base="1.3"):
             digests: set[tuple[str, str]] = set()
@@ -97,8 +105,12 @@ def check_command_line(argv: Sequence[str], config_dir: str | Path, config_name:
                 for key, text in (hydra_cfg.get("sweeper", {}).get("params") or {}).items():
                     if key not in sweeps:  # the config's own sweep (paper_tables: n, chunk)
                         swept = parser.parse_overrides([f"{key}={text}"])[0]
-                        sweeps[key] = (swept, [f"{key}={v}" for v in swept.sweep_string_iterator()]
-                                       if swept.is_sweep_override() else [swept.input_line])
+                        sweeps[key] = (
+                            swept,
+                            [f"{key}={v}" for v in swept.sweep_string_iterator()]
+                            if swept.is_sweep_override()
+                            else [swept.input_line],
+                        )
 
             firsts = [values[0] for _, values in sweeps.values() if values]
             checked(fixed + firsts)
@@ -153,7 +165,9 @@ def _sensitivity(root: str | Path, show: bool, write: bool, bootstrap: int):
 
     df = _records(root)
     if len(df) and (show or write):
-        text = sensitivity.sensitivity_markdown(sensitivity.sensitivity_table(df[df["status"] != "error"], bootstrap))
+        text = sensitivity.sensitivity_markdown(
+            sensitivity.sensitivity_table(df[df["status"] != "error"], bootstrap)
+        )
         if write:
             write_text_atomic(make_dir(Path(root) / "tables") / "sensitivity.md", text)
         if show:
@@ -179,12 +193,18 @@ class TablesCallback(Callback):
         opts = config.get("tables", {})
         try:
             if opts.get("sensitivity"):  # several readings' records under one root (paper_sensitivity)
-                df = _sensitivity(opts["sensitivity"], bool(opts.get("print", True)), bool(opts.get("write", True)),
-                                  int(opts.get("bootstrap", 1000)))
+                df = _sensitivity(
+                    opts["sensitivity"],
+                    bool(opts.get("print", True)),
+                    bool(opts.get("write", True)),
+                    int(opts.get("bootstrap", 1000)),
+                )
             else:
                 df = _records(config.out_dir)
             if not opts.get("sensitivity") and (opts.get("print", True) or opts.get("write", True)):
-                text = _report(df, config.out_dir, bool(opts.get("write", True)), int(opts.get("bootstrap", 1000)))
+                text = _report(
+                    df, config.out_dir, bool(opts.get("write", True)), int(opts.get("bootstrap", 1000))
+                )
                 if text and opts.get("print", True):
                     print(text, flush=True)
         except InputError as err:  # e.g. the tables' folder cannot be written: one line, exit 2
@@ -192,8 +212,12 @@ class TablesCallback(Callback):
             sys.exit(EXIT_BAD_INPUT)
         line = experiment.error_summary(df)
         if line and not config.get("experiment", {}).get("allow_errors", False):
-            print(f"ppp-jax sweep: {line} (in {config.out_dir}; exit code {EXIT_ERROR_ROWS}, or 0 with "
-                  "experiment.allow_errors=true; resume=redo-errors re-runs them)", file=sys.stderr, flush=True)
+            print(
+                f"ppp-jax sweep: {line} (in {config.out_dir}; exit code {EXIT_ERROR_ROWS}, or 0 with "
+                "experiment.allow_errors=true; resume=redo-errors re-runs them)",
+                file=sys.stderr,
+                flush=True,
+            )
             sys.exit(EXIT_ERROR_ROWS)
 
     def on_run_end(self, config: DictConfig, **kwargs: Any) -> None:

@@ -77,9 +77,25 @@ QUANTITIES = ("ours", "paper", "ci_low", "ci_high")
 FORMATS = ("md", "csv", "tex")
 PERCENT, CALLS, SECONDS, COUNT = "%", "calls", "s", "count"
 #: The records' columns the tables read.
-REQUIRED = ("experiment", "n", "index", "mode", "status", "problem_class", "graph_acyclic", "plan_calls",
-            "push_c_path_calls", "is_pushable_calls", "precedence_s", "perturb_s", "search_s", "paths_s",
-            "total_s", "exact_solvable", "exact_linear")
+REQUIRED = (
+    "experiment",
+    "n",
+    "index",
+    "mode",
+    "status",
+    "problem_class",
+    "graph_acyclic",
+    "plan_calls",
+    "push_c_path_calls",
+    "is_pushable_calls",
+    "precedence_s",
+    "perturb_s",
+    "search_s",
+    "paths_s",
+    "total_s",
+    "exact_solvable",
+    "exact_linear",
+)
 KEY = ["experiment", "n", "index", "mode"]
 
 #: The paper's numbers for n = 3..10, read off the OCR text; a 9th value is the printed "Total Avg."
@@ -176,14 +192,21 @@ def normalized_success(t: Totals) -> np.ndarray:
 
 
 PROBLEMS = count("Problems", "one")
-BACKTRACKS = (percent("Zero Plan() backtracks", "bt_zero"), percent("1-n Plan() backtracks", "bt_n"),
-              percent("n-n^2 Plan() backtracks", "bt_n2"), percent("More than n^2 Plan() backtracks", "bt_more"))
+BACKTRACKS = (
+    percent("Zero Plan() backtracks", "bt_zero"),
+    percent("1-n Plan() backtracks", "bt_n"),
+    percent("n-n^2 Plan() backtracks", "bt_n2"),
+    percent("More than n^2 Plan() backtracks", "bt_more"),
+)
 PLAN_CALLS = mean("Average number of Plan() calls", "plan_calls", CALLS)
 PUSH_CALLS = mean("Average number of PushCPath() calls", "push_c_path_calls", CALLS)
 AT_LIMIT = percent("Problems that reached resource limit", "limit")
 CELLS = (("cycle-free", "acyclic"), ("cyclic", "cyclic"))
-SPLIT = (("For the precedence graph calculation", "precedence_s"), ("For the PerturbConfiguration() routine",
-         "perturb_s"), ("For the Plan() search routine", "search_paths_s"))
+SPLIT = (
+    ("For the precedence graph calculation", "precedence_s"),
+    ("For the PerturbConfiguration() routine", "perturb_s"),
+    ("For the Plan() search routine", "search_paths_s"),
+)
 TRUTH = (("truly linear", "linear"), ("truly non-linear", "nonlinear"))
 
 #: Table II's rows beyond the paper (issue 24): the share of problems whose start is proven
@@ -198,61 +221,109 @@ LIVE_ROW = "Planning success rate - sequential problems not proven unsolvable"
 PAPER_ALIASES = {LIVE_ROW: "Planning success rate - sequential problems"}
 
 SPECS: dict[str, Spec] = {
-    "table2": Spec("graph", "Table II: execution characteristics (ELPLAN, maximal precedence graph)",
-                   "Linear: cycle-free maximal precedence graph and LPLAN solved; sequential: all others. "
-                   "Success on sequential problems: solved among those whose graph has a cycle.", (
-        PROBLEMS,
-        percent("Percent of linear problems", "linear"),
-        percent("Percent of sequential problems", "nonlinear"),
-        percent("Planning success rate - total", "solved"),
-        percent("Linearly treated sequential problems", "misclassified"),
-        percent("Planning success rate - sequential problems", "cyclic_solved", "cyclic"),
-        percent(DEAD_ROW, "dead"),
-        percent(LIVE_ROW, "cyclic_solved", "cyclic_live"),
-        Row("Planning success rate - normalized total", PERCENT, normalized_success),
-        *(percent(f"Failed: {reason}", f"fail_{reason}") for reason in FAILURES if reason != "cyclic graph"),
-    )),
-    "table3_graph": Spec("graph", "Table III: performance with precedence graphs",
-                         "Backtracks: Plan() calls minus n, at least 0. Normalized PushCPath() calls add "
-                         "n(n-1), as the paper's do; the full count adds every IsPushable call. Recursions: "
-                         "the Plan() calls below the root that were made (one per contact class tried).", (
-        PROBLEMS, *BACKTRACKS, PLAN_CALLS, PUSH_CALLS,
-        mean("Normalized number of PushCPath() calls", "normalized_calls", CALLS), AT_LIMIT,
-        mean("PushCPath() plus every IsPushable call", "full_calls", CALLS),
-        mean("Average number of Plan() recursions", "branches", CALLS),
-    )),
-    "table3_null": Spec("null", "Table III: performance without precedence graphs (null graph)",
-                        "Backtracks: Plan() calls minus n, at least 0.", (
-        PROBLEMS, *BACKTRACKS, PLAN_CALLS, PUSH_CALLS, AT_LIMIT,
-        mean("Average number of Plan() recursions", "branches", CALLS),
-    )),
-    "table4": Spec("graph", "Table IV: time performance",
-                   "The paper's seconds are on a 50 MHz SuperSPARC; the shares split precedence + "
-                   "perturbation + search (with path realization) time, pooled over the problems (a ratio "
-                   "of sums) and as the mean of per-problem shares; kernel: the time in backend queries.", (
-        PROBLEMS,
-        mean("Total planning time (seconds)", "total_s", SECONDS),
-        *(percent(label, key, "split_s") for label, key in SPLIT),
-        percent("In backend (kernel) queries", "kernel_s", "split_s"),
-        *(percent(f"{label} (mean of per-problem shares)", f"share_{key}", "timed") for label, key in SPLIT),
-        percent("In backend (kernel) queries (mean of per-problem shares)", "share_kernel_s", "timed"),
-    )),
-    "beyond": Spec("graph", "Beyond the paper: the cycle-free precedence graph against exact labels",
-                   "Problems with exact labels (exact planner): how often a cycle-free maximal precedence "
-                   "graph means a truly linear problem, and how often ELPLAN solves truly solvable "
-                   "non-linear problems.", (
-        count("Problems with exact labels", "labelled"),
-        *(count(f"MPG {g}, {tl}", f"{gk}_{tk}") for g, gk in CELLS for tl, tk in TRUTH),
-        *(percent(f"MPG {g}, {tl} (share)", f"{gk}_{tk}", "labelled") for g, gk in CELLS for tl, tk in TRUTH),
-        Row("Cycle-free MPG agrees with true linearity", PERCENT,
-            lambda t: 100 * (t["acyclic_linear"] + t["cyclic_nonlinear"]) / t["labelled"]),
-        count("Truly solvable non-linear problems", "solvable_nonlinear"),
-        percent("ELPLAN solves truly solvable non-linear problems", "solvable_nonlinear_solved",
-                "solvable_nonlinear"),
-    ), labelled=True),
+    "table2": Spec(
+        "graph",
+        "Table II: execution characteristics (ELPLAN, maximal precedence graph)",
+        "Linear: cycle-free maximal precedence graph and LPLAN solved; sequential: all others. "
+        "Success on sequential problems: solved among those whose graph has a cycle.",
+        (
+            PROBLEMS,
+            percent("Percent of linear problems", "linear"),
+            percent("Percent of sequential problems", "nonlinear"),
+            percent("Planning success rate - total", "solved"),
+            percent("Linearly treated sequential problems", "misclassified"),
+            percent("Planning success rate - sequential problems", "cyclic_solved", "cyclic"),
+            percent(DEAD_ROW, "dead"),
+            percent(LIVE_ROW, "cyclic_solved", "cyclic_live"),
+            Row("Planning success rate - normalized total", PERCENT, normalized_success),
+            *(
+                percent(f"Failed: {reason}", f"fail_{reason}")
+                for reason in FAILURES
+                if reason != "cyclic graph"
+            ),
+        ),
+    ),
+    "table3_graph": Spec(
+        "graph",
+        "Table III: performance with precedence graphs",
+        "Backtracks: Plan() calls minus n, at least 0. Normalized PushCPath() calls add "
+        "n(n-1), as the paper's do; the full count adds every IsPushable call. Recursions: "
+        "the Plan() calls below the root that were made (one per contact class tried).",
+        (
+            PROBLEMS,
+            *BACKTRACKS,
+            PLAN_CALLS,
+            PUSH_CALLS,
+            mean("Normalized number of PushCPath() calls", "normalized_calls", CALLS),
+            AT_LIMIT,
+            mean("PushCPath() plus every IsPushable call", "full_calls", CALLS),
+            mean("Average number of Plan() recursions", "branches", CALLS),
+        ),
+    ),
+    "table3_null": Spec(
+        "null",
+        "Table III: performance without precedence graphs (null graph)",
+        "Backtracks: Plan() calls minus n, at least 0.",
+        (
+            PROBLEMS,
+            *BACKTRACKS,
+            PLAN_CALLS,
+            PUSH_CALLS,
+            AT_LIMIT,
+            mean("Average number of Plan() recursions", "branches", CALLS),
+        ),
+    ),
+    "table4": Spec(
+        "graph",
+        "Table IV: time performance",
+        "The paper's seconds are on a 50 MHz SuperSPARC; the shares split precedence + "
+        "perturbation + search (with path realization) time, pooled over the problems (a ratio "
+        "of sums) and as the mean of per-problem shares; kernel: the time in backend queries.",
+        (
+            PROBLEMS,
+            mean("Total planning time (seconds)", "total_s", SECONDS),
+            *(percent(label, key, "split_s") for label, key in SPLIT),
+            percent("In backend (kernel) queries", "kernel_s", "split_s"),
+            *(
+                percent(f"{label} (mean of per-problem shares)", f"share_{key}", "timed")
+                for label, key in SPLIT
+            ),
+            percent("In backend (kernel) queries (mean of per-problem shares)", "share_kernel_s", "timed"),
+        ),
+    ),
+    "beyond": Spec(
+        "graph",
+        "Beyond the paper: the cycle-free precedence graph against exact labels",
+        "Problems with exact labels (exact planner): how often a cycle-free maximal precedence "
+        "graph means a truly linear problem, and how often ELPLAN solves truly solvable "
+        "non-linear problems.",
+        (
+            count("Problems with exact labels", "labelled"),
+            *(count(f"MPG {g}, {tl}", f"{gk}_{tk}") for g, gk in CELLS for tl, tk in TRUTH),
+            *(
+                percent(f"MPG {g}, {tl} (share)", f"{gk}_{tk}", "labelled")
+                for g, gk in CELLS
+                for tl, tk in TRUTH
+            ),
+            Row(
+                "Cycle-free MPG agrees with true linearity",
+                PERCENT,
+                lambda t: 100 * (t["acyclic_linear"] + t["cyclic_nonlinear"]) / t["labelled"],
+            ),
+            count("Truly solvable non-linear problems", "solvable_nonlinear"),
+            percent(
+                "ELPLAN solves truly solvable non-linear problems",
+                "solvable_nonlinear_solved",
+                "solvable_nonlinear",
+            ),
+        ),
+        labelled=True,
+    ),
 }
-LEGEND = ("Cells: ours (paper) [95% bootstrap interval over the problems of that n]; Avg.: the average "
-          "over the n columns.")
+LEGEND = (
+    "Cells: ours (paper) [95% bootstrap interval over the problems of that n]; Avg.: the average "
+    "over the n columns."
+)
 #: The row that counts a table's error rows (problems that could not be made or planned), present
 #: only when there are some: they are left out of every other row, so an n whose rows are all errors
 #: reads n/a, never 0% solved.
@@ -260,6 +331,7 @@ ERROR_ROWS = "Error rows (left out of every statistic)"
 
 
 # ------------------------------------------------------------------------------------- building
+
 
 def flag(series: pd.Series) -> np.ndarray:
     """A boolean series as a NumPy bool array, NA as False."""
@@ -304,24 +376,54 @@ def features(group: pd.DataFrame, n: int) -> dict[str, np.ndarray]:
     timed = split > 0
     kernel = _optional(group, "kernel_s", np.nan)
     dead = _nullable_flag(group, "dead_start")
-    failure = group["failure"] if "failure" in group.columns else pd.Series([pd.NA] * len(group), dtype="string")
-    shares = {f"share_{k}": np.divide(v, split, out=np.zeros(len(group)), where=timed)
-              for k, v in (("precedence_s", precedence), ("perturb_s", perturb), ("search_paths_s", search),
-                           ("kernel_s", kernel))}
+    failure = (
+        group["failure"] if "failure" in group.columns else pd.Series([pd.NA] * len(group), dtype="string")
+    )
+    shares = {
+        f"share_{k}": np.divide(v, split, out=np.zeros(len(group)), where=timed)
+        for k, v in (
+            ("precedence_s", precedence),
+            ("perturb_s", perturb),
+            ("search_paths_s", search),
+            ("kernel_s", kernel),
+        )
+    }
     return {
-        "one": np.ones(len(group)), "solved": solved, "linear": linear, "nonlinear": ~linear,
-        "misclassified": acyclic & ~solved, "cyclic": ~acyclic, "cyclic_solved": ~acyclic & solved,
-        "dead": dead, "cyclic_live": np.where(acyclic, 0.0, 1.0 - dead),
-        "bt_zero": back == 0, "bt_n": (back >= 1) & (back <= n), "bt_n2": (back > n) & (back <= n * n),
-        "bt_more": back > n * n, "limit": at_limit, "plan_calls": calls, "push_c_path_calls": pushes,
-        "normalized_calls": pushes + n * (n - 1), "full_calls": pushes + group["is_pushable_calls"].to_numpy(float),
+        "one": np.ones(len(group)),
+        "solved": solved,
+        "linear": linear,
+        "nonlinear": ~linear,
+        "misclassified": acyclic & ~solved,
+        "cyclic": ~acyclic,
+        "cyclic_solved": ~acyclic & solved,
+        "dead": dead,
+        "cyclic_live": np.where(acyclic, 0.0, 1.0 - dead),
+        "bt_zero": back == 0,
+        "bt_n": (back >= 1) & (back <= n),
+        "bt_n2": (back > n) & (back <= n * n),
+        "bt_more": back > n * n,
+        "limit": at_limit,
+        "plan_calls": calls,
+        "push_c_path_calls": pushes,
+        "normalized_calls": pushes + n * (n - 1),
+        "full_calls": pushes + group["is_pushable_calls"].to_numpy(float),
         "branches": _optional(group, "branches", np.nan),
-        "total_s": group["total_s"].to_numpy(float), "precedence_s": precedence, "perturb_s": perturb,
-        "search_paths_s": search, "split_s": split, "kernel_s": kernel, "timed": timed, **shares,
+        "total_s": group["total_s"].to_numpy(float),
+        "precedence_s": precedence,
+        "perturb_s": perturb,
+        "search_paths_s": search,
+        "split_s": split,
+        "kernel_s": kernel,
+        "timed": timed,
+        **shares,
         **{f"fail_{r}": flag(failure == r) for r in FAILURES},
-        "labelled": known, "acyclic_linear": acyclic & true_linear, "acyclic_nonlinear": acyclic & true_nonlinear,
-        "cyclic_linear": ~acyclic & true_linear, "cyclic_nonlinear": ~acyclic & true_nonlinear,
-        "solvable_nonlinear": solvable_nonlinear, "solvable_nonlinear_solved": solvable_nonlinear & solved,
+        "labelled": known,
+        "acyclic_linear": acyclic & true_linear,
+        "acyclic_nonlinear": acyclic & true_nonlinear,
+        "cyclic_linear": ~acyclic & true_linear,
+        "cyclic_nonlinear": ~acyclic & true_nonlinear,
+        "solvable_nonlinear": solvable_nonlinear,
+        "solvable_nonlinear_solved": solvable_nonlinear & solved,
     }
 
 
@@ -333,13 +435,21 @@ class Sums:
     replicates: dict[str, np.ndarray]
 
 
-def sums(group: pd.DataFrame, n: int, mode: str, bootstrap: int, seed: int,
-         featurize: Callable[[pd.DataFrame, int], dict[str, np.ndarray]] | None = None) -> Sums:
+def sums(
+    group: pd.DataFrame,
+    n: int,
+    mode: str,
+    bootstrap: int,
+    seed: int,
+    featurize: Callable[[pd.DataFrame, int], dict[str, np.ndarray]] | None = None,
+) -> Sums:
     """Feature sums of ``group``, with ``bootstrap`` multinomial resamplings of its problems."""
     f = (featurize or features)(group, n)
     x = np.column_stack([v.astype(float) for v in f.values()])
     m = len(group)
-    weights = np.random.default_rng([seed, tasks.all_modes().index(mode), n]).multinomial(m, np.full(m, 1 / m), bootstrap)
+    weights = np.random.default_rng([seed, tasks.all_modes().index(mode), n]).multinomial(
+        m, np.full(m, 1 / m), bootstrap
+    )
     return Sums(dict(zip(f, x.sum(axis=0), strict=True)), dict(zip(f, (weights @ x).T, strict=True)))
 
 
@@ -357,7 +467,9 @@ def _interval(replicates: np.ndarray | None) -> tuple[float, float]:
     return float(low), float(high)
 
 
-def paper_row(values: tuple[float, ...] | None, ns: Sequence[int], paper_ns: Sequence[int] = PAPER_NS) -> list[float]:
+def paper_row(
+    values: tuple[float, ...] | None, ns: Sequence[int], paper_ns: Sequence[int] = PAPER_NS
+) -> list[float]:
     """The paper's values for the columns ``ns`` and its average (NaN where it has none)."""
     by_n = dict(zip(paper_ns, values or (), strict=False))
     cells = [float(by_n.get(n, np.nan)) for n in ns]
@@ -369,16 +481,27 @@ def table_row(row: Row, groups: Mapping[int, Sums], ns: Sequence[int]) -> dict[s
     """Our estimate and interval of ``row`` per n and on average: quantity -> values by column."""
     with np.errstate(divide="ignore", invalid="ignore"):
         ours = {n: float(row.stat(groups[n].full)) for n in groups}
-        reps = {n: np.asarray(row.stat(groups[n].replicates), float) for n in groups} if row.unit != COUNT else {}
+        reps = (
+            {n: np.asarray(row.stat(groups[n].replicates), float) for n in groups}
+            if row.unit != COUNT
+            else {}
+        )
     defined = [n for n in ns if np.isfinite(ours.get(n, np.nan))]
     avg_reps = np.mean([reps[n] for n in defined], axis=0) if defined and reps else None
     intervals = [_interval(reps.get(n)) for n in ns] + [_interval(avg_reps)]
-    return {"ours": [ours.get(n, np.nan) for n in ns] + [_mean_defined([ours[n] for n in defined])],
-            "ci_low": [lo for lo, _ in intervals], "ci_high": [hi for _, hi in intervals]}
+    return {
+        "ours": [ours.get(n, np.nan) for n in ns] + [_mean_defined([ours[n] for n in defined])],
+        "ci_low": [lo for lo, _ in intervals],
+        "ci_high": [hi for _, hi in intervals],
+    }
 
 
-def check_records(records: pd.DataFrame, source: str = "records", required: Sequence[str] = REQUIRED,
-                  key: Sequence[str] = KEY) -> None:
+def check_records(
+    records: pd.DataFrame,
+    source: str = "records",
+    required: Sequence[str] = REQUIRED,
+    key: Sequence[str] = KEY,
+) -> None:
     """Raise InputError unless ``records`` has the ``required`` columns, known modes and outcomes, and
     unique ``key``s."""
     missing = [c for c in required if c not in records.columns]
@@ -387,22 +510,31 @@ def check_records(records: pd.DataFrame, source: str = "records", required: Sequ
     for column, allowed in (("mode", tasks.all_modes()), ("status", STATUSES)):
         unknown = sorted(set(records[column].dropna()) - set(allowed))
         if unknown:
-            raise InputError(f"unknown {column} {', '.join(map(repr, unknown))} (expected one of "
-                             f"{', '.join(allowed)})", source)
+            raise InputError(
+                f"unknown {column} {', '.join(map(repr, unknown))} (expected one of {', '.join(allowed)})",
+                source,
+            )
     dup = records[records.duplicated(list(key), keep=False)]
     if len(dup):
         first = dup.iloc[0]
-        raise InputError(f"{len(dup)} records share (experiment, n, index, mode), e.g. ({first['experiment']}, "
-                         f"{first['n']}, {first['index']}, {first['mode']}): give each run's records once", source)
+        raise InputError(
+            f"{len(dup)} records share (experiment, n, index, mode), e.g. ({first['experiment']}, "
+            f"{first['n']}, {first['index']}, {first['mode']}): give each run's records once",
+            source,
+        )
 
 
-def build_table(spec: Spec, key: str, records: pd.DataFrame, ns: Sequence[int], bootstrap: int,
-                seed: int) -> pd.DataFrame:
+def build_table(
+    spec: Spec, key: str, records: pd.DataFrame, ns: Sequence[int], bootstrap: int, seed: int
+) -> pd.DataFrame:
     """One table: index (row, quantity), columns ``ns`` and ``Avg.``."""
     mode = records[(records["mode"] == spec.mode) & (labelled(records) if spec.labelled else True)]
     failed = (mode["status"] == "error").to_numpy(dtype=bool)
-    groups = {n: sums(g, n, spec.mode, bootstrap, seed, spec.features)
-              for n, g in mode[~failed].groupby("n", sort=True) if n in ns}
+    groups = {
+        n: sums(g, n, spec.mode, bootstrap, seed, spec.features)
+        for n, g in mode[~failed].groupby("n", sort=True)
+        if n in ns
+    }
     data: dict[tuple[str, str], list[float]] = {}
     for row in spec.rows:
         values = table_row(row, groups, ns)
@@ -413,14 +545,23 @@ def build_table(spec: Spec, key: str, records: pd.DataFrame, ns: Sequence[int], 
         per_n, present = mode[failed].groupby("n").size(), set(mode["n"])
         cells = [float(per_n.get(n, 0)) if n in present else np.nan for n in ns]
         nan = [np.nan] * (len(ns) + 1)
-        data.update({(ERROR_ROWS, "ours"): [*cells, _mean_defined(cells)], (ERROR_ROWS, "paper"): nan,
-                     (ERROR_ROWS, "ci_low"): nan, (ERROR_ROWS, "ci_high"): nan})
+        data.update(
+            {
+                (ERROR_ROWS, "ours"): [*cells, _mean_defined(cells)],
+                (ERROR_ROWS, "paper"): nan,
+                (ERROR_ROWS, "ci_low"): nan,
+                (ERROR_ROWS, "ci_high"): nan,
+            }
+        )
     index = pd.MultiIndex.from_tuples(list(data), names=["row", "quantity"])
-    return pd.DataFrame(list(data.values()), index=index, columns=pd.Index([*ns, AVG], dtype=object, name="n"))
+    return pd.DataFrame(
+        list(data.values()), index=index, columns=pd.Index([*ns, AVG], dtype=object, name="n")
+    )
 
 
-def build_tables(records: pd.DataFrame, n_values: Iterable[int] | None = None, bootstrap: int = 1000,
-                 seed: int = 0) -> dict[str, pd.DataFrame]:
+def build_tables(
+    records: pd.DataFrame, n_values: Iterable[int] | None = None, bootstrap: int = 1000, seed: int = 0
+) -> dict[str, pd.DataFrame]:
     """The tables of the task whose modes the records have (:mod:`ppp_jax.task`): for the pushing
     world Tables II-IV (:func:`build_paper_tables`), for the tabletop world Lee & Kim's Table 1.
     The records' row order does not matter."""
@@ -428,8 +569,9 @@ def build_tables(records: pd.DataFrame, n_values: Iterable[int] | None = None, b
     return task.tables(records, bootstrap, seed, n_values)
 
 
-def build_paper_tables(records: pd.DataFrame, n_values: Iterable[int] = range(3, 11), bootstrap: int = 1000,
-                       seed: int = 0) -> dict[str, pd.DataFrame]:
+def build_paper_tables(
+    records: pd.DataFrame, n_values: Iterable[int] = range(3, 11), bootstrap: int = 1000, seed: int = 0
+) -> dict[str, pd.DataFrame]:
     """Tables II (``table2``), III (``table3_graph``, ``table3_null``) and IV (``table4``), and ``beyond``
     when some graph-mode records have exact labels."""
     check_records(records)
@@ -438,11 +580,15 @@ def build_paper_tables(records: pd.DataFrame, n_values: Iterable[int] = range(3,
     ns = sorted(set(n_values))
     records = records.sort_values(KEY, kind="stable").reset_index(drop=True)
     has_labels = (labelled(records) & (records["mode"] == "graph") & records["n"].isin(ns)).any()
-    return {key: build_table(spec, key, records, ns, bootstrap, seed) for key, spec in SPECS.items()
-            if not spec.labelled or has_labels}
+    return {
+        key: build_table(spec, key, records, ns, bootstrap, seed)
+        for key, spec in SPECS.items()
+        if not spec.labelled or has_labels
+    }
 
 
 # ------------------------------------------------------------------------------------- rendering
+
 
 def unit(label: str) -> str:
     """The unit of the row ``label`` in whichever task's tables have it ("" if none)."""
@@ -482,7 +628,9 @@ def render(table: pd.DataFrame, axis: str = "Number of movables") -> pd.DataFram
     cells = []
     for label in labels:
         unit_ = unit(label)
-        cells.append([cell({q: values[(label, q)][j] for q in QUANTITIES}, unit_) for j in range(len(table.columns))])
+        cells.append(
+            [cell({q: values[(label, q)][j] for q in QUANTITIES}, unit_) for j in range(len(table.columns))]
+        )
     return pd.DataFrame(cells, index=pd.Index(labels, name=axis), columns=table.columns)
 
 
@@ -518,7 +666,7 @@ def fit_slope(ns: Sequence[int], shares: Sequence[float], counts: Sequence[float
     if counts is not None:
         m = np.asarray(counts, float)[ok]
         p = y / 100
-        se = float(100 * np.sqrt((w ** 2 * p * (1 - p) / m).sum()))
+        se = float(100 * np.sqrt((w**2 * p * (1 - p) / m).sum()))
         return Slope(slope, se, slope - 1.96 * se, slope + 1.96 * se, "sampling error of the shares")
     fit = stats.linregress(x, y)
     half = float(stats.t.ppf(0.975, len(x) - 2) * fit.stderr)
@@ -527,7 +675,7 @@ def fit_slope(ns: Sequence[int], shares: Sequence[float], counts: Sequence[float
 
 #: The paper's linear share per movable (Table II, n = 3..10): -1.40 points per movable, standard
 #: error 1.39 (its residuals), 95% interval [-4.80, 1.99]: flat within its noise.
-PAPER_SLOPE = fit_slope(PAPER_NS, PAPER["table2"][LINEAR_ROW][:len(PAPER_NS)])
+PAPER_SLOPE = fit_slope(PAPER_NS, PAPER["table2"][LINEAR_ROW][: len(PAPER_NS)])
 
 
 def linear_slope(table: pd.DataFrame) -> Slope:
@@ -547,10 +695,12 @@ def slope_line(tables: Sequence[pd.DataFrame], labels: Sequence[str] | None = No
         name = f"{labels[i]}: " if labels else ""
         inside = "inside" if p.slope - p.se <= s.slope <= p.slope + p.se else "outside"
         parts.append(f"{name}{s.slope:+.2f} [{s.low:+.2f}, {s.high:+.2f}] ({inside} the paper's +-1 SE)")
-    return (f"Slope of the linear share per movable (least squares over n, percentage points; ours with the "
-            f"95% interval of its sampling error): {'; '.join(parts)}; the paper's {p.slope:+.2f}, standard "
-            f"error {p.se:.2f} from its residuals (+-1 SE [{p.slope - p.se:+.2f}, {p.slope + p.se:+.2f}], 95% "
-            f"[{p.low:+.2f}, {p.high:+.2f}]).\n")
+    return (
+        f"Slope of the linear share per movable (least squares over n, percentage points; ours with the "
+        f"95% interval of its sampling error): {'; '.join(parts)}; the paper's {p.slope:+.2f}, standard "
+        f"error {p.se:.2f} from its residuals (+-1 SE [{p.slope - p.se:+.2f}, {p.slope + p.se:+.2f}], 95% "
+        f"[{p.low:+.2f}, {p.high:+.2f}]).\n"
+    )
 
 
 def table_markdown(key: str, table: pd.DataFrame) -> str:
@@ -605,7 +755,9 @@ def compare_markdown(key: str, tables: Sequence[pd.DataFrame], labels: Sequence[
         unit_ = unit(label)
         line = []
         for column in first.columns:
-            values = [t.loc[(label, "ours")][column] if (label, "ours") in t.index else np.nan for t in tables]
+            values = [
+                t.loc[(label, "ours")][column] if (label, "ours") in t.index else np.nan for t in tables
+            ]
             text = " / ".join(_plain(v, unit_) for v in values)
             paper = first.loc[(label, "paper")][column]
             line.append(text + (f" (paper {_plain(paper, unit_)})" if np.isfinite(paper) else ""))
@@ -613,14 +765,22 @@ def compare_markdown(key: str, tables: Sequence[pd.DataFrame], labels: Sequence[
     grid = pd.DataFrame(cells, index=pd.Index(names, name=f"{' / '.join(labels)}"), columns=first.columns)
     dists = [distance(t) for t in tables]
     rows = [r for r in names if any(r in d[1] for d in dists)]
-    dist = pd.DataFrame([[_plain(d[0], "") for d in dists]] + [[_plain(d[1].get(r, np.nan), "") for d in dists]
-                                                               for r in rows],
-                        index=pd.Index(["All cells", *rows], name="Distance to the paper"), columns=list(labels))
-    slope = ("\n" + slope_line(tables, labels)) if key == "table2" and all(
-        (LINEAR_ROW, "ours") in t.index for t in tables) else ""
-    return (f"## {spec.title}\n\n{spec.note}\n\n{grid.to_markdown()}\n{slope}\n"
-            f"Distance to the paper (mean |ours - paper| over the cells with a paper value):\n\n"
-            f"{dist.to_markdown()}\n")
+    dist = pd.DataFrame(
+        [[_plain(d[0], "") for d in dists]]
+        + [[_plain(d[1].get(r, np.nan), "") for d in dists] for r in rows],
+        index=pd.Index(["All cells", *rows], name="Distance to the paper"),
+        columns=list(labels),
+    )
+    slope = (
+        ("\n" + slope_line(tables, labels))
+        if key == "table2" and all((LINEAR_ROW, "ours") in t.index for t in tables)
+        else ""
+    )
+    return (
+        f"## {spec.title}\n\n{spec.note}\n\n{grid.to_markdown()}\n{slope}\n"
+        f"Distance to the paper (mean |ours - paper| over the cells with a paper value):\n\n"
+        f"{dist.to_markdown()}\n"
+    )
 
 
 def compare_problems(first: pd.DataFrame, second: pd.DataFrame) -> pd.DataFrame:
@@ -631,21 +791,35 @@ def compare_problems(first: pd.DataFrame, second: pd.DataFrame) -> pd.DataFrame:
     both = first[cols].merge(second[cols], on=key, suffixes=("_a", "_b"))
     both = both[both["problem_hash_a"] == both["problem_hash_b"]]
     a, b = both["status_a"] == "solved", both["status_b"] == "solved"
-    out = pd.DataFrame({"mode": both["mode"], "n": both["n"], "problems": 1, "both solved": a & b,
-                        "first only": a & ~b, "second only": ~a & b, "neither": ~a & ~b})
+    out = pd.DataFrame(
+        {
+            "mode": both["mode"],
+            "n": both["n"],
+            "problems": 1,
+            "both solved": a & b,
+            "first only": a & ~b,
+            "second only": ~a & b,
+            "neither": ~a & ~b,
+        }
+    )
     return out.groupby(["mode", "n"], sort=True).sum().astype(int)
 
 
-def compare_report(sets: Sequence[Mapping[str, pd.DataFrame]], labels: Sequence[str],
-                   problems: pd.DataFrame | None = None) -> str:
+def compare_report(
+    sets: Sequence[Mapping[str, pd.DataFrame]], labels: Sequence[str], problems: pd.DataFrame | None = None
+) -> str:
     """Every table of the first record set, with the other sets beside it, in one Markdown string;
     ``problems`` (:func:`compare_problems`) adds the per-problem comparison of two sets."""
     keys = [k for k in sets[0] if all(k in s for s in sets)]
-    parts = [f"# PPP experiments: Tables II-IV, {' / '.join(labels)}\n",
-             "Cells: " + " / ".join(labels) + " (paper); Avg.: the average over the n columns.\n",
-             *(compare_markdown(k, [s[k] for s in sets], labels) for k in keys)]
+    parts = [
+        f"# PPP experiments: Tables II-IV, {' / '.join(labels)}\n",
+        "Cells: " + " / ".join(labels) + " (paper); Avg.: the average over the n columns.\n",
+        *(compare_markdown(k, [s[k] for s in sets], labels) for k in keys),
+    ]
     if problems is not None:
-        renamed = problems.rename(columns={"first only": f"{labels[0]} only", "second only": f"{labels[1]} only"})
+        renamed = problems.rename(
+            columns={"first only": f"{labels[0]} only", "second only": f"{labels[1]} only"}
+        )
         parts.append(f"## Problem by problem: which set solved what\n\n{renamed.to_markdown()}\n")
     return "\n".join(parts)
 
@@ -656,8 +830,9 @@ def table_latex(key: str, table: pd.DataFrame) -> str:
     styler = render(table, spec.axis).rename_axis(index=None, columns=spec.axis).style
     styler = styler.format(escape="latex").format_index(escape="latex", axis=0)
     styler = styler.format_index(escape="latex", axis=1)
-    return styler.to_latex(caption=spec.title, label=f"tab:{key}", hrules=True,
-                           column_format="l" + "r" * len(table.columns))
+    return styler.to_latex(
+        caption=spec.title, label=f"tab:{key}", hrules=True, column_format="l" + "r" * len(table.columns)
+    )
 
 
 def markdown_report(tables: Mapping[str, pd.DataFrame]) -> str:
@@ -666,17 +841,24 @@ def markdown_report(tables: Mapping[str, pd.DataFrame]) -> str:
     title = owners[0].title if owners else "# Tables"
     errors = []
     if any(ERROR_ROWS in t.index.get_level_values("row") for t in tables.values()):
-        errors.append(f"**Some records are errors**: each table leaves them out and counts them in its last "
-                      f"row ({ERROR_ROWS!r}); the records' `reason` column says why.\n")
-    return "\n".join([f"{title}\n", f"{LEGEND}\n", *errors,
-                      *(table_markdown(key, table) for key, table in tables.items())])
+        errors.append(
+            f"**Some records are errors**: each table leaves them out and counts them in its last "
+            f"row ({ERROR_ROWS!r}); the records' `reason` column says why.\n"
+        )
+    return "\n".join(
+        [f"{title}\n", f"{LEGEND}\n", *errors, *(table_markdown(key, table) for key, table in tables.items())]
+    )
 
 
-def write_tables(tables: Mapping[str, pd.DataFrame], out_dir: str | os.PathLike,
-                 formats: Sequence[str] = FORMATS) -> list[Path]:
+def write_tables(
+    tables: Mapping[str, pd.DataFrame], out_dir: str | os.PathLike, formats: Sequence[str] = FORMATS
+) -> list[Path]:
     """Write ``KEY.md`` / ``KEY.csv`` (raw numbers) / ``KEY.tex`` per table into ``out_dir``."""
     writers: dict[str, Callable[[str, pd.DataFrame], str]] = {
-        "md": table_markdown, "csv": lambda _key, table: table.to_csv(lineterminator="\n"), "tex": table_latex}
+        "md": table_markdown,
+        "csv": lambda _key, table: table.to_csv(lineterminator="\n"),
+        "tex": table_latex,
+    }
     out = make_dir(out_dir)
     written = []
     for key, table in tables.items():
@@ -687,6 +869,7 @@ def write_tables(tables: Mapping[str, pd.DataFrame], out_dir: str | os.PathLike,
 
 
 # ------------------------------------------------------------------------------------- command
+
 
 def load_records(paths: Sequence[str], key: Sequence[str] = KEY) -> pd.DataFrame:
     """The records under ``paths`` (Parquet files or directories), each checked (``key`` unique); InputError
@@ -703,7 +886,9 @@ def load_records(paths: Sequence[str], key: Sequence[str] = KEY) -> pd.DataFrame
             raise InputError(f"the records lack the column {err.args[0]}", path) from None
         except (OSError, ValueError, TypeError, pyarrow.ArrowException) as err:
             raise InputError(f"cannot read the records: {err}", path) from None
-        check_records(frame, path, tasks.of_modes(frame["mode"].dropna(), path).required if len(frame) else (), key)
+        check_records(
+            frame, path, tasks.of_modes(frame["mode"].dropna(), path).required if len(frame) else (), key
+        )
         frames.append(frame)
     records = pd.concat(frames, ignore_index=True) if frames else rec.empty(tasks.all_columns())
     if records.empty:
@@ -715,8 +900,10 @@ def _formats(text: str) -> list[str]:
     formats = [f.strip() for f in text.split(",") if f.strip()]
     bad = [f for f in formats if f not in FORMATS]
     if bad or not formats:
-        raise InputError(f"unknown format {', '.join(bad) or repr(text)} (expected a comma list of "
-                         f"{', '.join(FORMATS)})", "--format")
+        raise InputError(
+            f"unknown format {', '.join(bad) or repr(text)} (expected a comma list of {', '.join(FORMATS)})",
+            "--format",
+        )
     return list(dict.fromkeys(formats))
 
 
@@ -729,19 +916,25 @@ def cmd_tables(args: argparse.Namespace) -> int:
     if args.plots and not args.out:
         raise InputError("needs --out DIR", "--plots")
     if args.sensitivity and (args.compare or args.plots):
-        raise InputError("prints one table of every reading under RECORDS: no --compare or --plots", "--sensitivity")
+        raise InputError(
+            "prints one table of every reading under RECORDS: no --compare or --plots", "--sensitivity"
+        )
     records = load_records(args.records, [*KEY, "config_hash"] if args.sensitivity else KEY)
     other = load_records(args.compare) if args.compare else None
     labels = _labels(args.labels, 2 if other is not None else 1)
     out = make_dir(args.out) if args.out else None
     count = len(records) + (len(other) if other is not None else 0)  # every refusal above: now the work
-    print(f"ppp-jax: {count:,} records; building the tables ({args.bootstrap} bootstrap replicates a cell)...",
-          file=sys.stderr, flush=True)
+    print(
+        f"ppp-jax: {count:,} records; building the tables ({args.bootstrap} bootstrap replicates a cell)...",
+        file=sys.stderr,
+        flush=True,
+    )
     if args.sensitivity:  # several readings' records (experiment=paper_sensitivity)
         from .sensitivity import sensitivity_markdown, sensitivity_table
 
-        text = sensitivity_markdown(sensitivity_table(records[records["status"] != "error"], args.bootstrap,
-                                                      args.seed))
+        text = sensitivity_markdown(
+            sensitivity_table(records[records["status"] != "error"], args.bootstrap, args.seed)
+        )
         print(text, end="")
         if out:
             write_text(out / "sensitivity.md", text)
@@ -777,17 +970,29 @@ def add_tables_parser(subparsers: argparse._SubParsersAction) -> argparse.Argume
     p.set_defaults(func=cmd_tables)
     p.add_argument("records", nargs="+", metavar="RECORDS", help="records: Parquet files or directories")
     p.add_argument("--out", help="write the tables into this directory")
-    p.add_argument("--format", default=",".join(FORMATS), help="formats written with --out (default md,csv,tex)")
+    p.add_argument(
+        "--format", default=",".join(FORMATS), help="formats written with --out (default md,csv,tex)"
+    )
     p.add_argument("--plots", action="store_true", help="also write the plots (PNG) into --out")
-    p.add_argument("--bootstrap", type=int, default=1000, help="bootstrap replicates per cell (default 1000; 0: none)")
+    p.add_argument(
+        "--bootstrap", type=int, default=1000, help="bootstrap replicates per cell (default 1000; 0: none)"
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the bootstrap (default 0)")
-    p.add_argument("--compare", nargs="+", metavar="RECORDS",
-                   help="a second record set, shown beside the first (cells: first / second (paper))")
-    p.add_argument("--sensitivity", action="store_true",
-                   help="RECORDS hold several readings of eps and Select() (experiment=paper_sensitivity): "
-                        "print Table II's success per reading (writes sensitivity.md with --out)")
-    p.add_argument("--labels", default=None,
-                   help="names of the record sets, comma-separated (default: first,second)")
+    p.add_argument(
+        "--compare",
+        nargs="+",
+        metavar="RECORDS",
+        help="a second record set, shown beside the first (cells: first / second (paper))",
+    )
+    p.add_argument(
+        "--sensitivity",
+        action="store_true",
+        help="RECORDS hold several readings of eps and Select() (experiment=paper_sensitivity): "
+        "print Table II's success per reading (writes sensitivity.md with --out)",
+    )
+    p.add_argument(
+        "--labels", default=None, help="names of the record sets, comma-separated (default: first,second)"
+    )
     return p
 
 
@@ -795,5 +1000,7 @@ def _labels(text: str | None, count: int) -> list[str]:
     """The record sets' names from ``--labels`` (``first,second`` by default)."""
     labels = [x.strip() for x in (text or "first,second").split(",")][:count] if count > 1 else ["first"]
     if len(labels) != count or not all(labels) or len(set(labels)) != count or any("/" in x for x in labels):
-        raise InputError(f"expected {count} distinct names without '/', comma-separated, got {text!r}", "--labels")
+        raise InputError(
+            f"expected {count} distinct names without '/', comma-separated, got {text!r}", "--labels"
+        )
     return labels

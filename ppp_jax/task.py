@@ -54,8 +54,9 @@ class Task(Protocol):
     # Optional: ``prepare(cfg, report)`` runs once before a job's first problem (the pushing world
     # compiles its kernels there; ``report`` takes progress lines, None when progress is off).
 
-    def tables(self, records: pd.DataFrame, bootstrap: int, seed: int,
-               n_values: Iterable[int] | None = None) -> dict[str, pd.DataFrame]:
+    def tables(
+        self, records: pd.DataFrame, bootstrap: int, seed: int, n_values: Iterable[int] | None = None
+    ) -> dict[str, pd.DataFrame]:
         """Its tables from its records (see :func:`ppp_jax.tables.build_table`)."""
         ...
 
@@ -111,8 +112,11 @@ def of_modes(modes: Iterable[str], source: str = "records") -> Task:
     owners = [t for t in tasks().values() if wanted <= set(t.modes)]
     if len(owners) != 1 or not wanted:
         known = ", ".join(m for t in tasks().values() for m in t.modes)
-        raise InputError(f"the records' modes {', '.join(sorted(map(repr, wanted))) or '(none)'} do not belong "
-                         f"to one task (known modes: {known}): give one task's records at a time", source)
+        raise InputError(
+            f"the records' modes {', '.join(sorted(map(repr, wanted))) or '(none)'} do not belong "
+            f"to one task (known modes: {known}): give one task's records at a time",
+            source,
+        )
     return owners[0]
 
 

@@ -69,9 +69,17 @@ SELECT_MODES: tuple[SelectMode, ...] = get_args(SelectMode)
 #: ``acyclic but LPLAN failed``: the graph is (or was made) cycle-free and Plan() exhausted the search;
 #: ``limit``: Plan() reached its call limit;
 #: ``perturbation budget``: ELPLAN-k visited its budget of perturbation nodes.
-Failure = Literal["stuck alone", "cyclic graph", "goal-goal cycle", "no reachable blocker",
-                  "selected movable immovable", "no admissible perturbation within eps",
-                  "acyclic but LPLAN failed", "limit", "perturbation budget"]
+Failure = Literal[
+    "stuck alone",
+    "cyclic graph",
+    "goal-goal cycle",
+    "no reachable blocker",
+    "selected movable immovable",
+    "no admissible perturbation within eps",
+    "acyclic but LPLAN failed",
+    "limit",
+    "perturbation budget",
+]
 FAILURES: tuple[Failure, ...] = get_args(Failure)
 
 #: How a robot cell may push a movable's face (a shape's ``contact``): ``cof``, the paper's rule (the

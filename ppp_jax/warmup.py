@@ -59,8 +59,13 @@ def warm_query(height: int, width: int, shape: Shape) -> PushQuery:
     return PushQuery(grid, shape, start, goal, free[0], free[-1] if len(free) > 1 else None)
 
 
-def warm(grids: Iterable[tuple[int, int]], shapes: Sequence[Shape], costs: Costs = Costs(), backend: str = "jax",
-         report: Callable[[str], None] | None = None) -> Warmed:
+def warm(
+    grids: Iterable[tuple[int, int]],
+    shapes: Sequence[Shape],
+    costs: Costs = Costs(),
+    backend: str = "jax",
+    report: Callable[[str], None] | None = None,
+) -> Warmed:
     """Ask the ``backend`` (a name) every question once on each grid's bucket for ``shapes`` at
     ``costs``, so that each kernel is compiled (or loaded). ``report`` gets one line before the work
     starts, when there is any (the caller prints :meth:`Warmed.describe` after)."""
@@ -72,8 +77,10 @@ def warm(grids: Iterable[tuple[int, int]], shapes: Sequence[Shape], costs: Costs
     if todo and report is not None:  # before the backend's imports (jax: 2 s)
         grids_text = ", ".join(f"{h}x{w}" for h, w in dict.fromkeys(b for b, _ in todo))
         where = f"the cache {cache_dir()}" if backend == "jax" else "numba's cache"
-        report(f"ppp-jax: preparing the {backend} kernels for {grids_text} grids (compiled once per machine, "
-               f"then loaded from {where})...")
+        report(
+            f"ppp-jax: preparing the {backend} kernels for {grids_text} grids (compiled once per machine, "
+            f"then loaded from {where})..."
+        )
     counts = before = None
     if backend == "jax":
         from .kernels.compiles import COUNTS, install
@@ -90,8 +97,13 @@ def warm(grids: Iterable[tuple[int, int]], shapes: Sequence[Shape], costs: Costs
         be.cost_maps([q], costs)
         be.neighbourhoods([q], 2.0, costs)
     WARMED.update((backend, b, s, costs) for b, s in todo)
-    return Warmed(backend, buckets, len(todo), counts.since(before) if counts is not None else None,
-                  time.perf_counter() - t0)
+    return Warmed(
+        backend,
+        buckets,
+        len(todo),
+        counts.since(before) if counts is not None else None,
+        time.perf_counter() - t0,
+    )
 
 
 def cache_dir() -> str:

@@ -275,9 +275,13 @@ class Problem:
 
 
 def _movable_dict(m: Movable) -> dict:
-    out = {"name": m.name, "cells": [list(c) for c in m.shape.cells], "start": list(m.start),
-           "goal": None if m.goal is None else list(m.goal),
-           "cof": None if m.shape.cof is None else [float(v) for v in m.shape.cof]}
+    out = {
+        "name": m.name,
+        "cells": [list(c) for c in m.shape.cells],
+        "start": list(m.start),
+        "goal": None if m.goal is None else list(m.goal),
+        "cof": None if m.shape.cof is None else [float(v) for v in m.shape.cof],
+    }
     if m.group is not None:
         out["group"] = m.group
     return out
@@ -376,7 +380,9 @@ def config_errors(problem: Problem, config: Config, what: str = "start") -> list
     if not (0 <= r < h and 0 <= c < w):
         errors.append(f"robot {what} {[r, c]} is outside the {h}x{w} grid")
     elif (int(r), int(c)) in seen:
-        errors.append(f"robot {what} {[r, c]} is inside movable {problem.movables[seen[int(r), int(c)]].name!r}")
+        errors.append(
+            f"robot {what} {[r, c]} is inside movable {problem.movables[seen[int(r), int(c)]].name!r}"
+        )
     elif walls[r, c]:
         errors.append(f"robot {what} {[r, c]} is on a wall")
     return errors
@@ -402,8 +408,10 @@ def cof_error(cells: tuple[Cell, ...], cof: tuple[float, float] | None) -> str |
     if not (math.isfinite(y) and math.isfinite(x)):
         return f"the COF {[y, x]} is not finite"
     if not (ylo <= y <= yhi and xlo <= x <= xhi):
-        return (f"the COF [{y:g}, {x:g}] lies outside the footprint: expected y in [{ylo:g}, {yhi:g}] "
-                f"and x in [{xlo:g}, {xhi:g}] (local coordinates)")
+        return (
+            f"the COF [{y:g}, {x:g}] lies outside the footprint: expected y in [{ylo:g}, {yhi:g}] "
+            f"and x in [{xlo:g}, {xhi:g}] (local coordinates)"
+        )
     return None
 
 
@@ -421,8 +429,12 @@ def problem_errors(problem: Problem) -> list[str]:
     errors += config_errors(problem, problem.start, "start")
     goal_robot = problem.robot_goal
     placed = problem.placed
-    goal_world = replace(problem, movables=tuple(problem.movables[i] for i in placed))  # goal-free ones end anywhere
-    goal = Config(goal_robot if goal_robot is not None else (-1, -1), tuple(problem.movables[i].goal for i in placed))
+    goal_world = replace(
+        problem, movables=tuple(problem.movables[i] for i in placed)
+    )  # goal-free ones end anywhere
+    goal = Config(
+        goal_robot if goal_robot is not None else (-1, -1), tuple(problem.movables[i].goal for i in placed)
+    )
     goal_errors = config_errors(goal_world, goal, "goal")
     if goal_robot is None:
         goal_errors = [e for e in goal_errors if not e.startswith("robot goal")]
@@ -447,7 +459,8 @@ def at_goal(problem: Problem, config: Config) -> bool:
     """Whether ``config`` is the goal: every movable with a goal at it (a group's members on the group's
     goals, in any order), and the robot at its goal (if it has one). Goal-free movables are ignored."""
     return not misplaced(problem, config) and (
-        problem.robot_goal is None or tuple(config.robot) == tuple(problem.robot_goal))
+        problem.robot_goal is None or tuple(config.robot) == tuple(problem.robot_goal)
+    )
 
 
 def misplaced(problem: Problem, config: Config) -> list[int]:

@@ -45,7 +45,11 @@ def edges(obstacles: np.ndarray, shape: Shape, costs: Costs):
             nxt = successor(world, Config(robot, (anchor,)), letter)
             if nxt is not None:
                 config, pushed = nxt
-                yield (anchor, robot), (config.anchors[0], config.robot), costs.push if pushed else costs.transit
+                yield (
+                    (anchor, robot),
+                    (config.anchors[0], config.robot),
+                    costs.push if pushed else costs.transit,
+                )
 
 
 def dijkstra(adj: dict, sources: list) -> dict:
@@ -79,5 +83,7 @@ def brute_cost_map(q: PushQuery, costs: Costs, backward: bool = True) -> np.ndar
     if backward:
         sources = [(a, r) for a, r in states if a == q.goal and (q.robot_goal is None or r == q.robot_goal)]
     else:
-        sources = [(a, r) for a, r in states if a == q.start and (q.robot_start is None or r == q.robot_start)]
+        sources = [
+            (a, r) for a, r in states if a == q.start and (q.robot_start is None or r == q.robot_start)
+        ]
     return dense(dijkstra(adj, sources), q.obstacles.shape)

@@ -52,7 +52,7 @@ def blocks(pages: Iterable[Path] = PAGES, root: Path = ROOT) -> list[list[Comman
         text = page.read_text()
         name = page.relative_to(root).as_posix() if page.is_relative_to(root) else page.name
         for match in FENCE.finditer(text):
-            first = text[:match.start(2)].count("\n") + 1
+            first = text[: match.start(2)].count("\n") + 1
             commands, pending, start = [], "", 0
             for k, raw in enumerate(match.group(2).splitlines()):
                 line = raw.strip()
@@ -125,9 +125,15 @@ def backend_args(argv: list[str], backend: str | None, allowed: Sequence[str] | 
     given, has it; an empty ``allowed``: none added)."""
     if backend is None or (allowed is not None and backend not in allowed):
         return argv
-    if argv[:1] == ["ppp-jax"] and argv[1:2] in (["plan"], ["show"], ["retrieve"]) and "--backend" not in argv:
+    if (
+        argv[:1] == ["ppp-jax"]
+        and argv[1:2] in (["plan"], ["show"], ["retrieve"])
+        and "--backend" not in argv
+    ):
         return [*argv, "--backend", backend]
-    if argv[1:2] == ["experiments/sweep.py"] and not any(a.startswith(("backend=", "backend/")) for a in argv):
+    if argv[1:2] == ["experiments/sweep.py"] and not any(
+        a.startswith(("backend=", "backend/")) for a in argv
+    ):
         return [*argv, f"backend={backend}"]
     return argv
 
@@ -152,8 +158,14 @@ def run(argv: list[str], cwd: Path) -> Outcome:
         elif argv[:2] == ["python", "experiments/sweep.py"]:
             code = _sweep(argv[1:])
         else:
-            done = subprocess.run([sys.executable, *argv[1:]], cwd=cwd, capture_output=True, text=True,
-                                  env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=3600)
+            done = subprocess.run(
+                [sys.executable, *argv[1:]],
+                cwd=cwd,
+                capture_output=True,
+                text=True,
+                env={**os.environ, "PYTHONPATH": str(ROOT)},
+                timeout=3600,
+            )
             code = done.returncode
             print(done.stdout + done.stderr, end="")
     return Outcome(int(code), buffer.getvalue())
@@ -172,8 +184,9 @@ def _sweep(argv: list[str]) -> int:
     return 0
 
 
-def check_block(block: Sequence[Command], entries: dict[str, dict], cwd: Path, backend: str | None,
-                slow: bool = False) -> list[str]:
+def check_block(
+    block: Sequence[Command], entries: dict[str, dict], cwd: Path, backend: str | None, slow: bool = False
+) -> list[str]:
     """Run ``block`` in ``cwd`` (linked by :func:`workdir`) on ``backend``; what failed, one line each
     (empty: every command did what its doc says). Commands marked slow run only when ``slow``."""
     from ppp_jax import records
@@ -201,7 +214,9 @@ def check_block(block: Sequence[Command], entries: dict[str, dict], cwd: Path, b
                 failures.append(f"{where}: exit code {done.code}, expected {entry.get('exit', 0)}: {tail}")
             if "Traceback (most recent call last)" in done.out:
                 failures.append(f"{where}: printed a traceback")
-        failures += [f"{command}: does not print {text!r}" for text in entry.get("prints", []) if text not in printed]
+        failures += [
+            f"{command}: does not print {text!r}" for text in entry.get("prints", []) if text not in printed
+        ]
         for name in entry.get("creates", []):
             if not (cwd / name).exists():
                 failures.append(f"{command}: did not write {name}")

@@ -65,8 +65,11 @@ def test_assignments_come_cheapest_first_each_once_and_skip_unreachable_pairs():
         cost = rng.integers(0, 10, (n, n)).astype(float)
         cost[rng.random((n, n)) < 0.2] = np.inf
         got = list(ranked(cost))
-        every = sorted(t for t in (sum(cost[r, q[r]] for r in range(n)) for q in itertools.permutations(range(n)))
-                       if np.isfinite(t))
+        every = sorted(
+            t
+            for t in (sum(cost[r, q[r]] for r in range(n)) for q in itertools.permutations(range(n)))
+            if np.isfinite(t)
+        )
         assert [t for t, _ in got] == every and len({cols for _, cols in got}) == len(got)
     p = parse_xsb(SECOND, "second.xsb")[0]
     goals = list(assignments(p))

@@ -45,8 +45,14 @@ def test_a_chain_push_moves_every_movable_in_the_line_and_a_wall_blocks_them_all
 def test_a_pushed_movable_pushes_another_on_any_face_while_the_robot_keeps_the_cof_rule():
     walls = np.zeros((6, 6), bool)
     bar = Shape(((0, 0), (0, 1)), cof=(0.5, 0.3))  # pushed up or down through its left cell only
-    p = Problem("bar", walls, (0, 3), None, (Movable("C", ONE, (1, 3), None), Movable("B", bar, (2, 2), None)),
-                pushes="chain")
+    p = Problem(
+        "bar",
+        walls,
+        (0, 3),
+        None,
+        (Movable("C", ONE, (1, 3), None), Movable("B", bar, (2, 2), None)),
+        pushes="chain",
+    )
     assert apply_move(p, p.start, "D").anchors == ((2, 3), (3, 2))  # C pushes B on its right cell
     with pytest.raises(InvalidMove, match="not an admissible contact"):
         apply_move(p, Config((1, 3), ((0, 0), (2, 2))), "D")  # the robot itself may not
@@ -80,11 +86,20 @@ def test_the_precedence_graph_planners_refuse_chain_problems_as_sp1_only(planner
 def test_flat_plans_sp1_pushes_which_chain_rules_accept():
     walls = np.zeros((5, 8), bool)
     walls[0, :] = walls[-1, :] = walls[:, 0] = walls[:, -1] = True
-    p = Problem("room", walls, (2, 1), None, (Movable("A", ONE, (1, 2), (1, 4)), Movable("B", ONE, (3, 2), (3, 5))),
-                pushes="chain")
+    p = Problem(
+        "room",
+        walls,
+        (2, 1),
+        None,
+        (Movable("A", ONE, (1, 2), (1, 4)), Movable("B", ONE, (3, 2), (3, 5))),
+        pushes="chain",
+    )
     result = plan_problem(p, "flat")
-    assert result.status == "solved" and replay(p, result.moves).ok and replay(replace(p, pushes="single"),
-                                                                                result.moves).ok
+    assert (
+        result.status == "solved"
+        and replay(p, result.moves).ok
+        and replay(replace(p, pushes="single"), result.moves).ok
+    )
 
 
 def test_the_push_rule_round_trips_through_json_and_text_and_absent_means_single(tmp_path):
@@ -142,14 +157,23 @@ def tiny_shapes(seed: int) -> Problem:
     rng = np.random.default_rng(seed)
     walls = rng.random((7, 8)) < 0.04
     walls[0, :] = walls[-1, :] = walls[:, 0] = walls[:, -1] = True
-    bar = (Shape(((0, 0), (0, 1))), Shape(((0, 0), (0, 1)), cof=(0.5, 0.3)),
-           Shape(((0, 0), (1, 0), (1, 1)), cof=(1.0, 1.0)))[seed % 3]
+    bar = (
+        Shape(((0, 0), (0, 1))),
+        Shape(((0, 0), (0, 1)), cof=(0.5, 0.3)),
+        Shape(((0, 0), (1, 0), (1, 1)), cof=(1.0, 1.0)),
+    )[seed % 3]
     free = [(int(r), int(c)) for r, c in np.argwhere(~walls)]
     for _ in range(100):
         picks = [free[k] for k in rng.permutation(len(free))[:5]]
         box_goal = picks[4] if rng.random() < 0.5 else None
-        p = Problem(f"shapes{seed}", walls, picks[0], None,
-                    (Movable("B", bar, picks[1], picks[2]), Movable("c", ONE, picks[3], box_goal)), pushes="chain")
+        p = Problem(
+            f"shapes{seed}",
+            walls,
+            picks[0],
+            None,
+            (Movable("B", bar, picks[1], picks[2]), Movable("c", ONE, picks[3], box_goal)),
+            pushes="chain",
+        )
         if not problem_errors(p):
             return p
     raise AssertionError("no valid problem drawn")

@@ -53,11 +53,31 @@ def test_plan_learn_proves_no_linear_plan_and_auto_plans_it(tmp_path, capsys):
 
     lock = tmp_path / "lock.txt"
     lock.write_text(LOCK)
-    code, out, _ = run(capsys, "plan", str(lock), "--planner", "lplan", "--learn", "--backend", "numba",
-                       "--out", str(tmp_path / "l.json"))
+    code, out, _ = run(
+        capsys,
+        "plan",
+        str(lock),
+        "--planner",
+        "lplan",
+        "--learn",
+        "--backend",
+        "numba",
+        "--out",
+        str(tmp_path / "l.json"),
+    )
     assert code == 1 and "no linear plan exists" in out and "'S'" in out
-    code, out, _ = run(capsys, "plan", str(lock), "--planner", "lplan", "--no-learn", "--backend", "numba",
-                       "--out", str(tmp_path / "n.json"))
+    code, out, _ = run(
+        capsys,
+        "plan",
+        str(lock),
+        "--planner",
+        "lplan",
+        "--no-learn",
+        "--backend",
+        "numba",
+        "--out",
+        str(tmp_path / "n.json"),
+    )
     assert code == 1 and "no linear plan exists" not in out
 
 
@@ -82,7 +102,10 @@ def test_convert_round_trips_through_json_and_show_draws_png(tmp_path, capsys):
     assert run(capsys, "convert", str(js), str(txt))[0] == 0
     from ppp_jax.io import load_problem
 
-    assert load_problem(txt).to_dict()["movables"] == load_problem(EXAMPLES / "corridor.txt").to_dict()["movables"]
+    assert (
+        load_problem(txt).to_dict()["movables"]
+        == load_problem(EXAMPLES / "corridor.txt").to_dict()["movables"]
+    )
     code, out, _ = run(capsys, "show", str(txt), "--png", str(png))
     assert code == 0 and "#" in out
     assert Image.open(png).size[0] > 50

@@ -27,11 +27,29 @@ def sweep_report(tmp_path: Path, cache: Path, out: str) -> dict:
     """Run the README's main job on the tiny generator (n = 3..10, two problems each) on JAX in a
     fresh process with the persistent cache ``cache``; the compile report it writes at exit."""
     report = tmp_path / f"{out}.json"
-    env = {**os.environ, "PPP_JAX_CACHE": str(cache), "PPP_JAX_COMPILE_REPORT": str(report), "JAX_PLATFORMS": "cpu"}
-    run = subprocess.run([sys.executable, str(ROOT / "experiments" / "sweep.py"), "backend=jax", "generator=tiny",
-                          "experiment.problems_per_n=2", f"out_dir={tmp_path / out}", "tables.print=false",
-                          "progress=false", "experiment.allow_errors=true"],  # 12x12 maps hold no 9 or 10 movables
-                         env=env, capture_output=True, text=True, timeout=600)
+    env = {
+        **os.environ,
+        "PPP_JAX_CACHE": str(cache),
+        "PPP_JAX_COMPILE_REPORT": str(report),
+        "JAX_PLATFORMS": "cpu",
+    }
+    run = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "experiments" / "sweep.py"),
+            "backend=jax",
+            "generator=tiny",
+            "experiment.problems_per_n=2",
+            f"out_dir={tmp_path / out}",
+            "tables.print=false",
+            "progress=false",
+            "experiment.allow_errors=true",
+        ],  # 12x12 maps hold no 9 or 10 movables
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert run.returncode == 0, run.stderr[-2000:]
     return json.loads(report.read_text())
 
@@ -70,7 +88,11 @@ def test_a_warmed_bucket_serves_real_queries_without_a_new_trace():
         for shape in shapes:
             ok = [tuple(int(v) for v in a) for a in np.argwhere(valid_anchors(grid, shape))]
             covered = set(shape.cells_at(ok[0])) | set(shape.cells_at(ok[-1]))
-            robot = next(tuple(int(v) for v in c) for c in np.argwhere(~grid) if tuple(int(v) for v in c) not in covered)
+            robot = next(
+                tuple(int(v) for v in c)
+                for c in np.argwhere(~grid)
+                if tuple(int(v) for v in c) not in covered
+            )
             q = PushQuery(grid, shape, ok[0], ok[-1], robot, None)
             be.is_pushable([q, q])
             be.reachable_contacts([q])

@@ -52,15 +52,25 @@ def edited(cfg: dict, **changes: object) -> dict:
 def compose_and_validate(combos: list[tuple[str, str, str, str]], tmp_path: Path) -> None:
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         for exp, gen, planner, backend in combos:
-            cfg = compose("config", overrides=[f"experiment={exp}", f"generator={gen}", f"planner={planner}",
-                                               f"backend={backend}", f"out_dir={tmp_path / 'rec'}"])
+            cfg = compose(
+                "config",
+                overrides=[
+                    f"experiment={exp}",
+                    f"generator={gen}",
+                    f"planner={planner}",
+                    f"backend={backend}",
+                    f"out_dir={tmp_path / 'rec'}",
+                ],
+            )
             assert (cfg.experiment.name, cfg.planner.name, cfg.backend.name) == (exp, planner, backend)
             assert cfg.generator.name == gen and OmegaConf.is_missing(cfg, "n") is False
             plain = OmegaConf.to_container(cfg, resolve=True)
             plain.pop("hydra", None)
             supported = tasks.get(plain["experiment"]["kind"]).backends
             if backend != "auto" and backend not in supported:  # e.g. the tabletop world on numba
-                with pytest.raises(InputError, match=r"^backend\.name: must be one of " + ", ".join(supported)):
+                with pytest.raises(
+                    InputError, match=r"^backend\.name: must be one of " + ", ".join(supported)
+                ):
                     configs.validate(plain)
                 continue
             checked = configs.validate(plain)
@@ -92,8 +102,14 @@ def test_each_default_is_written_once_in_the_schema():
     assert OmegaConf.load(CONF / "generator" / "maze24.yaml") == {"name": "maze24"}
 
 
-@pytest.mark.parametrize(("override", "key"), [("planner.epss=4", "planner.epss"), ("experimen.seed=1", "experimen"),
-                                               ("generator.heigth=9", "generator.heigth")])
+@pytest.mark.parametrize(
+    ("override", "key"),
+    [
+        ("planner.epss=4", "planner.epss"),
+        ("experimen.seed=1", "experimen"),
+        ("generator.heigth=9", "generator.heigth"),
+    ],
+)
 def test_a_misspelt_key_is_an_error_naming_it(override, key):
     with pytest.raises(ConfigCompositionException, match=key.split(".")[-1]):
         composed(override)
@@ -103,38 +119,45 @@ def test_a_misspelt_key_is_an_error_naming_it(override, key):
     assert "planner.limit" in check_command_line(["planner.limit=abc"], CONF)
 
 
-@pytest.mark.parametrize(("change", "key", "rule"), [
-    ({"planner__eps": -1.0}, "planner.eps", ">= 0"),
-    ({"experiment__chunks": 0, "chunk": 0}, "experiment.chunks", ">= 1"),
-    ({"planner__transit_cost": 0}, "planner.transit_cost", "from 1 to 16"),
-    ({"planner__push_cost": 100000}, "planner.push_cost", "from 1 to 16"),
-    ({"planner__limit": 0}, "planner.limit", ">= 1"),
-    ({"chunk": 3}, "chunk", "from 0 to 0"),
-    ({"experiment__n_values": []}, "experiment.n_values", "at least one"),
-    ({"experiment__modes": ["graph", "nul"]}, "experiment.modes", "one of graph, null"),
-    ({"backend__name": "gpu"}, "backend.name", "one of numba, jax, reference"),
-    ({"experiment__problems_per_n": 0}, "experiment.problems_per_n", ">= 1"),
-    ({"generator__shapes": {"3x3": 1.0}}, "generator.shapes.3x3", "unknown shape"),
-    ({"generator__shapes": {}}, "generator.shapes", "an empty {} leaves the defaults in place"),
-    ({"generator__shapes": dict.fromkeys(("1x1", "2x2", "1x2", "2x1"), 0.0)}, "generator.shapes", "must not all be 0"),
-    ({"generator__rooms": [0, 0]}, "generator.rooms", ">= 1"),
-    ({"generator__rooms": [2]}, "generator.rooms", "a pair of integers"),
-    ({"generator__room_size": [6, 3]}, "generator.room_size", "[smallest, largest]"),
-    ({"generator__height": -5}, "generator.height", ">= 1"),
-    ({"generator__height": 9}, "generator.height", "at least 11 for 3 rooms"),
-    ({"generator__corridor_width": 0}, "generator.corridor_width", ">= 1"),
-    ({"generator__max_attempts": 0}, "generator.max_attempts", ">= 1"),
-    ({"generator__extra_doors": 1.5}, "generator.extra_doors", "from 0 to 1"),
-    ({"generator__robot_goal_probability": -0.1}, "generator.robot_goal_probability", "from 0 to 1"),
-    ({"generator__narrow_bias": -2.0}, "generator.narrow_bias", ">= -1"),
-    ({"generator__goal_radius": -1}, "generator.goal_radius", ">= 0"),
-    ({"generator__wall_margin": -1}, "generator.wall_margin", ">= 0"),
-    ({"experiment__n_values": [990]}, "generator", "too few for 990 movables"),
-    ({"experiment__n_values": [1000]}, "experiment.n_values", "from 1 to 999"),
-    ({"planner__time_budget": 0.0}, "planner.time_budget", ">= 0.001"),
-    ({"resume": "always"}, "resume", "one of check, redo-corrupt, redo-errors"),
-    ({"planner__epss": 4}, "planner.epss", "unknown key"),
-])
+@pytest.mark.parametrize(
+    ("change", "key", "rule"),
+    [
+        ({"planner__eps": -1.0}, "planner.eps", ">= 0"),
+        ({"experiment__chunks": 0, "chunk": 0}, "experiment.chunks", ">= 1"),
+        ({"planner__transit_cost": 0}, "planner.transit_cost", "from 1 to 16"),
+        ({"planner__push_cost": 100000}, "planner.push_cost", "from 1 to 16"),
+        ({"planner__limit": 0}, "planner.limit", ">= 1"),
+        ({"chunk": 3}, "chunk", "from 0 to 0"),
+        ({"experiment__n_values": []}, "experiment.n_values", "at least one"),
+        ({"experiment__modes": ["graph", "nul"]}, "experiment.modes", "one of graph, null"),
+        ({"backend__name": "gpu"}, "backend.name", "one of numba, jax, reference"),
+        ({"experiment__problems_per_n": 0}, "experiment.problems_per_n", ">= 1"),
+        ({"generator__shapes": {"3x3": 1.0}}, "generator.shapes.3x3", "unknown shape"),
+        ({"generator__shapes": {}}, "generator.shapes", "an empty {} leaves the defaults in place"),
+        (
+            {"generator__shapes": dict.fromkeys(("1x1", "2x2", "1x2", "2x1"), 0.0)},
+            "generator.shapes",
+            "must not all be 0",
+        ),
+        ({"generator__rooms": [0, 0]}, "generator.rooms", ">= 1"),
+        ({"generator__rooms": [2]}, "generator.rooms", "a pair of integers"),
+        ({"generator__room_size": [6, 3]}, "generator.room_size", "[smallest, largest]"),
+        ({"generator__height": -5}, "generator.height", ">= 1"),
+        ({"generator__height": 9}, "generator.height", "at least 11 for 3 rooms"),
+        ({"generator__corridor_width": 0}, "generator.corridor_width", ">= 1"),
+        ({"generator__max_attempts": 0}, "generator.max_attempts", ">= 1"),
+        ({"generator__extra_doors": 1.5}, "generator.extra_doors", "from 0 to 1"),
+        ({"generator__robot_goal_probability": -0.1}, "generator.robot_goal_probability", "from 0 to 1"),
+        ({"generator__narrow_bias": -2.0}, "generator.narrow_bias", ">= -1"),
+        ({"generator__goal_radius": -1}, "generator.goal_radius", ">= 0"),
+        ({"generator__wall_margin": -1}, "generator.wall_margin", ">= 0"),
+        ({"experiment__n_values": [990]}, "generator", "too few for 990 movables"),
+        ({"experiment__n_values": [1000]}, "experiment.n_values", "from 1 to 999"),
+        ({"planner__time_budget": 0.0}, "planner.time_budget", ">= 0.001"),
+        ({"resume": "always"}, "resume", "one of check, redo-corrupt, redo-errors"),
+        ({"planner__epss": 4}, "planner.epss", "unknown key"),
+    ],
+)
 def test_a_bad_value_is_refused_before_any_job_with_the_key_and_the_range(tmp_path, change, key, rule):
     cfg = edited(composed(), out_dir=str(tmp_path / "rec"), **change)
     with pytest.raises(InputError) as err:
@@ -148,18 +171,28 @@ def test_the_command_line_is_checked_value_by_value_before_any_job(tmp_path):
     dict: one line naming the key, or the override."""
     out = f"out_dir={tmp_path / 'rec'}"
     assert check_command_line(["-m", "n=3,x", out], CONF).startswith("n: ")
-    assert check_command_line(["-m", "planner.eps=1,-1", out], CONF).startswith("planner.eps: must be a number >= 0")
+    assert check_command_line(["-m", "planner.eps=1,-1", out], CONF).startswith(
+        "planner.eps: must be a number >= 0"
+    )
     assert check_command_line(["-m", "chunk=0,1", "experiment.chunks=1", out], CONF).startswith("chunk: ")
     assert check_command_line(["-m", "n=3,,4", out], CONF) == "override 'n=3,,4': extraneous input ','"
     assert check_command_line(["n=[3", out], CONF).startswith("override 'n=[3': ")
     assert check_command_line(["generator.shapes={}", out], CONF).startswith("generator.shapes: an empty {}")
-    assert check_command_line(["experiment=paper_tables", "experiment.chunks=3", out], CONF).startswith("chunk: ")
+    assert check_command_line(["experiment=paper_tables", "experiment.chunks=3", out], CONF).startswith(
+        "chunk: "
+    )
     assert check_command_line(["-m", "n=3,4", "chunk=0", out], CONF) is None
 
 
 def test_an_error_only_run_is_redone_with_resume_redo_errors(tmp_path):
-    tiny = ["generator=tiny", "backend=reference", "progress=false", "experiment.problems_per_n=1",
-            "experiment.n_values=[2]", f"out_dir={tmp_path / 'rec'}"]
+    tiny = [
+        "generator=tiny",
+        "backend=reference",
+        "progress=false",
+        "experiment.problems_per_n=1",
+        "experiment.n_values=[2]",
+        f"out_dir={tmp_path / 'rec'}",
+    ]
     failed = experiment.run(composed(*tiny, "experiment.fail_index=0"))
     assert (failed["status"] == "error").all()
     with pytest.raises(experiment.ConfigMismatch, match="all error rows: run again with resume=redo-errors"):
@@ -169,8 +202,9 @@ def test_an_error_only_run_is_redone_with_resume_redo_errors(tmp_path):
     assert len(redone) == len(failed) and not (redone["status"] == "error").any()
     again = experiment.run(composed(*tiny))  # now resumed, nothing planned
     assert again.drop(columns=["total_s"]).equals(redone.drop(columns=["total_s"]))
-    assert experiment.config_digest(composed(*tiny, "experiment.allow_errors=true")) == \
-        experiment.config_digest(composed(*tiny))
+    assert experiment.config_digest(
+        composed(*tiny, "experiment.allow_errors=true")
+    ) == experiment.config_digest(composed(*tiny))
 
 
 def test_an_unwritable_out_dir_is_one_error(tmp_path):
@@ -182,21 +216,42 @@ def test_an_unwritable_out_dir_is_one_error(tmp_path):
 def test_the_record_hash_ignores_bookkeeping_and_follows_what_changes_a_record():
     cfg = composed()
     base = experiment.config_digest(cfg)
-    for same in ({"out_dir": "./elsewhere"}, {"progress": False}, {"tables__bootstrap": 5, "tables__print": False},
-                 {"experiment__n_values": [3, 4], "experiment__chunks": 5, "experiment__problems_per_n": 125},
-                 {"backend__name": "reference"}, {"n": 3, "chunk": 0}, {"planner__eps": 3},
-                 {"experiment__modes": ["graph"]}, {"resume": "redo-corrupt"}, {"planner__learn": False}):
+    for same in (
+        {"out_dir": "./elsewhere"},
+        {"progress": False},
+        {"tables__bootstrap": 5, "tables__print": False},
+        {"experiment__n_values": [3, 4], "experiment__chunks": 5, "experiment__problems_per_n": 125},
+        {"backend__name": "reference"},
+        {"n": 3, "chunk": 0},
+        {"planner__eps": 3},
+        {"experiment__modes": ["graph"]},
+        {"resume": "redo-corrupt"},
+        {"planner__learn": False},
+    ):
         assert experiment.config_digest(edited(cfg, **same)) == base, same
-    for other in ({"planner__eps": 4}, {"planner__push_cost": 2}, {"planner__limit": 50},
-                  {"generator__height": 40}, {"experiment__seed": 1}, {"planner__name": "lplan"},
-                  {"planner__learn": True}):
+    for other in (
+        {"planner__eps": 4},
+        {"planner__push_cost": 2},
+        {"planner__limit": 50},
+        {"generator__height": 40},
+        {"experiment__seed": 1},
+        {"planner__name": "lplan"},
+        {"planner__learn": True},
+    ):
         assert experiment.config_digest(edited(cfg, **other)) != base, other
     assert experiment.config_digest(composed("generator=maze24")) != base
 
 
 def test_resume_migrates_old_hashes_extends_refuses_a_change_and_redoes_a_corrupt_file(tmp_path):
-    tiny = ["generator=tiny", "backend=reference", "progress=false", "experiment.problems_per_n=1",
-            "experiment.n_values=[2]", "planner=lplan", f"out_dir={tmp_path / 'rec'}"]
+    tiny = [
+        "generator=tiny",
+        "backend=reference",
+        "progress=false",
+        "experiment.problems_per_n=1",
+        "experiment.n_values=[2]",
+        "planner=lplan",
+        f"out_dir={tmp_path / 'rec'}",
+    ]
     first = experiment.run(composed(*tiny))
     assert (first["learn"] == False).all()  # noqa: E712 - a nullable boolean column
     path = tmp_path / "rec" / "n2" / "chunk0.parquet"

@@ -27,8 +27,14 @@ def pushable_bfs(obstacles: np.ndarray, shape, valid: np.ndarray, source: Cell, 
     for a in map(tuple, np.argwhere(valid)):
         for letter, (dr, dc) in shape.pusher_offsets:
             robot, target = (a[0] + dr, a[1] + dc), (a[0] + step[letter][0], a[1] + step[letter][1])
-            if (0 <= robot[0] < h and 0 <= robot[1] < w and not obstacles[robot]
-                    and 0 <= target[0] < h and 0 <= target[1] < w and valid[target]):
+            if (
+                0 <= robot[0] < h
+                and 0 <= robot[1] < w
+                and not obstacles[robot]
+                and 0 <= target[0] < h
+                and 0 <= target[1] < w
+                and valid[target]
+            ):
                 edges.setdefault(target if backward else a, set()).add(a if backward else target)
     seen, todo = {source}, deque([source])
     while todo:

@@ -38,16 +38,24 @@ from .doc_commands import FIXTURE, blocks, check_block, per_backend, synopses, t
 #: The backends installed here: every documented command runs on each.
 HERE = [b for b in BACKENDS if budget.installed(b)]
 BLOCKS = blocks()
-SMALL = ["generator=tiny", "experiment.problems_per_n=1", "experiment.n_values=[2]", "tables.bootstrap=0",
-         "progress=false"]
+SMALL = [
+    "generator=tiny",
+    "experiment.problems_per_n=1",
+    "experiment.n_values=[2]",
+    "tables.bootstrap=0",
+    "progress=false",
+]
 
 
 def block_id(block) -> str:
     return f"{block[0].page}:{block[0].line}"
 
 
-RUNS = [pytest.param(block, backend, id=f"{block_id(block)}-{backend or 'auto'}") for block in BLOCKS
-        for backend in (HERE if per_backend(block, table()) else [None])]
+RUNS = [
+    pytest.param(block, backend, id=f"{block_id(block)}-{backend or 'auto'}")
+    for block in BLOCKS
+    for backend in (HERE if per_backend(block, table()) else [None])
+]
 
 
 @pytest.mark.parametrize(("block", "backend"), RUNS)
@@ -67,7 +75,9 @@ def test_the_fixture_names_every_documented_command_and_no_other():
     documented = {c.text for block in BLOCKS for c in block}
     entries = set(table())
     assert not documented - entries, f"add to {FIXTURE.name}: {sorted(documented - entries)}"
-    assert not entries - documented, f"no doc has (remove from {FIXTURE.name}): {sorted(entries - documented)}"
+    assert not entries - documented, (
+        f"no doc has (remove from {FIXTURE.name}): {sorted(entries - documented)}"
+    )
 
 
 def test_the_checker_fails_a_broken_command_an_unknown_one_error_rows_and_a_wrong_claim(tmp_path):
@@ -77,19 +87,28 @@ def test_the_checker_fails_a_broken_command_an_unknown_one_error_rows_and_a_wron
     good = (ROOT / "README.md").read_text()
     broken = good.replace("ppp-jax show examples/two_by_two.txt ", "ppp-jax show examples/two_by_tw0.txt ")
     assert broken != good
-    page.write_text(broken.split("## Results")[0] + "\n```\npython experiments/sweep.py experiment.fail_index=0\n"
-                    "ppp-jax plan examples/corridor.txt\nppp-jax convert examples/corridor.txt c.json\n```\n")
+    page.write_text(
+        broken.split("## Results")[0] + "\n```\npython experiments/sweep.py experiment.fail_index=0\n"
+        "ppp-jax plan examples/corridor.txt\nppp-jax convert examples/corridor.txt c.json\n```\n"
+    )
     found = blocks([page], tmp_path)
     tour = next(b for b in found if b[0].text.startswith("ppp-jax show"))
     mine = found[-1]
-    entries = {**table(), "ppp-jax show examples/two_by_tw0.txt": {},
-               "python experiments/sweep.py experiment.fail_index=0": {"add": SMALL},
-               "ppp-jax plan examples/corridor.txt": {"prints": ["corridor: unsolvable"]}}
+    entries = {
+        **table(),
+        "ppp-jax show examples/two_by_tw0.txt": {},
+        "python experiments/sweep.py experiment.fail_index=0": {"add": SMALL},
+        "ppp-jax plan examples/corridor.txt": {"prints": ["corridor: unsolvable"]},
+    }
     failures = check_block([tour[0], *mine], entries, workdir(tmp_path / "work"), "reference")
     text = "\n".join(failures)
     assert f"docs/broken.md:{tour[0].line}: ppp-jax show examples/two_by_tw0.txt" in text
     assert "two_by_tw0.txt" in text and "exit code 2, expected 0" in text
-    assert "experiment.fail_index=0" in text and "exit code 3, expected 0" in text and "wrote 2 error rows" in text
+    assert (
+        "experiment.fail_index=0" in text
+        and "exit code 3, expected 0" in text
+        and "wrote 2 error rows" in text
+    )
     assert "does not print 'corridor: unsolvable'" in text
     assert "ppp-jax convert examples/corridor.txt c.json: not in" in text
     assert len(failures) == 5, text
@@ -112,8 +131,9 @@ def test_the_cli_synopsis_in_the_docs_matches_the_parser():
                 assert re.search(rf"{re.escape(flag)}\b", text), f"docs/cli.md: ppp-jax {name} lacks {flag}"
                 if action.choices:
                     listed = re.search(rf"{re.escape(flag)}[ =]([\w|-]+)", text)
-                    assert listed and set(listed.group(1).split("|")) == set(action.choices), \
+                    assert listed and set(listed.group(1).split("|")) == set(action.choices), (
                         f"docs/cli.md: ppp-jax {name} {flag}: {listed and listed.group(1)} vs {action.choices}"
+                    )
         flags = set(re.findall(r"--[a-z][\w-]*", text)) - {"--no-dead-ends", "--no-learn"}
         known = {f for a in sub._actions for f in a.option_strings}
         assert flags <= known, f"docs/cli.md: ppp-jax {name} documents {sorted(flags - known)}"
@@ -124,9 +144,11 @@ def test_docs_sweeps_lists_every_column_of_each_worlds_records_with_its_type():
     from ppp_jax import task as tasks
 
     text = (ROOT / "docs" / "sweeps.md").read_text()
-    section = text[text.index("## Records (contract)"):text.index("## Tables")]
-    listed = [re.findall(r"^\| `(\w+)` \| (\w+) \| (.+) \|$", table, re.M)
-              for table in re.split(r"\n\n(?=\| column \| type \| meaning \|)", section)[1:]]
+    section = text[text.index("## Records (contract)") : text.index("## Tables")]
+    listed = [
+        re.findall(r"^\| `(\w+)` \| (\w+) \| (.+) \|$", table, re.M)
+        for table in re.split(r"\n\n(?=\| column \| type \| meaning \|)", section)[1:]
+    ]
     worlds = [tasks.get("ppp"), tasks.get("tabletop")]
     assert len(listed) == len(worlds)
     for rows, world in zip(listed, worlds, strict=True):

@@ -16,7 +16,8 @@ from .problems import TEXTS, problem
 
 # Found by a random search of the tiny generator (seed 108): A's goal closes B's passage and B's goal
 # closes A's, so the goal precedence graph has the cycle A -> B -> A and beta = 0 for both.
-GOAL_GOAL = parse_text("""
+GOAL_GOAL = parse_text(
+    """
 ; name: goal_goal
 [start]
 ############
@@ -41,11 +42,14 @@ GOAL_GOAL = parse_text("""
 #        ###
 #   ##   ###
 ############
-""", "goal_goal.txt")
+""",
+    "goal_goal.txt",
+)
 
 # Seed 297: the graph is acyclic but no push order works from the start, and no single perturbation
 # helps (k = 1 fails); A must be moved aside twice.
-TWICE = parse_text("""
+TWICE = parse_text(
+    """
 ; name: twice
 [start]
 ############
@@ -72,7 +76,9 @@ TWICE = parse_text("""
 ##B  ##   ##
 #######   ##
 ############
-""", "twice.txt")
+""",
+    "twice.txt",
+)
 
 
 def perturbed(result) -> list[str]:
@@ -92,8 +98,10 @@ def test_elplan_k_breaks_a_goal_goal_cycle_that_stops_elplan():
 def test_elplan_k_perturbs_one_movable_twice_where_one_perturbation_is_not_enough():
     assert plan_problem(TWICE, "elplan", "reference").failure == "acyclic but LPLAN failed"
     strict = Bounds(1, relax=False)
-    assert plan_elplan_k(TWICE, TimedBackend(get_backend("reference")), bounds=strict).failure == \
-        "acyclic but LPLAN failed"
+    assert (
+        plan_elplan_k(TWICE, TimedBackend(get_backend("reference")), bounds=strict).failure
+        == "acyclic but LPLAN failed"
+    )
     result = plan_problem(TWICE, "elplan-k", "reference", k=2)
     assert result.status == "solved" and replay(TWICE, result.moves).ok
     assert perturbed(result) == ["A", "A"] and result.counters["relaxed_nodes"] == 0  # the first pass did it
@@ -102,25 +110,34 @@ def test_elplan_k_perturbs_one_movable_twice_where_one_perturbation_is_not_enoug
     assert perturbed(far) == ["A"] and far.counters["relaxed_nodes"] >= 2
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n == "eight" else n for n in sorted(TEXTS)])
+@pytest.mark.parametrize(
+    "name", [pytest.param(n, marks=pytest.mark.slow) if n == "eight" else n for n in sorted(TEXTS)]
+)
 def test_k_1_without_backtracking_is_elplan(name):
     p = problem(name)
     elplan = plan_problem(p, "elplan", "reference")
     same = plan_elplan_k(p, TimedBackend(get_backend("reference")), bounds=Bounds(1, 10**6, backtrack=False))
-    assert (same.status, same.problem_class, same.failure, same.moves) == \
-        (elplan.status, elplan.problem_class, elplan.failure, elplan.moves)
+    assert (same.status, same.problem_class, same.failure, same.moves) == (
+        elplan.status,
+        elplan.problem_class,
+        elplan.failure,
+        elplan.moves,
+    )
     assert {k: same.counters[k] for k in elplan.counters} == elplan.counters
 
 
 def test_the_node_budget_ends_the_search_with_limit():
     result = plan_problem(GOAL_GOAL, "elplan-k", "reference", perturbation_budget=1)
     assert (result.status, result.failure) == ("limit", "perturbation budget")
-    assert result.counters["perturbation_nodes"] == 2 and result.counters["relaxed_nodes"] == 1  # one per pass
+    assert (
+        result.counters["perturbation_nodes"] == 2 and result.counters["relaxed_nodes"] == 1
+    )  # one per pass
 
 
 # Tiny generator seed 163 (two boxes): ELPLAN finds no admissible perturbation, and the strict search
 # (every eps-perturbation, k = 2) is exhausted; the relaxed pass pushes a box beyond eps.
-BEYOND_EPS = parse_text("""
+BEYOND_EPS = parse_text(
+    """
 ; name: beyond_eps
 [start]
 ############
@@ -149,7 +166,9 @@ BEYOND_EPS = parse_text("""
 ######   ###
 ############
 ############
-""", "beyond_eps.txt")
+""",
+    "beyond_eps.txt",
+)
 
 
 def test_the_relaxed_pass_solves_what_the_strict_search_cannot():
@@ -159,5 +178,7 @@ def test_the_relaxed_pass_solves_what_the_strict_search_cannot():
     assert (strict.status, strict.counters["relaxed_nodes"]) == ("unsolvable", 0)
     result = plan_elplan_k(BEYOND_EPS, backend)
     assert result.status == "solved" and replay(BEYOND_EPS, result.moves).ok
-    assert result.counters["relaxed_nodes"] >= 1 and result.counters["perturbation_nodes"] > strict.counters[
-        "perturbation_nodes"]
+    assert (
+        result.counters["relaxed_nodes"] >= 1
+        and result.counters["perturbation_nodes"] > strict.counters["perturbation_nodes"]
+    )

@@ -35,7 +35,9 @@ def test_big_problems_are_well_formed_and_pass_the_filters(goals):
         gaps = [abs(m.start[0] - m.goal[0]) + abs(m.start[1] - m.goal[1]) for m in p.movables]
         radius = GOAL_PROFILES[goals]
         assert max(gaps) <= radius if radius is not None else max(gaps) > 16
-        assert [m.start for m in p.movables] == sorted(m.start for m in p.movables)  # problem order: row-major
+        assert [m.start for m in p.movables] == sorted(
+            m.start for m in p.movables
+        )  # problem order: row-major
 
 
 def test_a_big_problem_is_a_function_of_its_config_and_seed():
@@ -56,8 +58,14 @@ def test_the_dense_setting_covers_a_third_of_the_free_cells():
 
 
 def test_bad_big_settings_are_refused_and_impossible_ones_say_so():
-    for bad in (dict(goals="far"), dict(size=8), dict(cover=1.5), dict(movables=0), dict(narrow_bias=-2),
-                dict(shapes=(("5x5", 1.0),))):
+    for bad in (
+        dict(goals="far"),
+        dict(size=8),
+        dict(cover=1.5),
+        dict(movables=0),
+        dict(narrow_bias=-2),
+        dict(shapes=(("5x5", 1.0),)),
+    ):
         with pytest.raises(ValueError):
             BigConfig(**bad)
     with pytest.raises(GenerationError):

@@ -110,10 +110,22 @@ def test_xsb_boxes_form_one_group():
 def test_a_group_needs_goals_and_one_shape():
     walls = np.zeros((3, 6), dtype=bool)
     box, bar = Shape(((0, 0),)), Shape(((0, 0), (0, 1)))
-    no_goal = Problem("p", walls, (0, 0), None, (Movable("A", box, (1, 1), None, "g"), Movable("B", box, (1, 3), (2, 3), "g")))
+    no_goal = Problem(
+        "p",
+        walls,
+        (0, 0),
+        None,
+        (Movable("A", box, (1, 1), None, "g"), Movable("B", box, (1, 3), (2, 3), "g")),
+    )
     with pytest.raises(InputError, match="of group 'g' has no goal"):
         plan_problem(no_goal, "elplan", "reference")
-    shapes = Problem("p", walls, (0, 0), None, (Movable("A", box, (1, 1), (2, 1), "g"), Movable("B", bar, (1, 3), (2, 3), "g")))
+    shapes = Problem(
+        "p",
+        walls,
+        (0, 0),
+        None,
+        (Movable("A", box, (1, 1), (2, 1), "g"), Movable("B", bar, (1, 3), (2, 3), "g")),
+    )
     with pytest.raises(InputError, match="differ in shape"):
         plan_problem(shapes, "elplan", "reference")
 

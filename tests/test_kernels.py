@@ -68,7 +68,9 @@ def test_port_connectivity_equals_connected_components_of_the_free_space(backend
         walls = rng.random((h, w)) < rng.uniform(0.1, 0.45)
         q = PushQuery(walls, shape, (0, 0), (0, 0))
         packed = pack([(walls, shape)], bucket_of(q), 1)
-        slot_conn = jax.jit(lambda *t: ports.port_planes(PortTables(*t)).slot_conn)(*(packed[k][0] for k in TABLE_KEYS))
+        slot_conn = jax.jit(lambda *t: ports.port_planes(PortTables(*t)).slot_conn)(
+            *(packed[k][0] for k in TABLE_KEYS)
+        )
         slot = packed["port_slot"][0]
         graph = slot_conn[slot[:, None], slot[None, :]]  # by port
         conn = np.asarray(bits.unpack(graph, packed["obst"].shape[2]))
@@ -77,7 +79,10 @@ def test_port_connectivity_equals_connected_components_of_the_free_space(backend
             free = ~walls.copy()
             free[ar + shape.offsets[:, 0], ac + shape.offsets[:, 1]] = False
             labels, _ = ndimage.label(free)
-            lab = [labels[ar + o[0], ac + o[1]] if 0 <= ar + o[0] < h and 0 <= ac + o[1] < w else 0 for o in offsets]
+            lab = [
+                labels[ar + o[0], ac + o[1]] if 0 <= ar + o[0] < h and 0 <= ac + o[1] < w else 0
+                for o in offsets
+            ]
             for p in range(len(offsets)):
                 for q_ in range(len(offsets)):
                     expected = lab[p] > 0 and lab[p] == lab[q_]
@@ -86,8 +91,10 @@ def test_port_connectivity_equals_connected_components_of_the_free_space(backend
     assert checked > 10_000
 
 
-BATCHES = dict(seeds=st.lists(st.integers(0, 10**6), min_size=1, max_size=40),
-               names=st.lists(st.sampled_from(sorted(ALL_SHAPES)), min_size=1, max_size=40))
+BATCHES = dict(
+    seeds=st.lists(st.integers(0, 10**6), min_size=1, max_size=40),
+    names=st.lists(st.sampled_from(sorted(ALL_SHAPES)), min_size=1, max_size=40),
+)
 
 
 def check_random_batch(backend, seeds, names) -> None:
@@ -113,10 +120,13 @@ def test_is_pushable_and_contacts_equal_the_reference_on_more_random_batches(bac
 @pytest.mark.parametrize("costs", [Costs(), Costs(1, 3), Costs(2, 1)])
 def test_cost_maps_equal_the_reference_on_every_state(backend, costs):
     queries = [query_from(s, name) for s, name in zip(range(14), sorted(ALL_SHAPES) * 2, strict=False)]
-    for got, want in zip(backend.cost_maps(queries, costs), (ref.cost_map(q, costs) for q in queries), strict=True):
+    for got, want in zip(
+        backend.cost_maps(queries, costs), (ref.cost_map(q, costs) for q in queries), strict=True
+    ):
         assert np.array_equal(got, want)
-    for got, want in zip(backend.forward_maps(queries, costs), (ref.forward_map(q, costs) for q in queries),
-                         strict=True):
+    for got, want in zip(
+        backend.forward_maps(queries, costs), (ref.forward_map(q, costs) for q in queries), strict=True
+    ):
         assert np.array_equal(got, want)
 
 
@@ -135,16 +145,18 @@ def c_path_cases() -> list[PushQuery]:
     split = open_grid.copy()
     split[:, 7] = True
     sq, dot = SHAPES["2x2"], SHAPES["1x1"]
-    return [PushQuery(open_grid, sq, (3, 3), (8, 9), (1, 1), (7, 9)),    # ties: a long descent
-            PushQuery(open_grid, sq, (5, 5), (7, 5), (4, 6), None),      # goal near: the search stops early
-            PushQuery(open_grid, dot, (6, 6), (6, 8), (12, 12), (6, 9)),
-            PushQuery(split, sq, (3, 2), (3, 9), (3, 1)),                 # unreachable: None
-            PushQuery(open_grid, sq, (4, 4), (4, 4), (3, 4), (3, 4)),     # goal = start: no step
-            PushQuery(open_grid, sq, (4, 4), (4, 4), (3, 4), None),
-            PushQuery(open_grid, sq, (4, 4), (4, 4), (3, 4), (10, 10)),  # goal = start, robot elsewhere
-            PushQuery(open_grid, sq, (4, 4), (8, 8), (4, 5)),             # robot on the movable: None
-            PushQuery(open_grid, sq, (4, 4), (8, 8), (0, 3)),             # robot on a wall: None
-            PushQuery(open_grid, sq, (4, 4), (8, 8), (3, 20))]            # robot outside: None
+    return [
+        PushQuery(open_grid, sq, (3, 3), (8, 9), (1, 1), (7, 9)),  # ties: a long descent
+        PushQuery(open_grid, sq, (5, 5), (7, 5), (4, 6), None),  # goal near: the search stops early
+        PushQuery(open_grid, dot, (6, 6), (6, 8), (12, 12), (6, 9)),
+        PushQuery(split, sq, (3, 2), (3, 9), (3, 1)),  # unreachable: None
+        PushQuery(open_grid, sq, (4, 4), (4, 4), (3, 4), (3, 4)),  # goal = start: no step
+        PushQuery(open_grid, sq, (4, 4), (4, 4), (3, 4), None),
+        PushQuery(open_grid, sq, (4, 4), (4, 4), (3, 4), (10, 10)),  # goal = start, robot elsewhere
+        PushQuery(open_grid, sq, (4, 4), (8, 8), (4, 5)),  # robot on the movable: None
+        PushQuery(open_grid, sq, (4, 4), (8, 8), (0, 3)),  # robot on a wall: None
+        PushQuery(open_grid, sq, (4, 4), (8, 8), (3, 20)),
+    ]  # robot outside: None
 
 
 def ties_on(query: PushQuery, costs: Costs) -> int:
@@ -152,7 +164,9 @@ def ties_on(query: PushQuery, costs: Costs) -> int:
     from ppp_jax.world import DIR_LETTERS, Config, Movable, Problem
 
     cmap, path = ref.cost_map(query, costs), ref.push_c_path(query, costs)
-    world = Problem("q", query.obstacles, query.robot_start, None, (Movable("M", query.shape, query.start, query.goal),))
+    world = Problem(
+        "q", query.obstacles, query.robot_start, None, (Movable("M", query.shape, query.start, query.goal),)
+    )
     ties, (anchor, robot), cost = 0, (query.start, query.robot_start), path.cost
     for step in path.steps:
         down = 0
@@ -178,11 +192,17 @@ def test_c_paths_stop_early_and_equal_the_reference_with_ties_and_edge_cases(bac
         want = [ref.push_c_path(q, costs) for q in cases]
         assert backend.push_c_paths(cases, costs) == want
         assert [p is None for p in want] == [False] * 3 + [True] + [False] * 3 + [True] * 3
-        assert want[4].steps == want[5].steps == () and want[6].steps and all(st.letter.islower() for st in want[6].steps)
+        assert (
+            want[4].steps == want[5].steps == ()
+            and want[6].steps
+            and all(st.letter.islower() for st in want[6].steps)
+        )
     assert ties_on(cases[0], Costs()) > 0
     levels = jax.jit(lambda x: cost_map_kernel(x, transit=1, push=1)[1])
     near = cases[1]
-    assert int(levels(inputs_of(near, 16, 16, True, stop_at_start=True))) < int(levels(inputs_of(near, 16, 16, True)))
+    assert int(levels(inputs_of(near, 16, 16, True, stop_at_start=True))) < int(
+        levels(inputs_of(near, 16, 16, True))
+    )
 
 
 def test_cost_maps_of_grids_33_to_64_cells_wide_equal_the_reference(backend):
@@ -200,12 +220,16 @@ def test_cost_maps_of_grids_33_to_64_cells_wide_equal_the_reference(backend):
         free = [tuple(int(v) for v in c) for c in np.argwhere(~walls) if tuple(c) not in cover]
         queries.append(PushQuery(walls, ALL_SHAPES[name], start, goal, free[int(rng.integers(len(free)))]))
     assert {word_type(w) for w in (48, 64)} == {np.uint64} and word_type(32) is np.uint32
-    for got, want in zip(backend.iter_cost_maps(queries, Costs(1, 2)), (ref.cost_map(q, Costs(1, 2)) for q in queries),
-                         strict=True):
+    for got, want in zip(
+        backend.iter_cost_maps(queries, Costs(1, 2)),
+        (ref.cost_map(q, Costs(1, 2)) for q in queries),
+        strict=True,
+    ):
         assert np.array_equal(got, want)
     costs = Costs(1, 2)  # one compiled kernel for every direction (and a ring of two layers)
-    for got, want in zip(backend.forward_maps(queries, costs), (ref.forward_map(q, costs) for q in queries),
-                         strict=True):
+    for got, want in zip(
+        backend.forward_maps(queries, costs), (ref.forward_map(q, costs) for q in queries), strict=True
+    ):
         assert np.array_equal(got, want)
     assert backend.push_c_paths(queries, costs) == [ref.push_c_path(q, costs) for q in queries]
     assert backend.neighbourhoods(queries, 3.0, costs) == [ref.neighbourhood(q, 3.0, costs) for q in queries]
@@ -217,8 +241,11 @@ def test_large_dense_maps_spread_on_the_device_equal_the_reference(backend, monk
 
     monkeypatch.setattr(costmap, "SPREAD_ON_HOST", 0)
     queries = [q for q in (query_from(s, "2x2") for s in range(40, 60))][:4]
-    for got, want in zip(backend.iter_cost_maps(queries, Costs(1, 2)), (ref.cost_map(q, Costs(1, 2)) for q in queries),
-                         strict=True):
+    for got, want in zip(
+        backend.iter_cost_maps(queries, Costs(1, 2)),
+        (ref.cost_map(q, Costs(1, 2)) for q in queries),
+        strict=True,
+    ):
         assert np.array_equal(got, want)
 
 
@@ -255,9 +282,18 @@ def test_vmapped_cost_map_chunks_equal_one_query_per_call():
     compiles for a mode a CPU does not use by default): in the slow run, for the default suite's budget."""
     from ppp_jax.kernels.costmap import iter_cost_maps
 
-    queries = [query_from(s, name) for s, name in zip(range(60, 71), ["2x2", "1x1", "L", "2x2"] * 3, strict=False)]
-    queries.append(PushQuery(queries[0].obstacles, queries[0].shape, (0, 0), (0, 0)))  # goal on a wall: all INF
-    for backward, eps, stop in ((True, None, False), (False, None, False), (False, 2.5, False), (True, None, True)):
+    queries = [
+        query_from(s, name) for s, name in zip(range(60, 71), ["2x2", "1x1", "L", "2x2"] * 3, strict=False)
+    ]
+    queries.append(
+        PushQuery(queries[0].obstacles, queries[0].shape, (0, 0), (0, 0))
+    )  # goal on a wall: all INF
+    for backward, eps, stop in (
+        (True, None, False),
+        (False, None, False),
+        (False, 2.5, False),
+        (True, None, True),
+    ):
         single = list(iter_cost_maps(queries, Costs(1, 2), backward, {}, eps, stop, chunk=1))
         chunked = list(iter_cost_maps(queries, Costs(1, 2), backward, {}, eps, stop, chunk=3))
         assert all(np.array_equal(a, b) for a, b in zip(single, chunked, strict=True))
@@ -273,7 +309,9 @@ def test_footprints_that_are_not_disks_fall_back_to_the_reference(backend):
     walls = random_walls(rng, 9, 9, 0.05)
     for shape in (diagonal, ring):
         ok = np.argwhere(ref.valid_anchors(walls, shape))
-        q = PushQuery(walls, shape, tuple(ok[0]), tuple(ok[-1]), robot_start=(4, 4) if not walls[4, 4] else None)
+        q = PushQuery(
+            walls, shape, tuple(ok[0]), tuple(ok[-1]), robot_start=(4, 4) if not walls[4, 4] else None
+        )
         assert backend.is_pushable([q])[0] == ref.is_pushable(q)
 
 
@@ -283,15 +321,20 @@ def test_long_batches_run_in_calls_of_the_search_capacity_with_the_reference_ans
     from ppp_jax.kernels import batch
 
     monkeypatch.setattr(batch, "SEARCH_CAPACITY", 8)
-    queries = [q for q in (query_from(s, "2x2") for s in range(500, 600))
-               if 8 < q.obstacles.shape[0] <= 16 and 8 < q.obstacles.shape[1] <= 16][: 2 * 8 + 3]
+    queries = [
+        q
+        for q in (query_from(s, "2x2") for s in range(500, 600))
+        if 8 < q.obstacles.shape[0] <= 16 and 8 < q.obstacles.shape[1] <= 16
+    ][: 2 * 8 + 3]
     assert [len(idx) for idx in batch.group(queries).values()] == [19]  # one bucket, three calls
     calls = []
     pipelined = batch.pipelined
 
     def counted(items, launch):
         items = list(items)
-        calls.append([len(item[0]) for item in items if isinstance(item, tuple)])  # search calls: (part, graphs)
+        calls.append(
+            [len(item[0]) for item in items if isinstance(item, tuple)]
+        )  # search calls: (part, graphs)
         return pipelined(items, launch)
 
     monkeypatch.setattr(batch, "pipelined", counted)
@@ -342,8 +385,11 @@ def test_each_port_kernel_compiles_once_per_grid_bucket_whatever_the_batch(backe
     names = ("port_search", "port_graph")
     start = {name: traces(name) for name in names}
     fresh = jax_backend()
-    small = [q for q in (query_from(s, "2x2" if s % 2 else "1x1") for s in range(100, 200))
-             if q.obstacles.shape[0] <= 16 and q.obstacles.shape[1] <= 16]
+    small = [
+        q
+        for q in (query_from(s, "2x2" if s % 2 else "1x1") for s in range(100, 200))
+        if q.obstacles.shape[0] <= 16 and q.obstacles.shape[1] <= 16
+    ]
     assert {batch.bucket_of(q) for q in small} == {batch.bucket_of(small[0])}  # 1x1 and 2x2 share one
     for lo, hi in ((0, 1), (1, 3), (3, 10), (10, len(small)), (0, 5)):  # lengths 1, 2, 7, many; cached grids
         fresh.is_pushable(small[lo:hi])
@@ -363,9 +409,13 @@ def test_cost_maps_compile_once_per_grid_size_and_anchor_cap(backend):
     queries = [query_from(s, "2x2") for s in range(500, 530)]
 
     def keys(source, backward):
-        return {(grid_bucket(*q.obstacles.shape),
-                 _anchors(q, *grid_bucket(*q.obstacles.shape), source=source(q), backward=backward).cap)
-                for q in queries}
+        return {
+            (
+                grid_bucket(*q.obstacles.shape),
+                _anchors(q, *grid_bucket(*q.obstacles.shape), source=source(q), backward=backward).cap,
+            )
+            for q in queries
+        }
 
     before = traces("cost_map")
     fresh.cost_maps(queries)
@@ -455,8 +505,16 @@ def test_port_slots_shared_port_cells_and_wide_margins_equal_the_reference(backe
         free = np.argwhere(~walls)
         robot = tuple(int(v) for v in free[rng.integers(len(free))])
         robot_goal = tuple(int(v) for v in free[rng.integers(len(free))]) if len(queries) % 3 == 0 else None
-        queries.append(PushQuery(walls, shape, tuple(int(v) for v in ok[i]), tuple(int(v) for v in ok[j]),
-                                 robot if len(queries) % 4 else None, robot_goal))
+        queries.append(
+            PushQuery(
+                walls,
+                shape,
+                tuple(int(v) for v in ok[i]),
+                tuple(int(v) for v in ok[j]),
+                robot if len(queries) % 4 else None,
+                robot_goal,
+            )
+        )
     want = [ref.is_pushable(q) for q in queries]
     assert 0 < sum(want) < len(want)  # both answers occur
     assert backend.is_pushable(queries).tolist() == want
@@ -475,8 +533,16 @@ def _grid_queries(grids, shapes, seed: int, per_pair: int = 3) -> list[PushQuery
                 i, j = rng.choice(len(ok), 2, replace=False)
                 robot = tuple(int(v) for v in free[rng.integers(len(free))]) if k % 3 else None
                 robot_goal = tuple(int(v) for v in free[rng.integers(len(free))]) if k % 3 == 2 else None
-                out.append(PushQuery(walls, shape, tuple(int(v) for v in ok[i]), tuple(int(v) for v in ok[j]),
-                                     robot, robot_goal))
+                out.append(
+                    PushQuery(
+                        walls,
+                        shape,
+                        tuple(int(v) for v in ok[i]),
+                        tuple(int(v) for v in ok[j]),
+                        robot,
+                        robot_goal,
+                    )
+                )
     return out
 
 
@@ -535,14 +601,24 @@ def test_movables_of_any_number_of_cells_equal_the_reference_on_every_backend():
     walls = np.zeros((16, 22), bool)
     walls[0, :] = walls[-1, :] = walls[:, 0] = walls[:, -1] = True
     walls[12:, 10] = True
-    queries = [PushQuery(walls, big, (2, 2), (3, 11), (1, 1), None), PushQuery(walls, big, (2, 2), (6, 2), (1, 13), None),
-               PushQuery(walls, big, (3, 11), (2, 2), (1, 21 - 1), (12, 4))]
+    queries = [
+        PushQuery(walls, big, (2, 2), (3, 11), (1, 1), None),
+        PushQuery(walls, big, (2, 2), (6, 2), (1, 13), None),
+        PushQuery(walls, big, (3, 11), (2, 2), (1, 21 - 1), (12, 4)),
+    ]
     backends = [get_backend("jax")] + ([get_backend("numba")] if importlib.util.find_spec("numba") else [])
-    want = ([ref.is_pushable(q) for q in queries], [ref.reachable_contacts(q) for q in queries],
-            [ref.push_c_path(q) for q in queries])
+    want = (
+        [ref.is_pushable(q) for q in queries],
+        [ref.reachable_contacts(q) for q in queries],
+        [ref.push_c_path(q) for q in queries],
+    )
     assert want[0] == [True, False, True] and want[2][0] is not None and want[2][1] is None
     for be in backends:
-        assert (be.is_pushable(queries).tolist(), be.reachable_contacts(queries), be.push_c_paths(queries)) == want
+        assert (
+            be.is_pushable(queries).tolist(),
+            be.reachable_contacts(queries),
+            be.push_c_paths(queries),
+        ) == want
 
 
 def test_anchor_caps_are_few_per_bucket_hold_every_count_and_pad_large_buckets_finely(monkeypatch):

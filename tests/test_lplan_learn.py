@@ -83,8 +83,13 @@ def test_learning_solves_what_chronological_plan_cannot_within_its_limit():
     assert learned.counters["plan_calls"] < 150
     # resumable as ever: scheduled beside another search, the same result
     lock = parse_text(LOCK)
-    both = schedule([elplan_steps(p, be.name, limit=150, options=SearchOptions(learn=True)),
-                     lplan_steps(lock, be.name, options=SearchOptions(learn=True))], be)
+    both = schedule(
+        [
+            elplan_steps(p, be.name, limit=150, options=SearchOptions(learn=True)),
+            lplan_steps(lock, be.name, options=SearchOptions(learn=True)),
+        ],
+        be,
+    )
     assert both[0].value.moves == learned.moves and "lock each other" in both[1].value.reason
 
 

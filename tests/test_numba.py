@@ -23,13 +23,17 @@ pytest.importorskip("numba")
 from ppp_jax.numba_kernels import NumbaBackend  # noqa: E402
 
 BACKEND = NumbaBackend()
-NOT_DISKS = {"diagonal": Shape(((0, 0), (1, 1))),
-             "ring": Shape(((0, 0), (0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1), (2, 2)))}
+NOT_DISKS = {
+    "diagonal": Shape(((0, 0), (1, 1))),
+    "ring": Shape(((0, 0), (0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1), (2, 2))),
+}
 
 
 @settings(max_examples=15, deadline=None)
-@given(seeds=st.lists(st.integers(0, 10**6), min_size=1, max_size=30),
-       names=st.lists(st.sampled_from(sorted(ALL_SHAPES)), min_size=1, max_size=30))
+@given(
+    seeds=st.lists(st.integers(0, 10**6), min_size=1, max_size=30),
+    names=st.lists(st.sampled_from(sorted(ALL_SHAPES)), min_size=1, max_size=30),
+)
 def test_is_pushable_and_contacts_equal_the_reference_on_random_batches(seeds, names):
     queries = [query_from(s, names[i % len(names)]) for i, s in enumerate(seeds)]
     assert BACKEND.is_pushable(queries).tolist() == [ref.is_pushable(q) for q in queries]
@@ -39,10 +43,13 @@ def test_is_pushable_and_contacts_equal_the_reference_on_random_batches(seeds, n
 @pytest.mark.parametrize("costs", [Costs(), Costs(1, 3), Costs(2, 1)])
 def test_cost_maps_equal_the_reference_on_every_state(costs):
     queries = [query_from(s, name) for s, name in zip(range(8), sorted(ALL_SHAPES), strict=False)]
-    for got, want in zip(BACKEND.cost_maps(queries, costs), (ref.cost_map(q, costs) for q in queries), strict=True):
+    for got, want in zip(
+        BACKEND.cost_maps(queries, costs), (ref.cost_map(q, costs) for q in queries), strict=True
+    ):
         assert np.array_equal(got, want)
-    for got, want in zip(BACKEND.forward_maps(queries, costs), (ref.forward_map(q, costs) for q in queries),
-                         strict=True):
+    for got, want in zip(
+        BACKEND.forward_maps(queries, costs), (ref.forward_map(q, costs) for q in queries), strict=True
+    ):
         assert np.array_equal(got, want)
 
 
@@ -65,10 +72,25 @@ def test_c_paths_stop_early_and_equal_the_reference_with_ties_and_edge_cases():
     near = cases[1]
     arr, (h, w) = shape_arrays(near.shape), near.obstacles.shape
     touched = np.zeros((h * w, h * w), np.int32)
-    total, moves = states.c_path_moves(near.obstacles, arr.lut, arr.lo[0], arr.lo[1], arr.port_off, arr.port_dir,
-                                       ref.valid_anchors(near.obstacles, near.shape), np.array(near.goal),
-                                       np.array([-1, -1]), np.array(near.start), np.array(near.robot_start),
-                                       1, 1, touched, -1, states.walk_distances(near.obstacles, *near.robot_start), 0)
+    total, moves = states.c_path_moves(
+        near.obstacles,
+        arr.lut,
+        arr.lo[0],
+        arr.lo[1],
+        arr.port_off,
+        arr.port_dir,
+        ref.valid_anchors(near.obstacles, near.shape),
+        np.array(near.goal),
+        np.array([-1, -1]),
+        np.array(near.start),
+        np.array(near.robot_start),
+        1,
+        1,
+        touched,
+        -1,
+        states.walk_distances(near.obstacles, *near.robot_start),
+        0,
+    )
     assert total == ref.push_c_path(near).cost and len(moves) == total
     assert 0 < np.count_nonzero(touched) < np.count_nonzero(state_map(near, Costs(), True) < ref.INF) // 2
 
@@ -88,10 +110,20 @@ def far_walks() -> list[PushQuery]:
             free = np.argwhere(~walls)
             for _ in range(3):
                 start, goal = (tuple(int(v) for v in ok[i]) for i in rng.choice(len(ok), 2, replace=False))
-                goal = goal if rng.random() < 0.3 else min(map(tuple, ok.tolist()),
-                                                             key=lambda a, s=start: abs(a[0] - s[0] - 3) + abs(a[1] - s[1]))
+                goal = (
+                    goal
+                    if rng.random() < 0.3
+                    else min(
+                        map(tuple, ok.tolist()),
+                        key=lambda a, s=start: abs(a[0] - s[0] - 3) + abs(a[1] - s[1]),
+                    )
+                )
                 cover = set(shape.cells_at(start))
-                robots = [tuple(int(v) for v in c) for c in free[rng.permutation(len(free))[:6]] if tuple(c) not in cover]
+                robots = [
+                    tuple(int(v) for v in c)
+                    for c in free[rng.permutation(len(free))[:6]]
+                    if tuple(c) not in cover
+                ]
                 out.append(PushQuery(walls, shape, start, goal, robots[0], None))
                 out.append(PushQuery(walls, shape, start, goal, robots[1], robots[2]))
     return out
@@ -133,13 +165,15 @@ def test_degenerate_queries_equal_the_reference():
     walls, shape = base.obstacles, base.shape
     h, w = walls.shape
     wall = tuple(int(v) for v in np.argwhere(walls)[0])
-    cases = [PushQuery(walls, shape, base.start, base.start, base.robot_start, base.robot_goal),
-             PushQuery(walls, shape, base.start, base.start, None, None),
-             PushQuery(walls, shape, base.start, base.goal, None, base.robot_goal),
-             PushQuery(walls, shape, wall, base.goal, base.robot_start),
-             PushQuery(walls, shape, base.start, (h + 2, 0), base.robot_start),
-             PushQuery(walls, shape, base.start, base.goal, wall, (0, w + 3)),
-             PushQuery(walls, shape, base.start, base.goal, (-1, 2), None)]
+    cases = [
+        PushQuery(walls, shape, base.start, base.start, base.robot_start, base.robot_goal),
+        PushQuery(walls, shape, base.start, base.start, None, None),
+        PushQuery(walls, shape, base.start, base.goal, None, base.robot_goal),
+        PushQuery(walls, shape, wall, base.goal, base.robot_start),
+        PushQuery(walls, shape, base.start, (h + 2, 0), base.robot_start),
+        PushQuery(walls, shape, base.start, base.goal, wall, (0, w + 3)),
+        PushQuery(walls, shape, base.start, base.goal, (-1, 2), None),
+    ]
     assert BACKEND.is_pushable(cases).tolist() == [ref.is_pushable(q) for q in cases]
     assert BACKEND.reachable_contacts(cases) == [ref.reachable_contacts(q) for q in cases]
     for got, want in zip(BACKEND.cost_maps(cases), (ref.cost_map(q) for q in cases), strict=True):
@@ -193,11 +227,23 @@ def test_plan_says_something_within_2_s_while_numba_compiles_cold(tmp_path):
     import time
     from pathlib import Path
 
-    cmd = [sys.executable, "-m", "ppp_jax.cli", "plan", str(Path(__file__).parents[1] / "examples" / "two_by_two.txt"),
-           "--backend", "numba"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "ppp_jax.cli",
+        "plan",
+        str(Path(__file__).parents[1] / "examples" / "two_by_two.txt"),
+        "--backend",
+        "numba",
+    ]
     t0 = time.perf_counter()
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)})
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env={**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)},
+    )
     first = proc.stdout.readline()
     elapsed = time.perf_counter() - t0
     rest = proc.stdout.read()

@@ -39,11 +39,26 @@ def problems(be):
     """Random problems of every kind the shortcuts meet: near and far goals, dense rooms, movables
     that cannot reach their goals alone (no alone filter), 1x3 and 3x1 shapes."""
     out = [random_problem(scale.scaled("rooms64", 32, 12), seed, backend=be) for seed in range(2)]
-    out += [big_problem(BigConfig(size=32, movables=14, goals=goals), 3, be) for goals in ("near", "mid", "anywhere")]
+    out += [
+        big_problem(BigConfig(size=32, movables=14, goals=goals), 3, be)
+        for goals in ("near", "mid", "anywhere")
+    ]
     out.append(big_problem(dense(BigConfig(size=32, goals="near")), 1, be))
     shapes = (("1x1", 0.3), ("2x2", 0.2), ("1x3", 0.25), ("3x1", 0.25))
-    out.append(random_problem(GeneratorConfig(height=24, width=24, movables=10, shapes=shapes,
-                                              require_pushable_alone=False, nontrivial=False), 0, backend=be))
+    out.append(
+        random_problem(
+            GeneratorConfig(
+                height=24,
+                width=24,
+                movables=10,
+                shapes=shapes,
+                require_pushable_alone=False,
+                nontrivial=False,
+            ),
+            0,
+            backend=be,
+        )
+    )
     return out
 
 
@@ -51,8 +66,10 @@ def full_answers(problem, be, config=None):
     """Every IsPushable test of the graphs at ``config``, asked one by one: pair tests, then alone checks."""
     config = problem.start if config is None else config
     tests = pair_tests(problem, config)
-    queries = [t.query for t in tests] + [PushQuery(problem.walls, problem.movables[i].shape, config.anchors[i],
-                                                     problem.movables[i].goal) for i in problem.placed]
+    queries = [t.query for t in tests] + [
+        PushQuery(problem.walls, problem.movables[i].shape, config.anchors[i], problem.movables[i].goal)
+        for i in problem.placed
+    ]
     return tests, [bool(a) for a in be.is_pushable(queries)]
 
 
@@ -79,8 +96,11 @@ def test_witnesses_replay_and_sweep_every_cell_they_cover():
             one = Problem("w", p.walls, wit.robot_start, None, (Movable("M", m.shape, m.start, m.goal),))
             run = replay(one, wit.moves)
             assert run.ok, run.reason
-            covered = {r * p.shape[1] + c for cfg in run.configs
-                       for r, c in [cfg.robot, *m.shape.cells_at(cfg.anchors[0])]}
+            covered = {
+                r * p.shape[1] + c
+                for cfg in run.configs
+                for r, c in [cfg.robot, *m.shape.cells_at(cfg.anchors[0])]
+            }
             assert covered <= wit.cells
             blocked = np.array(p.walls, copy=True)  # any obstacle off the swept cells leaves it valid
             blocked.reshape(-1)[np.setdiff1d(np.flatnonzero(~p.walls), wit.swept)[::3]] = True
@@ -92,8 +112,13 @@ def test_witnesses_replay_and_sweep_every_cell_they_cover():
 
 def test_a_witness_is_found_only_where_the_movable_is_pushable():
     be = numba()
-    p = random_problem(GeneratorConfig(height=24, width=24, movables=10, require_pushable_alone=False,
-                                       nontrivial=False, goal_radius=6), 2, backend=be)
+    p = random_problem(
+        GeneratorConfig(
+            height=24, width=24, movables=10, require_pushable_alone=False, nontrivial=False, goal_radius=6
+        ),
+        2,
+        backend=be,
+    )
     for m in p.movables:
         for grid in (p.walls, freeze(p, p.start, [i for i, o in enumerate(p.movables) if o is not m])):
             wit = witness.find_witness(grid, m.shape, m.start, m.goal)
@@ -118,8 +143,12 @@ def test_pair_answers_equal_the_full_answer(variant, monkeypatch):
     for p in problems(be):
         tests, want = full_answers(p, be)
         oracle = PairOracle(p)
-        got = drive(oracle.answers_steps([t.test for t in tests] + [(i, p.start.anchors[i], -1, None)
-                                                                     for i in p.placed]), be)
+        got = drive(
+            oracle.answers_steps(
+                [t.test for t in tests] + [(i, p.start.anchors[i], -1, None) for i in p.placed]
+            ),
+            be,
+        )
         assert got == want, p.name
         answers.update(want)
         for key, value in vars(oracle.stats).items():
@@ -150,7 +179,9 @@ def test_perturbation_tests_equal_the_full_answer():
                 anchors[index] = c
                 cfg = Config(p.robot_start, tuple(anchors))
                 tests = [(j, cfg.anchors[j], index, c) for j in others(p, index)]
-                tests += [(index, c, j, at) for j in others(p, index) for at in (cfg.anchors[j], p.movables[j].goal)]
+                tests += [
+                    (index, c, j, at) for j in others(p, index) for at in (cfg.anchors[j], p.movables[j].goal)
+                ]
                 tests.append((index, c, -1, None))
                 want = [bool(x) for x in be.is_pushable([oracle.query(t) for t in tests])]
                 assert drive(oracle.answers_steps(tests), be) == want
@@ -177,14 +208,21 @@ def test_the_environment_switches_the_shortcuts_on_and_off(monkeypatch):
     be = numba()
     small = random_problem(scale.scaled("rooms64", 32, 12), 0, backend=be)
     many = random_problem(scale.scaled("rooms64", 32, 16), 0, backend=be)
-    for value, want in (("off", (False, False)), ("on", (True, True)), ("auto", (False, True)), (" AUTO ", (False, True))):
+    for value, want in (
+        ("off", (False, False)),
+        ("on", (True, True)),
+        ("auto", (False, True)),
+        (" AUTO ", (False, True)),
+    ):
         monkeypatch.setenv(pairs.SWITCH, value)
         assert (pairs.enabled(small, None), pairs.enabled(many, None)) == want
         assert (build(small, small.start, be)[0].oracle is not None) == want[0]
     monkeypatch.setenv(pairs.SWITCH, "off")
     assert pairs.enabled(many, True)  # an explicit argument wins
     monkeypatch.setenv(pairs.SWITCH, "sometimes")
-    with pytest.raises(InputError, match="environment variable PPP_PAIR_SHORTCUTS: expected on, off or auto, not 'sometimes'"):
+    with pytest.raises(
+        InputError, match="environment variable PPP_PAIR_SHORTCUTS: expected on, off or auto, not 'sometimes'"
+    ):
         pairs.enabled(many, None)
 
 
@@ -195,8 +233,9 @@ def test_a_bad_switch_value_is_a_one_line_error_of_the_cli(monkeypatch, capsys):
     code = main(["plan", str(ROOT / "examples" / "one_box.txt"), "--backend", "numba"])
     err = capsys.readouterr().err
     assert code == 2 and "Traceback" not in err
-    assert err.strip().splitlines()[-1] == ("ppp-jax: error: environment variable PPP_PAIR_SHORTCUTS: expected on, off "
-                                            "or auto, not 'maybe'")
+    assert err.strip().splitlines()[-1] == (
+        "ppp-jax: error: environment variable PPP_PAIR_SHORTCUTS: expected on, off or auto, not 'maybe'"
+    )
 
 
 def check_same_plans(cases, be, **knobs):
@@ -223,8 +262,14 @@ def test_plans_identical_with_and_without_the_shortcuts():
     cases = []
     for seed in range(3):  # seed 1: no admissible perturbation; seed 2: perturbed, then solved
         p = random_problem(scale.scaled("rooms64", 32, 16), seed, backend=be)
-        cases += [(p, {"planner": "elplan", "learn": True}), (p, {"planner": "lplan"}), (p, {"planner": "elplan"})]
-    maze32 = GeneratorConfig(height=32, width=32, room_size=(5, 8), corridor_width=3, narrow_bias=1.0, movables=8)
+        cases += [
+            (p, {"planner": "elplan", "learn": True}),
+            (p, {"planner": "lplan"}),
+            (p, {"planner": "elplan"}),
+        ]
+    maze32 = GeneratorConfig(
+        height=32, width=32, room_size=(5, 8), corridor_width=3, narrow_bias=1.0, movables=8
+    )
     cases.append((random_problem(maze32, 1010, backend=be), {"planner": "elplan-k"}))  # its relaxed pass
     check_same_plans(cases, be)
     results = [plan_problem(p, backend=be, **job) for p, job in cases]
@@ -257,7 +302,10 @@ def test_the_golden_plans_are_identical_with_every_shortcut_forced_on(monkeypatc
     df = pd.read_parquet(ts.FIXTURE)
     df = df[(df["experiment"] == "fixture-small") & df["n"].isin([3, 4])]
     by_name = {p.name: p for p in (parse_json(text, "fixture") for text in df["problem_json"])}
-    cases = [(by_name[g["problem"]], {k: g[k] for k in ts.JOB_KEYS if k in g}, g) for g in json.loads(ts.GOLDEN.read_text())]
+    cases = [
+        (by_name[g["problem"]], {k: g[k] for k in ts.JOB_KEYS if k in g}, g)
+        for g in json.loads(ts.GOLDEN.read_text())
+    ]
     ts.check_driven(cases)
     assert len(built) >= len([c for c in cases if not c[1].get("null_graph") or c[1]["planner"] == "elplan"])
 
@@ -270,7 +318,11 @@ def test_the_host_neighbourhood_equals_the_backends(size):
     for i in range(0, len(p.movables), 2):
         m = p.movables[i]
         grid = freeze(p, p.start, others(p, i))
-        for robot, eps, costs in ((p.robot_start, 3.0, Costs()), (None, 2.5, Costs(1, 3)), (p.robot_start, 5.0, Costs(2, 1))):
+        for robot, eps, costs in (
+            (p.robot_start, 3.0, Costs()),
+            (None, 2.5, Costs(1, 3)),
+            (p.robot_start, 5.0, Costs(2, 1)),
+        ):
             q = PushQuery(grid, m.shape, m.start, m.start, robot)
             got = neighbourhood.local_neighbourhood(q, eps, costs)
             assert list(got.items()) == list(be.neighbourhoods([q], eps, costs)[0].items())
@@ -281,8 +333,10 @@ def test_the_host_neighbourhood_equals_the_backends(size):
 
 def test_elplan_plans_identical_with_the_host_neighbourhood():
     be = numba()
-    cases = [(random_problem(scale.scaled("rooms64", 32, 16), seed, backend=be), {"planner": "elplan"})
-             for seed in range(3)]
+    cases = [
+        (random_problem(scale.scaled("rooms64", 32, 16), seed, backend=be), {"planner": "elplan"})
+        for seed in range(3)
+    ]
     check_same_plans(cases, be, patch=[(neighbourhood, "LOCAL_FROM_CELLS", 0), (lplan, "PREFETCH_ALL", 0)])
 
 
@@ -297,7 +351,9 @@ def test_a_scale_cell_of_the_big_generator_reports_the_shortcuts(monkeypatch):
     monkeypatch.setenv(pairs.SWITCH, "off")
     off = scale.cell(32, 64, 0, "numba", "elplan", "big:near")
     assert off["settled"] == 0 and off["kernel_queries"] == off["queries"] == out["queries"]
-    assert {k: off[k] for k in ("status", "moves", "failure", "reason")} == {k: out[k] for k in ("status", "moves", "failure", "reason")}
+    assert {k: off[k] for k in ("status", "moves", "failure", "reason")} == {
+        k: out[k] for k in ("status", "moves", "failure", "reason")
+    }
 
 
 def test_graphs_after_a_push_equal_the_graphs_built_there():
@@ -319,7 +375,9 @@ def test_graphs_after_a_push_equal_the_graphs_built_there():
                 valid = valid_anchors(grid, p.movables[index].shape)
                 a = p.start.anchors[index]
                 steps = [(a[0] + dr, a[1] + dc) for dr, dc in ((1, 0), (0, 1), (-1, 0), (0, -1))]
-                c = next((s for s in steps if 0 <= s[0] < p.shape[0] and 0 <= s[1] < p.shape[1] and valid[s]), None)
+                c = next(
+                    (s for s in steps if 0 <= s[0] < p.shape[0] and 0 <= s[1] < p.shape[1] and valid[s]), None
+                )
                 if c is None:
                     continue
                 cfg = moved(p.start, index, c)
@@ -329,7 +387,9 @@ def test_graphs_after_a_push_equal_the_graphs_built_there():
                 assert answers == [bool(x) for x in be.is_pushable([t.query for t in tests])]
                 after = prec.with_moved(p.movables[index].name, tests, answers)
                 full, _ = build(p, cfg, be, shortcuts=False)
-                assert set(after.ipg.edges) == set(full.ipg.edges) and set(after.gpg.edges) == set(full.gpg.edges)
+                assert set(after.ipg.edges) == set(full.ipg.edges) and set(after.gpg.edges) == set(
+                    full.gpg.edges
+                )
                 if prec.oracle is not None:
                     assert prec.oracle.stats.witness > before  # partners' memoized witnesses reused
                 checked += 1

@@ -48,9 +48,11 @@ def test_the_generator_draws_the_same_problems_with_and_without_the_cheap_tests(
     be = backend()
     cases = [(GeneratorConfig(movables=n, **CFG), seed) for n in (3, 5) for seed in range(3)]
     fast = [random_problem(cfg, seed, backend=be) for cfg, seed in cases]
-    with mock.patch.object(generate, "_connected_alone", lambda p: True), \
-            mock.patch.object(generate, "_flat_may_solve", lambda p: True), \
-            mock.patch.object(generate, "_flat_verdict", lambda p, b: None):
+    with (
+        mock.patch.object(generate, "_connected_alone", lambda p: True),
+        mock.patch.object(generate, "_flat_may_solve", lambda p: True),
+        mock.patch.object(generate, "_flat_verdict", lambda p, b: None),
+    ):
         slow = [random_problem(cfg, seed, backend=be) for cfg, seed in cases]
     assert [(p.digest, p.meta) for p in fast] == [(p.digest, p.meta) for p in slow]
     assert any(p.meta["attempt"] > 0 for p in fast)  # some draws were rejected

@@ -149,7 +149,9 @@ def test_a_tight_limit_reports_limit(backend):
 
 def test_a_tiny_eps_leaves_no_room_to_perturb(backend):
     result = plan_problem(problem("one_aside"), "elplan", backend, eps=0.5)
-    assert result.status == "unsolvable" and "no admissible perturbation of 'A' within eps=0.5" in result.reason
+    assert (
+        result.status == "unsolvable" and "no admissible perturbation of 'A' within eps=0.5" in result.reason
+    )
 
 
 def test_exact_agrees_with_lplan_on_a_small_linear_problem(backend):
@@ -196,7 +198,9 @@ def tiny_random(seed: int) -> Problem:
     walls[0, :] = walls[-1, :] = walls[:, 0] = walls[:, -1] = True
     inner = [(int(r), int(c)) for r, c in np.argwhere(~walls) if 1 < r < 5 and 1 < c < 6]
     starts, goals = rng.permutation(len(inner)), rng.permutation(len(inner))
-    movables = tuple(Movable(n, Shape(((0, 0),)), inner[starts[i]], inner[goals[i]]) for i, n in enumerate("AB"))
+    movables = tuple(
+        Movable(n, Shape(((0, 0),)), inner[starts[i]], inner[goals[i]]) for i, n in enumerate("AB")
+    )
     robot_goal = inner[goals[2]] if rng.random() < 0.5 else None
     return Problem(f"tiny{seed}", walls, inner[starts[2]], robot_goal, movables)
 
@@ -230,15 +234,23 @@ def test_components_solve_within_the_limit_what_all_contacts_do_not():
     backend = get_backend("reference")  # the jax backend's plans are the same (both-backends test below)
     p = problem("fan_out")
     # without precedence, the wrong orders come first; "all" recurses into every contact of them
-    merged = plan_problem(p, "lplan", backend, limit=20, null_graph=True, contacts="components", dead_ends=False)
+    merged = plan_problem(
+        p, "lplan", backend, limit=20, null_graph=True, contacts="components", dead_ends=False
+    )
     every = plan_problem(p, "lplan", backend, limit=20, null_graph=True, contacts="all", dead_ends=False)
     check(merged, p, "solved", "linear")
     assert (every.status, every.failure, every.counters["plan_calls"]) == ("limit", "limit", 20)
     assert merged.counters["plan_calls"] < 20
     # the paper counts every contact examined; the recursions are fewer than the contacts
-    assert merged.counters["branches"] == merged.counters["plan_calls"] - 1 < merged.counters["push_c_path_calls"]
+    assert (
+        merged.counters["branches"]
+        == merged.counters["plan_calls"] - 1
+        < merged.counters["push_c_path_calls"]
+    )
     # with no limit both find a plan; the default mode (with the dead-end memo) needs no more calls
-    unlimited = plan_problem(p, "lplan", backend, limit=10**4, null_graph=True, contacts="all", dead_ends=False)
+    unlimited = plan_problem(
+        p, "lplan", backend, limit=10**4, null_graph=True, contacts="all", dead_ends=False
+    )
     default = plan_problem(p, "lplan", backend, null_graph=True)
     check(unlimited, p, "solved", "linear")
     check(default, p, "solved", "linear")
@@ -250,7 +262,9 @@ def test_the_doorway_is_linear_by_a_loop_push(contacts):
     backend = get_backend("reference")  # the jax backend's plans are the same (both-backends test below)
     p = problem("doorway")
     assert plan_problem(p, "flat", backend).status == "unsolvable"
-    result = check(plan_problem(p, "lplan", backend, contacts=contacts, dead_ends=False), p, "solved", "linear")
+    result = check(
+        plan_problem(p, "lplan", backend, contacts=contacts, dead_ends=False), p, "solved", "linear"
+    )
     # A, at its goal in the doorway, is pushed into the far room and back: one segment that ends with
     # A at its goal and the robot beyond the doorway; then B
     assert [s.movable for s in result.segments] == ["A", "B"]
@@ -304,8 +318,22 @@ def test_cli_plan_reports_class_and_exit_codes(tmp_path, capsys):
     assert main(["plan", str(PAPER / "eight.txt"), "--planner", "lplan", "--null-graph", "--limit", "2"]) == 1
     assert "limit" in capsys.readouterr().out
     assert main(["plan", str(PAPER / "one_aside.txt"), "--eps", "-1"]) == 2
-    assert main(["plan", str(PAPER / "one_aside.txt"), "--planner", "lplan", "--contacts", "all", "--no-dead-ends",
-                 "--out", str(out)]) == 1
+    assert (
+        main(
+            [
+                "plan",
+                str(PAPER / "one_aside.txt"),
+                "--planner",
+                "lplan",
+                "--contacts",
+                "all",
+                "--no-dead-ends",
+                "--out",
+                str(out),
+            ]
+        )
+        == 1
+    )
     assert "failure: cyclic graph" in capsys.readouterr().out
     assert json.loads(out.read_text())["failure"] == "cyclic graph"
     with pytest.raises(SystemExit) as err:
@@ -322,7 +350,10 @@ def test_both_backends_agree_on_classes_statuses_and_counters():
     for name in NAMES:
         for planner in ("flat", "elplan"):
             a, b = plan_problem(problem(name), planner, ref), plan_problem(problem(name), planner, jax)
-            assert (a.status, a.problem_class, a.counters) == (b.status, b.problem_class, b.counters), (name, planner)
+            assert (a.status, a.problem_class, a.counters) == (b.status, b.problem_class, b.counters), (
+                name,
+                planner,
+            )
             assert (a.moves, a.failure) == (b.moves, b.failure), (name, planner)
 
 
@@ -338,8 +369,13 @@ def test_a_movable_of_any_number_of_cells_is_planned_on_every_backend(backend_na
     assert len(body) == cells
     walls = np.zeros((h + 6, w + 8), bool)
     walls[0, :] = walls[-1, :] = walls[:, 0] = walls[:, -1] = True
-    p = Problem(f"big{cells}", walls, (1, 1), None,
-                (Movable("A", Shape(body), (2, 2), (3, 5)), Movable("o", Shape(((0, 0),)), (h + 4, 1), None)))
+    p = Problem(
+        f"big{cells}",
+        walls,
+        (1, 1),
+        None,
+        (Movable("A", Shape(body), (2, 2), (3, 5)), Movable("o", Shape(((0, 0),)), (h + 4, 1), None)),
+    )
     assert not problem_errors(p)
     for planner in ("flat", "elplan", "sequential"):
         result = plan_problem(p, planner, backend_name)

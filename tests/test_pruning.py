@@ -27,9 +27,16 @@ def variants(seed: int) -> list[Problem]:
     """The seed's 1x1 problem and its shapes problem under both push rules, the latter also with
     Sokoban's contact rule (valid ones only)."""
     shapes = tiny_shapes(seed)
-    anyface = replace(shapes, movables=tuple(replace(m, shape=replace(m.shape, contact="any"))
-                                             for m in shapes.movables))
-    out = [tiny_random(seed), shapes, replace(shapes, pushes="single"), anyface, replace(anyface, pushes="single")]
+    anyface = replace(
+        shapes, movables=tuple(replace(m, shape=replace(m.shape, contact="any")) for m in shapes.movables)
+    )
+    out = [
+        tiny_random(seed),
+        shapes,
+        replace(shapes, pushes="single"),
+        anyface,
+        replace(anyface, pushes="single"),
+    ]
     return [p for p in out if not problem_errors(p)]
 
 
@@ -72,7 +79,9 @@ def test_a_corner_is_dead_a_goal_free_movable_never_is_and_a_frozen_pair_is_dead
     walls = np.zeros((5, 6), bool)
     walls[0, :] = walls[-1, :] = walls[:, 0] = walls[:, -1] = True
     one = Shape(((0, 0),))
-    p = Problem("corner", walls, (2, 2), None, (Movable("A", one, (2, 3), (3, 4)), Movable("o", one, (3, 2), None)))
+    p = Problem(
+        "corner", walls, (2, 2), None, (Movable("A", one, (2, 3), (3, 4)), Movable("o", one, (3, 2), None))
+    )
     live = live_anchors(p, 0)
     assert not live[1, 1] and not live[1, 4] and live[2, 2] and live[3, 4] and live[3, 3]
     assert live_anchors(p, 1) is None

@@ -60,6 +60,7 @@ def leftovers(directory) -> list[str]:
 
 # ------------------------------------------------------------------------------------------ ascii
 
+
 def test_ascii_art_places_walls_robot_movable_and_goal_marks(square_problem):
     lines = ascii_art(square_problem).splitlines()
     grid, legend = lines[:7], lines[7:]
@@ -95,7 +96,10 @@ def test_ascii_art_rejects_a_config_with_the_wrong_number_of_anchors(square_prob
 
 # -------------------------------------------------------------------------------------- problem
 
-def test_problem_png_size_follows_the_grid_and_movable_pixels_differ_from_free_space(square_problem, tmp_path):
+
+def test_problem_png_size_follows_the_grid_and_movable_pixels_differ_from_free_space(
+    square_problem, tmp_path
+):
     path = tmp_path / "p.png"
     problem_png(square_problem, path)
     with Image.open(path) as im:
@@ -136,6 +140,7 @@ def test_figure_size_is_about_a_third_of_an_inch_per_cell_and_clamped():
 
 # ------------------------------------------------------------------------------------- cost map
 
+
 def test_cost_map_png_writes_a_heat_map_with_inf_entries(tmp_path):
     walls = bordered(6, 7)
     rng = np.random.default_rng(0)
@@ -160,6 +165,7 @@ def test_cost_map_png_rejects_a_cost_map_of_the_wrong_shape(tmp_path):
 
 
 # ------------------------------------------------------------------------------------------ gif
+
 
 def test_plan_gif_has_one_frame_per_configuration_and_consecutive_frames_differ(corridor, tmp_path):
     path = tmp_path / "plan.gif"
@@ -232,6 +238,7 @@ def test_plan_gif_rejects_too_few_frames(corridor, tmp_path):
 
 
 # --------------------------------------------------------------------------------------- atomic
+
 
 @pytest.mark.parametrize("kind", ["png", "gif", "cost"])
 def test_writing_into_a_missing_directory_raises_and_leaves_nothing(kind, corridor, tmp_path):

@@ -42,7 +42,9 @@ def test_dead_start_names_movables_that_block_each_others_every_push():
 
 def test_reject_dead_starts_draws_again_where_paper_mode_keeps_the_dead_start():
     # maze32, n = 4, seed 44: paper_tables' n4-0044, a dead start (two movables on each other's pushers)
-    maze32 = GeneratorConfig(height=32, width=32, room_size=(5, 8), corridor_width=3, narrow_bias=1.0, movables=4)
+    maze32 = GeneratorConfig(
+        height=32, width=32, room_size=(5, 8), corridor_width=3, narrow_bias=1.0, movables=4
+    )
     backend = fastest()
     kept = random_problem(maze32, 44, backend)
     assert dead_start(kept)
@@ -59,7 +61,9 @@ def test_select_ties_nearest_random_best():
     assert nearest.status == "unsolvable"
     again = plan_problem(p, "elplan", backend, contacts="literal", select="nearest")
     assert (again.status, again.counters) == (nearest.status, nearest.counters)  # the default
-    first, second = (plan_problem(p, "elplan", backend, contacts="literal", select="random") for _ in range(2))
+    first, second = (
+        plan_problem(p, "elplan", backend, contacts="literal", select="random") for _ in range(2)
+    )
     assert (first.status, first.moves, first.counters) == (second.status, second.moves, second.counters)
     best = plan_problem(p, "elplan", backend, contacts="literal", select="best")
     assert best.status == "solved" and replay(p, best.moves).ok and best.problem_class == "eps-linear"
@@ -76,8 +80,13 @@ def test_best_of_ties_keeps_every_plan_nearest_finds():
 
 
 #: The record hashes of the experiments that existed before issue 24 (records made then resume).
-HASHES = {"default": "67ca3486f774", "paper_tables": "033c9c909dde", "paper_tables_improved": "e92e9f1f7d80",
-          "lee_kim_table1": "ca82593b7380", "beyond_paper": "1b914da4946e"}
+HASHES = {
+    "default": "67ca3486f774",
+    "paper_tables": "033c9c909dde",
+    "paper_tables_improved": "e92e9f1f7d80",
+    "lee_kim_table1": "ca82593b7380",
+    "beyond_paper": "1b914da4946e",
+}
 
 
 def composed(name: str, *overrides: str) -> dict:
@@ -95,16 +104,31 @@ def test_the_new_options_keep_the_record_hashes_of_existing_experiments():
     for name, digest in HASHES.items():
         assert experiment.config_digest(composed(name))[:12] == digest, name
     # their do-nothing values are left out; any other value changes the hash
-    assert experiment.config_digest(composed("paper_tables", "planner.select=random"))[:12] != HASHES["paper_tables"]
-    assert experiment.config_digest(composed("paper_tables", "generator.reject_dead_starts=true"))[:12] \
+    assert (
+        experiment.config_digest(composed("paper_tables", "planner.select=random"))[:12]
         != HASHES["paper_tables"]
-    assert experiment.config_digest(composed("lee_kim_table1", "experiment.scene_seed=0"))[:12] \
+    )
+    assert (
+        experiment.config_digest(composed("paper_tables", "generator.reject_dead_starts=true"))[:12]
+        != HASHES["paper_tables"]
+    )
+    assert (
+        experiment.config_digest(composed("lee_kim_table1", "experiment.scene_seed=0"))[:12]
         != HASHES["lee_kim_table1"]
+    )
 
 
 def test_records_carry_dead_start_and_select_and_resume_records_made_before_them(tmp_path):
-    cfg = composed("default", "generator=tiny", "experiment.problems_per_n=2", "experiment.n_values=[3]",
-                   "experiment.modes=[graph]", "progress=false", "backend=reference", f"out_dir={tmp_path}")
+    cfg = composed(
+        "default",
+        "generator=tiny",
+        "experiment.problems_per_n=2",
+        "experiment.n_values=[3]",
+        "experiment.modes=[graph]",
+        "progress=false",
+        "backend=reference",
+        f"out_dir={tmp_path}",
+    )
     first = experiment.run(cfg)
     assert first["dead_start"].notna().all() and set(first["select"]) == {"nearest"}
     path = tmp_path / "n3" / "chunk0.parquet"
@@ -151,10 +175,19 @@ def test_the_sensitivity_table_has_one_row_per_reading():
 
 
 def test_the_fixed_scene_protocol_runs_one_scene_with_randomized_runs(tmp_path):
-    cfg = composed("lee_kim_table1_scene", "experiment.n_values=[15]", "experiment.problems_per_n=2",
-                   "progress=false", f"out_dir={tmp_path}")
+    cfg = composed(
+        "lee_kim_table1_scene",
+        "experiment.n_values=[15]",
+        "experiment.problems_per_n=2",
+        "progress=false",
+        f"out_dir={tmp_path}",
+    )
     df = experiment.run(cfg)
-    assert set(df["scene_seed"]) == {0} and df["problem_hash"].nunique() == 1 and sorted(set(df["seed"])) == [0, 1]
+    assert (
+        set(df["scene_seed"]) == {0}
+        and df["problem_hash"].nunique() == 1
+        and sorted(set(df["seed"])) == [0, 1]
+    )
     ours = df[df["mode"] == "clearance"]
     assert ours["clearances"].nunique() == 1  # deterministic: the same scene, the same plan
     assert df["plan_valid"].all()
@@ -176,8 +209,9 @@ def test_the_results_check_lists_every_cell_that_differs():
     assert results.differing_cells({"t": committed}, {}) == [("t", "", "", "(block)", "(missing)")]
     # a first column that repeats (one row per size and method): rows named by the leading cells
     per_method = "| n | method | runs |\n|--:|:--|--:|\n| 15 | ours | 10 |\n| 15 | baseline | 10 |\n"
-    assert results.differing_cells({"t": per_method}, {"t": per_method.replace("| baseline | 10", "| baseline | 9")}) \
-        == [("t", "15 / baseline", "runs", "10", "9")]
+    assert results.differing_cells(
+        {"t": per_method}, {"t": per_method.replace("| baseline | 10", "| baseline | 9")}
+    ) == [("t", "15 / baseline", "runs", "10", "9")]
     doc = f"a\n<!-- results.py: t -->\n{committed}<!-- /results.py: t -->\nb\n"
     assert results.blocks(doc) == {"t": committed}
     assert results.replace_blocks(doc, {"t": fresh}) == doc.replace(committed, fresh)
@@ -187,7 +221,11 @@ def test_the_results_check_of_some_blocks_runs_only_the_sweeps_they_read():
     results = _results_module()
     assert results.runs_of(["rows"]) == ["paper_tables", "paper_tables_calibrated"]
     assert results.runs_of(["lee-kim-scene", "tables-2-3"]) == [
-        "paper_tables", "paper_tables_improved", "paper_tables_calibrated", "lee_kim_table1_scene",
-        "lee_kim_table1_scene_sampled"]
+        "paper_tables",
+        "paper_tables_improved",
+        "paper_tables_calibrated",
+        "lee_kim_table1_scene",
+        "lee_kim_table1_scene_sampled",
+    ]
     every = results.runs_of(list(results.BLOCKS))
     assert every == list(results.RUNS)  # every run feeds some block

@@ -56,14 +56,22 @@ def leftovers(folder: Path) -> list[str]:
 
 # ------------------------------------------------------------------------------------- costs
 
+
 def test_costs_at_the_bound_plan_and_beyond_it_are_refused(tmp_path, capsys):
     out = tmp_path / "p.json"
-    code, _, err = run_cli(["plan", ONE_BOX, "--transit-cost", MAX_COST, "--push-cost", MAX_COST, "--out", out], capsys)
+    code, _, err = run_cli(
+        ["plan", ONE_BOX, "--transit-cost", MAX_COST, "--push-cost", MAX_COST, "--out", out], capsys
+    )
     assert code == 0, err
     plan = json.loads(out.read_text())
     assert replay(io.load_problem(ONE_BOX), plan["moves"]).ok
-    for flag, value in (("--push-cost", MAX_COST + 1), ("--push-cost", 2**31), ("--push-cost", 2**30),
-                        ("--transit-cost", 0), ("--transit-cost", -3)):
+    for flag, value in (
+        ("--push-cost", MAX_COST + 1),
+        ("--push-cost", 2**31),
+        ("--push-cost", 2**30),
+        ("--transit-cost", 0),
+        ("--transit-cost", -3),
+    ):
         code, _, err = run_cli(["plan", ONE_BOX, flag, value, "--out", tmp_path / "q.json"], capsys)
         assert_one_line_error(code, err, flag, f"from 1 to {MAX_COST}", str(value))
     assert not (tmp_path / "q.json").exists()
@@ -86,13 +94,17 @@ def test_the_jax_kernel_agrees_with_the_reference_at_the_largest_costs():
 
 # ----------------------------------------------------------------------------------- writers
 
-@pytest.mark.parametrize("argv", [
-    ["show", ONE_BOX, "--png", "nodir/x.png"],
-    ["show", ONE_BOX, "--cost-map", "nodir/c.png"],
-    ["plan", ONE_BOX, "--gif", "nodir/x.gif"],
-    ["plan", ONE_BOX, "--out", "nodir/x.json"],
-    *([["retrieve", SCENES[0], "--gif", "nodir/x.gif"]] if SCENES else []),
-])
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["show", ONE_BOX, "--png", "nodir/x.png"],
+        ["show", ONE_BOX, "--cost-map", "nodir/c.png"],
+        ["plan", ONE_BOX, "--gif", "nodir/x.gif"],
+        ["plan", ONE_BOX, "--out", "nodir/x.json"],
+        *([["retrieve", SCENES[0], "--gif", "nodir/x.gif"]] if SCENES else []),
+    ],
+)
 def test_a_picture_or_plan_to_a_missing_folder_is_one_line_and_exit_two(argv, tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     code, _, err = run_cli(argv, capsys)
@@ -132,6 +144,7 @@ def test_stale_temporary_files_of_a_killed_writer_are_removed_on_the_next_write(
 
 # ------------------------------------------------------------------------ problem mistakes
 
+
 def test_a_cof_outside_the_footprint_is_refused_where_it_enters(tmp_path, capsys):
     text = ONE_BOX.read_text().rstrip("\n") + "\n[cof]\n"
     name = io.load_problem(ONE_BOX).movables[0].name
@@ -161,10 +174,13 @@ def test_planner_refusals_name_the_file_not_the_problem(tmp_path, capsys):
 
 # --------------------------------------------------------------------------------- big input
 
+
 def test_the_size_guard_refuses_with_the_estimate_and_the_budget(tmp_path, capsys):
     out = tmp_path / "p.json"
     code, _, err = run_cli(["plan", CORRIDOR, "--memory-budget", "1K", "--out", out], capsys)
-    assert_one_line_error(code, err, "needs about", "on jax", "on reference", "memory budget of", "--memory-budget")
+    assert_one_line_error(
+        code, err, "needs about", "on jax", "on reference", "memory budget of", "--memory-budget"
+    )
     assert not out.exists()
     code, _, err = run_cli(["plan", CORRIDOR, "--memory-budget", "lots"], capsys)
     assert_one_line_error(code, err, "--memory-budget")
@@ -185,8 +201,10 @@ def test_auto_picks_the_reference_for_small_problems_and_jax_for_large_ones(monk
     assert budget.choose_backend(small) == "reference"
     walls = np.zeros((40, 40), bool)
     walls[[0, -1], :] = walls[:, [0, -1]] = True
-    movables = tuple(replace(m, start=(m.start[0] + 3, m.start[1] + 3), goal=(m.goal[0] + 3, m.goal[1] + 3))
-                     for m in small.movables)
+    movables = tuple(
+        replace(m, start=(m.start[0] + 3, m.start[1] + 3), goal=(m.goal[0] + 3, m.goal[1] + 3))
+        for m in small.movables
+    )
     assert budget.choose_backend(Problem("room", walls, (1, 1), None, movables)) == "jax"
 
 
@@ -200,8 +218,11 @@ def test_the_guard_refuses_only_when_no_backend_fits_and_names_the_one_that_woul
     between = (est["reference"] + est["numba"]) // 2
     assert budget.choose(problem, "auto", est["jax"], "p").backend == "numba"  # the fastest on a CPU
     assert budget.choose(problem, "auto", between, "p").backend == "reference"  # numba and jax do not fit
-    with pytest.raises(InputError, match=r"needs about .* on jax, .*the reference backend would fit .*"
-                                         r"use --backend reference, or raise --memory-budget"):
+    with pytest.raises(
+        InputError,
+        match=r"needs about .* on jax, .*the reference backend would fit .*"
+        r"use --backend reference, or raise --memory-budget",
+    ):
         budget.choose(problem, "jax", between, "p")
     with pytest.raises(InputError, match="no installed backend fits"):
         budget.choose(problem, "auto", est["reference"] - 1, "p")
@@ -261,12 +282,16 @@ def test_the_progress_line_counts_the_queries_answered_and_leaves_the_plan_alone
     lines = stream.getvalue().splitlines()
     assert progress.lines == len(lines) >= 1 and lines[0].startswith("ppp-jax: planning on reference")
     assert sum(backend.counts.values()) > 0 and "push_c_paths" in backend.counts
-    queries = [PushQuery(problem.walls, m.shape, m.start, g) for m in problem.movables for g in (m.goal, m.start)]
-    assert list(CountingBackend(get_backend("reference"), piece=1).is_pushable(queries)) == \
-        list(get_backend("reference").is_pushable(queries))
+    queries = [
+        PushQuery(problem.walls, m.shape, m.start, g) for m in problem.movables for g in (m.goal, m.start)
+    ]
+    assert list(CountingBackend(get_backend("reference"), piece=1).is_pushable(queries)) == list(
+        get_backend("reference").is_pushable(queries)
+    )
 
 
 # ------------------------------------------------------------------------------------ replay
+
 
 def test_replay_keeps_its_occupancy_in_step_with_a_fresh_one_on_random_moves():
     problem = io.load_problem(ROOT / "examples" / "two_by_two.txt")
@@ -308,11 +333,15 @@ def test_replay_of_a_million_moves_takes_the_same_time_per_move_on_a_large_map()
 # ------------------------------------------------------------------------- the CLI, at random
 
 FLAG_VALUES = {
-    "--push-cost": st.integers(-3, 40), "--transit-cost": st.integers(-3, 40),
-    "--eps": st.sampled_from(["-1", "0", "2.5", "nan", "inf", "x"]), "--limit": st.integers(-2, 6).map(str),
+    "--push-cost": st.integers(-3, 40),
+    "--transit-cost": st.integers(-3, 40),
+    "--eps": st.sampled_from(["-1", "0", "2.5", "nan", "inf", "x"]),
+    "--limit": st.integers(-2, 6).map(str),
     "--planner": st.sampled_from(["elplan", "lplan", "flat", "basic", "exact", "nope"]),
-    "--state-budget": st.integers(-1, 5000).map(str), "--memory-budget": st.sampled_from(["1K", "4G", "0", "x"]),
-    "--level": st.integers(-1, 3).map(str), "--backend": st.sampled_from(["auto", "reference", "gpu"]),
+    "--state-budget": st.integers(-1, 5000).map(str),
+    "--memory-budget": st.sampled_from(["1K", "4G", "0", "x"]),
+    "--level": st.integers(-1, 3).map(str),
+    "--backend": st.sampled_from(["auto", "reference", "gpu"]),
 }
 
 
@@ -321,7 +350,7 @@ def _mutate(text: str, data: st.DataObject) -> str:
     for _ in range(data.draw(st.integers(0, 3), label="edits")):
         k = data.draw(st.integers(0, len(chars)), label="at")
         op = data.draw(st.sampled_from(["replace", "delete", "insert"]), label="op")
-        ch = data.draw(st.sampled_from(list("#@A .B[]\n0-9:,\"{}x")), label="char")
+        ch = data.draw(st.sampled_from(list('#@A .B[]\n0-9:,"{}x')), label="char")
         if op == "insert" or k == len(chars):
             chars.insert(k, ch)
         elif op == "delete":
@@ -334,13 +363,17 @@ def _mutate(text: str, data: st.DataObject) -> str:
 def _drive_cli(tmp_path: Path, data: st.DataObject, capsys) -> None:
     work = Path(tempfile.mkdtemp(dir=tmp_path))
     fmt = data.draw(st.sampled_from(["txt", "json"]), label="format")
-    problem = io.load_problem(ONE_BOX if data.draw(st.booleans(), label="which") else ROOT / "examples" / "two_by_two.txt")
+    problem = io.load_problem(
+        ONE_BOX if data.draw(st.booleans(), label="which") else ROOT / "examples" / "two_by_two.txt"
+    )
     source = io.format_text(problem) if fmt == "txt" else io.format_json(problem)
     path = work / f"p.{fmt}"
     path.write_text(_mutate(source, data))
     out = work / "out" / "plan.json" if data.draw(st.booleans(), label="nodir") else work / "plan.json"
     argv = ["plan", str(path), "--out", str(out)]
-    for flag in data.draw(st.lists(st.sampled_from(sorted(FLAG_VALUES)), max_size=3, unique=True), label="flags"):
+    for flag in data.draw(
+        st.lists(st.sampled_from(sorted(FLAG_VALUES)), max_size=3, unique=True), label="flags"
+    ):
         argv += [flag, str(data.draw(FLAG_VALUES[flag], label=flag))]
     code, _, err = run_cli(argv, capsys)
     assert code in (0, 1, 2), (argv, err)
@@ -355,7 +388,9 @@ def _drive_cli(tmp_path: Path, data: st.DataObject, capsys) -> None:
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=st.data())
-def test_the_cli_on_random_flags_and_mutated_files_exits_0_1_or_2_with_one_line_errors(tmp_path, capsys, data):
+def test_the_cli_on_random_flags_and_mutated_files_exits_0_1_or_2_with_one_line_errors(
+    tmp_path, capsys, data
+):
     _drive_cli(tmp_path, data, capsys)
 
 

@@ -27,15 +27,22 @@ SPEC.loader.exec_module(scale)
 #: Digests of seeds 0-2 drawn by the generator before the large-n settings existed (commit c2f5f24):
 #: the defaults and maze32 must keep drawing exactly these problems.
 BEFORE = {
-    "default n=3": (GeneratorConfig(movables=3), (
-        "e58941d26e971477c71c1d5861f1fa7c8a96bf7a3e07b11a8e9c70307763471b",
-        "c6ec49d222292fe2759378e683f9676dfbf6813d4df74564ad14c092e2c3ce64",
-        "d171171557044a0007ab33b7963ac9ccaed293e8614b181fd2d46e7adc1d7e0a")),
-    "maze32 n=6": (GeneratorConfig(height=32, width=32, room_size=(5, 8), corridor_width=3, narrow_bias=1.0,
-                                   movables=6), (
-        "7e3ae7476e48a0efe09f38d8c0b5e3d489528f876ecf87a3b093bb35de8c129e",
-        "ce6996d4c8d8a95b27fbd118b5660dc0791eceea0e63eb03fbc109f5ce49dc07",
-        "db5fe6ea29119986f26be8dc70636bac0461f2b510f47a08937ca82cf4692a9e")),
+    "default n=3": (
+        GeneratorConfig(movables=3),
+        (
+            "e58941d26e971477c71c1d5861f1fa7c8a96bf7a3e07b11a8e9c70307763471b",
+            "c6ec49d222292fe2759378e683f9676dfbf6813d4df74564ad14c092e2c3ce64",
+            "d171171557044a0007ab33b7963ac9ccaed293e8614b181fd2d46e7adc1d7e0a",
+        ),
+    ),
+    "maze32 n=6": (
+        GeneratorConfig(height=32, width=32, room_size=(5, 8), corridor_width=3, narrow_bias=1.0, movables=6),
+        (
+            "7e3ae7476e48a0efe09f38d8c0b5e3d489528f876ecf87a3b093bb35de8c129e",
+            "ce6996d4c8d8a95b27fbd118b5660dc0791eceea0e63eb03fbc109f5ce49dc07",
+            "db5fe6ea29119986f26be8dc70636bac0461f2b510f47a08937ca82cf4692a9e",
+        ),
+    ),
 }
 
 
@@ -48,15 +55,25 @@ def test_existing_configs_draw_the_same_problems_as_before():
     be = backend()
     for what, (cfg, digests) in BEFORE.items():
         seeds = range(2 if cfg.height < 32 else 1)  # maze32's filters reject many draws: one seed
-        assert tuple(random_problem(cfg, seed, backend=be).digest for seed in seeds) == digests[:len(seeds)], what
+        assert (
+            tuple(random_problem(cfg, seed, backend=be).digest for seed in seeds) == digests[: len(seeds)]
+        ), what
 
 
 def test_names_beyond_62_are_unique_and_the_first_62_unchanged():
     assert [movable_name(k) for k in range(62)] == list(NAMES)
     names = [movable_name(k) for k in range(200)]
     assert len(set(names)) == 200 and movable_name(62) == "m62"
-    cfg = GeneratorConfig(height=32, width=32, rooms=(2, 2), room_size=(10, 13), movables=70,
-                          shapes=(("1x1", 1.0),), require_pushable_alone=False, nontrivial=False)
+    cfg = GeneratorConfig(
+        height=32,
+        width=32,
+        rooms=(2, 2),
+        room_size=(10, 13),
+        movables=70,
+        shapes=(("1x1", 1.0),),
+        require_pushable_alone=False,
+        nontrivial=False,
+    )
     p = random_problem(cfg, 0)
     assert len(p.movables) == 70 and problem_errors(p) == [] and p.movables[-1].name == "m69"
     assert io.parse_json(io.format_json(p)).digest == p.digest  # JSON holds any name
@@ -64,8 +81,17 @@ def test_names_beyond_62_are_unique_and_the_first_62_unchanged():
         io.format_text(p)  # the text format holds one character a movable
 
 
-@pytest.mark.parametrize("bad", [dict(narrow_bias=-1.5), dict(goal_radius=-1), dict(repair_rounds=-1),
-                                 dict(corridor_margin=-2), dict(wall_margin=-1), dict(movables=0)])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        dict(narrow_bias=-1.5),
+        dict(goal_radius=-1),
+        dict(repair_rounds=-1),
+        dict(corridor_margin=-2),
+        dict(wall_margin=-1),
+        dict(movables=0),
+    ],
+)
 def test_bad_large_n_settings_are_refused(bad):
     with pytest.raises(ValueError):
         GeneratorConfig(**bad)
@@ -76,13 +102,22 @@ def test_rooms64_draws_what_it_says():
     cell or wall_margin of a wall, every movable pushable alone (the filter, after the repair)."""
     be = backend()
     cfg = scale.scaled("rooms64", 32, 12)
-    assert (cfg.height, cfg.rooms, cfg.goal_radius, cfg.narrow_bias, cfg.wall_margin) == (32, (2, 2), 4, -1.0, 1)
+    assert (cfg.height, cfg.rooms, cfg.goal_radius, cfg.narrow_bias, cfg.wall_margin) == (
+        32,
+        (2, 2),
+        4,
+        -1.0,
+        1,
+    )
     from scipy import ndimage
 
     for seed in range(2):
         p = random_problem(cfg, seed, backend=be)
-        near = ndimage.binary_dilation(generate.narrow_cells(p.walls, cfg.corridor_width), np.ones((3, 3), bool),
-                                       iterations=cfg.corridor_margin)
+        near = ndimage.binary_dilation(
+            generate.narrow_cells(p.walls, cfg.corridor_width),
+            np.ones((3, 3), bool),
+            iterations=cfg.corridor_margin,
+        )
         near |= ndimage.binary_dilation(p.walls, np.ones((3, 3), bool), iterations=cfg.wall_margin)
         for m in p.movables:
             assert abs(m.start[0] - m.goal[0]) + abs(m.start[1] - m.goal[1]) <= cfg.goal_radius
@@ -146,11 +181,31 @@ def test_64_movables_on_64x64_end_in_60_s_with_the_graph_in_5_s(seed):
 
 @pytest.mark.slow
 def test_the_scale_table_runs_each_cell_in_its_own_process():
-    done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "scale.py"), "--n", "6", "10", "--sizes", "32",
-                           "--seeds", "0", "--timeout", "60"], capture_output=True, text=True, check=True, timeout=600,
-                          env={**os.environ, "PYTHONPATH": str(ROOT)})  # this checkout's package
-    rows = [line for line in done.stdout.splitlines()
-            if line.startswith(("| rooms64 | 6 | 32 |", "| rooms64 | 10 | 32 |"))]  # not the summary
+    done = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "benchmarks" / "scale.py"),
+            "--n",
+            "6",
+            "10",
+            "--sizes",
+            "32",
+            "--seeds",
+            "0",
+            "--timeout",
+            "60",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=600,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )  # this checkout's package
+    rows = [
+        line
+        for line in done.stdout.splitlines()
+        if line.startswith(("| rooms64 | 6 | 32 |", "| rooms64 | 10 | 32 |"))
+    ]  # not the summary
     assert len(rows) == 2 and all("| solved |" in r or "| unsolvable |" in r for r in rows), done.stdout
 
 
@@ -191,7 +246,9 @@ def test_256_movables_on_128x128_with_near_goals_plan_in_60_s():
     2 GiB; most pair tests settled without a kernel call."""
     backend()
     out = fresh_cell("big:near", 256, 128, 0, 60)
-    assert out["status"] == "solved" and out["total_s"] <= 60 and out["graph_s"] <= 5 and out["peak_mib"] < 2048
+    assert (
+        out["status"] == "solved" and out["total_s"] <= 60 and out["graph_s"] <= 5 and out["peak_mib"] < 2048
+    )
     assert out["settled"] > 0.95 and out["gen_s"] < 0.1 * out["plan_s"]
 
 

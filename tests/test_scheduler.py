@@ -29,7 +29,18 @@ FIXTURE = ROOT / "tests" / "fixtures" / "records_small.parquet"
 GOLDEN = ROOT / "tests" / "fixtures" / "golden_plans.json"
 JOB_KEYS = ("planner", "null_graph", "limit")
 #: What must not depend on the batch: everything but the times.
-SAME = ("status", "planner", "backend", "moves", "segments", "problem_class", "reason", "failure", "counters", "facts")
+SAME = (
+    "status",
+    "planner",
+    "backend",
+    "moves",
+    "segments",
+    "problem_class",
+    "reason",
+    "failure",
+    "counters",
+    "facts",
+)
 
 
 class CallCounter:
@@ -57,16 +68,20 @@ def golden() -> list[tuple[Problem, dict, dict]]:
     df = pd.read_parquet(FIXTURE)
     df = df[(df["experiment"] == "fixture-small") & df["n"].isin([3, 4])]  # as make_golden_plans.py
     problems = {p.name: p for p in (parse_json(text, "fixture") for text in df["problem_json"])}
-    out = [(problems[g["problem"]], {k: g[k] for k in JOB_KEYS if k in g}, g)
-           for g in json.loads(GOLDEN.read_text())]
+    out = [
+        (problems[g["problem"]], {k: g[k] for k in JOB_KEYS if k in g}, g)
+        for g in json.loads(GOLDEN.read_text())
+    ]
     assert {g["status"] for _, _, g in out} == {"solved", "unsolvable", "limit"}
     assert any(g["counters"]["perturbed_movables"] for _, _, g in out)
     return out
 
 
 def recorded(result) -> dict:
-    return {k: getattr(result, k) for k in ("status", "moves", "reason", "failure", "problem_class", "counters",
-                                            "facts")}
+    return {
+        k: getattr(result, k)
+        for k in ("status", "moves", "reason", "failure", "problem_class", "counters", "facts")
+    }
 
 
 def same(result) -> dict:
@@ -128,8 +143,14 @@ def test_bad_input_and_a_failing_backend_end_only_their_own_search(golden):
                 raise AttributeError("no contacts today")
             return super().__getattr__(attr)
 
-    done = schedule([plan_steps(p, "elplan", "reference", limit=0), plan_steps(p, "elplan", "reference"),
-                     plan_steps(p, "flat", "reference")], Failing())
+    done = schedule(
+        [
+            plan_steps(p, "elplan", "reference", limit=0),
+            plan_steps(p, "elplan", "reference"),
+            plan_steps(p, "flat", "reference"),
+        ],
+        Failing(),
+    )
     assert isinstance(done[0].error, InputError)
     assert done[1].value.status == "error" and "no contacts today" in done[1].value.reason
     assert done[2].value.status == plan_problem(p, planner="flat").status != "error"
@@ -154,8 +175,17 @@ def without_times(row: dict) -> dict:
 
 def tiny_config() -> dict:
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
-        composed = compose("config", overrides=["generator=tiny", "experiment.problems_per_n=2", "backend=reference",
-                                                "n=3", "chunk=0", "progress=false"])
+        composed = compose(
+            "config",
+            overrides=[
+                "generator=tiny",
+                "experiment.problems_per_n=2",
+                "backend=reference",
+                "n=3",
+                "chunk=0",
+                "progress=false",
+            ],
+        )
     plain = OmegaConf.to_container(composed, resolve=False)
     plain.pop("hydra", None)
     return OmegaConf.to_container(OmegaConf.create(plain), resolve=True)
@@ -190,13 +220,19 @@ def test_several_chunks_in_one_schedule_give_each_chunks_records(golden):
     """pushing_task.plan_chunks: the searches of chunks of two n in ONE schedule, fewer backend calls
     than a schedule per chunk, the same records."""
     cfg = tiny_config()
-    by_n = {n: dict(enumerate(dict.fromkeys(p for p, _, _ in golden if len(p.movables) == n))) for n in (3, 4)}
+    by_n = {
+        n: dict(enumerate(dict.fromkeys(p for p, _, _ in golden if len(p.movables) == n))) for n in (3, 4)
+    }
     chunks = [pushing_task.Chunk(cfg, n, n, "digest", problems) for n, problems in by_n.items()]
     apart, together = CallCounter(), CallCounter()
-    each = [pushing_task.plan_chunk(cfg, n, chunk, digest, apart, problems) for cfg, n, chunk, digest, problems in chunks]
+    each = [
+        pushing_task.plan_chunk(cfg, n, chunk, digest, apart, problems)
+        for cfg, n, chunk, digest, problems in chunks
+    ]
     both = pushing_task.plan_chunks(chunks, together)
-    assert [{i: [without_times(r) for r in rows] for i, rows in out.items()} for out in both] == \
-        [{i: [without_times(r) for r in rows] for i, rows in out.items()} for out in each]
+    assert [{i: [without_times(r) for r in rows] for i, rows in out.items()} for out in both] == [
+        {i: [without_times(r) for r in rows] for i, rows in out.items()} for out in each
+    ]
     assert {r["n"] for out in both for rows in out.values() for r in rows} == {3, 4}
     assert together.calls < apart.calls
 

@@ -89,15 +89,23 @@ class Toy:
 
     name = "toy"
 
-    def __init__(self, problem: Problem, pushable: Callable[[str, Cell, Frozen], bool] = lambda *_: True,
-                 dead: Callable[[str, Cell, Cell], bool] = lambda *_: False,
-                 hoods: dict[str, dict[Cell, int]] | None = None) -> None:
+    def __init__(
+        self,
+        problem: Problem,
+        pushable: Callable[[str, Cell, Frozen], bool] = lambda *_: True,
+        dead: Callable[[str, Cell, Cell], bool] = lambda *_: False,
+        hoods: dict[str, dict[Cell, int]] | None = None,
+    ) -> None:
         self.problem = problem
         self.pushable = pushable
         self.dead = dead
         self.hoods = hoods or {}
-        self.log: dict[str, list] = {"is_pushable": [], "reachable_contacts": [], "push_c_paths": [],
-                                     "neighbourhoods": []}
+        self.log: dict[str, list] = {
+            "is_pushable": [],
+            "reachable_contacts": [],
+            "push_c_paths": [],
+            "neighbourhoods": [],
+        }
 
     def moving(self, q: PushQuery) -> str:
         return next(m.name for m in self.problem.movables if m.shape == q.shape)
@@ -132,7 +140,9 @@ class Toy:
         out = []
         for q in queries:
             end = q.robot_goal if q.robot_goal is not None else self.free_contacts(q)[0]
-            self.log["push_c_paths"].append((self.moving(q), q.start, q.goal, q.robot_start, q.robot_goal, end))
+            self.log["push_c_paths"].append(
+                (self.moving(q), q.start, q.goal, q.robot_start, q.robot_goal, end)
+            )
             steps = () if (q.start == q.goal and end == q.robot_start) else (Step("U", q.goal, end),)
             out.append(CPath(q.start, q.robot_start, steps, len(steps)))
         return out
@@ -144,8 +154,11 @@ class Toy:
     @staticmethod
     def free_contacts(q: PushQuery) -> tuple[Cell, ...]:
         h, w = q.obstacles.shape
-        return tuple(c for c in contact_cells(q.shape, q.goal)
-                     if 0 <= c[0] < h and 0 <= c[1] < w and not q.obstacles[c])
+        return tuple(
+            c
+            for c in contact_cells(q.shape, q.goal)
+            if 0 <= c[0] < h and 0 <= c[1] < w and not q.obstacles[c]
+        )
 
 
 def moved_names(toy: Toy) -> list[str]:
@@ -184,7 +197,9 @@ def test_only_zero_in_degree_movables_are_candidates():
 
 def test_a_dead_end_backtracks_once_and_counts_every_contact_tried():
     problem = toy_problem()
-    first = contact_cells(problem.movables[problem.index("C")].shape, problem.movables[problem.index("C")].goal)[0]
+    first = contact_cells(
+        problem.movables[problem.index("C")].shape, problem.movables[problem.index("C")].goal
+    )[0]
     assert first == (4, 6)
     # From C's first goal contact nothing else can be reached: Plan() at level 2 fails, level 1 tries
     # C's second contact.
@@ -339,8 +354,11 @@ def test_elplan_fails_without_an_admissible_candidate():
     problem = toy_problem()
     pushable = blockers(problem)
     # every candidate of C is a trap point (C cannot reach its goal alone from it)
-    toy = Toy(problem, lambda m, s, fr: pushable(m, s, fr) and not (m == "C" and s != problem.movables[2].start),
-              hoods=hoods(problem))
+    toy = Toy(
+        problem,
+        lambda m, s, fr: pushable(m, s, fr) and not (m == "C" and s != problem.movables[2].start),
+        hoods=hoods(problem),
+    )
     result = plan_elplan(problem, toy)
     assert result.status == "unsolvable" and "no admissible perturbation of 'C'" in result.reason
     assert result.failure == "no admissible perturbation within eps"
@@ -391,14 +409,18 @@ POCKET = """
 def goal_cycle(problem: Problem) -> Callable[[str, Cell, Frozen], bool]:
     """A and B each need the other away from its goal (GPG A -> B and B -> A); nothing blocks a start."""
     goals = {m.name: m.goal for m in problem.movables}
-    return lambda m, s, fr: not ((m == "A" and ("B", goals["B"]) in fr) or (m == "B" and ("A", goals["A"]) in fr))
+    return lambda m, s, fr: (
+        not ((m == "A" and ("B", goals["B"]) in fr) or (m == "B" and ("A", goals["A"]) in fr))
+    )
 
 
 def test_elplan_names_a_goal_goal_cycle():
     problem = toy_problem()
     result = plan_elplan(problem, Toy(problem, goal_cycle(problem), hoods=hoods(problem)))
     assert (result.status, result.failure) == ("unsolvable", "goal-goal cycle")
-    assert "goal precedence graph has the cycle" in result.reason and result.counters["perturbed_movables"] == 0
+    assert (
+        "goal precedence graph has the cycle" in result.reason and result.counters["perturbed_movables"] == 0
+    )
 
 
 def test_elplan_names_a_cycle_whose_blockers_it_cannot_reach():
@@ -408,7 +430,9 @@ def test_elplan_names_a_cycle_whose_blockers_it_cannot_reach():
     goal_a = problem.movables[problem.index("A")].goal
     # A at its start blocks B (IPG A -> B, beta(A) = 1) and B must precede A (GPG B -> A): a cycle
     # that perturbing A would break, but the robot reaches no movable
-    toy = Toy(problem, lambda m, s, fr: m != "B" or not ({("A", start_a), ("A", goal_a)} & fr), hoods=hoods(problem))
+    toy = Toy(
+        problem, lambda m, s, fr: m != "B" or not ({("A", start_a), ("A", goal_a)} & fr), hoods=hoods(problem)
+    )
     result = plan_elplan(problem, toy)
     assert (result.status, result.failure) == ("unsolvable", "no reachable blocker")
     assert toy.log["neighbourhoods"] == []
@@ -426,7 +450,11 @@ def test_elplan_names_a_selected_movable_that_cannot_move():
 def test_elplan_names_an_acyclic_graph_that_lplan_cannot_solve():
     problem = toy_problem()
     result = plan_elplan(problem, Toy(problem, dead=lambda m, robot, c: m == "B", hoods=hoods(problem)))
-    assert (result.status, result.failure, result.problem_class) == ("unsolvable", "acyclic but LPLAN failed", "unsolved")
+    assert (result.status, result.failure, result.problem_class) == (
+        "unsolvable",
+        "acyclic but LPLAN failed",
+        "unsolved",
+    )
     assert result.facts["graph_acyclic"] and result.counters["plan_calls"] > 0
 
 

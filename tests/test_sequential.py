@@ -54,7 +54,9 @@ def test_sequential_solves_what_elplan_cannot():
     assert plan_problem(p, "elplan").status == "unsolvable"
     result = solved(plan_problem(p, "sequential"), p)
     c = result.counters
-    assert c["expanded"] >= 1 and c["generated"] >= c["duplicates"] and c["forward_map_queries"] >= c["expanded"]
+    assert (
+        c["expanded"] >= 1 and c["generated"] >= c["duplicates"] and c["forward_map_queries"] >= c["expanded"]
+    )
     assert c["cost_map_queries"] == len(p.movables) and c["push_c_path_calls"] == len(result.segments) >= 2
 
 
@@ -74,7 +76,9 @@ def test_sequential_proves_the_corner_trap_unsolvable():
 def test_budgets_end_the_search_with_limit():
     p = tiny_random(96)
     result = plan_problem(p, "sequential", node_budget=1)
-    assert result.status == "limit" and "node budget of 1" in result.reason and result.counters["expanded"] == 1
+    assert (
+        result.status == "limit" and "node budget of 1" in result.reason and result.counters["expanded"] == 1
+    )
     result = plan_problem(p, "sequential", time_budget=1e-9)
     assert result.status == "limit" and "time budget" in result.reason
     with pytest.raises(InputError, match="node budget"):
@@ -101,7 +105,10 @@ def test_every_planner_looks_at_the_clock_and_stops_with_limit(planner, monkeypa
 
     monkeypatch.setattr(scheduler.Deadline, "passed", passed)
     linear = problem("flat")
-    assert plan_problem(linear, planner, time_budget=None).status != "limit" or planner in ("sequential", "auto")
+    assert plan_problem(linear, planner, time_budget=None).status != "limit" or planner in (
+        "sequential",
+        "auto",
+    )
     looks.clear()
     result = plan_problem(linear, planner, time_budget=7.5)
     assert result.status == "limit" and "time budget of 7.5 s reached" in result.reason, result.reason
@@ -112,11 +119,16 @@ def test_the_time_budget_defaults_to_60_s_for_sequential_and_auto_only(capsys):
     from ppp_jax.planners.run import time_limit
     from ppp_jax.planners.sequential import DEFAULT_TIME_BUDGET
 
-    assert [time_limit(p, None) for p in ("sequential", "auto", "elplan", "lplan")] == [DEFAULT_TIME_BUDGET] * 2 + [None] * 2
+    assert [time_limit(p, None) for p in ("sequential", "auto", "elplan", "lplan")] == [
+        DEFAULT_TIME_BUDGET
+    ] * 2 + [None] * 2
     assert time_limit("elplan", 5) == 5.0
     assert main(["plan", str(PAPER / "dead_end.txt"), "--planner", "auto", "--backend", "reference"]) == 0
     header = capsys.readouterr().err.splitlines()[0]
-    assert header.startswith("ppp-jax: dead_end: ") and f"planner auto, time budget {DEFAULT_TIME_BUDGET:g} s" in header
+    assert (
+        header.startswith("ppp-jax: dead_end: ")
+        and f"planner auto, time budget {DEFAULT_TIME_BUDGET:g} s" in header
+    )
     assert main(["plan", str(PAPER / "dead_end.txt"), "--backend", "reference"]) == 0
     assert "planner elplan, no time budget (Plan() call limit " in capsys.readouterr().err
 
@@ -138,7 +150,11 @@ def test_a_time_budget_holds_within_ten_percent_on_a_big_map():
     for planner, seconds in (("sequential", 5.0), ("sequential", 10.0), ("auto", 5.0)):
         result = plan_problem(big, planner, backend=backend, time_budget=seconds)
         spent = sum(v for k, v in result.timings.items() if k != "kernel_s")
-        assert result.status in ("limit", "solved") and spent <= 1.1 * seconds, (planner, seconds, result.timings)
+        assert result.status in ("limit", "solved") and spent <= 1.1 * seconds, (
+            planner,
+            seconds,
+            result.timings,
+        )
 
 
 def test_auto_reports_its_stage():
@@ -147,12 +163,19 @@ def test_auto_reports_its_stage():
     assert first.planner == "auto" and first.counters["stage"] == AUTO_STAGES.index("elplan") + 1
     assert first.facts["elplan_solved"] and "sequential_solved" not in first.facts
     hard = tiny_random(96)
-    middle = solved(plan_problem(hard, "auto"), hard)  # ELPLAN fails, ELPLAN-k's perturbation search solves it
+    middle = solved(
+        plan_problem(hard, "auto"), hard
+    )  # ELPLAN fails, ELPLAN-k's perturbation search solves it
     assert middle.counters["stage"] == AUTO_STAGES.index("elplan-k") + 1
     assert middle.facts == {**middle.facts, "elplan_solved": False, "elplan-k_solved": True}
     last = solved(plan_problem(hard, "auto", perturbation_budget=1), hard)  # ELPLAN-k stopped at once
     assert last.counters["stage"] == AUTO_STAGES.index("sequential") + 1
-    assert last.facts == {**last.facts, "elplan_solved": False, "elplan-k_solved": False, "sequential_solved": True}
+    assert last.facts == {
+        **last.facts,
+        "elplan_solved": False,
+        "elplan-k_solved": False,
+        "sequential_solved": True,
+    }
     assert last.counters["plan_calls"] >= 0 and last.counters["expanded"] >= 1  # both stages' counters
     trap = plan_problem(problem("corner_trap"), "auto")
     assert trap.status == "unsolvable" and "elplan:" in trap.reason and "sequential:" in trap.reason
@@ -315,7 +338,10 @@ def test_the_assignment_bound_proves_at_once_that_two_boxes_cannot_share_one_rea
     assert with_bound.status == "unsolvable" and with_bound.counters["expanded"] == 0
     assert "no assignment of the goals of group 'boxes'" in with_bound.reason
     auto = plan_problem(p, "auto")  # the ELPLAN stages' verdicts cover the problem's own assignment only
-    assert auto.status == "unsolvable" and "alone under this assignment of the groups' goals; elplan-k" in auto.reason
+    assert (
+        auto.status == "unsolvable"
+        and "alone under this assignment of the groups' goals; elplan-k" in auto.reason
+    )
     without = plan_sequential(p, get_backend("reference"), bound=False)
     assert without.status == "unsolvable" and without.counters["expanded"] > 100
     assert plan_problem(p, "exact").status == "unsolvable"
@@ -326,7 +352,9 @@ def test_the_assignment_bound_is_a_lower_bound_above_the_least_distances(seed):
     """On tiny problems whose two boxes are one group: h at the start (bound on) is at least h with
     each box's least distance (bound off) and at most the optimal plan's cost (exact, unit costs)."""
     base = tiny_random(seed)
-    p = dataclasses.replace(base, movables=tuple(dataclasses.replace(m, group="boxes") for m in base.movables))
+    p = dataclasses.replace(
+        base, movables=tuple(dataclasses.replace(m, group="boxes") for m in base.movables)
+    )
     ref = get_backend("reference")
     on, off = (estimates(p, ref, Costs(), SearchStats(), bound=b).h(p.start.anchors) for b in (True, False))
     exact = plan_problem(p, "exact")
@@ -363,7 +391,9 @@ def tiny_group(seed: int) -> Problem:
     free = [(int(r), int(c)) for r, c in np.argwhere(~walls)]
     while True:
         k = rng.permutation(len(free))[:7]
-        boxes = tuple(Movable(n, Shape(((0, 0),)), free[k[1 + i]], free[k[4 + i]], "boxes") for i, n in enumerate("ABC"))
+        boxes = tuple(
+            Movable(n, Shape(((0, 0),)), free[k[1 + i]], free[k[4 + i]], "boxes") for i, n in enumerate("ABC")
+        )
         p = Problem(f"group{seed}", walls, free[k[0]], None, boxes)
         if not problem_errors(p):
             return p

@@ -95,9 +95,16 @@ def test_replay_agrees_with_apply_move_on_random_walks_of_odd_shapes():
 #        #
 ##########
 """)
-    shapes = (Shape(((0, 0), (0, 1), (0, 2))), Shape(((0, 0), (1, 0), (1, 1)), cof=(1.0, 1.0)),
-              Shape(((0, 0), (0, 1), (1, 0), (1, 1))), Shape(((0, 0), (1, -1), (1, 0))))
-    movables = tuple(Movable(f"M{i}", s, a, a) for i, (s, a) in enumerate(zip(shapes, ((1, 2), (3, 3), (4, 7), (1, 7)), strict=True)))
+    shapes = (
+        Shape(((0, 0), (0, 1), (0, 2))),
+        Shape(((0, 0), (1, 0), (1, 1)), cof=(1.0, 1.0)),
+        Shape(((0, 0), (0, 1), (1, 0), (1, 1))),
+        Shape(((0, 0), (1, -1), (1, 0))),
+    )
+    movables = tuple(
+        Movable(f"M{i}", s, a, a)
+        for i, (s, a) in enumerate(zip(shapes, ((1, 2), (3, 3), (4, 7), (1, 7)), strict=True))
+    )
     problem = Problem("walk", walls, (5, 1), None, movables)
     rng = random.Random(7)
     letters = "udlrUDLRx"
@@ -119,5 +126,13 @@ def test_replay_agrees_with_apply_move_on_random_walks_of_odd_shapes():
         configs, error_index, reason, pushed = _judge_move_by_move(problem, moves)
         assert (r.configs, r.error_index, r.reason, r.pushes) == (configs, error_index, reason, pushed), moves
         assert r.transits == len(r.configs) - 1 - r.pushes
-        checked, pushes, invalid = checked + len(moves), pushes + r.pushes, invalid + (r.error_index is not None)
-    assert pushes > 100 and checked > 2000 and invalid > 10, (pushes, checked, invalid)  # the walks did push and err
+        checked, pushes, invalid = (
+            checked + len(moves),
+            pushes + r.pushes,
+            invalid + (r.error_index is not None),
+        )
+    assert pushes > 100 and checked > 2000 and invalid > 10, (
+        pushes,
+        checked,
+        invalid,
+    )  # the walks did push and err

@@ -22,8 +22,15 @@ def sweep(tmp_path: Path, *overrides: str, check: bool = True) -> subprocess.Com
     runs the documented sweeps: the entry point's ``__main__`` block, Hydra and its exit code)."""
     flags = [o for o in overrides if o.startswith("-")]
     overrides = tuple(o for o in overrides if not o.startswith("-"))
-    cmd = [str(ROOT / "experiments" / "sweep.py"), *flags, f"out_dir={tmp_path / 'rec'}",
-           f"hydra.sweep.dir={tmp_path / 'multirun'}", f"hydra.run.dir={tmp_path / 'run'}", *TINY, *overrides]
+    cmd = [
+        str(ROOT / "experiments" / "sweep.py"),
+        *flags,
+        f"out_dir={tmp_path / 'rec'}",
+        f"hydra.sweep.dir={tmp_path / 'multirun'}",
+        f"hydra.run.dir={tmp_path / 'run'}",
+        *TINY,
+        *overrides,
+    ]
     proc = subprocess.CompletedProcess(cmd, *hydra_app(cmd, tmp_path))
     if check:
         assert proc.returncode == 0, proc.stderr[-3000:]
@@ -48,15 +55,20 @@ def comparable(df):
     import json
 
     out = df.drop(columns=TIMES).sort_values(["n", "index", "mode"]).reset_index(drop=True)
-    out["config"] = [json.dumps({k: v for k, v in json.loads(c).items() if k != "out_dir"}, sort_keys=True)
-                     for c in out["config"]]
+    out["config"] = [
+        json.dumps({k: v for k, v in json.loads(c).items() if k != "out_dir"}, sort_keys=True)
+        for c in out["config"]
+    ]
     return out
 
 
 def test_multirun_writes_one_record_file_per_job_and_every_plan_replays(small_run):
     tmp_path, proc = small_run
     files = sorted((tmp_path / "rec").rglob("*.parquet"))
-    assert [f.relative_to(tmp_path / "rec").as_posix() for f in files] == ["n2/chunk0.parquet", "n3/chunk0.parquet"]
+    assert [f.relative_to(tmp_path / "rec").as_posix() for f in files] == [
+        "n2/chunk0.parquet",
+        "n3/chunk0.parquet",
+    ]
     df = records.read([tmp_path / "rec"])
     assert len(df) == 2 * 2 * 2  # n values x problems x modes
     assert set(df["status"]) <= set(records.OUTCOMES)
@@ -84,8 +96,13 @@ def test_a_failing_problem_becomes_an_error_row_the_rest_survive_and_the_sweep_s
     assert proc.returncode == 3 and summary in proc.stderr.strip().splitlines()[-1], proc.stderr[-2000:]
     assert "Traceback" not in proc.stderr and "Error rows (left out of every statistic)" in proc.stdout
     # allow_errors: exit 0, the same records resumed (it does not change the config hash)
-    again = sweep(tmp_path, "experiment.n_values=[2]", "experiment.fail_index=1", "experiment.allow_errors=true",
-                  "tables.print=false")
+    again = sweep(
+        tmp_path,
+        "experiment.n_values=[2]",
+        "experiment.fail_index=1",
+        "experiment.allow_errors=true",
+        "tables.print=false",
+    )
     assert "0 problems planned, 4 rows resumed" in again.stdout and summary in again.stderr
 
 
@@ -115,8 +132,9 @@ def test_paper_tables_runs_its_jobs_on_every_core_largest_n_first():
 
     with initialize_config_dir(config_dir=str(ROOT / "conf"), version_base="1.3"):
         cfg = compose("config", overrides=["experiment=paper_tables"], return_hydra_config=True)
-        alone = compose("config", overrides=["experiment=paper_tables", "hydra/launcher=basic"],
-                        return_hydra_config=True)
+        alone = compose(
+            "config", overrides=["experiment=paper_tables", "hydra/launcher=basic"], return_hydra_config=True
+        )
     assert "JoblibLauncher" in cfg.hydra.launcher._target_ and cfg.hydra.launcher.n_jobs == -1
     assert "BasicLauncher" in alone.hydra.launcher._target_
     assert cfg.hydra.sweeper.params.n == "range(10,2,-1)" and cfg.experiment.n_values == list(range(3, 11))
@@ -135,8 +153,13 @@ def test_lee_kim_table1_experiment_records_every_method_and_prints_table1(tmp_pa
     from ppp_jax import budget
     from ppp_jax.tabletop.motion import BACKENDS
 
-    proc = sweep(tmp_path, "experiment=lee_kim_table1", "experiment.n_values=[15]", "tables.bootstrap=50",
-                 "backend=auto")
+    proc = sweep(
+        tmp_path,
+        "experiment=lee_kim_table1",
+        "experiment.n_values=[15]",
+        "tables.bootstrap=50",
+        "backend=auto",
+    )
     df = records.read([tmp_path / "rec"])
     assert sorted(df["mode"].unique()) == ["clearance", "srivastava"] and len(df) == 4
     assert (df["status"] == "solved").all() and df["plan_valid"].all()
@@ -149,8 +172,15 @@ def test_lee_kim_table1_experiment_records_every_method_and_prints_table1(tmp_pa
 @pytest.mark.slow
 def test_ray_launcher_in_local_mode_runs_the_sweep(tmp_path):
     pytest.importorskip("hydra_plugins.hydra_ray_launcher")
-    sweep(tmp_path, "-m", "n=2", "chunk=0", "hydra/launcher=ray", "+hydra.launcher.ray.init.num_cpus=1",
-          "tables.print=false")
+    sweep(
+        tmp_path,
+        "-m",
+        "n=2",
+        "chunk=0",
+        "hydra/launcher=ray",
+        "+hydra.launcher.ray.init.num_cpus=1",
+        "tables.print=false",
+    )
     assert len(records.read([tmp_path / "rec"])) == 4
 
 
@@ -171,7 +201,9 @@ def test_backend_auto_is_numba_on_a_cpu_when_installed_else_jax(monkeypatch, tmp
     assert configs.validate(plain)["backend"]["name"] == ("numba" if has_numba else "jax")
     assert budget.choose_backend(corridor) == ("numba" if has_numba else "reference")
     monkeypatch.setattr(budget, "available", lambda module: module != "numba")
-    assert configs.validate(plain)["backend"]["name"] == "jax" and budget.choose_backend(corridor) == "reference"
+    assert (
+        configs.validate(plain)["backend"]["name"] == "jax" and budget.choose_backend(corridor) == "reference"
+    )
     monkeypatch.setattr(budget, "available", lambda module: True)
     monkeypatch.setenv("JAX_PLATFORMS", "cuda,cpu")  # an accelerator: JAX's batched path
     assert configs.validate(plain)["backend"]["name"] == "jax"

@@ -25,13 +25,41 @@ NS = [3, 4]
 def rec(n: int, index: int, mode: str = "graph", **values) -> dict:
     """One record with neutral defaults; ``values`` override columns."""
     row = {k: None for k in records.COLUMNS}
-    row.update(experiment="t", config_hash="h", n=n, chunk=0, index=index, seed=index, attempt=0,
-               problem=f"n{n}-{index}", problem_hash=f"{n}-{index}", mode=mode, planner="elplan",
-               backend="reference", status="unsolvable", problem_class="unsolved", graph_acyclic=True,
-               plan_calls=0, backtracks=0, push_c_path_calls=0, contact_queries=0, is_pushable_calls=0,
-               perturbed_movables=0, perturbation_pushes=0, limit=n**3, precedence_s=0.0, perturb_s=0.0,
-               search_s=0.0, paths_s=0.0, total_s=0.0, moves="", problem_json="{}", config="{}",
-               versions="{}", git_revision="x")
+    row.update(
+        experiment="t",
+        config_hash="h",
+        n=n,
+        chunk=0,
+        index=index,
+        seed=index,
+        attempt=0,
+        problem=f"n{n}-{index}",
+        problem_hash=f"{n}-{index}",
+        mode=mode,
+        planner="elplan",
+        backend="reference",
+        status="unsolvable",
+        problem_class="unsolved",
+        graph_acyclic=True,
+        plan_calls=0,
+        backtracks=0,
+        push_c_path_calls=0,
+        contact_queries=0,
+        is_pushable_calls=0,
+        perturbed_movables=0,
+        perturbation_pushes=0,
+        limit=n**3,
+        precedence_s=0.0,
+        perturb_s=0.0,
+        search_s=0.0,
+        paths_s=0.0,
+        total_s=0.0,
+        moves="",
+        problem_json="{}",
+        config="{}",
+        versions="{}",
+        git_revision="x",
+    )
     row.update(values)
     return row
 
@@ -47,22 +75,77 @@ def times(prec: float, pert: float, search: float, paths: float, total: float) -
 @pytest.fixture(scope="module")
 def hand() -> pd.DataFrame:
     """n=3: linear / eps-linear / misclassified / at the limit; n=4: two linear; null mode at n=3 only."""
-    return records.frame([
-        rec(3, 0, **solved(), plan_calls=3, push_c_path_calls=3, is_pushable_calls=12,
-            **times(1, 0, 0.5, 0.5, 2), exact_solvable=True, exact_linear=True),
-        rec(3, 1, **solved("eps-linear"), graph_acyclic=False, plan_calls=5, push_c_path_calls=6,
-            is_pushable_calls=20, **times(1, 2, 1, 0, 4), exact_solvable=True, exact_linear=False),
-        rec(3, 2, plan_calls=8, push_c_path_calls=10, is_pushable_calls=12, **times(2, 0, 2, 0, 4),
-            exact_solvable=True, exact_linear=False, failure="acyclic but LPLAN failed"),
-        rec(3, 3, status="limit", graph_acyclic=False, plan_calls=27, push_c_path_calls=40, is_pushable_calls=30,
-            **times(2, 2, 4, 0, 8), failure="limit"),
-        rec(4, 0, **solved(), plan_calls=4, push_c_path_calls=4, is_pushable_calls=24, **times(0.5, 0, 0.5, 0, 1)),
-        rec(4, 1, **solved(), plan_calls=6, push_c_path_calls=8, is_pushable_calls=24, **times(1, 0, 2, 0, 3)),
-        rec(3, 0, "null", **solved(), plan_calls=3),
-        rec(3, 1, "null", **solved("eps-linear"), graph_acyclic=False, plan_calls=12),
-        rec(3, 2, "null", status="limit", plan_calls=27),
-        rec(3, 3, "null", graph_acyclic=False, plan_calls=2),
-    ])
+    return records.frame(
+        [
+            rec(
+                3,
+                0,
+                **solved(),
+                plan_calls=3,
+                push_c_path_calls=3,
+                is_pushable_calls=12,
+                **times(1, 0, 0.5, 0.5, 2),
+                exact_solvable=True,
+                exact_linear=True,
+            ),
+            rec(
+                3,
+                1,
+                **solved("eps-linear"),
+                graph_acyclic=False,
+                plan_calls=5,
+                push_c_path_calls=6,
+                is_pushable_calls=20,
+                **times(1, 2, 1, 0, 4),
+                exact_solvable=True,
+                exact_linear=False,
+            ),
+            rec(
+                3,
+                2,
+                plan_calls=8,
+                push_c_path_calls=10,
+                is_pushable_calls=12,
+                **times(2, 0, 2, 0, 4),
+                exact_solvable=True,
+                exact_linear=False,
+                failure="acyclic but LPLAN failed",
+            ),
+            rec(
+                3,
+                3,
+                status="limit",
+                graph_acyclic=False,
+                plan_calls=27,
+                push_c_path_calls=40,
+                is_pushable_calls=30,
+                **times(2, 2, 4, 0, 8),
+                failure="limit",
+            ),
+            rec(
+                4,
+                0,
+                **solved(),
+                plan_calls=4,
+                push_c_path_calls=4,
+                is_pushable_calls=24,
+                **times(0.5, 0, 0.5, 0, 1),
+            ),
+            rec(
+                4,
+                1,
+                **solved(),
+                plan_calls=6,
+                push_c_path_calls=8,
+                is_pushable_calls=24,
+                **times(1, 0, 2, 0, 3),
+            ),
+            rec(3, 0, "null", **solved(), plan_calls=3),
+            rec(3, 1, "null", **solved("eps-linear"), graph_acyclic=False, plan_calls=12),
+            rec(3, 2, "null", status="limit", plan_calls=27),
+            rec(3, 3, "null", graph_acyclic=False, plan_calls=2),
+        ]
+    )
 
 
 @pytest.fixture(scope="module")
@@ -90,23 +173,30 @@ def test_table2_cells(built):
     assert ours(t, "Failed: acyclic but LPLAN failed") == [25, 0, 12.5]
     assert ours(t, "Failed: limit") == [25, 0, 12.5]
     assert ours(t, "Failed: goal-goal cycle") == [0, 0, 0]
-    assert t.loc[("Percent of linear problems", "paper")].tolist() == [80, 76, 78]  # mean of the shown columns
+    assert t.loc[("Percent of linear problems", "paper")].tolist() == [
+        80,
+        76,
+        78,
+    ]  # mean of the shown columns
 
 
 def test_error_rows_are_left_out_of_every_statistic_and_counted_in_their_own_row(hand):
     """An n whose rows are all errors reads n/a, never "Solved 0%"; the others keep their values."""
     broken = [rec(4, i, status="error", reason="RuntimeError: boom", graph_acyclic=None) for i in (2, 3)]
     broken += [rec(5, i, status="error", reason="GenerationError: none") for i in (0, 1)]
-    with_errors = tables.build_tables(pd.concat([hand, records.frame(broken)], ignore_index=True),
-                                      n_values=[3, 4, 5], bootstrap=50, seed=1)
+    with_errors = tables.build_tables(
+        pd.concat([hand, records.frame(broken)], ignore_index=True), n_values=[3, 4, 5], bootstrap=50, seed=1
+    )
     t = with_errors["table2"]
     assert ours(t, "Planning success rate - total")[:2] == [50, 100]  # as without the error rows
-    assert np.isnan(ours(t, "Planning success rate - total")[2])      # n=5: errors only
+    assert np.isnan(ours(t, "Planning success rate - total")[2])  # n=5: errors only
     assert ours(t, "Problems")[:2] == [4, 2] and ours(t, tables.ERROR_ROWS) == [0, 2, 2, 4 / 3]
     assert tables.ERROR_ROWS not in t.index.get_level_values("row").drop_duplicates().tolist()[:-1]
     text = tables.markdown_report(with_errors)
     assert "Some records are errors" in text and "| n/a" in text
-    assert tables.ERROR_ROWS not in tables.markdown_report(tables.build_tables(hand, n_values=NS, bootstrap=50))
+    assert tables.ERROR_ROWS not in tables.markdown_report(
+        tables.build_tables(hand, n_values=NS, bootstrap=50)
+    )
 
 
 def test_table3_cells(built):
@@ -135,17 +225,32 @@ def test_table3_cells(built):
 def test_table4_and_beyond_cells(built):
     t4, beyond = built["table4"], built["beyond"]
     assert ours(t4, "Total planning time (seconds)")[:2] == [4.5, 2]
-    split = [ours(t4, row)[0] for row in ("For the precedence graph calculation", "For the PerturbConfiguration() routine",
-                                          "For the Plan() search routine")]
+    split = [
+        ours(t4, row)[0]
+        for row in (
+            "For the precedence graph calculation",
+            "For the PerturbConfiguration() routine",
+            "For the Plan() search routine",
+        )
+    ]
     assert split == pytest.approx([100 * 6 / 18, 100 * 4 / 18, 100 * 8 / 18])  # search holds paths_s
     # per problem at n=3: precedence 1/2, 1/4, 2/4, 2/8 -> mean 3/8; perturbation 0, 2/4, 0, 2/8 -> 3/16
-    mean_share = [ours(t4, f"{row} (mean of per-problem shares)")[0] for row in (
-        "For the precedence graph calculation", "For the PerturbConfiguration() routine", "For the Plan() search routine")]
+    mean_share = [
+        ours(t4, f"{row} (mean of per-problem shares)")[0]
+        for row in (
+            "For the precedence graph calculation",
+            "For the PerturbConfiguration() routine",
+            "For the Plan() search routine",
+        )
+    ]
     assert mean_share == pytest.approx([100 * 3 / 8, 100 * 3 / 16, 100 * 7 / 16])
     assert np.isnan(ours(t4, "In backend (kernel) queries")[0])  # these records have no kernel_s
     assert ours(beyond, "Problems with exact labels")[0] == 3
-    counts = [ours(beyond, f"MPG {g}, {t}")[0] for g in ("cycle-free", "cyclic")
-              for t in ("truly linear", "truly non-linear")]
+    counts = [
+        ours(beyond, f"MPG {g}, {t}")[0]
+        for g in ("cycle-free", "cyclic")
+        for t in ("truly linear", "truly non-linear")
+    ]
     assert counts == [1, 1, 0, 1]
     assert ours(beyond, "MPG cycle-free, truly non-linear (share)")[0] == pytest.approx(100 / 3)
     assert ours(beyond, "Cycle-free MPG agrees with true linearity")[0] == pytest.approx(200 / 3)
@@ -166,7 +271,13 @@ def test_bootstrap_intervals(hand, built):
         assert ((low <= est + 1e-9) & (est <= high + 1e-9))[both].fillna(True).all().all(), key
     other = tables.build_tables(hand, n_values=NS, bootstrap=500, seed=2)["table3_graph"]
     assert not other.equals(built["table3_graph"])
-    assert tables.build_tables(hand, n_values=NS, bootstrap=0)["table2"].xs("ci_low", level="quantity").isna().all().all()
+    assert (
+        tables.build_tables(hand, n_values=NS, bootstrap=0)["table2"]
+        .xs("ci_low", level="quantity")
+        .isna()
+        .all()
+        .all()
+    )
     counts = built["table2"].loc["Problems"]
     assert counts.loc[["ci_low", "ci_high"]].isna().all().all()
 
@@ -176,8 +287,14 @@ def test_distance_to_the_paper(built):
     # linear: |25 - 80| and |100 - 76|
     assert rows["Percent of linear problems"] == pytest.approx((55 + 24) / 2)
     assert "Problems" not in rows and "Failed: limit" not in rows  # no paper value
-    cells = [abs(o - p) for label in rows for o, p in zip(ours(built["table2"], label)[:2],
-             built["table2"].loc[(label, "paper")].tolist()[:2], strict=True) if np.isfinite(o)]
+    cells = [
+        abs(o - p)
+        for label in rows
+        for o, p in zip(
+            ours(built["table2"], label)[:2], built["table2"].loc[(label, "paper")].tolist()[:2], strict=True
+        )
+        if np.isfinite(o)
+    ]
     assert total == pytest.approx(np.mean(cells))
     assert "Total planning time (seconds)" not in tables.distance(built["table4"])[1]  # other hardware
     assert "Distance to the paper: " in tables.table_markdown("table2", built["table2"])
@@ -189,13 +306,23 @@ def test_paper_numbers():
     assert [v[-1] for v in p["table2"].values()] == [71, 29, 85, 9, 75, 92]
     for row in p["table2"].values():  # the printed Total Avg. is the rounded mean of the columns
         assert abs(np.mean(row[:8]) - row[8]) <= 0.5
-    lin, seq, succ, norm = (p["table2"][k] for k in ("Percent of linear problems", "Percent of sequential problems",
-                            "Planning success rate - sequential problems", "Planning success rate - normalized total"))
+    lin, seq, succ, norm = (
+        p["table2"][k]
+        for k in (
+            "Percent of linear problems",
+            "Percent of sequential problems",
+            "Planning success rate - sequential problems",
+            "Planning success rate - normalized total",
+        )
+    )
     for i in range(8):
         assert lin[i] + seq[i] == 100
         assert abs(lin[i] + seq[i] * succ[i] / 100 - norm[i]) <= 0.6
     g, null, t4 = p["table3_graph"], p["table3_null"], p["table4"]
-    assert g["Average number of Plan() calls"][-1] == 172.8 and g["Average number of PushCPath() calls"][-1] == 823
+    assert (
+        g["Average number of Plan() calls"][-1] == 172.8
+        and g["Average number of PushCPath() calls"][-1] == 823
+    )
     assert g["Problems that reached resource limit"][-1] == 14
     assert null["Average number of Plan() calls"][-1] == 373.8
     assert null["Average number of PushCPath() calls"][-1] == 3234.5
@@ -203,18 +330,34 @@ def test_paper_numbers():
     for i, n in enumerate(tables.PAPER_NS):
         assert sum(v[i] for k, v in g.items() if "backtracks" in k) == 100
         # the paper's normalization added n(n-1) calls
-        assert g["Normalized number of PushCPath() calls"][i] - g["Average number of PushCPath() calls"][i] == \
-            pytest.approx(n * (n - 1))
-    assert [sum(v[i] for k, v in null.items() if "backtracks" in k) for i in range(8)] == [100] * 6 + [104, 98]
-    assert [sum(v[i] for k, v in t4.items() if k.startswith("For")) for i in range(8)] == [100] * 5 + [70, 100, 100]
+        assert g["Normalized number of PushCPath() calls"][i] - g["Average number of PushCPath() calls"][
+            i
+        ] == pytest.approx(n * (n - 1))
+    assert [sum(v[i] for k, v in null.items() if "backtracks" in k) for i in range(8)] == [100] * 6 + [
+        104,
+        98,
+    ]
+    assert [sum(v[i] for k, v in t4.items() if k.startswith("For")) for i in range(8)] == [100] * 5 + [
+        70,
+        100,
+        100,
+    ]
     assert t4["Total planning time (seconds)"][0] == 20.2 and t4["Total planning time (seconds)"][-1] == 289
 
 
 def test_render_cells(built):
-    assert tables.cell({"ours": 71.2, "paper": 71, "ci_low": 64.4, "ci_high": 78.0}, "%") == "71% (paper 71%) [64, 78]"
-    assert tables.cell({"ours": 172.84, "paper": 172.8, "ci_low": np.nan, "ci_high": np.nan}, "calls") == \
-        "172.8 (paper 172.8)"
-    assert tables.cell({"ours": np.nan, "paper": 20.2, "ci_low": np.nan, "ci_high": np.nan}, "s") == "n/a (paper 20.2 s)"
+    assert (
+        tables.cell({"ours": 71.2, "paper": 71, "ci_low": 64.4, "ci_high": 78.0}, "%")
+        == "71% (paper 71%) [64, 78]"
+    )
+    assert (
+        tables.cell({"ours": 172.84, "paper": 172.8, "ci_low": np.nan, "ci_high": np.nan}, "calls")
+        == "172.8 (paper 172.8)"
+    )
+    assert (
+        tables.cell({"ours": np.nan, "paper": 20.2, "ci_low": np.nan, "ci_high": np.nan}, "s")
+        == "n/a (paper 20.2 s)"
+    )
     text = tables.render(built["table2"])
     assert text.loc["Percent of linear problems", 3].startswith("25% (paper 80%) [")
     assert text.loc["Problems", "Avg."] == "3"
@@ -268,10 +411,30 @@ def test_cli_report_and_files(main, capsys, tmp_path):
     out = capsys.readouterr().out
     assert out.startswith("# PPP experiments") and "## Table II" in out and "## Beyond the paper" in out
     names = sorted(p.name for p in tmp_path.iterdir())
-    assert names == sorted([f"{k}.{f}" for k in ("table2", "table3_graph", "table3_null", "table4", "beyond")
-                            for f in ("md", "csv", "tex")] + ["calls.png", "success.png", "time_split.png"])
+    assert names == sorted(
+        [
+            f"{k}.{f}"
+            for k in ("table2", "table3_graph", "table3_null", "table4", "beyond")
+            for f in ("md", "csv", "tex")
+        ]
+        + ["calls.png", "success.png", "time_split.png"]
+    )
     assert (tmp_path / "success.png").read_bytes().startswith(b"\x89PNG")
-    assert main(["tables", str(FIXTURE.parent), "--out", str(tmp_path / "md"), "--format", "md", "--bootstrap", "0"]) == 0
+    assert (
+        main(
+            [
+                "tables",
+                str(FIXTURE.parent),
+                "--out",
+                str(tmp_path / "md"),
+                "--format",
+                "md",
+                "--bootstrap",
+                "0",
+            ]
+        )
+        == 0
+    )
     assert sorted(p.suffix for p in (tmp_path / "md").iterdir()) == [".md"] * 5
     assert not re.search(r"\[\d+, ", capsys.readouterr().out)  # --bootstrap 0: no intervals
 
@@ -282,14 +445,36 @@ def test_cli_compares_two_record_sets(main, capsys, tmp_path, hand):
     worse = hand.assign(plan_calls=hand["plan_calls"] + 1)
     worse.loc[(worse["n"] == 4) & (worse["index"] == 1), "status"] = "limit"
     records.write(worse, b)
-    assert main(["tables", str(a), "--compare", str(b), "--labels", "paper-mode,improved", "--bootstrap", "0",
-                 "--out", str(tmp_path / "out"), "--format", "md"]) == 0
+    assert (
+        main(
+            [
+                "tables",
+                str(a),
+                "--compare",
+                str(b),
+                "--labels",
+                "paper-mode,improved",
+                "--bootstrap",
+                "0",
+                "--out",
+                str(tmp_path / "out"),
+                "--format",
+                "md",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "| paper-mode / improved" in out and "10.8 / 11.8 (paper 2.9)" in out  # n=3 Plan() calls
     assert "| All cells" in out
     per = tables.compare_problems(hand, worse)
-    assert per.loc[("graph", 4)].to_dict() == {"problems": 2, "both solved": 1, "first only": 1, "second only": 0,
-                                               "neither": 0}
+    assert per.loc[("graph", 4)].to_dict() == {
+        "problems": 2,
+        "both solved": 1,
+        "first only": 1,
+        "second only": 0,
+        "neither": 0,
+    }
     assert per.loc[("graph", 3), "both solved"] == 2 and per["second only"].sum() == 0
     assert "paper-mode only" in out
     assert (tmp_path / "out" / "compare.md").read_text() == out
@@ -302,11 +487,16 @@ def test_cli_bad_input(main, capsys, tmp_path, case):
     (tmp_path / "empty").mkdir()
     (tmp_path / "garbage.parquet").write_text("not parquet")
     pd.DataFrame({"n": [3]}).to_parquet(tmp_path / "columns.parquet")
-    argv = {"missing": [str(tmp_path / "nope.parquet")], "garbage": [str(tmp_path / "garbage.parquet")],
-            "columns": [str(tmp_path / "columns.parquet")], "empty": [str(tmp_path / "empty")],
-            "format": [str(FIXTURE), "--format", "md,pdf"], "plots": [str(FIXTURE), "--plots"],
-            "out": [str(FIXTURE), "--out", str(tmp_path / "garbage.parquet" / "sub")],
-            "seed": [str(FIXTURE), "--seed", "-1"]}[case]
+    argv = {
+        "missing": [str(tmp_path / "nope.parquet")],
+        "garbage": [str(tmp_path / "garbage.parquet")],
+        "columns": [str(tmp_path / "columns.parquet")],
+        "empty": [str(tmp_path / "empty")],
+        "format": [str(FIXTURE), "--format", "md,pdf"],
+        "plots": [str(FIXTURE), "--plots"],
+        "out": [str(FIXTURE), "--out", str(tmp_path / "garbage.parquet" / "sub")],
+        "seed": [str(FIXTURE), "--seed", "-1"],
+    }[case]
     assert main(["tables", *argv]) == 2
     captured = capsys.readouterr()
     assert captured.out == ""
@@ -317,6 +507,12 @@ def test_cli_bad_input(main, capsys, tmp_path, case):
 def test_notebook_runs():
     """A nested pytest and a Jupyter kernel (18 s): in the slow run, to keep the default suite's budget."""
     env = {k: v for k, v in os.environ.items() if k != "PPP_RECORDS"}
-    done = subprocess.run([sys.executable, "-m", "pytest", "--nbmake", str(NOTEBOOK), "-q", "-p", "no:cacheprovider"],
-                          cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [sys.executable, "-m", "pytest", "--nbmake", str(NOTEBOOK), "-q", "-p", "no:cacheprovider"],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]

@@ -94,28 +94,49 @@ GRID = ["#####", "#TT #", "#   #", "#####"]
 
 
 def scene_json(**changes) -> str:
-    body = {"name": "s", "grid": GRID, "robot": {"start": [2, 1]},
-            "objects": [{"name": "A", "cell": [1, 1]}, {"name": "B", "cell": [1, 2]}], "target": "A"}
+    body = {
+        "name": "s",
+        "grid": GRID,
+        "robot": {"start": [2, 1]},
+        "objects": [{"name": "A", "cell": [1, 1]}, {"name": "B", "cell": [1, 2]}],
+        "target": "A",
+    }
     body.update(changes)
     return json.dumps(body)
 
 
-@pytest.mark.parametrize("changes, message", [
-    ({"objects": [{"name": "A", "cell": [2, 2]}]}, "s.json: field objects[0].cell: object 'A' at [2, 2] is not on a table"),
-    ({"objects": [{"name": "A", "cell": [1, 1]}, {"name": "B", "cell": [1, 1]}]},
-     "s.json: field objects[1].cell: objects 'A' and 'B' share the cell [1, 1]"),
-    ({"objects": [{"name": "A", "cell": [1, 1]}, {"name": "a", "cell": [1, 2]}]},
-     "s.json: field objects[1].name: objects 'A' and 'a' share a name (ignoring case)"),
-    ({"objects": [{"name": "loc", "cell": [1, 1]}], "target": "loc"}, "s.json: field objects[0].name: object name 'loc'"),
-    ({"objects": [{"name": "A", "cell": [1]}]}, "s.json: field objects[0].cell: expected a [row, col] pair"),
-    ({"target": "Z"}, "s.json: field target: target 'Z' is not one of the objects"),
-    ({"reach": 0}, "s.json: field reach: reach 0 is not a positive integer"),
-    ({"reach": "4"}, "s.json: field reach: expected an integer"),
-    ({"reach": 6}, "s.json: field reach: reach 6 is longer than the 4x5 grid"),
-    ({"robot": {"start": [1, 1]}}, "s.json: field robot.start: robot start [1, 1] is not a floor cell"),
-    ({"grid": ["#####", "#TT#"]}, "s.json: field grid[1]: row has length 4, expected 5"),
-    ({"objects": None}, "s.json: field objects: expected a list"),
-])
+@pytest.mark.parametrize(
+    "changes, message",
+    [
+        (
+            {"objects": [{"name": "A", "cell": [2, 2]}]},
+            "s.json: field objects[0].cell: object 'A' at [2, 2] is not on a table",
+        ),
+        (
+            {"objects": [{"name": "A", "cell": [1, 1]}, {"name": "B", "cell": [1, 1]}]},
+            "s.json: field objects[1].cell: objects 'A' and 'B' share the cell [1, 1]",
+        ),
+        (
+            {"objects": [{"name": "A", "cell": [1, 1]}, {"name": "a", "cell": [1, 2]}]},
+            "s.json: field objects[1].name: objects 'A' and 'a' share a name (ignoring case)",
+        ),
+        (
+            {"objects": [{"name": "loc", "cell": [1, 1]}], "target": "loc"},
+            "s.json: field objects[0].name: object name 'loc'",
+        ),
+        (
+            {"objects": [{"name": "A", "cell": [1]}]},
+            "s.json: field objects[0].cell: expected a [row, col] pair",
+        ),
+        ({"target": "Z"}, "s.json: field target: target 'Z' is not one of the objects"),
+        ({"reach": 0}, "s.json: field reach: reach 0 is not a positive integer"),
+        ({"reach": "4"}, "s.json: field reach: expected an integer"),
+        ({"reach": 6}, "s.json: field reach: reach 6 is longer than the 4x5 grid"),
+        ({"robot": {"start": [1, 1]}}, "s.json: field robot.start: robot start [1, 1] is not a floor cell"),
+        ({"grid": ["#####", "#TT#"]}, "s.json: field grid[1]: row has length 4, expected 5"),
+        ({"objects": None}, "s.json: field objects: expected a list"),
+    ],
+)
 def test_malformed_json_scenes_name_the_field(changes, message):
     with pytest.raises(InputError) as err:
         parse_scene_json(scene_json(**changes), "s.json")
@@ -132,22 +153,40 @@ def test_missing_json_fields_and_syntax_errors():
     assert str(err.value).startswith("s.json:2:")
 
 
-@pytest.mark.parametrize("text, message", [
-    ("; target: X\n[scene]\n####\n#X?#\n#@ #\n", "t.scene.txt:4:3: unexpected character '?'"),
-    ("; target: X\n[scene]\n####\n#X #\n#@@#\n", "t.scene.txt:5:3: a second robot"),
-    ("; target: X\n[scene]\n####\n#XX#\n#@ #\n", "t.scene.txt:4:3: object 'X' is drawn twice"),
-    ("[scene]\n####\n#XT#\n#@ #\n", "t.scene.txt: missing the '; target: NAME' line"),
-    ("; target: Y\n[scene]\n####\n#XT#\n#@ #\n", "t.scene.txt:1:11: target 'Y' is not one of the objects"),
-    ("; target: X\n; reach: two\n[scene]\n####\n#XT#\n#@ #\n", "t.scene.txt:2:10: expected a positive integer"),
-    ("; target: X\n; reach: 0\n[scene]\n####\n#XT#\n#@ #\n", "t.scene.txt:2:10: reach 0 is not a positive"),
-    ("; target: X\n[scene]\n####\n#XT#\n#  #\n", "t.scene.txt:2: no robot"),
-    ("; target: X\n####\n", "t.scene.txt:2:1: expected the [scene] header"),
-    ("; target: X\n", "t.scene.txt: missing the [scene] section"),
-    ("; target: loc\n[scene]\n####\n#XT#\n#@ #\n", "t.scene.txt:1:11: target 'loc'"),
-    # a letter on the floor (issue 13): its group of letters touches no 'T'; a group that does is fine
-    ("; target: X\n[scene]\n#####\n#TAB#\n#   #\n#X  #\n#@  #\n", "t.scene.txt:6:2: object 'X' is drawn on the floor"),
-    ("; target: X\n[scene]\n#####\n#XAB#\n#   #\n#@  #\n", "t.scene.txt:4:2: object 'X' is drawn on the floor"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("; target: X\n[scene]\n####\n#X?#\n#@ #\n", "t.scene.txt:4:3: unexpected character '?'"),
+        ("; target: X\n[scene]\n####\n#X #\n#@@#\n", "t.scene.txt:5:3: a second robot"),
+        ("; target: X\n[scene]\n####\n#XX#\n#@ #\n", "t.scene.txt:4:3: object 'X' is drawn twice"),
+        ("[scene]\n####\n#XT#\n#@ #\n", "t.scene.txt: missing the '; target: NAME' line"),
+        (
+            "; target: Y\n[scene]\n####\n#XT#\n#@ #\n",
+            "t.scene.txt:1:11: target 'Y' is not one of the objects",
+        ),
+        (
+            "; target: X\n; reach: two\n[scene]\n####\n#XT#\n#@ #\n",
+            "t.scene.txt:2:10: expected a positive integer",
+        ),
+        (
+            "; target: X\n; reach: 0\n[scene]\n####\n#XT#\n#@ #\n",
+            "t.scene.txt:2:10: reach 0 is not a positive",
+        ),
+        ("; target: X\n[scene]\n####\n#XT#\n#  #\n", "t.scene.txt:2: no robot"),
+        ("; target: X\n####\n", "t.scene.txt:2:1: expected the [scene] header"),
+        ("; target: X\n", "t.scene.txt: missing the [scene] section"),
+        ("; target: loc\n[scene]\n####\n#XT#\n#@ #\n", "t.scene.txt:1:11: target 'loc'"),
+        # a letter on the floor (issue 13): its group of letters touches no 'T'; a group that does is fine
+        (
+            "; target: X\n[scene]\n#####\n#TAB#\n#   #\n#X  #\n#@  #\n",
+            "t.scene.txt:6:2: object 'X' is drawn on the floor",
+        ),
+        (
+            "; target: X\n[scene]\n#####\n#XAB#\n#   #\n#@  #\n",
+            "t.scene.txt:4:2: object 'X' is drawn on the floor",
+        ),
+    ],
+)
 def test_malformed_text_scenes_name_line_and_column(text, message):
     with pytest.raises(InputError) as err:
         parse_scene_text(text, "t.scene.txt")
@@ -192,7 +231,11 @@ def brute_tables(kinds, occupant, base, reach, n) -> MotionTables:
             for c in range(w):
                 for dr, dc in VECTORS:
                     nr, nc = r + dr, c + dc
-                    if (kinds[r, c] == FLOOR and inside((h, w), (nr, nc)) and distance[nr, nc] + 1 < distance[r, c]):
+                    if (
+                        kinds[r, c] == FLOOR
+                        and inside((h, w), (nr, nc))
+                        and distance[nr, nc] + 1 < distance[r, c]
+                    ):
                         distance[r, c] = distance[nr, nc] + 1
                         changed = True
     valid = np.zeros((4, reach, h, w), dtype=bool)
@@ -284,19 +327,62 @@ def test_simulator_replays_valid_steps_and_names_the_first_invalid_one():
         ([step("move", path=[(4, 1), (3, 1), (2, 1)])], 0, "leaves the floor at [2, 1]"),
         ([step("move", path=[(3, 1)])], 0, "does not start at the base"),
         ([pick_x], 0, "the base is at [4, 1]"),
-        ([step("move", path=[(4, 1), (3, 1)]), step("pick", "A", Reach((3, 1), 3, 2))], 1, "leaves the table"),
-        ([step("move", path=[(4, 1), (3, 1), (3, 2), (3, 3), (3, 4)]),
-          step("pick", "X", Reach((3, 4), 2, 2))], 1, "leaves the table"),
-        ([step("move", path=[(4, 1), (3, 1), (3, 2)]), step("pick", "A", Reach((3, 2), 0, 1))], 1,
-         "is not at [2, 2]"),
-        ([step("move", path=[(4, 1), (3, 1), (3, 2), (3, 3)]), step("pick", "A", Reach((3, 3), 0, 1)),
-          step("place", "A", Reach((3, 3), 0, 1)), step("place", "A", Reach((3, 3), 0, 1))], 3, "does not hold"),
-        ([step("move", path=[(4, 1), (3, 1), (3, 2), (3, 3)]), step("pick", "A", Reach((3, 3), 0, 1)),
-          step("pick", "X", Reach((3, 2), 0, 1))], 2, "the gripper already holds 'A'"),
-        ([step("move", path=[(4, 1), (3, 1), (3, 2), (3, 3), (3, 4)]), step("pick", "b", Reach((3, 4), 0, 1)),
-          step("place", "b", Reach((3, 4), 0, 4))], 2, "outside 1..3"),
-        ([step("move", path=[(4, 1), (3, 1), (3, 2), (3, 3)]), step("pick", "A", Reach((3, 3), 0, 1)),
-          step("move", path=[(3, 3), (3, 2)]), step("place", "A", Reach((3, 2), 0, 1))], 3, "holds object 'X'"),
+        (
+            [step("move", path=[(4, 1), (3, 1)]), step("pick", "A", Reach((3, 1), 3, 2))],
+            1,
+            "leaves the table",
+        ),
+        (
+            [
+                step("move", path=[(4, 1), (3, 1), (3, 2), (3, 3), (3, 4)]),
+                step("pick", "X", Reach((3, 4), 2, 2)),
+            ],
+            1,
+            "leaves the table",
+        ),
+        (
+            [step("move", path=[(4, 1), (3, 1), (3, 2)]), step("pick", "A", Reach((3, 2), 0, 1))],
+            1,
+            "is not at [2, 2]",
+        ),
+        (
+            [
+                step("move", path=[(4, 1), (3, 1), (3, 2), (3, 3)]),
+                step("pick", "A", Reach((3, 3), 0, 1)),
+                step("place", "A", Reach((3, 3), 0, 1)),
+                step("place", "A", Reach((3, 3), 0, 1)),
+            ],
+            3,
+            "does not hold",
+        ),
+        (
+            [
+                step("move", path=[(4, 1), (3, 1), (3, 2), (3, 3)]),
+                step("pick", "A", Reach((3, 3), 0, 1)),
+                step("pick", "X", Reach((3, 2), 0, 1)),
+            ],
+            2,
+            "the gripper already holds 'A'",
+        ),
+        (
+            [
+                step("move", path=[(4, 1), (3, 1), (3, 2), (3, 3), (3, 4)]),
+                step("pick", "b", Reach((3, 4), 0, 1)),
+                step("place", "b", Reach((3, 4), 0, 4)),
+            ],
+            2,
+            "outside 1..3",
+        ),
+        (
+            [
+                step("move", path=[(4, 1), (3, 1), (3, 2), (3, 3)]),
+                step("pick", "A", Reach((3, 3), 0, 1)),
+                step("move", path=[(3, 3), (3, 2)]),
+                step("place", "A", Reach((3, 2), 0, 1)),
+            ],
+            3,
+            "holds object 'X'",
+        ),
         ([step("move", path=[(4, 1), (3, 1), (3, 2), (3, 3)])], 1, "not in the gripper"),
     ]
     for steps, index, reason in cases:
@@ -325,18 +411,27 @@ def test_generated_scenes_have_six_tables_a_target_with_two_obstructed_grasps_an
         assert len(grasps) == 2 and all(len(tables.blockers(g)) >= 1 for g in grasps)
     assert ROOM.kinds().shape == (14, 20) and int((ROOM.kinds() == TABLE).sum()) == 49 + 5 * 6
     assert scene.slots[(1, 1)] == "table1_loc1" and scene.slots[(10, 5)] == "table6_loc3"
-    wide = room_from_config({"tables": [[1, 1, 3, 3], [5, 1, 2, 2]], "shape": [8, 6], "reach": 2, "spread": 0})
+    wide = room_from_config(
+        {"tables": [[1, 1, 3, 3], [5, 1, 2, 2]], "shape": [8, 6], "reach": 2, "spread": 0}
+    )
     assert wide.tables == ((1, 1, 3, 3), (5, 1, 2, 2)) and len(object_scene(4, 0, wide).objects) == 4
-    for config, message in [({"tabels": []}, "unknown room settings ['tabels']"),
-                            ({"tables": [[1, 1, 20, 3]]}, "does not fit inside the 14x20 room"),
-                            ({"tables": [[1, 1, 2, 2], [2, 2, 2, 2]]}, "overlaps another table")]:
+    for config, message in [
+        ({"tabels": []}, "unknown room settings ['tabels']"),
+        ({"tables": [[1, 1, 20, 3]]}, "does not fit inside the 14x20 room"),
+        ({"tables": [[1, 1, 2, 2], [2, 2, 2, 2]]}, "overlaps another table"),
+    ]:
         with pytest.raises(InputError, match=re.escape(message)):
             room_from_config(config)
 
 
 def test_json_objects_may_name_their_slot_and_old_files_still_load(tmp_path):
-    by_slot = json.loads(scene_json(objects=[{"name": "A", "slot": "table1_loc1"}, {"name": "B", "cell": [1, 2]}]))
-    assert parse_scene_json(json.dumps(by_slot), "s.json").digest == parse_scene_json(scene_json(), "s.json").digest
+    by_slot = json.loads(
+        scene_json(objects=[{"name": "A", "slot": "table1_loc1"}, {"name": "B", "cell": [1, 2]}])
+    )
+    assert (
+        parse_scene_json(json.dumps(by_slot), "s.json").digest
+        == parse_scene_json(scene_json(), "s.json").digest
+    )
     with pytest.raises(InputError, match=r"field objects\[0\]\.slot: no location slot 'table2_loc1'"):
         parse_scene_json(scene_json(objects=[{"name": "A", "slot": "table2_loc1"}]), "s.json")
     old = load_scene(EXAMPLES / "object40.scene.json")  # written by the one-counter generator
@@ -403,8 +498,13 @@ def test_retrieve_exits_one_without_a_grasp_and_raises_input_errors(tmp_path, ca
 
 def test_plan_files_with_bad_steps_are_rejected(tmp_path):
     path = tmp_path / "p.json"
-    step_ = {"action": "PickUp", "args": [], "kind": "pick", "object": "X",
-             "reach": {"base": [5, 3], "direction": "x", "length": 3}}
+    step_ = {
+        "action": "PickUp",
+        "args": [],
+        "kind": "pick",
+        "object": "X",
+        "reach": {"base": [5, 3], "direction": "x", "length": 3},
+    }
     for plan, message in [
         ({"status": "done", "steps": []}, "field status"),
         ({"status": "solved", "steps": {}}, "field steps"),

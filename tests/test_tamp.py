@@ -27,13 +27,27 @@ SHELF = load_scene(EXAMPLES / "crowded_shelf.scene.txt")  # X behind A (3, 3) an
 
 def one_obstacle_task() -> Task:
     """The task after X's grasp failed on A: A is an obstacle with a clearance location."""
-    objects = {"lgripper": "gripper", "X": "obj", "A": "obj", "loc_X": "loc", "loc_A": "loc", "clear_A": "loc"}
-    facts = {("empty", "lgripper"), ("robotAt", "robot_gp_X"), ("obstacle", "A"),
-             ("obstructs", "A", "larm_mp_gp_X", "X"), ("isClearanceLocation", "clear_A", "A", "X")}
+    objects = {
+        "lgripper": "gripper",
+        "X": "obj",
+        "A": "obj",
+        "loc_X": "loc",
+        "loc_A": "loc",
+        "clear_A": "loc",
+    }
+    facts = {
+        ("empty", "lgripper"),
+        ("robotAt", "robot_gp_X"),
+        ("obstacle", "A"),
+        ("obstructs", "A", "larm_mp_gp_X", "X"),
+        ("isClearanceLocation", "clear_A", "A", "X"),
+    }
     bases = ["robot_gp_X", "robot_gp_A", "robot_pdp_clear_A"]
-    for obj, loc, base, arm, traj in [("X", "loc_X", "robot_gp_X", "larm_gp_X", "larm_mp_gp_X"),
-                                      ("A", "loc_A", "robot_gp_A", "larm_gp_A", "larm_mp_gp_A"),
-                                      ("A", "clear_A", "robot_pdp_clear_A", "larm_pdp_clear_A", "larm_mp_pdp_clear_A")]:
+    for obj, loc, base, arm, traj in [
+        ("X", "loc_X", "robot_gp_X", "larm_gp_X", "larm_mp_gp_X"),
+        ("A", "loc_A", "robot_gp_A", "larm_gp_A", "larm_mp_gp_A"),
+        ("A", "clear_A", "robot_pdp_clear_A", "larm_pdp_clear_A", "larm_mp_pdp_clear_A"),
+    ]:
         objects.update({arm: "armpose", traj: "armtraj"})
         facts |= {("isGrasp", arm, obj, loc), ("isMotion", traj, base, arm)}
         if loc.startswith("loc"):
@@ -67,9 +81,13 @@ def test_both_planners_solve_a_small_task_with_a_plan_valid_for_the_lifted_domai
     plan = solve(task, planner)
     if planner == "pyperplan":
         assert [str(a) for a in plan] == EXPECTED
-    assert [str(a) for a in plan if a.name != "MoveBase"] == [a for a in EXPECTED if not a.startswith("MoveBase")]
+    assert [str(a) for a in plan if a.name != "MoveBase"] == [
+        a for a in EXPECTED if not a.startswith("MoveBase")
+    ]
     problem = lifted(task)
-    instances = [ActionInstance(problem.action(a.name.lower()), [problem.object(x) for x in a.args]) for a in plan]
+    instances = [
+        ActionInstance(problem.action(a.name.lower()), [problem.object(x) for x in a.args]) for a in plan
+    ]
     with PlanValidator(problem_kind=problem.kind) as validator:
         assert validator.validate(problem, SequentialPlan(instances)).status.name == "VALID"
 
@@ -101,12 +119,18 @@ def test_a_motion_failure_adds_obstructs_facts_and_the_replan_removes_that_obsta
     result = retrieve(SHELF, "clearance")
     check(result)
     first = result.rounds[0]
-    assert [str(a) for a in first.plan] == ["MoveBase(robot_init_loc, robot_gp_X, robot_mp_gp_X)",
-                                            "PickUp(X, lgripper, robot_gp_X, larm_gp_X, larm_mp_gp_X, loc_X)"]
+    assert [str(a) for a in first.plan] == [
+        "MoveBase(robot_init_loc, robot_gp_X, robot_mp_gp_X)",
+        "PickUp(X, lgripper, robot_gp_X, larm_gp_X, larm_mp_gp_X, loc_X)",
+    ]
     assert first.executed == 1 and set(first.error.facts) == {
-        ("obstructs", "A", "larm_mp_gp_X", "X"), ("obstructs", "B", "larm_mp_gp_X", "X"),
-        ("obstacle", "A"), ("obstacle", "B"),
-        ("isClearanceLocation", "clear_A", "A", "X"), ("isClearanceLocation", "clear_B", "B", "X")}
+        ("obstructs", "A", "larm_mp_gp_X", "X"),
+        ("obstructs", "B", "larm_mp_gp_X", "X"),
+        ("obstacle", "A"),
+        ("obstacle", "B"),
+        ("isClearanceLocation", "clear_A", "A", "X"),
+        ("isClearanceLocation", "clear_B", "B", "X"),
+    }
     for before, after in zip(result.rounds, result.rounds[1:], strict=False):
         picks = [a.args[0] for a in after.plan if a.name == "PickUp"]
         for _, obstacle, _, obj in (f for f in before.error.facts if f[0] == "obstructs"):
@@ -120,8 +144,14 @@ def test_a_single_obstacle_is_cleared_with_the_planned_actions():
     one = replace(SHELF, objects=tuple(o for o in SHELF.objects if o.name != "B"))
     result = retrieve(one, "clearance")
     check(result)
-    assert [a.name for a in result.rounds[1].plan] == ["MoveBase", "PickUp", "MoveBase", "PutDownForClearance",
-                                                      "MoveBase", "PickUp"]
+    assert [a.name for a in result.rounds[1].plan] == [
+        "MoveBase",
+        "PickUp",
+        "MoveBase",
+        "PutDownForClearance",
+        "MoveBase",
+        "PickUp",
+    ]
     assert [a.args[0] for a in result.rounds[1].plan if a.name == "PickUp"] == ["A", "X"]
     assert result.clearances == 1 and result.bound["clear_A"] not in [(3, 3), (4, 3)]
 
@@ -140,8 +170,9 @@ def test_clearance_avoids_the_negative_goal_region_where_the_baseline_moves_an_o
     assert {a.name for r in baseline.rounds for a in r.plan} == {"MoveBase", "PickUp", "PutDownGeneral"}
 
 
-@pytest.mark.parametrize("planner, backend", [("pyperplan", "reference"), ("fast-downward", "reference"),
-                                              ("pyperplan", "jax")])
+@pytest.mark.parametrize(
+    "planner, backend", [("pyperplan", "reference"), ("fast-downward", "reference"), ("pyperplan", "jax")]
+)
 def test_every_plan_on_a_generated_scene_replays_for_both_methods(planner, backend):
     scene = object_scene(15, seed=0)
     for method in ("clearance", "srivastava"):
@@ -164,7 +195,8 @@ def test_runs_are_deterministic_and_reject_unknown_methods():
 #: X has two grasps: from below (base (4, 1)), past C and B, and from the right (base (1, 4)), past A
 #: only; the robot starts next to the first. With A in the gripper three cells are free to put it on,
 #: two of them back in front of X (its negative goal region).
-TWO_GRASPS = parse_scene_text("""\
+TWO_GRASPS = parse_scene_text(
+    """\
 ; target: X
 ; reach: 3
 [scene]
@@ -175,7 +207,9 @@ TWO_GRASPS = parse_scene_text("""\
 #    #
 #@   #
 ######
-""", "two_grasps.scene.txt")
+""",
+    "two_grasps.scene.txt",
+)
 
 
 def test_the_planner_takes_the_grasp_with_fewer_obstructions_though_its_base_is_farther():
@@ -218,31 +252,56 @@ def test_a_baseline_put_down_creates_a_new_obstacle_that_the_clearance_location_
         baseline = retrieve(TWO_GRASPS, "srivastava", seed=seed)
         check(baseline)
         first = next(s.reach.cell for s in baseline.steps if s.kind == "place")
-        assert baseline.new_obstacles == sum(bool(ngr[s.reach.cell]) for s in baseline.steps if s.kind == "place")
+        assert baseline.new_obstacles == sum(
+            bool(ngr[s.reach.cell]) for s in baseline.steps if s.kind == "place"
+        )
         if ngr[first]:  # A went back in front of X: X's grasp fails on it again and A moves twice
             blocked.append(seed)
             assert baseline.duplicated >= 1 and baseline.clearances >= 2 and baseline.new_obstacles >= 1
-            assert any(("obstructs", "A", "larm_mp_gp_X", "X") in r.error.facts for r in baseline.rounds[1:] if r.error)
+            assert any(
+                ("obstructs", "A", "larm_mp_gp_X", "X") in r.error.facts
+                for r in baseline.rounds[1:]
+                if r.error
+            )
         counts = baseline.counts()
         assert counts["distinct_moved"] == baseline.clearances - baseline.duplicated
-        assert counts["planner_calls"] == len(baseline.rounds) and counts["motion_checks"] >= len(baseline.steps)
+        assert counts["planner_calls"] == len(baseline.rounds) and counts["motion_checks"] >= len(
+            baseline.steps
+        )
     assert blocked  # some seed's random put-down lands in X's negative goal region
 
 
 def test_table1_is_built_by_the_shared_tables_code_from_the_sweeps_records(tmp_path):
-    cfg = {"out_dir": str(tmp_path), "progress": False, "backend": {"name": "reference"}, "planner": {"name": "elplan"},
-           "experiment": {"name": "t1", "kind": "tabletop", "n_values": [15], "problems_per_n": 2, "chunks": 1,
-                          "modes": ["srivastava", "clearance"], "seed": 0, "task_planner": "pyperplan",
-                          "room": {"spread": 1.5}}}
+    cfg = {
+        "out_dir": str(tmp_path),
+        "progress": False,
+        "backend": {"name": "reference"},
+        "planner": {"name": "elplan"},
+        "experiment": {
+            "name": "t1",
+            "kind": "tabletop",
+            "n_values": [15],
+            "problems_per_n": 2,
+            "chunks": 1,
+            "modes": ["srivastava", "clearance"],
+            "seed": 0,
+            "task_planner": "pyperplan",
+            "room": {"spread": 1.5},
+        },
+    }
     records = experiment.run(cfg)
     assert len(records) == 4 and (records["status"] == "solved").all() and records["plan_valid"].all()
     assert (records["distinct_moved"] == records["clearances"] - records["duplicated"]).all()
-    assert (records["planner_calls"] >= records["rounds"]).all() and (records["motion_checks"] >= records["steps"]).all()
+    assert (records["planner_calls"] >= records["rounds"]).all() and (
+        records["motion_checks"] >= records["steps"]
+    ).all()
     built = tables.build_tables(records, bootstrap=50)
     ours, baseline = built["table1_clearance"], built["table1_srivastava"]
     assert ours.loc[("Average duplicated clearances", "ours"), 15] == 0
     assert baseline.loc[("Average clearances", "paper"), 15] == 3.4
-    assert baseline.loc[("Average distinct objects moved", "paper"), 15] == 3.1  # 3.4 - 0.3, implied by the paper
+    assert (
+        baseline.loc[("Average distinct objects moved", "paper"), 15] == 3.1
+    )  # 3.4 - 0.3, implied by the paper
     assert np.isnan(baseline.loc[("Average new obstacles created", "paper"), 15])
     for label in ("Average clearances", "Average distinct objects moved", "Average new obstacles created"):
         low, mean, high = (baseline.loc[(label, q), 15] for q in ("ci_low", "ours", "ci_high"))
@@ -268,4 +327,6 @@ def test_crowded_six_table_scenes_replay_and_the_clearance_method_never_duplicat
             if method == "clearance":
                 assert result.duplicated == 0 and not any(
                     motion_tables(scene, scene.start).ngr[scene.target_index][s.reach.cell]
-                    for s in result.steps if s.kind == "place")
+                    for s in result.steps
+                    if s.kind == "place"
+                )

@@ -17,10 +17,25 @@ from ppp_jax.planners import plan_problem
 from ppp_jax.simulate import replay
 from ppp_jax.world import Movable, Problem, Shape
 
-COLUMNS = {"experiment": "string", "config_hash": "string", "n": "int64", "chunk": "int64", "index": "int64",
-           "seed": "int64", "mode": "string", "planner": "string", "backend": "string", "status": "string",
-           "reason": "string", "pushes": "int64", "total_s": "float64", "plan_valid": "boolean",
-           "config": "string", "versions": "string", "git_revision": "string"}
+COLUMNS = {
+    "experiment": "string",
+    "config_hash": "string",
+    "n": "int64",
+    "chunk": "int64",
+    "index": "int64",
+    "seed": "int64",
+    "mode": "string",
+    "planner": "string",
+    "backend": "string",
+    "status": "string",
+    "reason": "string",
+    "pushes": "int64",
+    "total_s": "float64",
+    "plan_valid": "boolean",
+    "config": "string",
+    "versions": "string",
+    "git_revision": "string",
+}
 
 
 def corridor(n: int, index: int) -> Problem:
@@ -28,7 +43,9 @@ def corridor(n: int, index: int) -> Problem:
     walls = np.zeros((3, n + 5), dtype=bool)
     walls[0, :] = walls[2, :] = True
     start = (1, 1 + index % 2)
-    return Problem(f"corridor{n}-{index}", walls, (1, 0), None, (Movable("A", Shape(((0, 0),)), start, (1, n + 2)),))
+    return Problem(
+        f"corridor{n}-{index}", walls, (1, 0), None, (Movable("A", Shape(((0, 0),)), start, (1, n + 2)),)
+    )
 
 
 def features(group: pd.DataFrame, n: int) -> dict[str, np.ndarray]:
@@ -36,10 +53,20 @@ def features(group: pd.DataFrame, n: int) -> dict[str, np.ndarray]:
     return {"one": np.ones(len(group)), "solved": solved, "pushes": group["pushes"].to_numpy(float)}
 
 
-SPEC = tables.Spec("walk", "Corridor: pushes per problem", "One box pushed along a corridor.", (
-    tables.count("Problems", "one"), tables.percent("Solved", "solved"),
-    tables.mean("Average pushes", "pushes", tables.CALLS)), features=features, paper_ns=(), axis="Corridor length",
-    paper={})
+SPEC = tables.Spec(
+    "walk",
+    "Corridor: pushes per problem",
+    "One box pushed along a corridor.",
+    (
+        tables.count("Problems", "one"),
+        tables.percent("Solved", "solved"),
+        tables.mean("Average pushes", "pushes", tables.CALLS),
+    ),
+    features=features,
+    paper_ns=(),
+    axis="Corridor length",
+    paper={},
+)
 
 
 class CorridorTask:
@@ -56,8 +83,17 @@ class CorridorTask:
             problem = corridor(n, index)
             result = plan_problem(problem, planner="basic", backend=backend)
             row = base_row(cfg, COLUMNS, n, chunk, index, index, digest)
-            return [{**row, "mode": "walk", "status": result.status, "pushes": sum(c.isupper() for c in result.moves),
-                     "plan_valid": replay(problem, result.moves).ok, "total_s": time.perf_counter() - t0}]
+            return [
+                {
+                    **row,
+                    "mode": "walk",
+                    "status": result.status,
+                    "pushes": sum(c.isupper() for c in result.moves),
+                    "plan_valid": replay(problem, result.moves).ok,
+                    "total_s": time.perf_counter() - t0,
+                }
+            ]
+
         return rows
 
     def tables(self, records, bootstrap, seed, n_values=None):
@@ -76,10 +112,24 @@ def corridor_task():
 
 
 def test_a_third_world_runs_through_the_sweep_the_records_and_a_table(tmp_path, corridor_task):
-    cfg = {"experiment": {"name": "corridor", "kind": "corridor", "n_values": [2, 4], "problems_per_n": 3,
-                          "chunks": 1, "modes": ["walk"], "seed": 0},
-           "planner": {"name": "basic"}, "backend": {"name": "reference"}, "generator": {},
-           "out_dir": str(tmp_path), "n": None, "chunk": None, "progress": False}
+    cfg = {
+        "experiment": {
+            "name": "corridor",
+            "kind": "corridor",
+            "n_values": [2, 4],
+            "problems_per_n": 3,
+            "chunks": 1,
+            "modes": ["walk"],
+            "seed": 0,
+        },
+        "planner": {"name": "basic"},
+        "backend": {"name": "reference"},
+        "generator": {},
+        "out_dir": str(tmp_path),
+        "n": None,
+        "chunk": None,
+        "progress": False,
+    }
     df = run(cfg)
     assert list(df.columns) == list(COLUMNS)
     assert len(df) == 6 and set(df["status"]) == {"solved"} and df["plan_valid"].all()

@@ -10,7 +10,12 @@ from .conftest import grid
 def test_one_by_one_is_pushable_from_every_side():
     shape = Shape(((0, 0),))
     assert shape.contacts == {"u": ((0, 0),), "d": ((0, 0),), "l": ((0, 0),), "r": ((0, 0),)}
-    assert dict((d, o) for d, o in shape.pusher_offsets) == {"u": (1, 0), "d": (-1, 0), "l": (0, 1), "r": (0, -1)}
+    assert dict((d, o) for d, o in shape.pusher_offsets) == {
+        "u": (1, 0),
+        "d": (-1, 0),
+        "l": (0, 1),
+        "r": (0, -1),
+    }
 
 
 def test_two_by_two_even_sides_admit_both_middle_cells():
@@ -90,7 +95,9 @@ def test_freeze_matches_painting_cell_by_cell_even_off_the_grid():
 
     walls = grid("######\n#    #\n#  # #\n#    #\n######")
     shapes = (Shape(((0, 0),)), Shape(((0, 0), (1, -1), (1, 0))), Shape(((0, 0), (0, 1), (1, 0), (1, 1))))
-    p = Problem("t", walls, (1, 1), None, tuple(Movable(f"M{i}", s, (1, 1), None) for i, s in enumerate(shapes)))
+    p = Problem(
+        "t", walls, (1, 1), None, tuple(Movable(f"M{i}", s, (1, 1), None) for i, s in enumerate(shapes))
+    )
     rng = random.Random(3)
     for _ in range(300):
         config = Config((1, 1), tuple((rng.randrange(-2, 7), rng.randrange(-2, 8)) for _ in shapes))
@@ -115,9 +122,11 @@ def test_config_errors_read_a_covered_wall_cell_as_its_movable():
     assert config_errors(p, p.start) == [
         "movable 'A' at its start covers wall cell [0, 1]",
         "movables 'A' and 'B' overlap at [0, 1] in the start",
-        "robot start [0, 1] is inside movable 'B'"]
+        "robot start [0, 1] is inside movable 'B'",
+    ]
     assert config_errors(p, Config((5, 1), ((1, 4), (2, 3)))) == [
         "movable 'A' at its start covers wall cell [1, 4]",
         "movable 'B' at its start [2, 3] leaves the 3x5 grid",
         "movable 'B' at its start covers wall cell [2, 3]",
-        "robot start [5, 1] is outside the 3x5 grid"]
+        "robot start [5, 1] is outside the 3x5 grid",
+    ]

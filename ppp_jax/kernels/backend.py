@@ -33,7 +33,9 @@ class JaxBackend(BackendBase):
         out = np.zeros(len(queries), dtype=bool)
         fast, slow = self._split(queries)
         if fast:
-            out[fast] = [bool(row[0]) for row in search_ports([queries[i] for i in fast], True, self._compiled)]
+            out[fast] = [
+                bool(row[0]) for row in search_ports([queries[i] for i in fast], True, self._compiled)
+            ]
         for i in slow:  # documented fallback: footprints with holes or corner-only joints
             out[i] = reference.is_pushable(queries[i])
         return out
@@ -60,7 +62,9 @@ class JaxBackend(BackendBase):
         return cost_maps(queries, costs, backward=False, cached=self._compiled)
 
     # the next two read each map as it streams in: a batch never holds more than the maps in flight
-    def neighbourhoods(self, queries: Sequence[PushQuery], eps: float, costs: Costs = Costs()) -> list[dict[Cell, int]]:
+    def neighbourhoods(
+        self, queries: Sequence[PushQuery], eps: float, costs: Costs = Costs()
+    ) -> list[dict[Cell, int]]:
         from .costmap import iter_cost_maps
 
         maps = iter_cost_maps(queries, costs, backward=False, cached=self._compiled, eps=eps)

@@ -79,13 +79,20 @@ class KernelTraces(Mapping):
         return sum(1 for _ in self)
 
 
-def jit_kernel(name: str, fn: Callable, *, vmapped: bool = False, static_argnames: Sequence[str] = (),
-               sizes: Callable[..., tuple] | None = None) -> Callable:
+def jit_kernel(
+    name: str,
+    fn: Callable,
+    *,
+    vmapped: bool = False,
+    static_argnames: Sequence[str] = (),
+    sizes: Callable[..., tuple] | None = None,
+) -> Callable:
     """``fn`` jitted (vmapped over the leading axis of every argument when ``vmapped``).
 
     Each trace adds one to ``TRACES[(name, *sizes(*args, **kwargs))]`` (the arguments as traced:
     one query's when vmapped). The settings of :func:`~.config.configure` apply before the first call.
     """
+
     def traced(*args, **kwargs):
         TRACES[(name, *(sizes(*args, **kwargs) if sizes else ()))] += 1
         return fn(*args, **kwargs)
@@ -150,15 +157,25 @@ def layout_of(bucket: Bucket) -> ports.Layout:
     return ports.Layout(bucket.height, bits.n_words(bucket.width), bucket.sizes[0], bucket.sizes[2])
 
 
-def query_rows(queries: Sequence[PushQuery], graph_rows: Sequence[int], first_only: bool, capacity: int) -> np.ndarray:
+def query_rows(
+    queries: Sequence[PushQuery], graph_rows: Sequence[int], first_only: bool, capacity: int
+) -> np.ndarray:
     """``(capacity, 12) int32``: one row per query (:data:`~.ports.QUERY_COLUMNS`), zeros past them.
     IsPushable (``first_only``) ignores the robot's cells."""
     out = np.zeros((capacity, len(ports.QUERY_COLUMNS)), np.int32)
     for k, (q, g) in enumerate(zip(queries, graph_rows, strict=True)):
         robot = (-1, -1) if first_only or q.robot_start is None else q.robot_start
         robot_goal = (-1, -1) if first_only or q.robot_goal is None else q.robot_goal
-        out[k] = (g, *q.start, *q.goal, *robot, *robot_goal, not first_only and q.robot_goal is not None,
-                  not first_only and q.robot_start is not None, first_only)
+        out[k] = (
+            g,
+            *q.start,
+            *q.goal,
+            *robot,
+            *robot_goal,
+            not first_only and q.robot_goal is not None,
+            not first_only and q.robot_start is not None,
+            first_only,
+        )
     return out
 
 
@@ -221,7 +238,9 @@ def graph_key(query: PushQuery, bucket: Bucket) -> tuple:
     return (bucket, query.shape, query.obstacles.shape, query.obstacles.tobytes())
 
 
-def port_graphs(queries: Sequence[PushQuery], bucket: Bucket, cached: dict) -> tuple[list[tuple], dict[tuple, np.ndarray]]:
+def port_graphs(
+    queries: Sequence[PushQuery], bucket: Bucket, cached: dict
+) -> tuple[list[tuple], dict[tuple, np.ndarray]]:
     """Each query's port-graph key (:func:`graph_key`) and the graph record (:class:`~.ports.Layout`)
     of each distinct key: from :data:`GRAPHS`, the missing ones built once per distinct ``(grid,
     shape)``, :data:`GRAPH_LANES` to a vmapped call (the last call's spare lanes all walls)."""
@@ -297,7 +316,9 @@ def search_ports(queries: Sequence[PushQuery], first_only: bool, cached: dict) -
             # cost 60 us a call, half of a one-query call's host work)
             table = np.empty((GRAPH_CAPACITY, layout.size), np.uint32)
             table[: len(rows)] = [records[key] for key in rows]
-            q = query_rows([queries[i] for i, _ in part], [rows[key] for _, key in part], first_only, SEARCH_CAPACITY)
+            q = query_rows(
+                [queries[i] for i, _ in part], [rows[key] for _, key in part], first_only, SEARCH_CAPACITY
+            )
             return fn(placed(table, device), placed(q, device), np.int32(len(part)), layout=layout)
 
         for (part, _), out in pipelined(search_calls(list(zip(idx, keys, strict=True))), launch):
@@ -346,13 +367,19 @@ def placed(array, device: jax.Device):
     return array if len(jax.local_devices()) == 1 else jax.device_put(array, device)
 
 
-def _compiled(name: str, kernel: Callable, cached: dict, vmapped: bool = False,
-              static_argnames: Sequence[str] = ()) -> Callable:
+def _compiled(
+    name: str, kernel: Callable, cached: dict, vmapped: bool = False, static_argnames: Sequence[str] = ()
+) -> Callable:
     """The one jitted ``kernel`` of ``name`` (per backend instance; jit itself keys its programs by
     the inputs' shapes and static arguments, counted in :data:`TRACES` by :func:`_shapes`)."""
     if name not in cached:
-        cached[name] = jit_kernel(name, kernel, vmapped=vmapped, static_argnames=static_argnames,
-                                  sizes=lambda *a, **kw: (*_shapes(a), *kw.values()))
+        cached[name] = jit_kernel(
+            name,
+            kernel,
+            vmapped=vmapped,
+            static_argnames=static_argnames,
+            sizes=lambda *a, **kw: (*_shapes(a), *kw.values()),
+        )
     return cached[name]
 
 

@@ -35,21 +35,31 @@ class CompileCounts:
 
     def since(self, before: CompileCounts) -> CompileCounts:
         """What happened after ``before`` (a :meth:`copy` taken earlier)."""
-        return CompileCounts(self.compiled - before.compiled, self.loaded - before.loaded,
-                             self.compile_s - before.compile_s, self.load_s - before.load_s)
+        return CompileCounts(
+            self.compiled - before.compiled,
+            self.loaded - before.loaded,
+            self.compile_s - before.compile_s,
+            self.load_s - before.load_s,
+        )
 
     @property
     def programs(self) -> int:
         return sum(self.compiled.values()) + sum(self.loaded.values())
 
     def to_dict(self) -> dict:
-        return {"compiled": dict(self.compiled), "loaded": dict(self.loaded),
-                "compile_s": round(self.compile_s, 3), "load_s": round(self.load_s, 3)}
+        return {
+            "compiled": dict(self.compiled),
+            "loaded": dict(self.loaded),
+            "compile_s": round(self.compile_s, 3),
+            "load_s": round(self.load_s, 3),
+        }
 
     def describe(self) -> str:
         """``4 programs compiled (6.1 s), 0 loaded from the cache (0.0 s)``."""
-        return (f"{sum(self.compiled.values())} programs compiled ({self.compile_s:.1f} s), "
-                f"{sum(self.loaded.values())} loaded from the cache ({self.load_s:.1f} s)")
+        return (
+            f"{sum(self.compiled.values())} programs compiled ({self.compile_s:.1f} s), "
+            f"{sum(self.loaded.values())} loaded from the cache ({self.load_s:.1f} s)"
+        )
 
 
 COUNTS = CompileCounts()

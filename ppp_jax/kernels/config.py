@@ -38,8 +38,9 @@ def env_shares(name: str, default: tuple[float, ...]) -> tuple[float, ...]:
     except ValueError:
         values = ()
     if not values or any(not 0 < v <= 1 for v in values) or list(values) != sorted(set(values)):
-        raise ValueError(f"environment variable {name}={text!r}: expected increasing fractions in (0, 1], "
-                         "e.g. 0.25,0.5,1")
+        raise ValueError(
+            f"environment variable {name}={text!r}: expected increasing fractions in (0, 1], e.g. 0.25,0.5,1"
+        )
     return values if values[-1] == 1 else (*values, 1.0)
 
 

@@ -78,16 +78,16 @@ class CostMapInputs(NamedTuple):
     """Host-built kernel inputs of one query (``A`` compacted anchors, ``Q`` port cells; words are
     :func:`word_type`)."""
 
-    free: np.ndarray       # (A, H, NW) words: robot cells free of walls and the movable at each anchor
+    free: np.ndarray  # (A, H, NW) words: robot cells free of walls and the movable at each anchor
     cell_word: np.ndarray  # (A, Q) int32: flat word index of each port cell (a dump word if none)
-    cell_bit: np.ndarray   # (A, Q) words: its bit in that word
+    cell_bit: np.ndarray  # (A, Q) words: its bit in that word
     push_word: np.ndarray  # (R, A, Q) int32: word of the port cell whose bit a push brings here
-    push_bit: np.ndarray   # (R, A, Q) words: its bit
-    push_dir: np.ndarray   # (R, Q) int32: the direction (0..3 = u d l r) of each push slot, -1 if none
-    source: np.int32       # index of the source anchor
-    robot: np.ndarray      # (2,) the source's robot cell, if robot_known
+    push_bit: np.ndarray  # (R, A, Q) words: its bit
+    push_dir: np.ndarray  # (R, Q) int32: the direction (0..3 = u d l r) of each push slot, -1 if none
+    source: np.int32  # index of the source anchor
+    robot: np.ndarray  # (2,) the source's robot cell, if robot_known
     robot_known: np.bool_
-    stop: np.int32         # anchor index of the stop state, or -1
+    stop: np.int32  # anchor index of the stop state, or -1
     stop_cell: np.ndarray  # (2,) its robot cell
     cell_anchor: np.ndarray  # (H*W,) int32: the compacted anchor at each grid cell (the dump if none)
 
@@ -131,10 +131,15 @@ def search(inputs: CostMapInputs, *, transit: int, push: int) -> Searched:
 
     row = jnp.arange(h)[:, None]
     col = jnp.arange(nw)[None, :]
-    one = jnp.where((row == inputs.robot[0]) & (col == inputs.robot[1] // word),
-                    jnp.ones((), free.dtype) << (inputs.robot[1] % word).astype(free.dtype), 0).astype(free.dtype)
+    one = jnp.where(
+        (row == inputs.robot[0]) & (col == inputs.robot[1] // word),
+        jnp.ones((), free.dtype) << (inputs.robot[1] % word).astype(free.dtype),
+        0,
+    ).astype(free.dtype)
     robot_plane = jnp.where(inputs.robot_known, one, ~jnp.zeros((), free.dtype))
-    source_state = jnp.where((jnp.arange(n_anchors) == inputs.source)[:, None, None], robot_plane[None], 0) & free
+    source_state = (
+        jnp.where((jnp.arange(n_anchors) == inputs.source)[:, None, None], robot_plane[None], 0) & free
+    )
     zero = jnp.zeros_like(free)
     depth = max(transit, push)
 
@@ -145,8 +150,10 @@ def search(inputs: CostMapInputs, *, transit: int, push: int) -> Searched:
         # layer 0 is the source itself (the ring is empty then); one loop body for every layer
         seed = jnp.where(level == 0, source_state, jnp.zeros((), free.dtype))
         new = (step(ring[transit - 1], ring[push - 1]) | seed) & unseen
-        low = tuple(p | (new & jnp.where((level >> b) & 1 == 1, ~jnp.zeros((), free.dtype), 0).astype(free.dtype))
-                    for b, p in enumerate(low))
+        low = tuple(
+            p | (new & jnp.where((level >> b) & 1 == 1, ~jnp.zeros((), free.dtype), 0).astype(free.dtype))
+            for b, p in enumerate(low)
+        )
         return unseen & ~new, (new,) + ring[:-1], low  # unseen: free states not reached yet
 
     def block(carry):
@@ -157,8 +164,11 @@ def search(inputs: CostMapInputs, *, transit: int, push: int) -> Searched:
         number = level // BLOCK  # high bits: the block's number
         # a high plane takes the block's states where the block's number has its bit (selects, not
         # one cond a plane: each cond is a computation of its own to compile)
-        high = tuple(p | (fresh & jnp.where(((number >> b) & 1) == 1, ~jnp.zeros((), free.dtype), 0).astype(free.dtype))
-                     for b, p in enumerate(planes[LOW:]))
+        high = tuple(
+            p
+            | (fresh & jnp.where(((number >> b) & 1) == 1, ~jnp.zeros((), free.dtype), 0).astype(free.dtype))
+            for b, p in enumerate(planes[LOW:])
+        )
         alive = functools.reduce(operator.or_, [jnp.any(r != 0) for r in ring])  # later layers need these
         return unseen, ring, low + high, level + BLOCK, alive
 
@@ -206,8 +216,8 @@ class PathSteps(NamedTuple):
     """One C-path as the kernel finds it."""
 
     moves: np.ndarray  # (n,) int8: direction (0..3 = u d l r) + 4 for a push
-    total: int         # the start's cost (INF: unreachable)
-    stuck: bool        # no descending move somewhere (an inconsistent map; never expected)
+    total: int  # the start's cost (INF: unreachable)
+    stuck: bool  # no descending move somewhere (an inconsistent map; never expected)
 
     @staticmethod
     def packed(moves: jax.Array, n: jax.Array, total: jax.Array, stuck: jax.Array) -> jax.Array:
@@ -281,20 +291,25 @@ def c_path_kernel(inputs: CostMapInputs, *, transit: int, push: int) -> jax.Arra
     b0 = c0 % word
     start = bits_at(stack, w0, b0)
     total = jnp.where((inputs.stop >= 0) & (start[PLANES] == 1), jnp.sum(start[:PLANES] * weights[:, 0]), INF)
-    init = (*(i32(x) for x in (w0, b0, jnp.where(total < INF, total, 0))), jnp.int32(0), jnp.zeros(MAX_STEPS, jnp.int8),
-            jnp.bool_(False))
+    init = (
+        *(i32(x) for x in (w0, b0, jnp.where(total < INF, total, 0))),
+        jnp.int32(0),
+        jnp.zeros(MAX_STEPS, jnp.int8),
+        jnp.bool_(False),
+    )
     _, _, _, n, moves, stuck = jax.lax.while_loop(going, descend, init)
     return PathSteps.packed(moves, n, total, stuck)
 
 
 class _Anchors(NamedTuple):
     anchors: np.ndarray  # (n, 2) the valid anchors, row-major
-    cap: int             # padded count
-    index: np.ndarray    # (H+2, W+2) anchor index of each cell (offset by one), cap where invalid
+    cap: int  # padded count
+    index: np.ndarray  # (H+2, W+2) anchor index of each cell (offset by one), cap where invalid
 
 
-def _anchors(query: PushQuery, height: int, width: int, within=None, source: Cell | None = None,
-             backward: bool = True) -> _Anchors:
+def _anchors(
+    query: PushQuery, height: int, width: int, within=None, source: Cell | None = None, backward: bool = True
+) -> _Anchors:
     """Valid anchors (optionally only those within ``(centre, radius)``), padded to a cap; with a
     valid ``source``, only those the movable can be pushed to from it (forward) or from which it can
     be pushed to it (``backward``), robot connectivity ignored: no other anchor is ever reached."""
@@ -397,8 +412,9 @@ def _packed_free(obstacles: np.ndarray, height: int, nw: int, word: type) -> np.
     return np.packbits(free, axis=1, bitorder="little").view(np.dtype(word).newbyteorder("<")).astype(word)
 
 
-def inputs_of(query: PushQuery, height: int, width: int, backward: bool, within=None,
-              stop_at_start: bool = False) -> CostMapInputs | None:
+def inputs_of(
+    query: PushQuery, height: int, width: int, backward: bool, within=None, stop_at_start: bool = False
+) -> CostMapInputs | None:
     """The kernel inputs of one query in a ``height x width`` bucket; None when the source state is
     not a valid anchor (the map is then all INF)."""
     anchor, cell = (query.goal, query.robot_goal) if backward else (query.start, query.robot_start)
@@ -432,7 +448,7 @@ def inputs_of(query: PushQuery, height: int, width: int, backward: bool, within=
     cell_word[:n, :nq] = np.where(ok, (rows[:, None] * height + r) * nw + c // size, dump)
     cell_bit[:n, :nq] = np.where(ok, c % size, 0)
     sign = 1 if backward else -1  # backward: a push from here lands on the neighbour's same port;
-    for j in range(r_size):       # forward: the push came from the opposite neighbour
+    for j in range(r_size):  # forward: the push came from the opposite neighbour
         step = sign * _STEPS[dirs[j]]  # (Q, 2), zero for no direction (masked below)
         nbr = at.index[at.anchors[:, :1] + step[:, 0] + 1, at.anchors[:, 1:] + step[:, 1] + 1]
         nbr[:, dirs[j] < 0] = cap
@@ -441,10 +457,20 @@ def inputs_of(query: PushQuery, height: int, width: int, backward: bool, within=
     cell_word, cell_bit = cell_word[:cap], cell_bit[:cap]
     stop = _index(at, query.start, query) if stop_at_start and query.robot_start is not None else cap
     stop = stop if stop < n else -1
-    return CostMapInputs(free, cell_word, cell_bit, push_word, push_bit, push_dir, np.int32(source),
-                         np.array(cell if cell is not None else (0, 0), np.int32), np.bool_(cell is not None),
-                         np.int32(stop), np.array(query.robot_start if stop >= 0 else (0, 0), np.int32),
-                         np.minimum(at.index[1:-1, 1:-1], cap - 1).reshape(-1))
+    return CostMapInputs(
+        free,
+        cell_word,
+        cell_bit,
+        push_word,
+        push_bit,
+        push_dir,
+        np.int32(source),
+        np.array(cell if cell is not None else (0, 0), np.int32),
+        np.bool_(cell is not None),
+        np.int32(stop),
+        np.array(query.robot_start if stop >= 0 else (0, 0), np.int32),
+        np.minimum(at.index[1:-1, 1:-1], cap - 1).reshape(-1),
+    )
 
 
 #: ``(5, 2)``: the step of each direction 0..3 (u d l r), then a zero step for "no direction" (-1).
@@ -472,9 +498,15 @@ def _index(at: _Anchors, cell, query: PushQuery) -> int:
     return int(at.index[cell[0] + 1, cell[1] + 1]) if 0 <= cell[0] < h and 0 <= cell[1] < w else at.cap
 
 
-def iter_cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, cached: dict,
-                   eps: float | None = None, stop_at_start: bool = False,
-                   chunk: int | None = None) -> Iterator[np.ndarray]:
+def iter_cost_maps(
+    queries: Sequence[PushQuery],
+    costs: Costs,
+    backward: bool,
+    cached: dict,
+    eps: float | None = None,
+    stop_at_start: bool = False,
+    chunk: int | None = None,
+) -> Iterator[np.ndarray]:
     """Dense ``(H, W, H, W)`` cost maps of ``queries`` in order (see :mod:`ppp_jax.reference`),
     streamed, so a long batch need not hold every map; with ``eps`` the movable is kept within that
     distance of its start (Perturb()'s forward wave); with ``stop_at_start`` a backward map is only
@@ -492,6 +524,7 @@ def iter_cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, c
         return inputs_of(query, *grid_bucket(*query.obstacles.shape), backward, within, stop_at_start)
 
     if chunk == 1:  # build each query's inputs while the previous ones run
+
         def launch(query: PushQuery, device):
             built = build(query)
             return None if built is None else (_call(fn, built, device)[0], built.cell_anchor)
@@ -512,8 +545,11 @@ def iter_cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, c
         for i, b in enumerate(built):
             if b is not None:
                 groups.setdefault(tuple(np.shape(x) for x in b), []).append(i)
-        calls = [(idx[k : k + chunk], [built[i] for i in idx[k : k + chunk]])
-                 for idx in groups.values() for k in range(0, len(idx), chunk)]
+        calls = [
+            (idx[k : k + chunk], [built[i] for i in idx[k : k + chunk]])
+            for idx in groups.values()
+            for k in range(0, len(idx), chunk)
+        ]
         costs_of: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         for (idx, _), cost in pipelined(calls, launch_chunk):
             costs_of.update({i: (cost[j], built[i].cell_anchor) for j, i in enumerate(idx)})
@@ -548,12 +584,19 @@ def _dense(query: PushQuery, out: tuple[np.ndarray, np.ndarray] | None) -> np.nd
 #: every NumPy map is a fresh mapping, and first-touch page faults on this machine's VM made one
 #: 64 MiB ``np.take`` take 15 ms or 900 ms by turns; XLA's pooled buffers took 40-60 ms every time.
 SPREAD_ON_HOST = 32 << 20
-_spread = jit_kernel("dense_map", lambda cost, cells: jnp.take(cost, cells, axis=0),
-                     sizes=lambda cost, cells: cost.shape)
+_spread = jit_kernel(
+    "dense_map", lambda cost, cells: jnp.take(cost, cells, axis=0), sizes=lambda cost, cells: cost.shape
+)
 
 
-def cost_maps(queries: Sequence[PushQuery], costs: Costs, backward: bool, cached: dict,
-              eps: float | None = None, stop_at_start: bool = False) -> list[np.ndarray]:
+def cost_maps(
+    queries: Sequence[PushQuery],
+    costs: Costs,
+    backward: bool,
+    cached: dict,
+    eps: float | None = None,
+    stop_at_start: bool = False,
+) -> list[np.ndarray]:
     """All of :func:`iter_cost_maps` as a list."""
     return list(iter_cost_maps(queries, costs, backward, cached, eps, stop_at_start))
 
@@ -573,7 +616,9 @@ def c_paths(queries: Sequence[PushQuery], costs: Costs, cached: dict) -> list[CP
         built = inputs_of(query, *grid_bucket(h, w), True, stop_at_start=True) if inside else None
         return None if built is None else _call(fn, built, device)
 
-    return [None if out is None else _path(q, PathSteps.unpacked(out)) for q, out in pipelined(queries, launch)]
+    return [
+        None if out is None else _path(q, PathSteps.unpacked(out)) for q, out in pipelined(queries, launch)
+    ]
 
 
 def _path(query: PushQuery, out: PathSteps) -> CPath | None:

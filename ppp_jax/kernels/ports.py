@@ -123,7 +123,9 @@ def port_planes(tables: PortTables) -> PortPlanes:
     sep = bits.pack(port_separations(lo, hi, t.rank_walk))
     lo = jnp.minimum(t.port_rank[:, None], t.port_rank[None, :])
     gap = jnp.abs(t.port_rank[:, None] - t.port_rank[None, :])
-    conn = ~sep[jnp.asarray(pair_index(len(t.port_rank)))[gap, lo]]  # (P, P, H, NW) by slot: a gather of packed planes
+    conn = ~sep[
+        jnp.asarray(pair_index(len(t.port_rank)))[gap, lo]
+    ]  # (P, P, H, NW) by slot: a gather of packed planes
     return PortPlanes(bits.pack(valid), port_ok, conn & port_ok[:, None] & port_ok[None, :])
 
 
@@ -131,10 +133,10 @@ class Geometry(NamedTuple):
     """The grid and shape geometry a port search needs besides the :class:`PortPlanes` (the robot's
     own cells: floods and contacts); ports by slot."""
 
-    free: jax.Array       # (H, NW) packed free cells of the grid
-    foot: jax.Array       # (K, 2) int32 footprint offsets
+    free: jax.Array  # (H, NW) packed free cells of the grid
+    foot: jax.Array  # (K, 2) int32 footprint offsets
     foot_mask: jax.Array  # (K,) bool
-    port_off: jax.Array   # (P, 2) int32
+    port_off: jax.Array  # (P, 2) int32
     port_slot: jax.Array  # (P,) int32 slot of each port
 
 
@@ -143,17 +145,23 @@ class Layout(NamedTuple):
     for one shape as ONE flat uint32 vector (the graph kernel's output, the search's input, the
     cache's entry: one array each way instead of eight)."""
 
-    h: int   # rows of the bucket
+    h: int  # rows of the bucket
     nw: int  # words a row
-    k: int   # footprint table size
-    p: int   # ports
+    k: int  # footprint table size
+    p: int  # ports
 
     def fields(self) -> tuple[tuple[str, tuple[int, ...], type], ...]:
         h, nw, k, p = self
-        return (("valid", (h, nw), jnp.uint32), ("port_ok", (p, h, nw), jnp.uint32),
-                ("slot_conn", (p, p, h, nw), jnp.uint32), ("free", (h, nw), jnp.uint32),
-                ("foot", (k, 2), jnp.int32), ("foot_mask", (k,), jnp.bool_), ("port_off", (p, 2), jnp.int32),
-                ("port_slot", (p,), jnp.int32))
+        return (
+            ("valid", (h, nw), jnp.uint32),
+            ("port_ok", (p, h, nw), jnp.uint32),
+            ("slot_conn", (p, p, h, nw), jnp.uint32),
+            ("free", (h, nw), jnp.uint32),
+            ("foot", (k, 2), jnp.int32),
+            ("foot_mask", (k,), jnp.bool_),
+            ("port_off", (p, 2), jnp.int32),
+            ("port_slot", (p,), jnp.int32),
+        )
 
     @property
     def size(self) -> int:
@@ -163,9 +171,18 @@ class Layout(NamedTuple):
 def graph_record(tables: PortTables) -> jax.Array:
     """``(Layout.size,) uint32``: the graph record of one grid and shape (see :class:`Layout`)."""
     planes = port_planes(tables)
-    parts = (*planes, bits.pack(~tables.obst), tables.foot, tables.foot_mask, tables.port_off, tables.port_slot)
-    words = [x.astype(jnp.uint32) if x.dtype == jnp.bool_ else jax.lax.bitcast_convert_type(x, jnp.uint32)
-             for x in parts]
+    parts = (
+        *planes,
+        bits.pack(~tables.obst),
+        tables.foot,
+        tables.foot_mask,
+        tables.port_off,
+        tables.port_slot,
+    )
+    words = [
+        x.astype(jnp.uint32) if x.dtype == jnp.bool_ else jax.lax.bitcast_convert_type(x, jnp.uint32)
+        for x in parts
+    ]
     return jnp.concatenate([x.reshape(-1) for x in words])
 
 
@@ -204,8 +221,10 @@ class PortGraph:
         """Every port node reached by runs of pushes from ``reach`` (``(P, H, NW)``, by slot: each
         direction's slots are filled in that direction only)."""
         g = reach.shape[0] // 4
-        out = [bits.fill(reach[d * g : (d + 1) * g], self.valid[None], d, self.h if d < 2 else self.w)
-               for d in range(4)]
+        out = [
+            bits.fill(reach[d * g : (d + 1) * g], self.valid[None], d, self.h if d < 2 else self.w)
+            for d in range(4)
+        ]
         return jnp.concatenate(out) & self.port_ok
 
     def cell_plane(self, rows: jax.Array, cols: jax.Array, on: jax.Array) -> jax.Array:
@@ -266,16 +285,37 @@ class PortGraph:
 
 
 #: The columns of a query row (int32) of :func:`search_row`.
-QUERY_COLUMNS = ("graph", "start_r", "start_c", "goal_r", "goal_c", "robot_r", "robot_c", "robot_goal_r",
-                 "robot_goal_c", "goal_known", "robot_known", "first_only")
+QUERY_COLUMNS = (
+    "graph",
+    "start_r",
+    "start_c",
+    "goal_r",
+    "goal_c",
+    "robot_r",
+    "robot_c",
+    "robot_goal_r",
+    "robot_goal_c",
+    "goal_known",
+    "robot_known",
+    "first_only",
+)
 
 
 def search_row(record: jax.Array, query: jax.Array, layout: Layout) -> jax.Array:
     """The port search of one query row (:data:`QUERY_COLUMNS`) on its graph record:
     ``(2 + P,) int8``: pushable, robot_ok, then the ports at the goal (see :func:`port_search`)."""
     planes, geometry = record_parts(record, layout)
-    pushable, at_goal, robot_ok = port_search(planes, geometry, query[1:3], query[3:5], query[5:7], query[7:9],
-                                              query[9] != 0, query[10] != 0, query[11] != 0)
+    pushable, at_goal, robot_ok = port_search(
+        planes,
+        geometry,
+        query[1:3],
+        query[3:5],
+        query[5:7],
+        query[7:9],
+        query[9] != 0,
+        query[10] != 0,
+        query[11] != 0,
+    )
     return jnp.concatenate([jnp.stack([pushable, robot_ok]), at_goal]).astype(jnp.int8)
 
 
@@ -297,8 +337,12 @@ def port_search(planes, geometry, start, goal, robot, robot_goal, goal_known, ro
 
     def floods():
         free = jnp.stack([graph.footprint_free(start), graph.footprint_free(goal)])
-        seeds = jnp.stack([jnp.where(robot_known, graph.cell_plane(robot[0:1], robot[1:2], one), free[0]),
-                           graph.cell_plane(robot_goal[0:1], robot_goal[1:2], goal_known[None])])
+        seeds = jnp.stack(
+            [
+                jnp.where(robot_known, graph.cell_plane(robot[0:1], robot[1:2], one), free[0]),
+                graph.cell_plane(robot_goal[0:1], robot_goal[1:2], goal_known[None]),
+            ]
+        )
         return bits.flood(seeds, free, graph.h, graph.w)
 
     def anywhere():  # every free cell around the start (port_ok already says which are free), none at the goal
@@ -311,6 +355,8 @@ def port_search(planes, geometry, start, goal, robot, robot_goal, goal_known, ro
     at_goal = graph.reached(reach, goal)
     pr, pc = graph.port_cells(goal)
     same = jnp.all(start == goal)
-    robot_ok = jnp.any(at_goal & graph.test_cells(goal_region, pr, pc)) | (same & jnp.any(region & goal_region != 0))
+    robot_ok = jnp.any(at_goal & graph.test_cells(goal_region, pr, pc)) | (
+        same & jnp.any(region & goal_region != 0)
+    )
     pushable = (same & graph.valid_at(start)) | jnp.any(at_goal)
     return pushable, at_goal[graph.port_slot], goal_known & robot_ok

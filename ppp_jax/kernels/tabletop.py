@@ -35,7 +35,9 @@ def padded_size(h: int, w: int, n: int) -> tuple[int, int, int]:
     return (-(-h // GRID_QUANTUM) * GRID_QUANTUM, -(-w // GRID_QUANTUM) * GRID_QUANTUM, size)
 
 
-def motion_tables(kinds: np.ndarray, occupant: np.ndarray, base: Cell, reach: int, n: int) -> dict[str, np.ndarray]:
+def motion_tables(
+    kinds: np.ndarray, occupant: np.ndarray, base: Cell, reach: int, n: int
+) -> dict[str, np.ndarray]:
     """The motion tables of a map (``(H, W)`` FLOOR/TABLE/WALL), its occupants (-1 none) and base."""
     h, w = kinds.shape
     hp, wp, n_pad = padded_size(h, w, n)
@@ -43,8 +45,7 @@ def motion_tables(kinds: np.ndarray, occupant: np.ndarray, base: Cell, reach: in
     kinds_p[:h, :w] = kinds
     occupant_p = np.full((hp, wp), -1, dtype=np.int32)
     occupant_p[:h, :w] = occupant
-    out = _tables(kinds_p, occupant_p, np.asarray(base, dtype=np.int32),
-                  reach=reach, n=n_pad)
+    out = _tables(kinds_p, occupant_p, np.asarray(base, dtype=np.int32), reach=reach, n=n_pad)
     distance, valid, obstructs, placeable, ngr = (np.asarray(a) for a in out)
     return {
         "distance": distance[:h, :w],
@@ -60,7 +61,7 @@ def _shift(x: Array, dr: int, dc: int) -> Array:
     h, w = x.shape[:2]
     pr, pc = abs(dr), abs(dc)
     padded = jnp.pad(x, [(pr, pr), (pc, pc)] + [(0, 0)] * (x.ndim - 2))
-    return padded[pr + dr: pr + dr + h, pc + dc: pc + dc + w]
+    return padded[pr + dr : pr + dr + h, pc + dc : pc + dc + w]
 
 
 def _dilate(mask: Array) -> Array:
@@ -119,5 +120,9 @@ def _tables_body(kinds: Array, occupant: Array, base: Array, reach: int, n: int)
     return distance, valid_a, obstructs_a, placeable, jnp.moveaxis(ngr, -1, 0)
 
 
-_tables = jit_kernel("motion_tables", _tables_body, static_argnames=("reach", "n"),
-                     sizes=lambda kinds, occupant, base, reach, n: (*kinds.shape, reach, n))
+_tables = jit_kernel(
+    "motion_tables",
+    _tables_body,
+    static_argnames=("reach", "n"),
+    sizes=lambda kinds, occupant, base, reach, n: (*kinds.shape, reach, n),
+)

@@ -57,12 +57,12 @@ def _notice() -> None:
 class ShapeArrays(NamedTuple):
     """One shape's kernel inputs (``P`` ports in :attr:`Shape.pusher_offsets` order)."""
 
-    foot: np.ndarray       # (K, 2) int64 footprint offsets
-    lut: np.ndarray        # (bh, bw) bool: the footprint over its bounding box
-    lo: tuple[int, int]    # the bounding box's top-left offset
-    port_off: np.ndarray   # (P, 2) int64 robot offsets of the ports
-    port_dir: np.ndarray   # (P,) int64 push directions, 0..3 = u d l r
-    walk: np.ndarray | None       # (M, 2) int64 boundary walk; None for footprints that are not disks
+    foot: np.ndarray  # (K, 2) int64 footprint offsets
+    lut: np.ndarray  # (bh, bw) bool: the footprint over its bounding box
+    lo: tuple[int, int]  # the bounding box's top-left offset
+    port_off: np.ndarray  # (P, 2) int64 robot offsets of the ports
+    port_dir: np.ndarray  # (P,) int64 push directions, 0..3 = u d l r
+    walk: np.ndarray | None  # (M, 2) int64 boundary walk; None for footprints that are not disks
     port_walk: np.ndarray | None  # (P,) int64 first walk position of each port cell
 
 
@@ -96,8 +96,13 @@ def _bits(mask: int, n: int) -> list[bool]:
 
 
 @announced
-def state_map(query: PushQuery, costs: Costs, backward: bool, eps: float | None = None,
-              stop: tuple[Cell, Cell | None] | None = None) -> np.ndarray:
+def state_map(
+    query: PushQuery,
+    costs: Costs,
+    backward: bool,
+    eps: float | None = None,
+    stop: tuple[Cell, Cell | None] | None = None,
+) -> np.ndarray:
     """``(H, W, H, W) int32`` cost map of ``query`` (see :mod:`ppp_jax.reference`): backward to
     ``(goal, robot_goal)`` or forward from ``(start, robot_start)``; ``eps`` keeps the movable within
     that distance of its start; the search may end once the state ``stop`` is settled (robot None:
@@ -114,9 +119,22 @@ def state_map(query: PushQuery, costs: Costs, backward: bool, eps: float | None 
     if stop is not None and _inside(query, stop[0]) and _inside(query, stop[1]):
         stop_anchor = stop[0][0] * w + stop[0][1]
         stop_robot = -1 if stop[1] is None else stop[1][0] * w + stop[1][1]
-    cost = states.state_costs(query.obstacles, arr.lut, arr.lo[0], arr.lo[1], arr.port_off, arr.port_dir,
-                              anchor_ok, _cell(anchor), _cell(robot), backward, costs.transit, costs.push,
-                              stop_anchor, stop_robot)
+    cost = states.state_costs(
+        query.obstacles,
+        arr.lut,
+        arr.lo[0],
+        arr.lo[1],
+        arr.port_off,
+        arr.port_dir,
+        anchor_ok,
+        _cell(anchor),
+        _cell(robot),
+        backward,
+        costs.transit,
+        costs.push,
+        stop_anchor,
+        stop_robot,
+    )
     return cost.reshape(h, w, h, w)
 
 
@@ -138,7 +156,9 @@ def c_path_bounds(query: PushQuery, costs: Costs, walk: np.ndarray) -> tuple[int
     step = min(costs.transit, costs.push)
     cells = set(query.shape.cells_at(query.start))
     beside = {(r + dr, c + dc) for r, c in cells for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1))} - cells
-    near = step * min(min((int(walk[r * w + c]) for r, c in beside if 0 <= r < h and 0 <= c < w), default=INF), INF)
+    near = step * min(
+        min((int(walk[r * w + c]) for r, c in beside if 0 <= r < h and 0 <= c < w), default=INF), INF
+    )
     least = 0 if query.start == query.goal else near + costs.push * (abs(ar - gr) + abs(ac - gc))
     if query.robot_goal is not None:
         least = max(least, step * int(walk[query.robot_goal[0] * w + query.robot_goal[1]]))
@@ -163,10 +183,25 @@ def c_path(query: PushQuery, costs: Costs) -> CPath | None:
     walk = states.walk_distances(query.obstacles, *query.robot_start)
     near, bounds = c_path_bounds(query, costs, walk)
     for bound in bounds:
-        total, moves = states.c_path_moves(query.obstacles, arr.lut, arr.lo[0], arr.lo[1], arr.port_off, arr.port_dir,
-                                           anchor_ok, _cell(query.goal), _cell(query.robot_goal), _cell(query.start),
-                                           _cell(query.robot_start), costs.transit, costs.push,
-                                           np.zeros((h * w, h * w), np.int32), bound, walk, near)
+        total, moves = states.c_path_moves(
+            query.obstacles,
+            arr.lut,
+            arr.lo[0],
+            arr.lo[1],
+            arr.port_off,
+            arr.port_dir,
+            anchor_ok,
+            _cell(query.goal),
+            _cell(query.robot_goal),
+            _cell(query.start),
+            _cell(query.robot_start),
+            costs.transit,
+            costs.push,
+            np.zeros((h * w, h * w), np.int32),
+            bound,
+            walk,
+            near,
+        )
         if total < INF:
             break
     if total >= INF:
@@ -185,12 +220,28 @@ def is_pushable(query: PushQuery) -> bool:
     if query.start == query.goal:
         return bool(ports.valid_anchors(query.obstacles, arr.foot)[query.start])
     if arr.walk is None:  # not a disk: the state-space search, ended at the goal's anchor
-        fwd = state_map(PushQuery(query.obstacles, query.shape, query.start, query.goal), Costs(), False,
-                        stop=(query.goal, None))
+        fwd = state_map(
+            PushQuery(query.obstacles, query.shape, query.start, query.goal),
+            Costs(),
+            False,
+            stop=(query.goal, None),
+        )
         return bool((fwd[query.goal] < INF).any())
     every = np.uint64((1 << len(arr.port_dir)) - 1)
-    return bool(ports.search(query.obstacles, arr.foot, arr.walk, arr.port_off, arr.port_dir, arr.port_walk,
-                             _cell(query.start), _cell(query.goal), every, True))
+    return bool(
+        ports.search(
+            query.obstacles,
+            arr.foot,
+            arr.walk,
+            arr.port_off,
+            arr.port_dir,
+            arr.port_walk,
+            _cell(query.start),
+            _cell(query.goal),
+            every,
+            True,
+        )
+    )
 
 
 @announced
@@ -202,8 +253,17 @@ def reachable_contacts(query: PushQuery) -> tuple[Cell, ...]:
     if not (_inside(query, query.start) and _inside(query, query.goal)):
         return ()
     at_goal, robot_ok = ports.goal_contacts(
-        query.obstacles, arr.foot, arr.walk, arr.port_off, arr.port_dir, arr.port_walk, _cell(query.start),
-        _cell(query.goal), _cell(query.robot_start), _cell(query.robot_goal))
+        query.obstacles,
+        arr.foot,
+        arr.walk,
+        arr.port_off,
+        arr.port_dir,
+        arr.port_walk,
+        _cell(query.start),
+        _cell(query.goal),
+        _cell(query.robot_start),
+        _cell(query.robot_goal),
+    )
     return contacts_of_ports(query, _bits(at_goal, len(arr.port_dir)), bool(robot_ok))
 
 
@@ -224,8 +284,12 @@ class NumbaBackend(BackendBase):
     def forward_maps(self, queries: Sequence[PushQuery], costs: Costs = Costs()) -> list[np.ndarray]:
         return [state_map(q, costs, backward=False) for q in queries]
 
-    def neighbourhoods(self, queries: Sequence[PushQuery], eps: float, costs: Costs = Costs()) -> list[dict[Cell, int]]:
-        return [reference.neighbourhood_from_forward(q, state_map(q, costs, False, eps=eps), eps) for q in queries]
+    def neighbourhoods(
+        self, queries: Sequence[PushQuery], eps: float, costs: Costs = Costs()
+    ) -> list[dict[Cell, int]]:
+        return [
+            reference.neighbourhood_from_forward(q, state_map(q, costs, False, eps=eps), eps) for q in queries
+        ]
 
     def _c_paths(self, queries: Sequence[PushQuery], costs: Costs) -> list[CPath | None]:
         return [c_path(q, costs) for q in queries]

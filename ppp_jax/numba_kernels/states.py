@@ -46,8 +46,22 @@ def _put(cost, a, t, v, lazy):
 
 
 @njit(cache=True)
-def state_costs(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, robot, backward,
-                transit, push, stop_anchor, stop_robot):
+def state_costs(
+    obst,
+    lut,
+    lo_r,
+    lo_c,
+    port_off,
+    port_dir,
+    anchor_ok,
+    source,
+    robot,
+    backward,
+    transit,
+    push,
+    stop_anchor,
+    stop_robot,
+):
     """``(H*W, H*W) int32`` least costs from (forward) or to (backward) the source states.
 
     ``anchor_ok (H, W)``: the anchors the movable may occupy. Sources: the movable at ``source``
@@ -57,8 +71,27 @@ def state_costs(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, ro
     """
     n = obst.shape[0] * obst.shape[1]
     cost = np.full((n, n), _INF, np.int32)
-    _settle(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, robot, backward, transit, push,
-            stop_anchor, stop_robot, cost, False, -1, _NO_WALK, _NO_WALK)
+    _settle(
+        obst,
+        lut,
+        lo_r,
+        lo_c,
+        port_off,
+        port_dir,
+        anchor_ok,
+        source,
+        robot,
+        backward,
+        transit,
+        push,
+        stop_anchor,
+        stop_robot,
+        cost,
+        False,
+        -1,
+        _NO_WALK,
+        _NO_WALK,
+    )
     return cost
 
 
@@ -111,8 +144,27 @@ def _beyond(walk, start, bound, key, ar, ac, rr, rc, transit, push):
 
 
 @njit(cache=True)
-def _settle(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, robot, backward,
-            transit, push, stop_anchor, stop_robot, cost, lazy, bound, walk, start):
+def _settle(
+    obst,
+    lut,
+    lo_r,
+    lo_c,
+    port_off,
+    port_dir,
+    anchor_ok,
+    source,
+    robot,
+    backward,
+    transit,
+    push,
+    stop_anchor,
+    stop_robot,
+    cost,
+    lazy,
+    bound,
+    walk,
+    start,
+):
     """:func:`state_costs` into ``cost`` (``(H*W, H*W)`` int32: INF everywhere, or zeros when
     ``lazy``: costs + 1 are written, so a lazily zeroed array is touched only where reached).
 
@@ -175,9 +227,13 @@ def _settle(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, robot,
         nxt = key + transit
         for d in range(4):  # transit (symmetric): the robot steps, the movable stays
             r2, c2 = rr + DR[d], rc + DC[d]
-            if not (0 <= r2 < h and 0 <= c2 < w and free[r2, c2]) or _in_foot(lut, lo_r, lo_c, ar, ac, r2, c2):
+            if not (0 <= r2 < h and 0 <= c2 < w and free[r2, c2]) or _in_foot(
+                lut, lo_r, lo_c, ar, ac, r2, c2
+            ):
                 continue
-            if nxt < _get(cost, a, r2 * w + c2, lazy) and not _beyond(walk, start, bound, nxt, ar, ac, r2, c2, transit, push):
+            if nxt < _get(cost, a, r2 * w + c2, lazy) and not _beyond(
+                walk, start, bound, nxt, ar, ac, r2, c2, transit, push
+            ):
                 _put(cost, a, r2 * w + c2, nxt, lazy)
                 queue0[tail0] = _pack(ar, ac, r2, c2)
                 keys0[tail0] = nxt
@@ -196,7 +252,9 @@ def _settle(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, robot,
             if not (0 <= tr < h and 0 <= tc < w and free[tr, tc]):
                 continue  # backward: the robot's cell before the push must be free
             b, t = br * w + bc, tr * w + tc
-            if nxt < _get(cost, b, t, lazy) and not _beyond(walk, start, bound, nxt, br, bc, tr, tc, transit, push):
+            if nxt < _get(cost, b, t, lazy) and not _beyond(
+                walk, start, bound, nxt, br, bc, tr, tc, transit, push
+            ):
                 _put(cost, b, t, nxt, lazy)
                 if split:
                     queue1[tail1] = _pack(br, bc, tr, tc)
@@ -209,8 +267,25 @@ def _settle(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, source, robot,
 
 
 @njit(cache=True)
-def c_path_moves(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, goal, robot_goal, start, robot_start,
-                 transit, push, cost, bound, walk, near):
+def c_path_moves(
+    obst,
+    lut,
+    lo_r,
+    lo_c,
+    port_off,
+    port_dir,
+    anchor_ok,
+    goal,
+    robot_goal,
+    start,
+    robot_start,
+    transit,
+    push,
+    cost,
+    bound,
+    walk,
+    near,
+):
     """PushCPath from ``(start, robot_start)`` to ``(goal, robot_goal)``: the start's cost and the
     moves (int8: direction 0..3 = u d l r, plus 4 for a push; None with no descending move).
 
@@ -229,8 +304,27 @@ def c_path_moves(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, goal, rob
     """
     h, w = obst.shape
     ar, ac, rr, rc = start[0], start[1], robot_start[0], robot_start[1]
-    _settle(obst, lut, lo_r, lo_c, port_off, port_dir, anchor_ok, goal, robot_goal, True, transit, push,
-            ar * w + ac, rr * w + rc, cost, True, bound, walk, np.array([ar, ac, rr, rc, w, near], np.int64))
+    _settle(
+        obst,
+        lut,
+        lo_r,
+        lo_c,
+        port_off,
+        port_dir,
+        anchor_ok,
+        goal,
+        robot_goal,
+        True,
+        transit,
+        push,
+        ar * w + ac,
+        rr * w + rc,
+        cost,
+        True,
+        bound,
+        walk,
+        np.array([ar, ac, rr, rc, w, near], np.int64),
+    )
     total = _get(cost, ar * w + ac, rr * w + rc, True)
     if bound >= 0 and total > bound:
         total = _INF

@@ -41,16 +41,22 @@ def realize(pushes: Sequence[Push | Leg], backend: Backend, costs: Costs) -> lis
     """
     asked = [p for p in pushes if isinstance(p, Push) and not stays(p.query)]
     paths = iter(backend.push_c_paths([p.query for p in asked], costs) if asked else [])
-    return [p if isinstance(p, Leg) else Leg(p.movable, "" if stays(p.query) else checked(next(paths), p).moves,
-                                             p.kind) for p in pushes]
+    return [
+        p
+        if isinstance(p, Leg)
+        else Leg(p.movable, "" if stays(p.query) else checked(next(paths), p).moves, p.kind)
+        for p in pushes
+    ]
 
 
 def checked(path: CPath | None, push: Push) -> CPath:
     """``path``, or RuntimeError when the backend returned none for a push the search found feasible."""
     if path is None:
         q = push.query
-        raise RuntimeError(f"backend found no C-path for {push.movable!r} from {list(q.start)} to {list(q.goal)} "
-                           f"although the search found one (inconsistent backend)")
+        raise RuntimeError(
+            f"backend found no C-path for {push.movable!r} from {list(q.start)} to {list(q.goal)} "
+            f"although the search found one (inconsistent backend)"
+        )
     return path
 
 

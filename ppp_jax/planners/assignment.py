@@ -52,7 +52,9 @@ def cost_matrix(problem: Problem, movers: list[int]) -> np.ndarray:
     return cost
 
 
-def _best(cost: np.ndarray, forced: tuple[tuple[int, int], ...], banned: frozenset) -> tuple[float, tuple] | None:
+def _best(
+    cost: np.ndarray, forced: tuple[tuple[int, int], ...], banned: frozenset
+) -> tuple[float, tuple] | None:
     """The cheapest assignment (row -> column tuple) with the ``forced`` pairs and none of ``banned``."""
     c = cost.copy()
     for r, col in banned:
@@ -103,7 +105,9 @@ def assignments(problem: Problem) -> Iterator[tuple[Cell | None, ...]]:
 
 def assigned(problem: Problem, goals: tuple[Cell | None, ...]) -> Problem:
     """``problem`` with each movable's goal set to ``goals`` (its groups kept: the goal set is the same)."""
-    return replace(problem, movables=tuple(replace(m, goal=g) for m, g in zip(problem.movables, goals, strict=True)))
+    return replace(
+        problem, movables=tuple(replace(m, goal=g) for m, g in zip(problem.movables, goals, strict=True))
+    )
 
 
 def one_assignment(problem: Problem, result: PlanResult) -> PlanResult:
@@ -113,8 +117,12 @@ def one_assignment(problem: Problem, result: PlanResult) -> PlanResult:
     return replace(result, reason=f"{result.reason} under this assignment of the groups' goals")
 
 
-def assignment_steps(problem: Problem, run: Callable[[Problem, float | None], Steps[PlanResult]],
-                     limit: int = DEFAULT_ASSIGNMENTS, seconds: float | None = None) -> Steps[PlanResult]:
+def assignment_steps(
+    problem: Problem,
+    run: Callable[[Problem, float | None], Steps[PlanResult]],
+    limit: int = DEFAULT_ASSIGNMENTS,
+    seconds: float | None = None,
+) -> Steps[PlanResult]:
     """``run(problem, seconds left)`` on the problem's own assignment, then, while no plan is found,
     on the next ones by the bound (at most ``limit`` runs in all, all within ``seconds``: None, no
     limit); the first plan found, or the first run's result with its reason worded by what the runs
@@ -145,8 +153,10 @@ def assignment_steps(problem: Problem, run: Callable[[Problem, float | None], St
     n = len(results)
     if n == 1 and not more:
         scope = "under every assignment of the groups' goals (" + (
-            "the only one in which each movable can reach its goal alone)" if own else
-            "in none can each movable reach its goal alone)")
+            "the only one in which each movable can reach its goal alone)"
+            if own
+            else "in none can each movable reach its goal alone)"
+        )
     elif n == 1:
         scope = "under this assignment of the groups' goals"
     elif more:
@@ -154,5 +164,11 @@ def assignment_steps(problem: Problem, run: Callable[[Problem, float | None], St
     else:
         scope = f"under every assignment of the groups' goals ({n})"
     status = "limit" if any(r.status == "limit" for r in results) else first.status
-    return replace(first, status=status, reason=f"{first.reason} {scope}", counters=counters, timings=timings,
-                   facts=facts)
+    return replace(
+        first,
+        status=status,
+        reason=f"{first.reason} {scope}",
+        counters=counters,
+        timings=timings,
+        facts=facts,
+    )

@@ -55,20 +55,28 @@ class Stage:
     run: Runner
 
 
-def stages(limit: int | None = None, eps: float = DEFAULT_EPS, options: SearchOptions = DEFAULT_SEARCH,
-           bounds: Bounds = DEFAULT_BOUNDS, bound: bool = True) -> tuple[Stage, ...]:
+def stages(
+    limit: int | None = None,
+    eps: float = DEFAULT_EPS,
+    options: SearchOptions = DEFAULT_SEARCH,
+    bounds: Bounds = DEFAULT_BOUNDS,
+    bound: bool = True,
+) -> tuple[Stage, ...]:
     """The stages in AUTO_STAGES order; ``bound``: the sequential stage's assignment bound."""
 
     learning = replace(options, learn=True)
 
     def elplan(problem: Problem, backend: Backend, costs: Costs, budget: Budget) -> PlanResult:
-        return one_assignment(problem, plan_elplan(problem, backend, costs, limit, False, eps, learning,
-                                                   budget.seconds))
+        return one_assignment(
+            problem, plan_elplan(problem, backend, costs, limit, False, eps, learning, budget.seconds)
+        )
 
     def elplan_k(problem: Problem, backend: Backend, costs: Costs, budget: Budget) -> PlanResult:
         share = budget.seconds * ELPLAN_K_SHARE
         capped = replace(bounds, seconds=share if bounds.seconds is None else min(bounds.seconds, share))
-        return one_assignment(problem, plan_elplan_k(problem, backend, costs, limit, False, eps, learning, capped))
+        return one_assignment(
+            problem, plan_elplan_k(problem, backend, costs, limit, False, eps, learning, capped)
+        )
 
     def sequential(problem: Problem, backend: Backend, costs: Costs, budget: Budget) -> PlanResult:
         return plan_sequential(problem, backend, costs, budget, bound=bound)
@@ -85,9 +93,17 @@ def summed(results: list[PlanResult], attr: str) -> dict:
     return out
 
 
-def plan_auto(problem: Problem, backend: Backend, costs: Costs = Costs(), limit: int | None = None,
-              eps: float = DEFAULT_EPS, budget: Budget = DEFAULT_BUDGET, options: SearchOptions = DEFAULT_SEARCH,
-              bounds: Bounds = DEFAULT_BOUNDS, bound: bool = True) -> PlanResult:
+def plan_auto(
+    problem: Problem,
+    backend: Backend,
+    costs: Costs = Costs(),
+    limit: int | None = None,
+    eps: float = DEFAULT_EPS,
+    budget: Budget = DEFAULT_BUDGET,
+    options: SearchOptions = DEFAULT_SEARCH,
+    bounds: Bounds = DEFAULT_BOUNDS,
+    bound: bool = True,
+) -> PlanResult:
     """The first stage's plan that solves ``problem``, or why none did (see the module docstring)."""
     deadline = time.perf_counter() + budget.seconds
     results: list[PlanResult] = []
@@ -114,8 +130,17 @@ def plan_auto(problem: Problem, backend: Backend, costs: Costs = Costs(), limit:
     if last.status != "solved":
         reason = "; ".join(f"{n}: {r.reason}" for n, r in zip(names, results, strict=True))
         if names[-1] != AUTO_STAGES[-1]:
-            reason += f"; time budget of {budget.seconds:g} s spent before the " \
-                      f"{AUTO_STAGES[AUTO_STAGES.index(names[-1]) + 1]} stage"
+            reason += (
+                f"; time budget of {budget.seconds:g} s spent before the "
+                f"{AUTO_STAGES[AUTO_STAGES.index(names[-1]) + 1]} stage"
+            )
     status = last.status if last.status == "solved" or names[-1] == AUTO_STAGES[-1] else "limit"
-    return replace(last, status=status, planner="auto", reason=reason, counters=counters,
-                   timings=summed(results, "timings"), facts=facts)
+    return replace(
+        last,
+        status=status,
+        planner="auto",
+        reason=reason,
+        counters=counters,
+        timings=summed(results, "timings"),
+        facts=facts,
+    )

@@ -116,8 +116,15 @@ def select(problem: Problem, state: Perturbation, policy: SelectMode = DEFAULT_S
     return pool[0]
 
 
-def perturb(problem: Problem, backend: Backend, costs: Costs, state: Perturbation, index: int, eps: float,
-            counters: Counters) -> Perturbation | Failure:
+def perturb(
+    problem: Problem,
+    backend: Backend,
+    costs: Costs,
+    state: Perturbation,
+    index: int,
+    eps: float,
+    counters: Counters,
+) -> Perturbation | Failure:
     """Perturb(): push movable ``index`` to the first admissible anchor of its epsilon-neighbourhood.
 
     Candidates come in cost order from the forward wave (so each is realizable); conditions (1)+(2)
@@ -129,8 +136,9 @@ def perturb(problem: Problem, backend: Backend, costs: Costs, state: Perturbatio
     return drive(perturb_steps(problem, costs, state, index, eps, counters), backend)
 
 
-def perturb_steps(problem: Problem, costs: Costs, state: Perturbation, index: int, eps: float,
-                  counters: Counters) -> Steps[Perturbation | Failure]:
+def perturb_steps(
+    problem: Problem, costs: Costs, state: Perturbation, index: int, eps: float, counters: Counters
+) -> Steps[Perturbation | Failure]:
     """:func:`perturb` as a resumable search."""
     anchors = yield from admissible_anchors_steps(problem, costs, state, index, eps, counters)
     if isinstance(anchors, str):
@@ -142,38 +150,64 @@ def perturb_steps(problem: Problem, costs: Costs, state: Perturbation, index: in
     return "no admissible perturbation within eps" if item is None else item
 
 
-def admissible_anchors(problem: Problem, backend: Backend, costs: Costs, state: Perturbation, index: int,
-                       eps: float, counters: Counters) -> list[Cell] | Failure:
+def admissible_anchors(
+    problem: Problem,
+    backend: Backend,
+    costs: Costs,
+    state: Perturbation,
+    index: int,
+    eps: float,
+    counters: Counters,
+) -> list[Cell] | Failure:
     """The anchors of movable ``index``'s epsilon-neighbourhood, in cost order, that meet Perturb()'s
     conditions (1)+(2) and (4) (ONE IsPushable batch), or why there is none (see :func:`perturb`)."""
     return drive(admissible_anchors_steps(problem, costs, state, index, eps, counters), backend)
 
 
-def admissible_anchors_steps(problem: Problem, costs: Costs, state: Perturbation, index: int, eps: float,
-                             counters: Counters) -> Steps[list[Cell] | Failure]:
+def admissible_anchors_steps(
+    problem: Problem, costs: Costs, state: Perturbation, index: int, eps: float, counters: Counters
+) -> Steps[list[Cell] | Failure]:
     """:func:`admissible_anchors` as a resumable search (a neighbourhood request, an IsPushable request)."""
     m, config = problem.movables[index], state.config
     anchor = config.anchors[index]
     grid = freeze(problem, config, others(problem, index))
     query = PushQuery(grid, m.shape, anchor, anchor, config.robot)
-    hood = local_neighbourhood(query, eps, costs) if use_local(query, eps) else \
-        (yield from ask("neighbourhoods", [query], eps, costs))[0]
+    hood = (
+        local_neighbourhood(query, eps, costs)
+        if use_local(query, eps)
+        else (yield from ask("neighbourhoods", [query], eps, costs))[0]
+    )
     candidates = [c for c in hood if c != anchor]
     if not candidates and eps >= 1:  # a single push moves the anchor by 1
         return "selected movable immovable"
-    admissible = yield from conditions_met_steps(problem, config, index, candidates, counters, state.prec.oracle)
+    admissible = yield from conditions_met_steps(
+        problem, config, index, candidates, counters, state.prec.oracle
+    )
     return admissible or "no admissible perturbation within eps"
 
 
-def conditions_met(problem: Problem, backend: Backend, config: Config, index: int, anchors: list[Cell],
-                   counters: Counters, oracle: PairOracle | None = None) -> list[Cell]:
+def conditions_met(
+    problem: Problem,
+    backend: Backend,
+    config: Config,
+    index: int,
+    anchors: list[Cell],
+    counters: Counters,
+    oracle: PairOracle | None = None,
+) -> list[Cell]:
     """The ``anchors`` of movable ``index`` that meet Perturb()'s conditions (1)+(2) and (4), in order
     (ONE IsPushable batch; with ``oracle``, its shortcuts first: the same answers)."""
     return drive(conditions_met_steps(problem, config, index, anchors, counters, oracle), backend)
 
 
-def conditions_met_steps(problem: Problem, config: Config, index: int, anchors: list[Cell],
-                         counters: Counters, oracle: PairOracle | None = None) -> Steps[list[Cell]]:
+def conditions_met_steps(
+    problem: Problem,
+    config: Config,
+    index: int,
+    anchors: list[Cell],
+    counters: Counters,
+    oracle: PairOracle | None = None,
+) -> Steps[list[Cell]]:
     """:func:`conditions_met` as a resumable search (one IsPushable request without ``oracle``)."""
     if oracle is None:
         checks = [condition_queries(problem, moved(config, index, c), index) for c in anchors]
@@ -184,8 +218,13 @@ def conditions_met_steps(problem: Problem, config: Config, index: int, anchors: 
     else:  # the same tests, as the oracle reads them
         movers = [j for j in others(problem, index) if problem.movables[j].goal is not None]
         goal = problem.movables[index].goal
-        tests = [[*((j, config.anchors[j], index, c) for j in movers), *(((index, c, -1, None),) if goal not in (None, c)
-                                                                         else ())] for c in anchors]
+        tests = [
+            [
+                *((j, config.anchors[j], index, c) for j in movers),
+                *(((index, c, -1, None),) if goal not in (None, c) else ()),
+            ]
+            for c in anchors
+        ]
         flat_tests = [t for ts in tests for t in ts]
         counters.is_pushable_calls += len(flat_tests)
         answers = yield from oracle.answers_steps(flat_tests)
@@ -198,15 +237,23 @@ def conditions_met_steps(problem: Problem, config: Config, index: int, anchors: 
     return out
 
 
-def perturbations(problem: Problem, backend: Backend, costs: Costs, state: Perturbation, index: int,
-                  anchors: list[Cell], counters: Counters) -> Iterator[Perturbation]:
+def perturbations(
+    problem: Problem,
+    backend: Backend,
+    costs: Costs,
+    state: Perturbation,
+    index: int,
+    anchors: list[Cell],
+    counters: Counters,
+) -> Iterator[Perturbation]:
     """The states after pushing movable ``index`` to each of ``anchors`` in turn whose updated edges
     make no 2-cycle with a handled movable (the push's C-path computed when the state is asked for)."""
     return drive_iter(perturbation_steps(problem, costs, state, index, anchors, counters), backend)
 
 
-def perturbation_steps(problem: Problem, costs: Costs, state: Perturbation, index: int, anchors: list[Cell],
-                       counters: Counters) -> Generator[Effect | Perturbation, Any, None]:
+def perturbation_steps(
+    problem: Problem, costs: Costs, state: Perturbation, index: int, anchors: list[Cell], counters: Counters
+) -> Generator[Effect | Perturbation, Any, None]:
     """:func:`perturbations` as a resumable search: the states, in order, among the requests they need."""
     m, config = problem.movables[index], state.config
     grid = freeze(problem, config, others(problem, index))
@@ -220,7 +267,9 @@ def perturbation_steps(problem: Problem, costs: Costs, state: Perturbation, inde
         push = Push(m.name, PushQuery(grid, m.shape, config.anchors[index], c, config.robot), "perturb")
         path = checked((yield from ask("push_c_paths", [push.query], costs))[0], push)
         after = Config(path.end[1], moved(config, index, c).anchors)
-        yield Perturbation(after, prec, (*state.handled, m.name), (*state.legs, Leg(m.name, path.moves, "perturb")))
+        yield Perturbation(
+            after, prec, (*state.handled, m.name), (*state.legs, Leg(m.name, path.moves, "perturb"))
+        )
 
 
 def condition_queries(problem: Problem, config: Config, index: int) -> list[PushQuery]:
@@ -235,8 +284,9 @@ def condition_queries(problem: Problem, config: Config, index: int) -> list[Push
     return queries
 
 
-def perturb_configuration(problem: Problem, backend: Backend, costs: Costs, prec: Precedence, eps: float,
-                          counters: Counters) -> tuple[Perturbation, str | None, Failure | None]:
+def perturb_configuration(
+    problem: Problem, backend: Backend, costs: Costs, prec: Precedence, eps: float, counters: Counters
+) -> tuple[Perturbation, str | None, Failure | None]:
     """Perturb-Configuration: perturb until the union graph is acyclic; the final state and None twice, or
     the state reached, why it failed and its :data:`~ppp_jax.vocab.FAILURES` value (ELPLAN never
     backtracks). At D = 0 the failure is ``goal-goal cycle`` when the goal precedence graph alone has
@@ -244,9 +294,15 @@ def perturb_configuration(problem: Problem, backend: Backend, costs: Costs, prec
     return drive(perturb_configuration_steps(problem, costs, prec, eps, counters), backend)
 
 
-def perturb_configuration_steps(problem: Problem, costs: Costs, prec: Precedence, eps: float, counters: Counters,
-                                deadline: Deadline = NO_DEADLINE, select_mode: SelectMode = DEFAULT_SELECT,
-                                ) -> Steps[tuple[Perturbation, str | None, Failure | None]]:
+def perturb_configuration_steps(
+    problem: Problem,
+    costs: Costs,
+    prec: Precedence,
+    eps: float,
+    counters: Counters,
+    deadline: Deadline = NO_DEADLINE,
+    select_mode: SelectMode = DEFAULT_SELECT,
+) -> Steps[tuple[Perturbation, str | None, Failure | None]]:
     """:func:`perturb_configuration` as a resumable search; failure ``limit`` once ``deadline`` has passed
     (checked before each movable is perturbed). ``select_mode`` breaks Select()'s ties (``best``
     reads as ``nearest`` here: :func:`elplan_steps` branches over the ties)."""
@@ -268,24 +324,37 @@ def _no_blocker(state: Perturbation, cycle: list[str]) -> tuple[str, Failure]:
     """Why Perturb-Configuration stops at D = 0, and its failure."""
     goal_cycle = find_cycle(state.prec.gpg)
     if goal_cycle is not None:
-        return (f"the goal precedence graph has the cycle {describe_cycle(goal_cycle)} and no reachable "
-                f"unhandled movable blocks another"), "goal-goal cycle"
-    return (f"the precedence graph keeps {describe_obstruction(cycle)} and no reachable unhandled movable "
-            f"blocks another"), "no reachable blocker"
+        return (
+            f"the goal precedence graph has the cycle {describe_cycle(goal_cycle)} and no reachable "
+            f"unhandled movable blocks another"
+        ), "goal-goal cycle"
+    return (
+        f"the precedence graph keeps {describe_obstruction(cycle)} and no reachable unhandled movable "
+        f"blocks another"
+    ), "no reachable blocker"
 
 
 def _not_perturbed(problem: Problem, index: int, failure: Failure, eps: float) -> str:
     """Why Perturb() found no perturbation of movable ``index``."""
     name = problem.names[index]
-    return (f"{name!r} cannot be pushed at all from where it stands" if failure == "selected movable immovable"
-            else f"no admissible perturbation of {name!r} within eps={eps:g}")
+    return (
+        f"{name!r} cannot be pushed at all from where it stands"
+        if failure == "selected movable immovable"
+        else f"no admissible perturbation of {name!r} within eps={eps:g}"
+    )
 
 
 End = tuple[Perturbation, str | None, Failure | None]
 
 
-def tie_ends_steps(problem: Problem, costs: Costs, state: Perturbation, eps: float, counters: Counters,
-                   deadline: Deadline = NO_DEADLINE) -> Generator[Effect | End, Any, None]:
+def tie_ends_steps(
+    problem: Problem,
+    costs: Costs,
+    state: Perturbation,
+    eps: float,
+    counters: Counters,
+    deadline: Deadline = NO_DEADLINE,
+) -> Generator[Effect | End, Any, None]:
     """Every end of Perturb-Configuration from ``state`` over Select()'s ties, depth first, the
     nearest tie first (so the first end is ``nearest``'s), among the requests they need: the state
     reached and None twice when its graph is cycle-free, else the state, why and its failure."""
@@ -308,10 +377,17 @@ def tie_ends_steps(problem: Problem, costs: Costs, state: Perturbation, eps: flo
         yield from tie_ends_steps(problem, costs, after, eps, counters, deadline)
 
 
-def plan_elplan(problem: Problem, backend: Backend, costs: Costs = Costs(), limit: int | None = None,
-                null_graph: bool = False, eps: float = DEFAULT_EPS,
-                options: SearchOptions = DEFAULT_SEARCH, seconds: float | None = None,
-                select_mode: SelectMode = DEFAULT_SELECT) -> PlanResult:
+def plan_elplan(
+    problem: Problem,
+    backend: Backend,
+    costs: Costs = Costs(),
+    limit: int | None = None,
+    null_graph: bool = False,
+    eps: float = DEFAULT_EPS,
+    options: SearchOptions = DEFAULT_SEARCH,
+    seconds: float | None = None,
+    select_mode: SelectMode = DEFAULT_SELECT,
+) -> PlanResult:
     """ELPLAN: the graphs, Perturb-Configuration (only if the MPG has a cycle), then LPLAN on the updated graph.
 
     ``null_graph`` keeps the perturbation phase but lets the final search ignore the graph; ``options``
@@ -323,14 +399,23 @@ def plan_elplan(problem: Problem, backend: Backend, costs: Costs = Costs(), limi
     Perturb-Configuration over the ties in turn (at most :data:`BEST_LEAVES`, each with its own
     Plan() call limit) until one solves: an upper bound over the arbitrary choices, not a policy.
     """
-    return drive(elplan_steps(problem, backend.name, costs, limit, null_graph, eps, options, seconds, select_mode),
-                 backend)
+    return drive(
+        elplan_steps(problem, backend.name, costs, limit, null_graph, eps, options, seconds, select_mode),
+        backend,
+    )
 
 
-def elplan_steps(problem: Problem, backend_name: str, costs: Costs = Costs(), limit: int | None = None,
-                 null_graph: bool = False, eps: float = DEFAULT_EPS,
-                 options: SearchOptions = DEFAULT_SEARCH, seconds: float | None = None,
-                 select_mode: SelectMode = DEFAULT_SELECT) -> Steps[PlanResult]:
+def elplan_steps(
+    problem: Problem,
+    backend_name: str,
+    costs: Costs = Costs(),
+    limit: int | None = None,
+    null_graph: bool = False,
+    eps: float = DEFAULT_EPS,
+    options: SearchOptions = DEFAULT_SEARCH,
+    seconds: float | None = None,
+    select_mode: SelectMode = DEFAULT_SELECT,
+) -> Steps[PlanResult]:
     """:func:`plan_elplan` as a resumable search, its result naming backend ``backend_name``."""
     if select_mode not in SELECT_MODES:
         raise ValueError(f"select {select_mode!r} is not one of {', '.join(SELECT_MODES)}")
@@ -342,8 +427,17 @@ def elplan_steps(problem: Problem, backend_name: str, costs: Costs = Costs(), li
     facts = {"graph_acyclic": find_cycle(prec.mpg) is None}
 
     def unsolved(status: str, reason: str | None, failure: Failure) -> PlanResult:
-        return PlanResult(status, "elplan", backend_name, problem_class="unsolved", reason=reason, failure=failure,
-                          counters=counters.as_dict(), timings=timings, facts=facts)
+        return PlanResult(
+            status,
+            "elplan",
+            backend_name,
+            problem_class="unsolved",
+            reason=reason,
+            failure=failure,
+            counters=counters.as_dict(),
+            timings=timings,
+            facts=facts,
+        )
 
     if prec.stuck:
         return unsolved("unsolvable", not_linear(prec.stuck, None), "stuck alone")
@@ -367,12 +461,23 @@ def elplan_steps(problem: Problem, backend_name: str, costs: Costs = Costs(), li
         counters.perturbed_movables = len(state.handled)
         counters.perturbation_pushes = sum(ch.isupper() for leg in state.legs for ch in leg.moves)
         if why and failure:
-            first = first or ("limit" if failure == "limit" else "unsolvable", f"perturbation failed: {why}", failure)
+            first = first or (
+                "limit" if failure == "limit" else "unsolvable",
+                f"perturbation failed: {why}",
+                failure,
+            )
             continue
         searched += 1
         graph = empty_graph(problem.names) if null_graph else state.prec.mpg
-        search = LinearSearch(problem, None, graph, counters.plan_calls + call_limit(problem, limit), counters,
-                              options, deadline)
+        search = LinearSearch(
+            problem,
+            None,
+            graph,
+            counters.plan_calls + call_limit(problem, limit),
+            counters,
+            options,
+            deadline,
+        )
         with timed(timings, "search_s"):
             outcome = yield from search.steps(state.config)
         if outcome.status == "solved":
@@ -382,11 +487,27 @@ def elplan_steps(problem: Problem, backend_name: str, costs: Costs = Costs(), li
     with timed(timings, "paths_s"):
         legs = yield from realize_steps(pushes(problem, outcome.choices), costs)
     moves, segments = join([*state.legs, *legs])
-    return PlanResult("solved", "elplan", backend_name, moves, segments, "eps-linear" if state.handled else "linear",
-                      counters=counters.as_dict(), timings=timings, facts=facts)
+    return PlanResult(
+        "solved",
+        "elplan",
+        backend_name,
+        moves,
+        segments,
+        "eps-linear" if state.handled else "linear",
+        counters=counters.as_dict(),
+        timings=timings,
+        facts=facts,
+    )
 
 
-def _one_end(problem: Problem, costs: Costs, prec: Precedence, eps: float, counters: Counters, deadline: Deadline,
-             select_mode: SelectMode) -> Generator[Effect | End, Any, None]:
+def _one_end(
+    problem: Problem,
+    costs: Costs,
+    prec: Precedence,
+    eps: float,
+    counters: Counters,
+    deadline: Deadline,
+    select_mode: SelectMode,
+) -> Generator[Effect | End, Any, None]:
     """Perturb-Configuration's one end (:func:`perturb_configuration_steps`) among its requests."""
     yield (yield from perturb_configuration_steps(problem, costs, prec, eps, counters, deadline, select_mode))

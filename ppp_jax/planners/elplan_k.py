@@ -112,8 +112,16 @@ class Found:
 class PerturbSearch:
     """The depth-first search over perturbations; LPLAN's counters accumulate into ``counters``."""
 
-    def __init__(self, problem: Problem, backend: Backend, costs: Costs, eps: float, bounds: Bounds,
-                 graph_search: Callable[[Perturbation], Outcome], counters: Counters) -> None:
+    def __init__(
+        self,
+        problem: Problem,
+        backend: Backend,
+        costs: Costs,
+        eps: float,
+        bounds: Bounds,
+        graph_search: Callable[[Perturbation], Outcome],
+        counters: Counters,
+    ) -> None:
         self.problem, self.backend, self.costs, self.eps = problem, backend, costs, eps
         self.bounds, self.linear, self.counters = bounds, graph_search, counters
         self.nodes = self.backtracks = 0
@@ -137,8 +145,11 @@ class PerturbSearch:
         if key in self.seen:
             return None
         self.seen.add(key)
-        if self.nodes - self.floor >= self.bounds.budget or time.perf_counter() > self.deadline \
-                or self.overall.passed():
+        if (
+            self.nodes - self.floor >= self.bounds.budget
+            or time.perf_counter() > self.deadline
+            or self.overall.passed()
+        ):
             raise BudgetReached
         self.nodes += 1
         self.last = state
@@ -156,8 +167,9 @@ class PerturbSearch:
 
         def anchors_of(index: int) -> list[Cell] | Failure:
             if index not in strict:
-                strict[index] = admissible_anchors(self.problem, self.backend, self.costs, state, index, self.eps,
-                                                   self.counters)
+                strict[index] = admissible_anchors(
+                    self.problem, self.backend, self.costs, state, index, self.eps, self.counters
+                )
             return strict[index]
 
         # the second pass tries the relaxed moves first where the strict step is stuck (Select()'s movable
@@ -175,7 +187,9 @@ class PerturbSearch:
                 if not self.bounds.backtrack:
                     return None
                 continue
-            for child in perturbations(self.problem, self.backend, self.costs, state, index, anchors, self.counters):
+            for child in perturbations(
+                self.problem, self.backend, self.costs, state, index, anchors, self.counters
+            ):
                 found = self.run(child)
                 if found is not None or not self.bounds.backtrack:
                     return found
@@ -200,9 +214,13 @@ class PerturbSearch:
         """The movables to perturb at ``state``, in order (see the module docstring)."""
         p, prec = self.problem, state.prec
         names = p.names
-        pool = [i for i in reachable_movables(p, state.config) if state.handled.count(names[i]) < self.bounds.k]
-        blocking = sorted(by_distance(p, state.config, [i for i in pool if prec.beta(names[i]) > 0]),
-                          key=lambda i: -prec.beta(names[i]))  # stable: distance, then order, within a beta
+        pool = [
+            i for i in reachable_movables(p, state.config) if state.handled.count(names[i]) < self.bounds.k
+        ]
+        blocking = sorted(
+            by_distance(p, state.config, [i for i in pool if prec.beta(names[i]) > 0]),
+            key=lambda i: -prec.beta(names[i]),
+        )  # stable: distance, then order, within a beta
         if not self.bounds.backtrack:
             return blocking[:1]
         if cyclic:
@@ -226,17 +244,22 @@ class PerturbSearch:
         for i in pool:
             m, anchor = p.movables[i], config.anchors[i]
             grid = freeze(p, config, others(p, i))
-            hood = self.backend.neighbourhoods([PushQuery(grid, m.shape, anchor, anchor, config.robot)], wide,
-                                               self.costs)[0]
+            hood = self.backend.neighbourhoods(
+                [PushQuery(grid, m.shape, anchor, anchor, config.robot)], wide, self.costs
+            )[0]
             cycle = next((scc for scc in components if names[i] in scc), None)
             found = 0
             anchors = [c for c in hood if c != anchor]
             for at in range(0, len(anchors), RELAXED_CHUNK):
                 chunk = anchors[at : at + RELAXED_CHUNK]
                 leaves = self.leaves_cycle(state, i, cycle, chunk) if cycle else [False] * len(chunk)
-                progress = [c for c, out in zip(chunk, leaves, strict=True) if out or opens(p, config, reach, i, c)]
+                progress = [
+                    c for c, out in zip(chunk, leaves, strict=True) if out or opens(p, config, reach, i, c)
+                ]
                 for c in self.admissible(config, i, progress, state.prec.oracle):
-                    child = next(perturbations(p, self.backend, self.costs, state, i, [c], self.counters), None)
+                    child = next(
+                        perturbations(p, self.backend, self.costs, state, i, [c], self.counters), None
+                    )
                     if child is not None:
                         yield child
                         found += 1
@@ -245,22 +268,37 @@ class PerturbSearch:
                 if found == RELAXED_PER_MOVABLE:
                     break
 
-    def leaves_cycle(self, state: Perturbation, index: int, cycle: set[str], anchors: list[Cell]) -> list[bool]:
+    def leaves_cycle(
+        self, state: Perturbation, index: int, cycle: set[str], anchors: list[Cell]
+    ) -> list[bool]:
         """Per anchor: whether movable ``index`` moved there is on no cycle with the movables of
         ``cycle`` (its IPG in-edges and GPG out-edges among them recomputed in ONE IsPushable batch;
         its IPG out-edges dropped, as conditions (1)+(2) will ensure)."""
         p, name = self.problem, self.problem.names[index]
         peers = [j for j in others(p, index) if p.names[j] in cycle]
-        tests = [[t for j in peers for t in (ipg_test(p, moved(state.config, index, c), index, j),
-                                             *((gpg_test(p, moved(state.config, index, c), index, j),)
-                                               if p.movables[j].goal is not None else ()))]
-                 for c in anchors]
+        tests = [
+            [
+                t
+                for j in peers
+                for t in (
+                    ipg_test(p, moved(state.config, index, c), index, j),
+                    *(
+                        (gpg_test(p, moved(state.config, index, c), index, j),)
+                        if p.movables[j].goal is not None
+                        else ()
+                    ),
+                )
+            ]
+            for c in anchors
+        ]
         flat = [t for ts in tests for t in ts]
         self.counters.is_pushable_calls += len(flat)
         answers = drive(answers_steps(p, flat, state.prec.oracle), self.backend)
         base = state.prec.mpg.subgraph(cycle).copy()
         base.remove_edges_from([e for e in list(base.edges) if name in e])
-        base.add_edges_from((a, b) for a, b in state.prec.gpg.subgraph(cycle).edges if b == name)  # GPG in-edges stay
+        base.add_edges_from(
+            (a, b) for a, b in state.prec.gpg.subgraph(cycle).edges if b == name
+        )  # GPG in-edges stay
         out, k = [], 0
         for ts in tests:
             graph = base.copy()
@@ -269,7 +307,9 @@ class PerturbSearch:
             out.append(not any(name in scc for scc in cycle_components(graph)))
         return out
 
-    def admissible(self, config: Config, index: int, anchors: list[Cell], oracle: PairOracle | None = None) -> list[Cell]:
+    def admissible(
+        self, config: Config, index: int, anchors: list[Cell], oracle: PairOracle | None = None
+    ) -> list[Cell]:
         """The ``anchors`` of movable ``index`` that meet Perturb()'s conditions (1)+(2) and (4), in order
         (ONE IsPushable batch; ``oracle``: the graphs' shortcuts, the same answers)."""
         return conditions_met(self.problem, self.backend, config, index, anchors, self.counters, oracle)
@@ -303,9 +343,16 @@ def opens(problem: Problem, config: Config, reach: np.ndarray, index: int, ancho
     return bool((region & ~blocked_before & ~reach).any())
 
 
-def plan_elplan_k(problem: Problem, backend: Backend, costs: Costs = Costs(), limit: int | None = None,
-                  null_graph: bool = False, eps: float = DEFAULT_EPS, options: SearchOptions = DEFAULT_SEARCH,
-                  bounds: Bounds = DEFAULT_BOUNDS) -> PlanResult:
+def plan_elplan_k(
+    problem: Problem,
+    backend: Backend,
+    costs: Costs = Costs(),
+    limit: int | None = None,
+    null_graph: bool = False,
+    eps: float = DEFAULT_EPS,
+    options: SearchOptions = DEFAULT_SEARCH,
+    bounds: Bounds = DEFAULT_BOUNDS,
+) -> PlanResult:
     """ELPLAN-k: the graphs, the perturbation search (LPLAN at every acyclic node), the plan.
 
     No plan: ``unsolvable`` when a movable is stuck even alone or the search is exhausted (the
@@ -323,23 +370,37 @@ def plan_elplan_k(problem: Problem, backend: Backend, costs: Costs = Costs(), li
     def linear(state: Perturbation) -> Outcome:
         graph = empty_graph(problem.names) if null_graph else state.prec.mpg
         with timed(timings, "search_s"):
-            return LinearSearch(problem, backend, graph, max_calls, counters, options, deadline).run(state.config)
+            return LinearSearch(problem, backend, graph, max_calls, counters, options, deadline).run(
+                state.config
+            )
 
     search = PerturbSearch(problem, backend, costs, eps, bounds, linear, counters)
     search.overall = deadline
 
     def extra() -> dict[str, int]:
-        return {**counters.as_dict(), "perturbation_nodes": search.nodes,
-                "perturbation_backtracks": search.backtracks, "relaxed_nodes": search.nodes - search.floor
-                if search.relaxed else 0}
+        return {
+            **counters.as_dict(),
+            "perturbation_nodes": search.nodes,
+            "perturbation_backtracks": search.backtracks,
+            "relaxed_nodes": search.nodes - search.floor if search.relaxed else 0,
+        }
 
     def count(state: Perturbation) -> None:
         counters.perturbed_movables = len(set(state.handled))
         counters.perturbation_pushes = sum(ch.isupper() for leg in state.legs for ch in leg.moves)
 
     def unsolved(status: str, reason: str, failure: Failure) -> PlanResult:
-        return PlanResult(status, "elplan-k", backend.name, problem_class="unsolved", reason=reason,
-                          failure=failure, counters=extra(), timings=timings, facts=facts)
+        return PlanResult(
+            status,
+            "elplan-k",
+            backend.name,
+            problem_class="unsolved",
+            reason=reason,
+            failure=failure,
+            counters=extra(),
+            timings=timings,
+            facts=facts,
+        )
 
     if prec.stuck:
         return unsolved("unsolvable", not_linear(prec.stuck, None), "stuck alone")
@@ -365,24 +426,43 @@ def plan_elplan_k(problem: Problem, backend: Backend, costs: Costs = Costs(), li
     timings["perturb_s"] -= timings["search_s"] - started  # the LPLAN runs inside are search time
     if found is None and capped:
         if deadline.passed():
-            return unsolved("limit", f"{deadline.reason} in the perturbation search ({search.nodes} nodes)",
-                            "perturbation budget")
+            return unsolved(
+                "limit",
+                f"{deadline.reason} in the perturbation search ({search.nodes} nodes)",
+                "perturbation budget",
+            )
         spent = "" if bounds.seconds is None else f" or {bounds.seconds:g} s"
-        return unsolved("limit", f"perturbation budget of {bounds.budget} nodes (per pass){spent} reached",
-                        "perturbation budget")
+        return unsolved(
+            "limit",
+            f"perturbation budget of {bounds.budget} nodes (per pass){spent} reached",
+            "perturbation budget",
+        )
     if found is None:
         failure = search.failure or "acyclic but LPLAN failed"
         count(search.last or Perturbation(problem.start, prec))
         also = ", nor a relaxed one" if search.relaxed else ""
-        return unsolved("limit" if failure == "limit" else "unsolvable", f"no perturbation sequence within k={bounds.k}, "
-                        f"eps={eps:g}{also} ({search.nodes} nodes) made the problem linear", failure)
+        return unsolved(
+            "limit" if failure == "limit" else "unsolvable",
+            f"no perturbation sequence within k={bounds.k}, "
+            f"eps={eps:g}{also} ({search.nodes} nodes) made the problem linear",
+            failure,
+        )
     state = found.state
     count(state)
     with timed(timings, "paths_s"):
         legs = realize(pushes(problem, found.outcome.choices), backend, costs)
     moves, segments = join([*state.legs, *legs])
-    return PlanResult("solved", "elplan-k", backend.name, moves, segments, "eps-linear" if state.handled else "linear",
-                      counters={**extra(), "perturbation_depth": len(state.handled)}, timings=timings, facts=facts)
+    return PlanResult(
+        "solved",
+        "elplan-k",
+        backend.name,
+        moves,
+        segments,
+        "eps-linear" if state.handled else "linear",
+        counters={**extra(), "perturbation_depth": len(state.handled)},
+        timings=timings,
+        facts=facts,
+    )
 
 
 def cycle_components(graph: nx.DiGraph) -> list[set[str]]:

@@ -37,7 +37,9 @@ def anchor_count(walls, shape: Shape) -> int:
 
 def state_estimate(problem: Problem) -> int:
     """An upper bound on the composite states: robot free cells times the valid anchors of each movable."""
-    return int((~problem.walls).sum()) * math.prod(anchor_count(problem.walls, m.shape) for m in problem.movables)
+    return int((~problem.walls).sum()) * math.prod(
+        anchor_count(problem.walls, m.shape) for m in problem.movables
+    )
 
 
 def successors(problem: Problem, config: Config) -> Iterator[tuple[str, Config]]:
@@ -56,8 +58,9 @@ def successors(problem: Problem, config: Config) -> Iterator[tuple[str, Config]]
 CLOCK_EVERY = 4096
 
 
-def shortest_plan(problem: Problem, costs: Costs, deadline: Deadline = NO_DEADLINE,
-                  pruner: Pruner | None = None) -> tuple[str | None, int]:
+def shortest_plan(
+    problem: Problem, costs: Costs, deadline: Deadline = NO_DEADLINE, pruner: Pruner | None = None
+) -> tuple[str | None, int]:
     """An optimal plan from the start to the goal (None if there is none) and the number of states
     settled; LimitReached once ``deadline`` has passed (looked at every :data:`CLOCK_EVERY` states).
     With ``pruner``, a push into a state it calls dead is not taken (sound: no plan leaves a dead
@@ -102,7 +105,9 @@ def segments_of(problem: Problem, moves: str) -> list[Segment]:
         if not move.isupper():
             continue
         before, robot = configs[k].anchors, configs[k + 1].robot
-        name = next(m.name for m, a in zip(problem.movables, before, strict=True) if robot in m.shape.cells_at(a))
+        name = next(
+            m.name for m, a in zip(problem.movables, before, strict=True) if robot in m.shape.cells_at(a)
+        )
         if segments and segments[-1].movable == name:
             segments[-1] = Segment(name, segments[-1].begin, k + 1)
         else:
@@ -117,14 +122,23 @@ def check(problem: Problem, budget: int = DEFAULT_STATE_BUDGET) -> int:
     """The :func:`state_estimate` of ``problem``; InputError when it is above ``budget``."""
     estimate = state_estimate(problem)
     if estimate > budget:
-        raise InputError(f"the exact planner would search up to {estimate:,} states, above its budget of "
-                         f"{budget:,}: use a smaller problem or another planner", problem.name)
+        raise InputError(
+            f"the exact planner would search up to {estimate:,} states, above its budget of "
+            f"{budget:,}: use a smaller problem or another planner",
+            problem.name,
+        )
     return estimate
 
 
-def plan_exact(problem: Problem, backend: Backend, costs: Costs = Costs(),
-               budget: int = DEFAULT_STATE_BUDGET, options: SearchOptions = DEFAULT_SEARCH,
-               seconds: float | None = None, prune: bool = False) -> PlanResult:
+def plan_exact(
+    problem: Problem,
+    backend: Backend,
+    costs: Costs = Costs(),
+    budget: int = DEFAULT_STATE_BUDGET,
+    options: SearchOptions = DEFAULT_SEARCH,
+    seconds: float | None = None,
+    prune: bool = False,
+) -> PlanResult:
     """An optimal SP^1 plan and the true class (``linear`` or ``sequential``), or ``unsolvable``.
 
     Raises InputError when :func:`state_estimate` exceeds ``budget``. The counters are those of
@@ -144,25 +158,61 @@ def plan_exact(problem: Problem, backend: Backend, costs: Costs = Costs(),
             pruner = Pruner(problem) if prune else None
             moves, settled = shortest_plan(problem, costs, deadline, pruner)
         except LimitReached as stop:
-            return PlanResult("limit", "exact", backend.name, problem_class="unsolved", reason=stop.args[0],
-                              counters=counters.as_dict(), timings=timings)
+            return PlanResult(
+                "limit",
+                "exact",
+                backend.name,
+                problem_class="unsolved",
+                reason=stop.args[0],
+                counters=counters.as_dict(),
+                timings=timings,
+            )
     extra = {"states": settled, "state_estimate": estimate} | ({"pruned": pruner.pruned} if pruner else {})
     rule = "SP^1" if problem.pushes == "single" else f"{problem.pushes}-push"
     if moves is None:
-        return PlanResult("unsolvable", "exact", backend.name, problem_class="unsolved",
-                          reason=f"no {rule} plan exists (exhaustive search of {settled:,} states)",
-                          counters={**counters.as_dict(), **extra}, timings=timings)
+        return PlanResult(
+            "unsolvable",
+            "exact",
+            backend.name,
+            problem_class="unsolved",
+            reason=f"no {rule} plan exists (exhaustive search of {settled:,} states)",
+            counters={**counters.as_dict(), **extra},
+            timings=timings,
+        )
     segments = segments_of(problem, moves)
     if problem.pushes != "single":  # linear plans are SP^1's: the class is the plan's own
-        return PlanResult("solved", "exact", backend.name, moves, segments, plan_class(segments),
-                          counters={**counters.as_dict(), **extra}, timings=timings)
+        return PlanResult(
+            "solved",
+            "exact",
+            backend.name,
+            moves,
+            segments,
+            plan_class(segments),
+            counters={**counters.as_dict(), **extra},
+            timings=timings,
+        )
     with timed(timings, "linear_check_s"):
-        linear = LinearSearch(problem, backend, empty_graph(problem.names), math.inf, counters,
-                              options, deadline).run(problem.start)
+        linear = LinearSearch(
+            problem, backend, empty_graph(problem.names), math.inf, counters, options, deadline
+        ).run(problem.start)
     if linear.status == "limit":
-        return PlanResult("limit", "exact", backend.name, problem_class="unsolved",
-                          reason=f"{linear.reason} in the linear check (a plan of {len(moves)} moves was found)",
-                          counters={**counters.as_dict(), **extra}, timings=timings)
+        return PlanResult(
+            "limit",
+            "exact",
+            backend.name,
+            problem_class="unsolved",
+            reason=f"{linear.reason} in the linear check (a plan of {len(moves)} moves was found)",
+            counters={**counters.as_dict(), **extra},
+            timings=timings,
+        )
     cls = "linear" if linear.status == "solved" else "sequential"
-    return PlanResult("solved", "exact", backend.name, moves, segments, cls,
-                      counters={**counters.as_dict(), **extra}, timings=timings)
+    return PlanResult(
+        "solved",
+        "exact",
+        backend.name,
+        moves,
+        segments,
+        cls,
+        counters={**counters.as_dict(), **extra},
+        timings=timings,
+    )

@@ -34,13 +34,20 @@ def plan_flat(problem: Problem, backend: Backend, costs: Costs = Costs()) -> Pla
             counters.push_c_path_calls += 1
             path = backend.push_c_paths([query], costs)[0]
             if path is None:
-                return PlanResult("unsolvable", "flat", backend.name, problem_class="unsolved",
-                                  reason=f"the flat order fails at movable {m.name!r} (push {k + 1} of {n})",
-                                  counters=counters.as_dict(), timings=timings)
+                return PlanResult(
+                    "unsolvable",
+                    "flat",
+                    backend.name,
+                    problem_class="unsolved",
+                    reason=f"the flat order fails at movable {m.name!r} (push {k + 1} of {n})",
+                    counters=counters.as_dict(),
+                    timings=timings,
+                )
             anchors = list(config.anchors)
             anchors[i] = m.goal
             config = Config(path.end[1], tuple(anchors))
             legs.append(Leg(m.name, path.moves))
     moves, segments = join(legs)
-    return PlanResult("solved", "flat", backend.name, moves, segments, "flat", counters=counters.as_dict(),
-                      timings=timings)
+    return PlanResult(
+        "solved", "flat", backend.name, moves, segments, "flat", counters=counters.as_dict(), timings=timings
+    )

@@ -36,7 +36,9 @@ def by_distance(problem: Problem, config: Config, indices) -> list[int]:
 def free_contacts(obstacles: np.ndarray, shape: Shape, anchor: Cell) -> tuple[Cell, ...]:
     """The contact cells of ``shape`` at ``anchor`` that lie in the grid on cells free of ``obstacles``."""
     h, w = obstacles.shape
-    return tuple((r, c) for r, c in contact_cells(shape, anchor) if 0 <= r < h and 0 <= c < w and not obstacles[r, c])
+    return tuple(
+        (r, c) for r, c in contact_cells(shape, anchor) if 0 <= r < h and 0 <= c < w and not obstacles[r, c]
+    )
 
 
 def reachable_movables(problem: Problem, config: Config) -> list[int]:

@@ -194,7 +194,9 @@ def component_ids(obstacles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 @lru_cache(maxsize=4096)  # at most about 64 MiB of labels at 64x64
 def _component_ids(packed: bytes, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    obstacles = np.unpackbits(np.frombuffer(packed, np.uint8), count=shape[0] * shape[1]).reshape(shape).astype(bool)
+    obstacles = (
+        np.unpackbits(np.frombuffer(packed, np.uint8), count=shape[0] * shape[1]).reshape(shape).astype(bool)
+    )
     labels, _ = ndimage.label(~obstacles)
     _, first = np.unique(labels.ravel(), return_index=True)
     labels.setflags(write=False)
@@ -220,9 +222,16 @@ class LinearSearch:
     search without it.
     """
 
-    def __init__(self, problem: Problem, backend: Backend | None, graph: nx.DiGraph, max_calls: float,
-                 counters: Counters, options: SearchOptions = DEFAULT_SEARCH,
-                 deadline: Deadline = NO_DEADLINE) -> None:
+    def __init__(
+        self,
+        problem: Problem,
+        backend: Backend | None,
+        graph: nx.DiGraph,
+        max_calls: float,
+        counters: Counters,
+        options: SearchOptions = DEFAULT_SEARCH,
+        deadline: Deadline = NO_DEADLINE,
+    ) -> None:
         self.problem = problem
         self.deadline = deadline  # checked at every Plan() call, as the call limit
         self.backend = backend
@@ -251,14 +260,21 @@ class LinearSearch:
         remaining = self.problem.placed  # movables without a goal stay where they are
         self.root = config
         try:
-            choices = yield from (self.learning(config, remaining) if self.options.learn
-                                  else self.plan(config, remaining))
+            choices = yield from (
+                self.learning(config, remaining) if self.options.learn else self.plan(config, remaining)
+            )
         except LimitReached as stop:
-            return Outcome("limit", reason=stop.args[0] if stop.args else f"Plan() call limit of {self.max_calls} reached")
+            return Outcome(
+                "limit",
+                reason=stop.args[0] if stop.args else f"Plan() call limit of {self.max_calls} reached",
+            )
         except Locked as proof:
             names = ", ".join(repr(self.problem.names[i]) for i in sorted(proof.args[0]))
-            why = ("have no linear plan even alone (every other movable lifted)" if proof.args[1] else
-                   "lock each other (none can be pushed to its goal while the others stand where they are)")
+            why = (
+                "have no linear plan even alone (every other movable lifted)"
+                if proof.args[1]
+                else "lock each other (none can be pushed to its goal while the others stand where they are)"
+            )
             return Outcome("unsolvable", reason=f"no linear plan exists: movables {names} {why}")
         if choices is None:
             return Outcome("unsolvable", reason="LPLAN found no linear plan")
@@ -292,8 +308,12 @@ class LinearSearch:
             raise Restart
         self.counters.plan_calls += 1
         order = self.candidates(config, remaining)
-        if SPECULATE_DEPTH and order and self.counters.backtracks >= SPECULATE_AFTER and \
-                self.known(config, order[0], tuple(i for i in remaining if i != order[0])) is None:
+        if (
+            SPECULATE_DEPTH
+            and order
+            and self.counters.backtracks >= SPECULATE_AFTER
+            and self.known(config, order[0], tuple(i for i in remaining if i != order[0])) is None
+        ):
             yield from self.speculate(config, remaining, SPECULATE_DEPTH)
         stuck: list[int] = []  # option ``learn``: the candidates without any push
         asked, width = 1, len(order) - 1 if len(order) <= PREFETCH_ALL else 1
@@ -387,14 +407,23 @@ class LinearSearch:
             a, g = root.anchors[j], p.movables[j].goal or root.anchors[j]
             return min(manhattan(a, here), manhattan(a, goal), manhattan(g, here), manhattan(g, goal))
 
-        pool = sorted((j for j in range(len(p.movables)) if j != x), key=lambda j: (j not in involved, near(j), j))
-        cluster = frozenset([x, *[j for j in pool if j in involved or near(j) <= CLUSTER_RADIUS][:CLUSTER_SIZE - 1]])
+        pool = sorted(
+            (j for j in range(len(p.movables)) if j != x), key=lambda j: (j not in involved, near(j), j)
+        )
+        cluster = frozenset(
+            [x, *[j for j in pool if j in involved or near(j) <= CLUSTER_RADIUS][: CLUSTER_SIZE - 1]]
+        )
         if len(cluster) < 2 or cluster in self.clusters:
             return None
         self.clusters.add(cluster)
         members = sorted(cluster)
-        sub = Problem(f"{p.name}-cluster", p.walls, root.robot, None,
-                      tuple(replace(p.movables[j], start=root.anchors[j], group=None) for j in members))
+        sub = Problem(
+            f"{p.name}-cluster",
+            p.walls,
+            root.robot,
+            None,
+            tuple(replace(p.movables[j], start=root.anchors[j], group=None) for j in members),
+        )
         search = LinearSearch(sub, None, empty_graph(sub.names), CLUSTER_CALLS, Counters(), DEFAULT_SEARCH)
         outcome = yield from search.steps(sub.start)
         self.counters.contact_queries += search.counters.contact_queries
@@ -417,8 +446,9 @@ class LinearSearch:
         self.counters.is_pushable_calls += len(queries)
         return not any((yield from ask("is_pushable", queries)))
 
-    def locked_set(self, config: Config, remaining: tuple[int, ...],
-                   x: int) -> Steps[tuple[list[int], frozenset[int] | None]]:
+    def locked_set(
+        self, config: Config, remaining: tuple[int, ...], x: int
+    ) -> Steps[tuple[list[int], frozenset[int] | None]]:
         """A minimal set of the movables of ``remaining`` that keep ``x`` from its goal with the robot
         anywhere (empty when the robot's place is what matters), and a set K of them holding ``x``
         such that none of K can be pushed to
@@ -438,8 +468,9 @@ class LinearSearch:
                 blockers = fewer
         lock = [x, *blockers]
         for y in blockers:
-            if p.movables[y].goal == config.anchors[y] or \
-                    not (yield from self.stuck_anywhere(config, y, [k for k in lock if k != y])):
+            if p.movables[y].goal == config.anchors[y] or not (
+                yield from self.stuck_anywhere(config, y, [k for k in lock if k != y])
+            ):
                 return blockers, None
         return blockers, frozenset(lock)
 
@@ -458,8 +489,14 @@ class LinearSearch:
         def pushable(present: list[int]) -> Steps[bool]:
             grid = freeze(p, config, [*keep, *present])
             self.counters.is_pushable_calls += 1
-            return bool((yield from ask("is_pushable", [PushQuery(grid, m.shape, config.anchors[x], m.goal,
-                                                                  config.robot, goal)]))[0])
+            return bool(
+                (
+                    yield from ask(
+                        "is_pushable",
+                        [PushQuery(grid, m.shape, config.anchors[x], m.goal, config.robot, goal)],
+                    )
+                )[0]
+            )
 
         if not (yield from pushable([])):
             return None
@@ -476,10 +513,17 @@ class LinearSearch:
     def allowed(self, index: int, remaining: tuple[int, ...]) -> bool:
         """Option ``learn``: pushing ``index`` now completes no learned nogood (a movable left whose
         whole blocker set would then be at its goals)."""
-        return not any(index in ng.blockers and ng.movable in remaining and ng.movable != index
-                       and all(j == index or j not in remaining for j in ng.blockers) for ng in self.nogoods)
+        return not any(
+            index in ng.blockers
+            and ng.movable in remaining
+            and ng.movable != index
+            and all(j == index or j not in remaining for j in ng.blockers)
+            for ng in self.nogoods
+        )
 
-    def choices(self, config: Config, index: int, rest: tuple[int, ...]) -> Generator[Effect | Branch, Any, None]:
+    def choices(
+        self, config: Config, index: int, rest: tuple[int, ...]
+    ) -> Generator[Effect | Branch, Any, None]:
         """The pushes of movable ``index`` that Plan() recurses into, in order, each a :class:`Branch`
         with the node it leads to, among the contact queries they need; every contact examined
         counts as one PushCPath() call."""
@@ -502,8 +546,12 @@ class LinearSearch:
         own = labels[config.robot] if anchor == m.goal else -1
         if anchor == m.goal:  # stay: the robot may walk anywhere in its component at the next level
             counters.push_c_path_calls += 1
-            yield Branch(Choice(index, config.robot, PushQuery(grid, m.shape, anchor, anchor, config.robot,
-                                                               config.robot)), node(config.robot))
+            yield Branch(
+                Choice(
+                    index, config.robot, PushQuery(grid, m.shape, anchor, anchor, config.robot, config.robot)
+                ),
+                node(config.robot),
+            )
         query = self.first_query(config, index, rest, grid)
         literal, seen = False, {own}
         for contact in free_contacts(grid, m.shape, m.goal):
@@ -513,7 +561,9 @@ class LinearSearch:
             if labels[contact] == own or (self.options.contacts == "components" and labels[contact] in seen):
                 continue
             seen.add(labels[contact])
-            yield Branch(Choice(index, contact, replace(query, robot_goal=contact) if rest else query), node(contact))
+            yield Branch(
+                Choice(index, contact, replace(query, robot_goal=contact) if rest else query), node(contact)
+            )
             if self.options.contacts == "literal" and not literal:
                 literal = True
                 done = [j for j in p.placed if j != index and j not in rest]
@@ -543,7 +593,9 @@ class LinearSearch:
     def prefetch(self, config: Config, indices: list[int], remaining: tuple[int, ...]) -> Steps[None]:
         """Ask the first contact queries of candidates ``indices`` at ``config`` that are not known yet,
         in one request (:meth:`ask_ahead`)."""
-        yield from self.ask_ahead([(config, index, tuple(i for i in remaining if i != index)) for index in indices])
+        yield from self.ask_ahead(
+            [(config, index, tuple(i for i in remaining if i != index)) for index in indices]
+        )
 
     def ask_ahead(self, items: list[tuple[Config, int, tuple[int, ...]]]) -> Steps[None]:
         """Ask the first contact queries of ``items`` (configuration, candidate, the movables left after
@@ -571,8 +623,9 @@ class LinearSearch:
             return (config.robot,)
         return self.memo.get(key, self.ahead.get(key))
 
-    def children(self, config: Config, index: int, rest: tuple[int, ...],
-                 reach: tuple[Cell, ...]) -> list[tuple[Node, Config]]:
+    def children(
+        self, config: Config, index: int, rest: tuple[int, ...], reach: tuple[Cell, ...]
+    ) -> list[tuple[Node, Config]]:
         """The nodes (and their configurations) :meth:`choices` would recurse into for candidate
         ``index`` at ``config``, its first contact query answered ``reach``; in literal mode only the
         first (the others need the refrozen environment's queries); none on the last level."""
@@ -587,14 +640,19 @@ class LinearSearch:
         cells = [config.robot] if anchor == m.goal else []
         seen = {own}
         for contact in free_contacts(freeze(p, config, others(p, index)), m.shape, m.goal):
-            if contact not in reach or labels[contact] == own or \
-                    (self.options.contacts == "components" and labels[contact] in seen):
+            if (
+                contact not in reach
+                or labels[contact] == own
+                or (self.options.contacts == "components" and labels[contact] in seen)
+            ):
                 continue
             seen.add(labels[contact])
             cells.append(contact)
         if self.options.contacts == "literal":
-            cells = cells[:1 + (anchor == m.goal)]
-        return [((rest, divmod(int(first[labels[c]]), labels.shape[1])), Config(c, tuple(after))) for c in cells]
+            cells = cells[: 1 + (anchor == m.goal)]
+        return [
+            ((rest, divmod(int(first[labels[c]]), labels.shape[1])), Config(c, tuple(after))) for c in cells
+        ]
 
     def speculate(self, config: Config, remaining: tuple[int, ...], depth: int) -> Steps[None]:
         """Ask ahead, level by level (one request per level, ``depth`` levels), the first contact
@@ -603,7 +661,11 @@ class LinearSearch:
         all, but one level of its nodes per round instead of one node."""
         frontier, visited = [(config, remaining)], set()
         for level in range(depth):
-            items = [(c, i, tuple(j for j in rem if j != i)) for c, rem in frontier for i in self.candidates(c, rem)]
+            items = [
+                (c, i, tuple(j for j in rem if j != i))
+                for c, rem in frontier
+                for i in self.candidates(c, rem)
+            ]
             yield from self.ask_ahead(items)
             if level + 1 == depth:
                 return
@@ -616,13 +678,16 @@ class LinearSearch:
                         frontier.append((child, rest))
 
     @staticmethod
-    def key(config: Config, index: int, rest: tuple[int, ...], robot_goal: Cell | None, literal: bool) -> tuple:
+    def key(
+        config: Config, index: int, rest: tuple[int, ...], robot_goal: Cell | None, literal: bool
+    ) -> tuple:
         """The memo key of a contact query ending at ``robot_goal`` (``literal``: asked in the literal
         mode's refrozen environment)."""
         return (index, rest if literal else (), config.anchors, config.robot, robot_goal, literal)
 
-    def reachable(self, config: Config, index: int, rest: tuple[int, ...], query: PushQuery,
-                  literal: bool) -> Steps[tuple[Cell, ...]]:
+    def reachable(
+        self, config: Config, index: int, rest: tuple[int, ...], query: PushQuery, literal: bool
+    ) -> Steps[tuple[Cell, ...]]:
         """``backend.reachable_contacts`` of ``query``, memoized (the robot's own cell when nothing moves);
         ``literal``: ``query`` is asked in the refrozen environment of the literal mode."""
         if stays(query):
@@ -631,7 +696,9 @@ class LinearSearch:
         if key not in self.memo:
             self.counters.contact_queries += 1
             ahead = self.ahead.pop(key, None)
-            self.memo[key] = ahead if ahead is not None else tuple((yield from ask("reachable_contacts", [query]))[0])
+            self.memo[key] = (
+                ahead if ahead is not None else tuple((yield from ask("reachable_contacts", [query]))[0])
+            )
         return self.memo[key]
 
 
@@ -640,9 +707,15 @@ def call_limit(problem: Problem, limit: int | None) -> int:
     return len(problem.movables) ** 3 if limit is None else limit
 
 
-def plan_lplan(problem: Problem, backend: Backend, costs: Costs = Costs(), limit: int | None = None,
-               null_graph: bool = False, options: SearchOptions = DEFAULT_SEARCH,
-               seconds: float | None = None) -> PlanResult:
+def plan_lplan(
+    problem: Problem,
+    backend: Backend,
+    costs: Costs = Costs(),
+    limit: int | None = None,
+    null_graph: bool = False,
+    options: SearchOptions = DEFAULT_SEARCH,
+    seconds: float | None = None,
+) -> PlanResult:
     """LPLAN: the maximal precedence graph (or the null graph), then Plan(), then the paths in one batch.
 
     No plan: ``unsolvable`` when a movable cannot reach its goal even alone (failure ``stuck
@@ -653,17 +726,32 @@ def plan_lplan(problem: Problem, backend: Backend, costs: Costs = Costs(), limit
     return drive(lplan_steps(problem, backend.name, costs, limit, null_graph, options, seconds), backend)
 
 
-def lplan_steps(problem: Problem, backend_name: str, costs: Costs = Costs(), limit: int | None = None,
-                null_graph: bool = False, options: SearchOptions = DEFAULT_SEARCH,
-                seconds: float | None = None) -> Steps[PlanResult]:
+def lplan_steps(
+    problem: Problem,
+    backend_name: str,
+    costs: Costs = Costs(),
+    limit: int | None = None,
+    null_graph: bool = False,
+    options: SearchOptions = DEFAULT_SEARCH,
+    seconds: float | None = None,
+) -> Steps[PlanResult]:
     """:func:`plan_lplan` as a resumable search, its result naming backend ``backend_name``."""
     deadline = Deadline.start(seconds)
     counters, timings, facts = Counters(), zero_timings(), {}
     graph = empty_graph(problem.names)
 
     def unsolved(status: str, reason: str | None, failure: Failure) -> PlanResult:
-        return PlanResult(status, "lplan", backend_name, problem_class="unsolved", reason=reason, failure=failure,
-                          counters=counters.as_dict(), timings=timings, facts=facts)
+        return PlanResult(
+            status,
+            "lplan",
+            backend_name,
+            problem_class="unsolved",
+            reason=reason,
+            failure=failure,
+            counters=counters.as_dict(),
+            timings=timings,
+            facts=facts,
+        )
 
     if not null_graph:
         with timed(timings, "precedence_s"):
@@ -682,8 +770,17 @@ def lplan_steps(problem: Problem, backend_name: str, costs: Costs = Costs(), lim
     with timed(timings, "paths_s"):
         legs = yield from realize_steps(pushes(problem, outcome.choices), costs)
     moves, segments = join(legs)
-    return PlanResult("solved", "lplan", backend_name, moves, segments, "linear", counters=counters.as_dict(),
-                      timings=timings, facts=facts)
+    return PlanResult(
+        "solved",
+        "lplan",
+        backend_name,
+        moves,
+        segments,
+        "linear",
+        counters=counters.as_dict(),
+        timings=timings,
+        facts=facts,
+    )
 
 
 def realize_steps(pushes: list[Push], costs: Costs) -> Steps[list[Leg]]:
@@ -712,4 +809,3 @@ def not_linear(stuck: tuple[str, ...], cycle: list[str] | None) -> str | None:
     if cycle:
         return f"not linear: the maximal precedence graph has the cycle {describe_cycle(cycle)}"
     return None
-

@@ -40,5 +40,7 @@ def local_neighbourhood(query: PushQuery, eps: float, costs: Costs = Costs()) ->
     dist = graph.search(graph.states_at(query.start, query.robot_start), backward=False)
     sid = graph.sid
     best = np.where(sid >= 0, dist[np.maximum(sid, 0)], np.inf).reshape(len(graph.anchors), -1).min(axis=1)
-    items = sorted((int(d), int(r), int(c)) for d, (r, c) in zip(best, graph.anchors, strict=True) if np.isfinite(d))
+    items = sorted(
+        (int(d), int(r), int(c)) for d, (r, c) in zip(best, graph.anchors, strict=True) if np.isfinite(d)
+    )
     return {(r, c): d for d, r, c in items}

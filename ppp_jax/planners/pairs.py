@@ -181,8 +181,15 @@ class PairOracle:
                         pen[(r + PAD) * wp + c + PAD] = 0
             far = abs(anchor[0] - m.goal[0]) + abs(anchor[1] - m.goal[1]) > REACH and (0, 0) in m.shape.cells
             # a far goal's witness is not steered: the detours its heuristic cannot see cost too much
-            found = find_witness(self.problem.walls, m.shape, anchor, m.goal, free=self.free,
-                                 pen=None if far else bytes(pen), distances=self.distances(m.goal) if far else None)
+            found = find_witness(
+                self.problem.walls,
+                m.shape,
+                anchor,
+                m.goal,
+                free=self.free,
+                pen=None if far else bytes(pen),
+                distances=self.distances(m.goal) if far else None,
+            )
             self.witnesses[key] = found
             if found is not None:
                 self.alone[key] = True
@@ -257,10 +264,14 @@ class PairOracle:
                         out[k] = True
                     self.stats.detour += len(part)
                     continue
-                part.sort(key=lambda k: (min(_gap(tests[k][3], s), _gap(tests[k][3], far)), k))  # nearest first
+                part.sort(
+                    key=lambda k: (min(_gap(tests[k][3], s), _gap(tests[k][3], far)), k)
+                )  # nearest first
                 pending += [(i, s, part)] if len(part) >= GROUP_FROM else [(i, s, [k]) for k in part]
         while pending:
-            queries = [self.group_query(i, s, [(tests[k][2], tests[k][3]) for k in ks]) for i, s, ks in pending]
+            queries = [
+                self.group_query(i, s, [(tests[k][2], tests[k][3]) for k in ks]) for i, s, ks in pending
+            ]
             answers = yield from self.ask_steps(queries)
             split: list[tuple[int, Cell, list[int]]] = []
             for (i, s, ks), ok in zip(pending, answers, strict=True):

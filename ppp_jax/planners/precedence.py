@@ -94,8 +94,12 @@ class Precedence:
         return Precedence(ipg, gpg, self.stuck, self.fixed, self.oracle)
 
 
-def answers_steps(problem: Problem, tests: Sequence[EdgeTest], oracle: PairOracle | None,
-                  alone: Sequence[tuple[int, Cell]] = ()) -> Steps[list[bool]]:
+def answers_steps(
+    problem: Problem,
+    tests: Sequence[EdgeTest],
+    oracle: PairOracle | None,
+    alone: Sequence[tuple[int, Cell]] = (),
+) -> Steps[list[bool]]:
     """The IsPushable answers of ``tests`` and then of the ``alone`` checks ((movable, anchor): to its
     goal, no other movable present): every query in one request without ``oracle``, else settled by
     its shortcuts (:mod:`.pairs`; the same answers)."""
@@ -119,7 +123,9 @@ def alone_at(problem: Problem, index: int, anchor: Cell) -> PushQuery:
 def ipg_test(problem: Problem, config: Config, moving: int, frozen: int) -> EdgeTest:
     """``moving`` to its goal with only ``frozen`` frozen at its anchor in ``config``; fails: frozen -> moving."""
     fm, mm = problem.movables[frozen], problem.movables[moving]
-    return EdgeTest(IPG, (fm.name, mm.name), problem, moving, config.anchors[moving], frozen, config.anchors[frozen])
+    return EdgeTest(
+        IPG, (fm.name, mm.name), problem, moving, config.anchors[moving], frozen, config.anchors[frozen]
+    )
 
 
 def gpg_test(problem: Problem, config: Config, moving: int, frozen: int) -> EdgeTest:
@@ -134,14 +140,23 @@ def moving_tests(problem: Problem, config: Config, index: int) -> list[EdgeTest]
     a goal, since one without a goal has none to be frozen at)."""
     if problem.movables[index].goal is None:
         return []
-    return [t for j in others(problem, index)
-            for t in (ipg_test(problem, config, index, j),
-                      *((gpg_test(problem, config, index, j),) if problem.movables[j].goal is not None else ()))]
+    return [
+        t
+        for j in others(problem, index)
+        for t in (
+            ipg_test(problem, config, index, j),
+            *((gpg_test(problem, config, index, j),) if problem.movables[j].goal is not None else ()),
+        )
+    ]
 
 
 def blocking_tests(problem: Problem, config: Config, index: int) -> list[EdgeTest]:
     """The tests with movable ``index`` frozen at its anchor in ``config``: its IPG out-edges (its beta)."""
-    return [ipg_test(problem, config, j, index) for j in others(problem, index) if problem.movables[j].goal is not None]
+    return [
+        ipg_test(problem, config, j, index)
+        for j in others(problem, index)
+        if problem.movables[j].goal is not None
+    ]
 
 
 def pair_tests(problem: Problem, config: Config) -> list[EdgeTest]:
@@ -149,15 +164,18 @@ def pair_tests(problem: Problem, config: Config) -> list[EdgeTest]:
     return [t for i in range(len(problem.movables)) for t in moving_tests(problem, config, i)]
 
 
-def graph_queries(problem: Problem, config: Config, tests: Sequence[EdgeTest] | None = None) -> list[PushQuery]:
+def graph_queries(
+    problem: Problem, config: Config, tests: Sequence[EdgeTest] | None = None
+) -> list[PushQuery]:
     """Every IsPushable query of the graphs at ``config``: the alone checks (one per movable with a
     goal), then the pair tests (``tests`` when the caller has built them already)."""
     alone = [alone_query(problem, config, i) for i in problem.placed]
     return alone + [t.query for t in (pair_tests(problem, config) if tests is None else tests)]
 
 
-def build(problem: Problem, config: Config, backend: Backend,
-          shortcuts: bool | None = None) -> tuple[Precedence, int]:
+def build(
+    problem: Problem, config: Config, backend: Backend, shortcuts: bool | None = None
+) -> tuple[Precedence, int]:
     """The IPG and GPG at ``config``; also returns the number of IsPushable checks they stand for.
 
     The checks are the n "alone" checks and the 2·n·(n-1) pair checks (Section VI-B): all in ONE
@@ -168,12 +186,17 @@ def build(problem: Problem, config: Config, backend: Backend,
     return drive(build_steps(problem, config, shortcuts), backend)
 
 
-def build_steps(problem: Problem, config: Config, shortcuts: bool | None = None) -> Steps[tuple[Precedence, int]]:
+def build_steps(
+    problem: Problem, config: Config, shortcuts: bool | None = None
+) -> Steps[tuple[Precedence, int]]:
     """:func:`build` as a resumable search (one IsPushable request without the shortcuts); InputError
     under chain pushes (the graphs' pair tests are SP^1's: a blocker there may be pushed along instead)."""
     if problem.pushes != "single":
-        raise InputError(f"the precedence graphs are SP^1-only (one movable per push) and this problem has "
-                         f"{problem.pushes} pushes", problem.name)
+        raise InputError(
+            f"the precedence graphs are SP^1-only (one movable per push) and this problem has "
+            f"{problem.pushes} pushes",
+            problem.name,
+        )
     placed = problem.placed
     n = len(placed)
     fixed = tuple(m.name for m in problem.movables if m.goal is None)
@@ -197,7 +220,7 @@ def build_steps(problem: Problem, config: Config, shortcuts: bool | None = None)
                     tuples.append((i, anchors[i], j, goals[j]))
                     edges.append((GPG, (names[i], names[j])))
         got = yield from oracle.answers_steps([*tuples, *((i, anchors[i], -1, None) for i in placed)])
-        answers = got[len(tuples):] + got[: len(tuples)]
+        answers = got[len(tuples) :] + got[: len(tuples)]
     stuck = tuple(problem.movables[i].name for i, ok in zip(placed, answers[:n], strict=True) if not ok)
     graphs = {IPG: ipg, GPG: gpg}
     for (graph, edge), ok in zip(edges, answers[n:], strict=True):

@@ -56,8 +56,9 @@ class Pruner:
         anchors = config.anchors
         verdict = self.memo.get(anchors)
         if verdict is None:
-            verdict = any(t is not None and not t[a] for t, a in zip(self.live, anchors, strict=True)) \
-                or bool(frozen_off_goal(self.problem, anchors, self.live))
+            verdict = any(
+                t is not None and not t[a] for t, a in zip(self.live, anchors, strict=True)
+            ) or bool(frozen_off_goal(self.problem, anchors, self.live))
             self.memo[anchors] = verdict
         if verdict:
             self.pruned += 1

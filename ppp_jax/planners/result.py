@@ -128,8 +128,11 @@ class PlanResult:
             lines.append("time: " + ", ".join(f"{k}={v:.3f}s" for k, v in self.timings.items()))
         if "expanded" in self.counters and self.timings.get("search_s"):
             rate = self.counters["expanded"] / self.timings["search_s"]
-            bound = (f", search cost {self.counters['plan_g']} >= lower bound {self.counters['lower_bound']}"
-                     if self.counters.get("lower_bound") else "")
+            bound = (
+                f", search cost {self.counters['plan_g']} >= lower bound {self.counters['lower_bound']}"
+                if self.counters.get("lower_bound")
+                else ""
+            )
             lines.append(f"search: {self.counters['expanded']} expansions, {rate:.0f} per second{bound}")
         if self.moves:
             lines.append(f"plan: {self.moves}")

@@ -137,6 +137,7 @@ def resume(steps: Generator, reply: Any = None) -> Any:
 
 # --- clocks ---------------------------------------------------------------------------------
 
+
 class Clock:
     """A search's own time: it runs while the search computes (:meth:`start`/:meth:`stop`) and
     advances by the shares of backend calls (:meth:`add`)."""
@@ -211,6 +212,7 @@ def timed(timings: dict[str, float], key: str) -> Iterator[None]:
 
 # --- the scheduler --------------------------------------------------------------------------
 
+
 @dataclass
 class Finished(Generic[T]):
     """How a scheduled search ended: its ``value``, or the ``error`` it raised; ``seconds`` on its
@@ -279,8 +281,11 @@ def _answer_group(group: list[_Search], backend: Backend) -> None:
     t0 = time.perf_counter()
     piece = MAP_PIECE if first.method in MAP_METHODS else max(len(unique), 1)
     try:
-        replies = [r for lo in range(0, len(unique), piece)
-                   for r in getattr(backend, first.method)(unique[lo : lo + piece], *first.args)]
+        replies = [
+            r
+            for lo in range(0, len(unique), piece)
+            for r in getattr(backend, first.method)(unique[lo : lo + piece], *first.args)
+        ]
     except Exception:  # noqa: BLE001 - fall back to one call per search
         for search in group:
             _answer_alone(search, backend)

@@ -175,22 +175,40 @@ class Estimates:
     def moved(self, anchors: tuple[Cell, ...], index: int, to: np.ndarray) -> np.ndarray:
         """``(K,)`` int64: the estimate from ``anchors`` with movable ``index`` moved to each of ``to`` ``(K, 2)``."""
         matched = {j for members, _ in self.groups for j in members}
-        pushes = sum(int(p[a]) for j, (p, a) in enumerate(zip(self.pushes, anchors, strict=True))
-                     if j != index and j not in matched)
-        alone = max((int(c[a]) for j, (c, a) in enumerate(zip(self.alone, anchors, strict=True)) if j != index),
-                    default=0)
-        own = np.zeros(len(to), dtype=np.int64) if index in matched else self.pushes[index][to[:, 0], to[:, 1]]
+        pushes = sum(
+            int(p[a])
+            for j, (p, a) in enumerate(zip(self.pushes, anchors, strict=True))
+            if j != index and j not in matched
+        )
+        alone = max(
+            (int(c[a]) for j, (c, a) in enumerate(zip(self.alone, anchors, strict=True)) if j != index),
+            default=0,
+        )
+        own = (
+            np.zeros(len(to), dtype=np.int64) if index in matched else self.pushes[index][to[:, 0], to[:, 1]]
+        )
         for members, tables in self.groups:
             if index in members:
-                own = own + np.asarray([self.matching(members, tables, anchors, index, (int(r), int(c)))
-                                        for r, c in to.tolist()], dtype=np.int64)
+                own = own + np.asarray(
+                    [
+                        self.matching(members, tables, anchors, index, (int(r), int(c)))
+                        for r, c in to.tolist()
+                    ],
+                    dtype=np.int64,
+                )
             else:
                 pushes += self.matching(members, tables, anchors)
         total = (pushes + own) * self.push_cost
         return np.maximum(total, np.maximum(alone, self.alone[index][to[:, 0], to[:, 1]]))
 
-    def matching(self, members: tuple[int, ...], tables: np.ndarray, anchors: tuple[Cell, ...],
-                 index: int = -1, at: Cell = (0, 0)) -> int:
+    def matching(
+        self,
+        members: tuple[int, ...],
+        tables: np.ndarray,
+        anchors: tuple[Cell, ...],
+        index: int = -1,
+        at: Cell = (0, 0),
+    ) -> int:
         """The least total relaxed push distance of ``members`` (``index`` moved to ``at``) to their goals."""
         cells = tuple(at if j == index else anchors[j] for j in members)
         value = self.memo.get((members, cells))
@@ -268,10 +286,21 @@ def frozen(problem: Problem, anchors: tuple[Cell, ...], live: Sequence[np.ndarra
     for i, m in enumerate(problem.movables):
         r, c = anchors[i]
         ports = (replace(m.shape, contact="any") if chain else m.shape).pusher_offsets
-        pushes.append([(np.clip(m.shape.footprint((r + dr + 1, c + dc + 1)), 0, (h + 1, w + 1)),
-                        np.clip(np.asarray([(r + pr + 1, c + pc + 1) for d, (pr, pc) in ports if d == letter],
-                                           dtype=np.int64).reshape(-1, 2), 0, (h + 1, w + 1)))
-                       for letter, (dr, dc) in DIRECTIONS])
+        pushes.append(
+            [
+                (
+                    np.clip(m.shape.footprint((r + dr + 1, c + dc + 1)), 0, (h + 1, w + 1)),
+                    np.clip(
+                        np.asarray(
+                            [(r + pr + 1, c + pc + 1) for d, (pr, pc) in ports if d == letter], dtype=np.int64
+                        ).reshape(-1, 2),
+                        0,
+                        (h + 1, w + 1),
+                    ),
+                )
+                for letter, (dr, dc) in DIRECTIONS
+            ]
+        )
     member = np.ones(n + 1, dtype=bool)
     member[n] = False  # occupant -1 indexes this "nobody" slot
 
@@ -290,10 +319,14 @@ def frozen(problem: Problem, anchors: tuple[Cell, ...], live: Sequence[np.ndarra
 
     def can_move(index: int) -> bool:
         if chain:
-            return any(len(pushers) and free(pushers, index).any() and chain_free(index, d)
-                       for d, (_, pushers) in enumerate(pushes[index]))
-        return any(len(pushers) and free(ahead, index).all() and free(pushers, index).any() and lands_live(index, d)
-                   for d, (ahead, pushers) in enumerate(pushes[index]))
+            return any(
+                len(pushers) and free(pushers, index).any() and chain_free(index, d)
+                for d, (_, pushers) in enumerate(pushes[index])
+            )
+        return any(
+            len(pushers) and free(ahead, index).all() and free(pushers, index).any() and lands_live(index, d)
+            for d, (ahead, pushers) in enumerate(pushes[index])
+        )
 
     def chain_free(index: int, d: int) -> bool:
         """Whether ``index`` and the members it would push along in direction ``d`` meet no wall."""
@@ -318,11 +351,15 @@ def frozen(problem: Problem, anchors: tuple[Cell, ...], live: Sequence[np.ndarra
     return [int(i) for i in np.flatnonzero(member[:n])]
 
 
-def frozen_off_goal(problem: Problem, anchors: tuple[Cell, ...],
-                    live: Sequence[np.ndarray | None] = ()) -> list[int]:
+def frozen_off_goal(
+    problem: Problem, anchors: tuple[Cell, ...], live: Sequence[np.ndarray | None] = ()
+) -> list[int]:
     """The movables of :func:`frozen` that stand on none of their goals (so the state is dead)."""
-    return [i for i in frozen(problem, anchors, live)
-            if goal_set(problem, i) and tuple(anchors[i]) not in map(tuple, goal_set(problem, i))]
+    return [
+        i
+        for i in frozen(problem, anchors, live)
+        if goal_set(problem, i) and tuple(anchors[i]) not in map(tuple, goal_set(problem, i))
+    ]
 
 
 def goal_set(problem: Problem, index: int) -> tuple[Cell, ...]:
@@ -335,8 +372,14 @@ def goal_set(problem: Problem, index: int) -> tuple[Cell, ...]:
     return tuple(problem.movables[j].goal for j in problem.groups[m.group])
 
 
-def estimates(problem: Problem, backend: Backend, costs: Costs, stats: SearchStats,
-              deadline: Deadline = NO_DEADLINE, bound: bool = True) -> Estimates:
+def estimates(
+    problem: Problem,
+    backend: Backend,
+    costs: Costs,
+    stats: SearchStats,
+    deadline: Deadline = NO_DEADLINE,
+    bound: bool = True,
+) -> Estimates:
     """The heuristic's tables; the one-movable costs from ONE ``cost_maps`` batch (walls only, streamed).
 
     A movable of a group takes the least over its group's goals (admissible for the set), and with
@@ -360,15 +403,25 @@ def estimates(problem: Problem, backend: Backend, costs: Costs, stats: SearchSta
     zero = np.zeros(problem.shape, dtype=np.int64)
 
     def least(index: int, table) -> np.ndarray:
-        return np.min([table(shapes[index], g) for g in goal_set(problem, index)], axis=0) \
-            if goal_set(problem, index) else zero
+        return (
+            np.min([table(shapes[index], g) for g in goal_set(problem, index)], axis=0)
+            if goal_set(problem, index)
+            else zero
+        )
 
     n = len(problem.movables)
     alone = tuple(least(i, lambda shape, goal: maps[(shape, goal)]) for i in range(n))
     pushes = tuple(least(i, lambda shape, goal: push_distances(problem.walls, shape, goal)) for i in range(n))
-    groups = tuple((members, np.stack([push_distances(problem.walls, shapes[members[0]], problem.movables[j].goal)
-                                       for j in members]))
-                   for members in problem.groups.values() if len(members) > 1 and bound and not chain)
+    groups = tuple(
+        (
+            members,
+            np.stack(
+                [push_distances(problem.walls, shapes[members[0]], problem.movables[j].goal) for j in members]
+            ),
+        )
+        for members in problem.groups.values()
+        if len(members) > 1 and bound and not chain
+    )
     live = tuple(a < INF if goal_set(problem, i) else None for i, a in enumerate(alone))
     return Estimates(pushes, alone, costs.push, groups, live=live)
 
@@ -380,7 +433,7 @@ def chunked_forward_maps(backend: Backend, queries: list[PushQuery], costs: Cost
     h, w = queries[0].obstacles.shape if queries else (1, 1)
     per = max(1, FORWARD_MAP_BYTES // (4 * (h * w) ** 2))
     for k in range(0, len(queries), per):
-        yield from backend.forward_maps(queries[k:k + per], costs)
+        yield from backend.forward_maps(queries[k : k + per], costs)
 
 
 def canonical(obstacles: np.ndarray, cell: Cell) -> Cell:
@@ -419,7 +472,9 @@ class Search:
 
     def __post_init__(self) -> None:
         p = self.problem
-        self.start = State(p.start.anchors, canonical(freeze(p, p.start, range(len(p.movables))), p.robot_start))
+        self.start = State(
+            p.start.anchors, canonical(freeze(p, p.start, range(len(p.movables))), p.robot_start)
+        )
         self.parent: dict[State, tuple[State, int, ChainPush | None]] = {}
         #: chain pushes (``pushes: chain``): one-step chain successors beside the macro pushes
         self.chain = p.pushes == "chain"
@@ -450,8 +505,11 @@ class Search:
         grid = self.grid(state)
         labels, _ = ndimage.label(~grid)
         own = labels[self.cell(state)]
-        return [i for i, m in enumerate(self.problem.movables)
-                if any(labels[c] == own for c in free_contacts(grid, m.shape, state.anchors[i]))]
+        return [
+            i
+            for i, m in enumerate(self.problem.movables)
+            if any(labels[c] == own for c in free_contacts(grid, m.shape, state.anchors[i]))
+        ]
 
     def successors(self, state: State, est: Estimates) -> list[tuple[int, State, int, int, ChainPush | None]]:
         """``(movable, next state, step cost, h, chain push or None)`` of every macro push from
@@ -462,8 +520,16 @@ class Search:
         came = self.parent.get(state)
         last = came[1] if came is not None and came[2] is None else None
         movables = [i for i in self.touchable(state) if i != last]
-        queries = [PushQuery(self.grid(state, i), self.problem.movables[i].shape, state.anchors[i],
-                             state.anchors[i], self.cell(state)) for i in movables]
+        queries = [
+            PushQuery(
+                self.grid(state, i),
+                self.problem.movables[i].shape,
+                state.anchors[i],
+                state.anchors[i],
+                self.cell(state),
+            )
+            for i in movables
+        ]
         out = self.chain_pushes(state, est) if self.chain else []
         if not queries:
             return out
@@ -484,14 +550,18 @@ class Search:
             matched = hs < INF  # no finite matching of a group's members to its goals: dead
             self.stats.pruned += int((~matched).sum())
             to, cells, steps, hs = to[matched], cells[matched], steps[matched], hs[matched]
-            head, tail = state.anchors[:i], state.anchors[i + 1:]
-            for (ar, ac), (r, c), step, h in zip(to.tolist(), cells.tolist(), steps.tolist(), hs.tolist(), strict=True):
+            head, tail = state.anchors[:i], state.anchors[i + 1 :]
+            for (ar, ac), (r, c), step, h in zip(
+                to.tolist(), cells.tolist(), steps.tolist(), hs.tolist(), strict=True
+            ):
                 nxt = State((*head, (ar, ac), *tail), (r, c))
                 if nxt != state:
                     out.append((i, nxt, step, h, None))
         return out
 
-    def chain_pushes(self, state: State, est: Estimates) -> list[tuple[int, State, int, int, ChainPush | None]]:
+    def chain_pushes(
+        self, state: State, est: Estimates
+    ) -> list[tuple[int, State, int, int, ChainPush | None]]:
         """The successors of one push that moves more than one movable (a one-movable push is a
         macro push's first step): from every contact the robot can reach, the walk to it, the push,
         and the walk to the next state's canonical cell. Pruned when a moved movable lands dead."""
@@ -537,18 +607,35 @@ class Search:
         if dead:
             how = " (pushed on any face, as a chain may push it)" if self.chain else ""
             return "unsolvable", [], f"movable {dead[0]!r} cannot be pushed to its goal even alone{how}"
-        stuck = [self.problem.movables[i].name for i in frozen_off_goal(self.problem, self.start.anchors, est.live)]
+        stuck = [
+            self.problem.movables[i].name for i in frozen_off_goal(self.problem, self.start.anchors, est.live)
+        ]
         if stuck:
-            return "unsolvable", [], (f"movables {', '.join(map(repr, self.frozen_names(est)))} block each other's "
-                                      f"every push (but into dead positions), so {stuck[0]!r} can never reach its goal")
+            return (
+                "unsolvable",
+                [],
+                (
+                    f"movables {', '.join(map(repr, self.frozen_names(est)))} block each other's "
+                    f"every push (but into dead positions), so {stuck[0]!r} can never reach its goal"
+                ),
+            )
         best = {self.start: 0}
         tie = itertools.count()
         h0 = est.h(self.start.anchors)
         if h0 >= INF:
-            group = next(self.problem.movables[members[0]].group for members, tables in est.groups
-                         if est.matching(members, tables, self.start.anchors) >= INF)
-            return "unsolvable", [], (f"no assignment of the goals of group {group!r} to its movables lets each "
-                                      f"reach its goal, even alone")
+            group = next(
+                self.problem.movables[members[0]].group
+                for members, tables in est.groups
+                if est.matching(members, tables, self.start.anchors) >= INF
+            )
+            return (
+                "unsolvable",
+                [],
+                (
+                    f"no assignment of the goals of group {group!r} to its movables lets each "
+                    f"reach its goal, even alone"
+                ),
+            )
         heap = [(h0, h0, next(tie), 0, self.start)]
         found: tuple[int, list[Macro]] | None = None  # the cheapest plan so far (anytime) and its g
         while heap:
@@ -579,8 +666,11 @@ class Search:
                 successors = self.successors(state, est)
             except OutOfTime as out:
                 heapq.heappush(heap, (f, h, next(tie), g, state))
-                return self.done(heap, found) if found else \
-                    ("limit", [], f"{self.deadline.reason} {out.args[0]} (f >= {f:g})")
+                return (
+                    self.done(heap, found)
+                    if found
+                    else ("limit", [], f"{self.deadline.reason} {out.args[0]} (f >= {f:g})")
+                )
             self.stats.expanded += 1
             for i, nxt, step, hn, via in successors:
                 self.stats.generated += 1
@@ -594,8 +684,14 @@ class Search:
         if found is not None:
             return self.done(heap, found)
         rule = "with chain pushes" if self.chain else "SP^1"
-        return "unsolvable", [], (f"no {rule} plan exists: the search space is exhausted "
-                                  f"({self.stats.expanded:,} states expanded)")
+        return (
+            "unsolvable",
+            [],
+            (
+                f"no {rule} plan exists: the search space is exhausted "
+                f"({self.stats.expanded:,} states expanded)"
+            ),
+        )
 
     def done(self, heap: list, found: tuple[int, list[Macro]]) -> tuple[str, list[Macro], None]:
         """``found`` as the search's answer, with :class:`SearchStats`'s ``plan_g`` and ``lower_bound`` set."""
@@ -639,13 +735,25 @@ class Search:
                     moves += walk(self.grid(after), robot, goal)
                 out.append(Leg(m.name, moves))
                 continue
-            out.append(Push(m.name, PushQuery(self.grid(before, i), m.shape, before.anchors[i], after.anchors[i],
-                                              robot, goal)))
+            out.append(
+                Push(
+                    m.name,
+                    PushQuery(
+                        self.grid(before, i), m.shape, before.anchors[i], after.anchors[i], robot, goal
+                    ),
+                )
+            )
             robot = after.robot
         if not macros and p.robot_goal is not None:
             m = p.movables[0]
-            out.append(Push(m.name, PushQuery(self.grid(self.start, 0), m.shape, m.start, m.start,
-                                              p.robot_start, p.robot_goal)))
+            out.append(
+                Push(
+                    m.name,
+                    PushQuery(
+                        self.grid(self.start, 0), m.shape, m.start, m.start, p.robot_start, p.robot_goal
+                    ),
+                )
+            )
         return out
 
 
@@ -668,9 +776,14 @@ def merged(segments: list[Segment]) -> list[Segment]:
     return out
 
 
-def plan_sequential(problem: Problem, backend: Backend, costs: Costs = Costs(),
-                    budget: Budget = DEFAULT_BUDGET, weight: float = DEFAULT_WEIGHT,
-                    bound: bool = True) -> PlanResult:
+def plan_sequential(
+    problem: Problem,
+    backend: Backend,
+    costs: Costs = Costs(),
+    budget: Budget = DEFAULT_BUDGET,
+    weight: float = DEFAULT_WEIGHT,
+    bound: bool = True,
+) -> PlanResult:
     """A plan from the A* search of macro pushes (see the module docstring), or why none was found.
     ``bound``: the assignment bound for groups of interchangeable movables (:class:`Estimates`).
 
@@ -685,18 +798,39 @@ def plan_sequential(problem: Problem, backend: Backend, costs: Costs = Costs(),
         with timed(timings, "heuristic_s"):
             est = estimates(problem, backend, costs, stats, deadline, bound)
     except OutOfTime as stop:
-        return PlanResult("limit", "sequential", backend.name, problem_class="unsolved",
-                          reason=f"{deadline.reason} {stop.args[0]}", counters=stats.as_dict(), timings=timings)
+        return PlanResult(
+            "limit",
+            "sequential",
+            backend.name,
+            problem_class="unsolved",
+            reason=f"{deadline.reason} {stop.args[0]}",
+            counters=stats.as_dict(),
+            timings=timings,
+        )
     with timed(timings, "search_s"):
         status, macros, reason = search.run(est)
     if status != "solved":
-        return PlanResult(status, "sequential", backend.name, problem_class="unsolved", reason=reason,
-                          counters=stats.as_dict(), timings=timings)
+        return PlanResult(
+            status,
+            "sequential",
+            backend.name,
+            problem_class="unsolved",
+            reason=reason,
+            counters=stats.as_dict(),
+            timings=timings,
+        )
     with timed(timings, "paths_s"):
         pushes = search.legs(macros)
         stats.push_c_path_calls += sum(isinstance(leg, Push) for leg in pushes)
         moves, segments = join(realize(pushes, backend, costs))
     segments = merged(segments)
-    return PlanResult("solved", "sequential", backend.name, moves, segments, plan_class(segments),
-                      counters=stats.as_dict(), timings=timings)
-
+    return PlanResult(
+        "solved",
+        "sequential",
+        backend.name,
+        moves,
+        segments,
+        plan_class(segments),
+        counters=stats.as_dict(),
+        timings=timings,
+    )

@@ -69,11 +69,11 @@ class Witness:
 class _Tables:
     """One shape's flat offsets in a padded grid of width ``wp``."""
 
-    foot: tuple[int, ...]                    # footprint cells
+    foot: tuple[int, ...]  # footprint cells
     foot_set: frozenset[int]
     pushes: dict[int, tuple[tuple[int, str], ...]]  # robot offset -> (step, letter) of each push there
-    ports: tuple[int, ...]                   # robot offsets of the pushing contacts, each once
-    box: tuple[int, int, int, int]           # bounding box (min_row, min_col, max_row, max_col)
+    ports: tuple[int, ...]  # robot offsets of the pushing contacts, each once
+    box: tuple[int, int, int, int]  # bounding box (min_row, min_col, max_row, max_col)
 
 
 @lru_cache(maxsize=512)
@@ -83,8 +83,13 @@ def _tables(shape: Shape, wp: int) -> _Tables:
     pushes: dict[int, list[tuple[int, str]]] = {}
     for letter, (dr, dc) in shape.pusher_offsets:
         pushes.setdefault(dr * wp + dc, []).append((steps[letter], letter.upper()))
-    return _Tables(foot, frozenset(foot), {k: tuple(v) for k, v in pushes.items()},
-                   tuple(dict.fromkeys(dr * wp + dc for _, (dr, dc) in shape.pusher_offsets)), shape.bbox)
+    return _Tables(
+        foot,
+        frozenset(foot),
+        {k: tuple(v) for k, v in pushes.items()},
+        tuple(dict.fromkeys(dr * wp + dc for _, (dr, dc) in shape.pusher_offsets)),
+        shape.bbox,
+    )
 
 
 def padded_free(walls: np.ndarray) -> bytes:
@@ -142,9 +147,16 @@ class Distances:
         return out.ravel().tolist()
 
 
-def find_witness(walls: np.ndarray, shape: Shape, start: Cell, goal: Cell, penalty: np.ndarray | None = None,
-                 free: bytes | None = None, pen: bytes | None = None,
-                 distances: list[float] | None = None) -> Witness | None:
+def find_witness(
+    walls: np.ndarray,
+    shape: Shape,
+    start: Cell,
+    goal: Cell,
+    penalty: np.ndarray | None = None,
+    free: bytes | None = None,
+    pen: bytes | None = None,
+    distances: list[float] | None = None,
+) -> Witness | None:
     """A :class:`Witness` that ``shape`` can be pushed from anchor ``start`` to ``goal`` amid ``walls``
     ``(H, W)`` (the robot anywhere), going around the cells of ``penalty`` ``(H, W)`` bool where it
     can; None when the bounded search finds none (which proves nothing). ``free`` and ``pen``: the

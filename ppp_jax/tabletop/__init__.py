@@ -14,12 +14,25 @@ from __future__ import annotations
 import importlib
 
 _EXPORTS = {
-    "Reach": "world", "Scene": "world", "State": "world", "TableObject": "world", "slot_names": "world",
-    "load_plan": "io", "load_scene": "io", "plan_dict": "io", "plan_steps": "io", "save_plan": "io",
+    "Reach": "world",
+    "Scene": "world",
+    "State": "world",
+    "TableObject": "world",
+    "slot_names": "world",
+    "load_plan": "io",
+    "load_scene": "io",
+    "plan_dict": "io",
+    "plan_steps": "io",
+    "save_plan": "io",
     "save_scene": "io",
-    "TabletopReplay": "simulate", "replay": "simulate",
-    "Retrieval": "tamp", "Round": "tamp", "Step": "tamp", "retrieve": "tamp",
-    "Room": "generate", "object_scene": "generate",
+    "TabletopReplay": "simulate",
+    "replay": "simulate",
+    "Retrieval": "tamp",
+    "Round": "tamp",
+    "Step": "tamp",
+    "retrieve": "tamp",
+    "Room": "generate",
+    "object_scene": "generate",
 }
 __all__ = sorted(_EXPORTS)
 

@@ -23,16 +23,28 @@ def add_retrieve_parser(subparsers: argparse._SubParsersAction) -> argparse.Argu
     p = subparsers.add_parser("retrieve", help=help_, description=help_)
     p.set_defaults(func=cmd_retrieve)
     p.add_argument("scene", help="scene file: .scene.json (JSON) or .scene.txt (text)")
-    p.add_argument("--method", choices=tuple(METHODS), default="clearance",
-                   help="clearance: put obstacles outside the negative goal region (the paper); "
-                        "srivastava: put them at any valid place (baseline); srivastava_sampled: any valid "
-                        "place and blind sampled grasps. Default: clearance")
-    p.add_argument("--planner", choices=PLANNERS, default="pyperplan",
-                   help="PDDL task planner: pyperplan on the ground task, or Fast Downward through unified-planning "
-                        "(default: pyperplan)")
-    p.add_argument("--backend", choices=("auto", *BACKENDS), default="auto",
-                   help="motion-level queries: NumPy reference or JAX kernels; auto (default): the fastest "
-                        "here (the reference on a CPU, JAX when JAX_PLATFORMS names an accelerator)")
+    p.add_argument(
+        "--method",
+        choices=tuple(METHODS),
+        default="clearance",
+        help="clearance: put obstacles outside the negative goal region (the paper); "
+        "srivastava: put them at any valid place (baseline); srivastava_sampled: any valid "
+        "place and blind sampled grasps. Default: clearance",
+    )
+    p.add_argument(
+        "--planner",
+        choices=PLANNERS,
+        default="pyperplan",
+        help="PDDL task planner: pyperplan on the ground task, or Fast Downward through unified-planning "
+        "(default: pyperplan)",
+    )
+    p.add_argument(
+        "--backend",
+        choices=("auto", *BACKENDS),
+        default="auto",
+        help="motion-level queries: NumPy reference or JAX kernels; auto (default): the fastest "
+        "here (the reference on a CPU, JAX when JAX_PLATFORMS names an accelerator)",
+    )
     p.add_argument("--seed", type=int, default=0, help="seed of the baseline's placements (default 0)")
     p.add_argument("--max-rounds", type=int, default=200, help="re-planning rounds at most (default 200)")
     p.add_argument("--out", help="write the plan JSON here")
@@ -52,8 +64,11 @@ def cmd_retrieve(args: argparse.Namespace) -> int:
     backend = configs.backend(args.backend, BACKENDS, "--backend")
     scene = load_scene(args.scene)
     h, w = scene.shape
-    print(f"{scene.name}: {h}x{w}, {len(scene.objects)} objects, target {scene.target}, reach {scene.reach}; "
-          f"method {args.method}, planner {args.planner}, backend {backend}", flush=True)
+    print(
+        f"{scene.name}: {h}x{w}, {len(scene.objects)} objects, target {scene.target}, reach {scene.reach}; "
+        f"method {args.method}, planner {args.planner}, backend {backend}",
+        flush=True,
+    )
     from .render import plan_gif, scene_ascii  # matplotlib and the task planners: after the first line
     from .simulate import replay
     from .tamp import retrieve
@@ -63,7 +78,9 @@ def cmd_retrieve(args: argparse.Namespace) -> int:
     result = retrieve(scene, args.method, args.planner, backend, args.seed, args.max_rounds)
     elapsed = time.perf_counter() - t0
     for k, rnd in enumerate(result.rounds, 1):
-        print(f"round {k}: task plan of {len(rnd.plan)} actions ({rnd.planner_s:.3f} s), {rnd.executed} executed")
+        print(
+            f"round {k}: task plan of {len(rnd.plan)} actions ({rnd.planner_s:.3f} s), {rnd.executed} executed"
+        )
         for i, action in enumerate(rnd.plan):
             mark = "  <- " + rnd.error.reason if rnd.error is not None and i == rnd.executed else ""
             print(f"  {i + 1:2d} {action}{mark}")
@@ -76,13 +93,22 @@ def cmd_retrieve(args: argparse.Namespace) -> int:
             print(f"  {ref} = {_pose(value)}{slot}")
     check = replay(scene, result.steps)
     counts = result.counts()
-    print(f"status: {result.status}" + (f" ({result.reason})" if result.reason else "")
-          + f"; clearances {result.clearances}, duplicated {result.duplicated}, distinct moved "
-          f"{counts['distinct_moved']}, new obstacles {counts['new_obstacles']}, rounds {len(result.rounds)}, "
-          f"steps {len(result.steps)}, task-planner calls {counts['planner_calls']}, motion checks "
-          f"{counts['motion_checks']}; {elapsed:.2f} s")
-    print("replay: " + ("the target ends in the gripper" if check.ok
-                        else f"invalid at step {check.error_index + 1}: {check.reason}"))
+    print(
+        f"status: {result.status}"
+        + (f" ({result.reason})" if result.reason else "")
+        + f"; clearances {result.clearances}, duplicated {result.duplicated}, distinct moved "
+        f"{counts['distinct_moved']}, new obstacles {counts['new_obstacles']}, rounds {len(result.rounds)}, "
+        f"steps {len(result.steps)}, task-planner calls {counts['planner_calls']}, motion checks "
+        f"{counts['motion_checks']}; {elapsed:.2f} s"
+    )
+    print(
+        "replay: "
+        + (
+            "the target ends in the gripper"
+            if check.ok
+            else f"invalid at step {check.error_index + 1}: {check.reason}"
+        )
+    )
     if args.out:
         save_plan(plan_dict(result, {"total_s": round(elapsed, 6)}), args.out)
         print(f"wrote {args.out}")
@@ -96,5 +122,5 @@ def _pose(value: object) -> str:
     from .world import Reach
 
     if isinstance(value, Reach):
-        return (f"reach from {list(value.base)} {value.letter} x{value.length} to {list(value.cell)}")
+        return f"reach from {list(value.base)} {value.letter} x{value.length} to {list(value.cell)}"
     return str(list(value))  # type: ignore[call-overload]

@@ -67,9 +67,9 @@ class Room:
         for top, left, rows, cols in self.tables:
             if rows < 1 or cols < 1 or top < 1 or left < 1 or top + rows > h - 1 or left + cols > w - 1:
                 raise ValueError(f"table {(top, left, rows, cols)} does not fit inside the {h}x{w} room")
-            if (kinds[top:top + rows, left:left + cols] != FLOOR).any():
+            if (kinds[top : top + rows, left : left + cols] != FLOOR).any():
                 raise ValueError(f"table {(top, left, rows, cols)} overlaps another table")
-            kinds[top:top + rows, left:left + cols] = TABLE
+            kinds[top : top + rows, left : left + cols] = TABLE
         return kinds
 
 
@@ -103,8 +103,10 @@ def object_scene(n: int, seed: int = 0, room: Room = ROOM) -> Scene:
     for k in rng.choice(len(free), size=n - len(taken), replace=False, p=weight / weight.sum()):
         taken.add(free[int(k)])
     others = sorted(taken - {target})
-    objects = (TableObject("object1", target),
-               *(TableObject(f"object{i + 2}", cell) for i, cell in enumerate(others)))
+    objects = (
+        TableObject("object1", target),
+        *(TableObject(f"object{i + 2}", cell) for i, cell in enumerate(others)),
+    )
     return Scene(f"Object-{n}", kinds, robot, objects, "object1", room.reach)
 
 
@@ -116,7 +118,9 @@ def room_from_config(config: Mapping[str, Any]) -> Room:
     known = {f.name for f in fields(Room)}
     unknown = sorted(set(config) - known)
     if unknown:
-        raise InputError(f"unknown room settings {unknown}: expected some of {sorted(known)}", "experiment.room")
+        raise InputError(
+            f"unknown room settings {unknown}: expected some of {sorted(known)}", "experiment.room"
+        )
     values = dict(config)
     if "shape" in values:
         values["shape"] = tuple(values["shape"])

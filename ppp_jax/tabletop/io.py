@@ -166,8 +166,9 @@ def _grid(value: Any, source: str) -> np.ndarray:
         raise InputError("expected a non-empty row string", source, field="grid[0]")
     for r, row in enumerate(rows):
         if len(row) != len(rows[0]):
-            raise InputError(f"row has length {len(row)}, expected {len(rows[0])} like row 0", source,
-                             field=f"grid[{r}]")
+            raise InputError(
+                f"row has length {len(row)}, expected {len(rows[0])} like row 0", source, field=f"grid[{r}]"
+            )
     return kinds_from_rows(rows)
 
 
@@ -178,8 +179,11 @@ def _table_object(value: Any, field: str, source: str, slots: dict[str, Cell]) -
     if "cell" not in obj and "slot" in obj:
         slot = jf.string(obj["slot"], f"{field}.slot", source)
         if slot not in slots:
-            raise InputError(f"no location slot {slot!r} on this grid (slots are table<k>_loc<j>, "
-                             f"{len(slots)} in all)", source, field=f"{field}.slot")
+            raise InputError(
+                f"no location slot {slot!r} on this grid (slots are table<k>_loc<j>, {len(slots)} in all)",
+                source,
+                field=f"{field}.slot",
+            )
         return TableObject(name, slots[slot])
     return TableObject(name, jf.cell(jf.member(obj, "cell", f"{field}.", source), f"{field}.cell", source))
 
@@ -203,8 +207,12 @@ def parse_scene_text(text: str, source: str = "<input>") -> Scene:
             if line.strip() == "[scene]":
                 header = number
             elif line.strip():
-                raise InputError("expected the [scene] header (comments start with ';')", source, number,
-                                 len(line) - len(line.lstrip()) + 1)
+                raise InputError(
+                    "expected the [scene] header (comments start with ';')",
+                    source,
+                    number,
+                    len(line) - len(line.lstrip()) + 1,
+                )
         elif not line.strip():
             if rows:
                 break
@@ -225,7 +233,11 @@ def parse_scene_text(text: str, source: str = "<input>") -> Scene:
         if not re.fullmatch(r"\d{1,9}", value):
             raise InputError(f"expected a positive integer reach, got {value!r}", source, line, col)
         reach = int(value)
-    name = fields["name"][0] if "name" in fields and fields["name"][0] else Path(source).stem.removesuffix(".scene")
+    name = (
+        fields["name"][0]
+        if "name" in fields and fields["name"][0]
+        else Path(source).stem.removesuffix(".scene")
+    )
     positions = {o.name: pos for o, pos in objects}
     scene = Scene(name, kinds, robots[0][0], tuple(o for o, _ in objects), fields["target"][0], reach)
 
@@ -257,21 +269,32 @@ def _text_grid(rows: list[tuple[int, str]], source: str):
                 robots.append(((r, c), where))
             elif ch.isascii() and ch.isalpha():
                 if ch in seen:
-                    raise InputError(f"object {ch!r} is drawn twice (first at line {seen[ch][0]}, col "
-                                     f"{seen[ch][1]})", source, *where)
+                    raise InputError(
+                        f"object {ch!r} is drawn twice (first at line {seen[ch][0]}, col {seen[ch][1]})",
+                        source,
+                        *where,
+                    )
                 seen[ch] = where
                 kinds[r, c] = TABLE
                 objects.append((TableObject(ch, (r, c)), where))
             else:
-                raise InputError(f"unexpected character {ch!r} in the [scene] grid: expected '#', 'T', ' ', "
-                                 "'-', '.', '@' or an object letter", source, *where)
+                raise InputError(
+                    f"unexpected character {ch!r} in the [scene] grid: expected '#', 'T', ' ', "
+                    "'-', '.', '@' or an object letter",
+                    source,
+                    *where,
+                )
     drawn = np.zeros(kinds.shape, dtype=bool)
     for o, _ in objects:
         drawn[o.cell] = True
     for o, where in objects:
         if not _touches_table(kinds, drawn, o.cell):
-            raise InputError(f"object {o.name!r} is drawn on the floor: an object letter stands on a table "
-                             "cell, so its group of letters must touch a 'T'", source, *where)
+            raise InputError(
+                f"object {o.name!r} is drawn on the floor: an object letter stands on a table "
+                "cell, so its group of letters must touch a 'T'",
+                source,
+                *where,
+            )
     return kinds, robots, objects
 
 
@@ -294,11 +317,16 @@ def _touches_table(kinds: np.ndarray, drawn: np.ndarray, start: Cell) -> bool:
 
 def format_scene_text(scene: Scene, source: str = "<output>") -> str:
     """``scene`` in the text format; :func:`parse_scene_text` reads it back equal."""
-    extra = [f"object name {o.name!r} is not one letter other than 'T'" for o in scene.objects
-             if len(o.name) != 1 or o.name == "T"]
+    extra = [
+        f"object name {o.name!r} is not one letter other than 'T'"
+        for o in scene.objects
+        if len(o.name) != 1 or o.name == "T"
+    ]
     covered = _covered_tables(scene)
     if covered:
-        extra.append(f"table {covered[0]} is wholly covered by objects (the text format draws no 'T' beside them)")
+        extra.append(
+            f"table {covered[0]} is wholly covered by objects (the text format draws no 'T' beside them)"
+        )
     if "\n" in scene.name or "\r" in scene.name or scene.name != scene.name.strip():
         extra.append(f"scene name {scene.name!r} has a line break or surrounding whitespace")
     _refuse(scene, "the text format", source, extra)
@@ -340,15 +368,32 @@ def plan_dict(result: Retrieval, timings: dict[str, float] | None = None) -> dic
         "status": result.status,
         "reason": result.reason,
         "steps": [_step_dict(s, result.scene) for s in result.steps],
-        "rounds": [{"plan": [str(a) for a in r.plan], "executed": r.executed,
-                    "error": None if r.error is None else {"action": str(r.error.action), "reason": r.error.reason,
-                                                           "facts": [list(f) for f in r.error.facts]},
-                    "planner_s": round(r.planner_s, 6)} for r in result.rounds],
+        "rounds": [
+            {
+                "plan": [str(a) for a in r.plan],
+                "executed": r.executed,
+                "error": None
+                if r.error is None
+                else {
+                    "action": str(r.error.action),
+                    "reason": r.error.reason,
+                    "facts": [list(f) for f in r.error.facts],
+                },
+                "planner_s": round(r.planner_s, 6),
+            }
+            for r in result.rounds
+        ],
         "bound": {ref: _value(v) for ref, v in result.bound.items()},
         "slots": {ref: result.scene.slots[v] for ref, v in result.bound.items() if v in result.scene.slots},
-        "counts": {**{k: v for k, v in result.counts().items() if not k.endswith("_s")}, "moves": result.moves},
-        "timings": {"planner_s": round(result.planner_s, 6), "motion_s": round(result.motion_s, 6),
-                    **(timings or {})},
+        "counts": {
+            **{k: v for k, v in result.counts().items() if not k.endswith("_s")},
+            "moves": result.moves,
+        },
+        "timings": {
+            "planner_s": round(result.planner_s, 6),
+            "motion_s": round(result.motion_s, 6),
+            **(timings or {}),
+        },
     }
 
 
@@ -377,8 +422,9 @@ def load_plan(path: PathLike) -> dict:
 def plan_steps(plan: dict, source: str = "<input>") -> list[Step]:
     """The executed steps of a plan object, for :func:`~ppp_jax.tabletop.simulate.replay`."""
     if plan.get("status") not in STATUSES and plan.get("status") not in LEGACY_STATUSES:
-        raise InputError(f"got {plan.get('status')!r}, expected one of {', '.join(STATUSES)}", source,
-                         field="status")
+        raise InputError(
+            f"got {plan.get('status')!r}, expected one of {', '.join(STATUSES)}", source, field="status"
+        )
     items = plan.get("steps")
     if not isinstance(items, list):
         raise InputError("expected a list of steps", source, field="steps")
@@ -421,13 +467,18 @@ def _step(value: Any, field: str, source: str) -> Step:
         path = jf.member(obj, "path", f"{field}.", source)
         if not isinstance(path, list) or not path:
             raise InputError("expected a non-empty list of [row, col] cells", source, field=f"{field}.path")
-        return Step(action, kind, path=tuple(jf.cell(c, f"{field}.path[{i}]", source) for i, c in enumerate(path)))
+        return Step(
+            action, kind, path=tuple(jf.cell(c, f"{field}.path[{i}]", source) for i, c in enumerate(path))
+        )
     name_ = jf.string(jf.member(obj, "object", f"{field}.", source), f"{field}.object", source, nonempty=True)
     reach = jf.json_object(jf.member(obj, "reach", f"{field}.", source), f"{field}.reach", source)
     letter = jf.member(reach, "direction", f"{field}.reach.", source)
     if letter not in LETTERS:
-        raise InputError(f"got {letter!r}, expected one of {', '.join(LETTERS)}", source,
-                         field=f"{field}.reach.direction")
+        raise InputError(
+            f"got {letter!r}, expected one of {', '.join(LETTERS)}", source, field=f"{field}.reach.direction"
+        )
     base = jf.cell(jf.member(reach, "base", f"{field}.reach.", source), f"{field}.reach.base", source)
-    length = jf.integer(jf.member(reach, "length", f"{field}.reach.", source), f"{field}.reach.length", source)
+    length = jf.integer(
+        jf.member(reach, "length", f"{field}.reach.", source), f"{field}.reach.length", source
+    )
     return Step(action, kind, obj=name_, reach=Reach(base, LETTERS.index(letter), length))

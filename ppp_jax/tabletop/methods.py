@@ -66,20 +66,24 @@ class Method:
     grasp: GraspRule = "fewest"
 
 
-def clearance_rule(candidates: Sequence[Placement], tables: MotionTables, needs: Needs,
-                   rng: np.random.Generator) -> Placement:
+def clearance_rule(
+    candidates: Sequence[Placement], tables: MotionTables, needs: Needs, rng: np.random.Generator
+) -> Placement:
     """The paper's clearance location (see the module docstring); raises LookupError when none."""
     outside = [p for p in candidates if not tables.ngr[needs.target][p.cell]]
     if not outside:
         raise LookupError("every placement lies in the target's negative goal region")
     needed = tables.ngr[list(needs.needed)].sum(axis=0) if needs.needed else np.zeros(tables.shape, int)
     others = tables.ngr[list(needs.others)].sum(axis=0) if needs.others else np.zeros(tables.shape, int)
-    return min(outside, key=lambda p: (int(needed[p.cell]), int(others[p.cell]),
-                                       int(tables.distance[p.reach.base]), p.cell))
+    return min(
+        outside,
+        key=lambda p: (int(needed[p.cell]), int(others[p.cell]), int(tables.distance[p.reach.base]), p.cell),
+    )
 
 
-def srivastava_rule(candidates: Sequence[Placement], tables: MotionTables, needs: Needs,
-                    rng: np.random.Generator) -> Placement:
+def srivastava_rule(
+    candidates: Sequence[Placement], tables: MotionTables, needs: Needs, rng: np.random.Generator
+) -> Placement:
     """A pseudo-random valid placement (candidates in row-major order, ``rng`` seeded by the run)."""
     if not candidates:
         raise LookupError("no empty table cell can be reached")

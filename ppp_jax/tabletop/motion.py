@@ -58,7 +58,9 @@ class MotionTables:
 
     def blockers(self, reach: Reach) -> tuple[int, ...]:
         """Indices of the objects on the swept cells of a valid ``reach``."""
-        return tuple(int(i) for i in np.flatnonzero(self.obstructs[reach.direction, reach.length - 1][reach.base]))
+        return tuple(
+            int(i) for i in np.flatnonzero(self.obstructs[reach.direction, reach.length - 1][reach.base])
+        )
 
     def base_path(self, goal: Cell) -> tuple[Cell, ...]:
         """The base's shortest floor path from its cell to ``goal`` (both included).
@@ -71,8 +73,13 @@ class MotionTables:
         while self.distance[path[-1]] > 0:
             r, c = path[-1]
             here = self.distance[r, c]
-            path.append(next((r + dr, c + dc) for dr, dc in VECTORS
-                              if inside(self.shape, (r + dr, c + dc)) and self.distance[r + dr, c + dc] == here - 1))
+            path.append(
+                next(
+                    (r + dr, c + dc)
+                    for dr, dc in VECTORS
+                    if inside(self.shape, (r + dr, c + dc)) and self.distance[r + dr, c + dc] == here - 1
+                )
+            )
         return tuple(reversed(path))
 
 
@@ -82,8 +89,9 @@ def motion_tables(scene: Scene, state: State, backend: str = "reference") -> Mot
     if backend == "jax":
         from ..kernels import tabletop as kernel
 
-        return MotionTables(**kernel.motion_tables(scene.kinds, occupant, state.base, scene.reach,
-                                                   len(scene.objects)))
+        return MotionTables(
+            **kernel.motion_tables(scene.kinds, occupant, state.base, scene.reach, len(scene.objects))
+        )
     if backend != "reference":
         raise ValueError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
     return reference_tables(scene.kinds, occupant, state.base, scene.reach, len(scene.objects))

@@ -46,8 +46,18 @@ from ..vocab import TASK_PLANNERS
 PLANNERS = TASK_PLANNERS
 GRIPPER = "lgripper"
 ACTION_NAMES = ("MoveBase", "PickUp", "PutDownGeneral", "PutDownForClearance")
-PREDICATES = ("empty", "robotAt", "objectAt", "graspedBy", "isGrasp", "isMotion", "obstacle", "obstructs",
-              "isPlacementLocation", "isClearanceLocation")
+PREDICATES = (
+    "empty",
+    "robotAt",
+    "objectAt",
+    "graspedBy",
+    "isGrasp",
+    "isMotion",
+    "obstacle",
+    "obstructs",
+    "isPlacementLocation",
+    "isClearanceLocation",
+)
 
 DOMAIN_PDDL = """\
 ; Lee & Kim, Task and motion planning for grasping an obstructed object (Fig. 4), on a grid.
@@ -148,8 +158,10 @@ def solve(task: Task, planner: str = "pyperplan") -> list[TaskAction] | None:
         result = _run(problem, "fast-downward")
         if result is None:
             return None
-        return [TaskAction(_display(a.action.name), tuple(str(p) for p in a.actual_parameters))
-                for a in result.actions]
+        return [
+            TaskAction(_display(a.action.name), tuple(str(p) for p in a.actual_parameters))
+            for a in result.actions
+        ]
     return _pyperplan(*ground(problem))
 
 
@@ -159,8 +171,10 @@ def _run(problem: up_model.Problem, name: str):
     solved = (PlanGenerationResultStatus.SOLVED_SATISFICING, PlanGenerationResultStatus.SOLVED_OPTIMALLY)
     if result.status in solved:
         return result.plan
-    if result.status in (PlanGenerationResultStatus.UNSOLVABLE_PROVEN,
-                         PlanGenerationResultStatus.UNSOLVABLE_INCOMPLETELY):
+    if result.status in (
+        PlanGenerationResultStatus.UNSOLVABLE_PROVEN,
+        PlanGenerationResultStatus.UNSOLVABLE_INCOMPLETELY,
+    ):
         return None
     raise RuntimeError(f"{name} failed on the task: {result.status.name}")
 
@@ -192,8 +206,16 @@ def ground(problem: up_model.Problem) -> tuple[frozenset[_Atom], list[_Ground], 
     grounder = _Grounder(problem)
     candidates = [g for action in problem.actions for g in grounder.groundings(action)]
     possible = grounder.init | {a for g in candidates for a in g.add}  # atoms that can ever hold
-    grounds = [_Ground(g.step, g.pre, tuple(a for a in g.negative if a in possible), g.add,
-                       tuple(a for a in g.delete if a in possible and a not in g.add)) for g in candidates]
+    grounds = [
+        _Ground(
+            g.step,
+            g.pre,
+            tuple(a for a in g.negative if a in possible),
+            g.add,
+            tuple(a for a in g.delete if a in possible and a not in g.add),
+        )
+        for g in candidates
+    ]
     return frozenset(grounder.init), grounds, _atom(problem.goals[0])
 
 
@@ -205,10 +227,15 @@ def _pyperplan(init: frozenset[_Atom], grounds: list[_Ground], goal: _Atom) -> l
     from pyperplan.task import Task as StripsTask
 
     negated = {a for g in grounds for a in g.negative}
-    ops = [Operator(str(k), [repr(a) for a in g.pre] + [f"not {a!r}" for a in g.negative],
-                    [repr(a) for a in g.add] + [f"not {a!r}" for a in g.delete if a in negated],
-                    [repr(a) for a in g.delete] + [f"not {a!r}" for a in g.add if a in negated])
-           for k, g in enumerate(grounds)]
+    ops = [
+        Operator(
+            str(k),
+            [repr(a) for a in g.pre] + [f"not {a!r}" for a in g.negative],
+            [repr(a) for a in g.add] + [f"not {a!r}" for a in g.delete if a in negated],
+            [repr(a) for a in g.delete] + [f"not {a!r}" for a in g.add if a in negated],
+        )
+        for k, g in enumerate(grounds)
+    ]
     facts = {f for op in ops for f in (*op.preconditions, *op.add_effects, *op.del_effects)} | {repr(goal)}
     start = frozenset({repr(a) for a in init} | {f"not {a!r}" for a in negated if a not in init}) & facts
     task = StripsTask("tabletop", facts, start, frozenset({repr(goal)}), ops)
@@ -275,9 +302,13 @@ class _Grounder:
                 continue
             dynamic = [(atom, positive) for atom, positive in pre if atom[0] not in self.statics]
             effects = [lit for e in action.effects for lit in self._effect(e, binding)]
-            yield _Ground(TaskAction(_display(action.name), tuple(binding[p] for p in action.parameters)),
-                          tuple(a for a, pos in dynamic if pos), tuple(a for a, pos in dynamic if not pos),
-                          tuple(a for a, pos in effects if pos), tuple(a for a, pos in effects if not pos))
+            yield _Ground(
+                TaskAction(_display(action.name), tuple(binding[p] for p in action.parameters)),
+                tuple(a for a, pos in dynamic if pos),
+                tuple(a for a, pos in dynamic if not pos),
+                tuple(a for a, pos in effects if pos),
+                tuple(a for a, pos in effects if not pos),
+            )
 
     def _join(self, parameters: Sequence, atoms: list, i: int, binding: dict) -> Iterator[dict]:
         """Bindings (parameter -> object name) satisfying the static ``atoms[i:]``, by backtracking;
@@ -307,9 +338,12 @@ class _Grounder:
         """Ground literals of a precondition conjunct: an atom, a negated atom or a ``forall`` of those."""
         if node.is_forall():
             variables = node.variables()
-            return [lit for names in itertools.product(*(self.names[v.type] for v in variables))
-                    for c in _conjuncts([node.arg(0)])
-                    for lit in self._literals(c, {**binding, **dict(zip(variables, names, strict=True))})]
+            return [
+                lit
+                for names in itertools.product(*(self.names[v.type] for v in variables))
+                for c in _conjuncts([node.arg(0)])
+                for lit in self._literals(c, {**binding, **dict(zip(variables, names, strict=True))})
+            ]
         if node.is_not():
             return [(atom, not positive) for atom, positive in self._literals(node.arg(0), binding)]
         if node.is_fluent_exp():
@@ -320,9 +354,13 @@ class _Grounder:
         if not effect.condition.is_true():
             raise ValueError(f"unsupported conditional effect {effect}")
         variables = effect.forall
-        return [(_ground_atom(effect.fluent, {**binding, **dict(zip(variables, names, strict=True))}),
-                 effect.value.is_true())
-                for names in itertools.product(*(self.names[v.type] for v in variables))]
+        return [
+            (
+                _ground_atom(effect.fluent, {**binding, **dict(zip(variables, names, strict=True))}),
+                effect.value.is_true(),
+            )
+            for names in itertools.product(*(self.names[v.type] for v in variables))
+        ]
 
 
 def _conjuncts(conditions) -> list:

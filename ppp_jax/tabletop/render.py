@@ -43,8 +43,9 @@ def scene_ascii(scene: Scene, state: State | None = None) -> str:
     return "\n".join(lines)
 
 
-def plan_gif(scene: Scene, steps: Sequence[Step], path: str | os.PathLike, fps: float = 4,
-             max_frames: int = 300) -> None:
+def plan_gif(
+    scene: Scene, steps: Sequence[Step], path: str | os.PathLike, fps: float = 4, max_frames: int = 300
+) -> None:
     """Write a GIF of ``steps`` replayed on ``scene``: a frame per base cell, reach and result."""
     result = replay(scene, steps, require_goal=False)
     frames: list[tuple[State, Step | None, str]] = [(scene.start, None, "start")]
@@ -64,8 +65,16 @@ def plan_gif(scene: Scene, steps: Sequence[Step], path: str | os.PathLike, fps: 
     durations[-1] = max(step_ms, 1500)
 
     def write(tmp: str) -> None:
-        images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=durations,
-                       loop=0, disposal=1, optimize=False)
+        images[0].save(
+            tmp,
+            format="GIF",
+            save_all=True,
+            append_images=images[1:],
+            duration=durations,
+            loop=0,
+            disposal=1,
+            optimize=False,
+        )
 
     atomic_write(path, write)
 
@@ -80,13 +89,16 @@ class _Picture:
         self.figure = Figure(figsize=(width, height), dpi=base_render.DPI)
         FigureCanvasAgg(self.figure)
         pad = 0.1
-        self.axes = ax = self.figure.add_axes((pad / width, pad / height, w * cell / width, h * cell / height))
+        self.axes = ax = self.figure.add_axes(
+            (pad / width, pad / height, w * cell / width, h * cell / height)
+        )
         image = np.ones((h, w, 3))
         image[scene.kinds == TABLE] = to_rgb(TABLE_COLOUR)
         image[scene.kinds == WALL] = to_rgb(base_render.WALL_COLOUR)
         ax.imshow(image, extent=(0, w, h, 0), interpolation="nearest", zorder=0)
-        ngr = reference_tables(scene.kinds, scene.start.occupant(scene.shape), scene.robot, scene.reach,
-                               len(scene.objects)).ngr[scene.target_index]
+        ngr = reference_tables(
+            scene.kinds, scene.start.occupant(scene.shape), scene.robot, scene.reach, len(scene.objects)
+        ).ngr[scene.target_index]
         shade = np.zeros((h, w, 4))
         shade[ngr] = (*to_rgb(NGR_COLOUR), 0.3)
         ax.imshow(shade, extent=(0, w, h, 0), interpolation="nearest", zorder=1)
@@ -108,20 +120,48 @@ class _Picture:
             if cell is None:
                 continue
             target = i == scene.target_index
-            self.artists.append(ax.add_patch(Rectangle(
-                (cell[1] + 0.1, cell[0] + 0.1), 0.8, 0.8, facecolor=self.colours[i],
-                edgecolor=NGR_COLOUR if target else "black", linewidth=2.0 if target else 0.5, zorder=3)))
-            self.artists.append(ax.text(cell[1] + 0.5, cell[0] + 0.5, scene.names[i].removeprefix("object"),
-                                        ha="center", va="center", fontsize=self.text_size, zorder=4))
+            self.artists.append(
+                ax.add_patch(
+                    Rectangle(
+                        (cell[1] + 0.1, cell[0] + 0.1),
+                        0.8,
+                        0.8,
+                        facecolor=self.colours[i],
+                        edgecolor=NGR_COLOUR if target else "black",
+                        linewidth=2.0 if target else 0.5,
+                        zorder=3,
+                    )
+                )
+            )
+            self.artists.append(
+                ax.text(
+                    cell[1] + 0.5,
+                    cell[0] + 0.5,
+                    scene.names[i].removeprefix("object"),
+                    ha="center",
+                    va="center",
+                    fontsize=self.text_size,
+                    zorder=4,
+                )
+            )
         r, c = state.base
         self.artists.append(ax.add_patch(Circle((c + 0.5, r + 0.5), 0.38, facecolor="#111111", zorder=5)))
         if state.held is not None:
-            self.artists.append(ax.add_patch(Rectangle((c + 0.3, r + 0.3), 0.4, 0.4, zorder=6,
-                                                       facecolor=self.colours[state.held])))
+            self.artists.append(
+                ax.add_patch(
+                    Rectangle((c + 0.3, r + 0.3), 0.4, 0.4, zorder=6, facecolor=self.colours[state.held])
+                )
+            )
         if reaching is not None and reaching.reach is not None:
             end = reaching.reach.cell
-            (line,) = ax.plot([c + 0.5, end[1] + 0.5], [r + 0.5, end[0] + 0.5], color="#111111", linewidth=2.5,
-                              zorder=7, solid_capstyle="round")
+            (line,) = ax.plot(
+                [c + 0.5, end[1] + 0.5],
+                [r + 0.5, end[0] + 0.5],
+                color="#111111",
+                linewidth=2.5,
+                zorder=7,
+                solid_capstyle="round",
+            )
             self.artists.append(line)
         self.title.set_text(title)
         self.figure.canvas.draw()

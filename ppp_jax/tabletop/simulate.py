@@ -42,7 +42,9 @@ def apply_step(scene: Scene, state: State, step: Step) -> State:
     if step.kind == "move":
         return _move(scene, state, step.path)
     if step.kind not in ("pick", "place") or step.reach is None or step.obj not in scene.names:
-        raise InvalidStep(f"a {step.kind!r} step of object {step.obj!r} is not a move, pick or place of an object")
+        raise InvalidStep(
+            f"a {step.kind!r} step of object {step.obj!r} is not a move, pick or place of an object"
+        )
     index = scene.index(step.obj)
     placing = step.kind == "place"
     if placing and state.held != index:

@@ -48,8 +48,18 @@ from .world import Cell, Reach, Scene, State
 
 INIT_REF = "robot_init_loc"
 #: The names of :meth:`Retrieval.counts` (record columns).
-TABLETOP_COUNTERS = ("clearances", "duplicated", "distinct_moved", "new_obstacles", "rounds", "steps",
-                     "planner_calls", "motion_checks", "planner_s", "motion_s")
+TABLETOP_COUNTERS = (
+    "clearances",
+    "duplicated",
+    "distinct_moved",
+    "new_obstacles",
+    "rounds",
+    "steps",
+    "planner_calls",
+    "motion_checks",
+    "planner_s",
+    "motion_s",
+)
 
 
 @dataclass(frozen=True)
@@ -133,13 +143,29 @@ class Retrieval:
 
     def counts(self) -> dict[str, int | float]:
         """The run's counters under their record column names (see the module docstring)."""
-        values = (self.clearances, self.duplicated, self.distinct, self.new_obstacles, len(self.rounds),
-                  len(self.steps), self.planner_calls, self.motion_checks, self.planner_s, self.motion_s)
+        values = (
+            self.clearances,
+            self.duplicated,
+            self.distinct,
+            self.new_obstacles,
+            len(self.rounds),
+            len(self.steps),
+            self.planner_calls,
+            self.motion_checks,
+            self.planner_s,
+            self.motion_s,
+        )
         return dict(zip(TABLETOP_COUNTERS, values, strict=True))
 
 
-def retrieve(scene: Scene, method: str = "clearance", planner: str = "pyperplan", backend: str = "reference",
-             seed: int = 0, max_rounds: int = 200) -> Retrieval:
+def retrieve(
+    scene: Scene,
+    method: str = "clearance",
+    planner: str = "pyperplan",
+    backend: str = "reference",
+    seed: int = 0,
+    max_rounds: int = 200,
+) -> Retrieval:
     """Run Algorithm 1 until the target is in the gripper, the planner gives up, or ``max_rounds``."""
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}: expected one of {', '.join(METHODS)}")
@@ -166,9 +192,23 @@ def retrieve(scene: Scene, method: str = "clearance", planner: str = "pyperplan"
         if error is not None and not error.facts:  # re-planning would meet the same error
             status, reason = "unsolvable", error.reason
             break
-    return Retrieval(scene, method, planner, backend, seed, status, reason, tuple(run.steps),
-                     tuple(run.rounds), dict(run.bound), run.planner_calls, run.motion_checks,
-                     len(run.blocking), planner_s, motion_s)
+    return Retrieval(
+        scene,
+        method,
+        planner,
+        backend,
+        seed,
+        status,
+        reason,
+        tuple(run.steps),
+        tuple(run.rounds),
+        dict(run.bound),
+        run.planner_calls,
+        run.motion_checks,
+        len(run.blocking),
+        planner_s,
+        motion_s,
+    )
 
 
 class _Run:
@@ -320,8 +360,14 @@ class _Run:
 
         def key(r: Reach) -> tuple:
             blockers = tables.blockers(r)
-            return (len(set(blockers) - known), len(blockers), int(tables.distance[r.base]), r.length, r.direction,
-                    r.base)
+            return (
+                len(set(blockers) - known),
+                len(blockers),
+                int(tables.distance[r.base]),
+                r.length,
+                r.direction,
+                r.base,
+            )
 
         return min(grasps, default=None, key=key)
 
@@ -334,8 +380,15 @@ class _Run:
     def choose_placement(self, obj: str) -> Placement:
         """The method's placement for ``obj``, with ``obj`` off the table (it is, or will be, held)."""
         index = self.scene.index(obj)
-        state = self.state if self.state.held == index else State(self.state.base, tuple(
-            None if i == index else c for i, c in enumerate(self.state.cells)), index)
+        state = (
+            self.state
+            if self.state.held == index
+            else State(
+                self.state.base,
+                tuple(None if i == index else c for i, c in enumerate(self.state.cells)),
+                index,
+            )
+        )
         tables = self.tables(state)
         candidates = []
         for r, c in np.argwhere(tables.placeable):
@@ -344,9 +397,11 @@ class _Run:
             candidates.append(Placement((int(r), int(c)), best))
         needed = set(self.task_objects()) - {obj, self.target}
         on_table = [i for i, c in enumerate(state.cells) if c is not None]
-        needs = Needs(self.scene.target_index,
-                      tuple(i for i in on_table if self.scene.names[i] in needed),
-                      tuple(i for i in on_table if self.scene.names[i] not in needed | {self.target}))
+        needs = Needs(
+            self.scene.target_index,
+            tuple(i for i in on_table if self.scene.names[i] in needed),
+            tuple(i for i in on_table if self.scene.names[i] not in needed | {self.target}),
+        )
         return self.method.rule(candidates, tables, needs, self.rng)
 
     def pick(self, action: TaskAction) -> Step | MotionError:
@@ -361,10 +416,16 @@ class _Run:
             facts: list[Fact] = [("obstructs", o, traj, obj) for o in names]
             if self.method.clearance:
                 for o in names:
-                    facts += [("obstacle", o), ("isClearanceLocation", f"clear_{o}{self._suffix(o)}", o, self.target)]
+                    facts += [
+                        ("obstacle", o),
+                        ("isClearanceLocation", f"clear_{o}{self._suffix(o)}", o, self.target),
+                    ]
             verb = "obstructs" if len(names) == 1 else "obstruct"
-            return MotionError(action, f"{', '.join(names)} {verb} the grasp of {obj!r} from {list(reach.base)}",
-                               tuple(f for f in facts if not self.knows(f)))
+            return MotionError(
+                action,
+                f"{', '.join(names)} {verb} the grasp of {obj!r} from {list(reach.base)}",
+                tuple(f for f in facts if not self.knows(f)),
+            )
         self.bound[traj] = reach
         return Step(action, "pick", obj=obj, reach=reach)
 

@@ -29,10 +29,33 @@ VECTORS: tuple[Cell, ...] = tuple(vector for _, vector in DIRECTIONS)
 #: Object names: they name PDDL objects, so a letter then letters or digits, unique ignoring case.
 NAME_PATTERN = re.compile(r"[A-Za-z][A-Za-z0-9]*")
 #: Names taken by the PDDL domain (types, the gripper, keywords).
-RESERVED_NAMES = frozenset((
-    "object", "obj", "gripper", "lgripper", "pose", "basepose", "armpose", "traj", "basetraj", "armtraj", "loc",
-    "and", "or", "not", "forall", "exists", "when", "either", "imply", "number", "define", "domain", "problem",
-))
+RESERVED_NAMES = frozenset(
+    (
+        "object",
+        "obj",
+        "gripper",
+        "lgripper",
+        "pose",
+        "basepose",
+        "armpose",
+        "traj",
+        "basetraj",
+        "armtraj",
+        "loc",
+        "and",
+        "or",
+        "not",
+        "forall",
+        "exists",
+        "when",
+        "either",
+        "imply",
+        "number",
+        "define",
+        "domain",
+        "problem",
+    )
+)
 
 
 @dataclass(frozen=True)
@@ -166,14 +189,19 @@ class Reach:
         return tuple(self.cell_at(j) for j in range(1, self.length))
 
     def to_dict(self) -> dict:
-        return {"base": list(self.base), "direction": self.letter, "length": self.length,
-                "cell": list(self.cell)}
+        return {
+            "base": list(self.base),
+            "direction": self.letter,
+            "length": self.length,
+            "cell": list(self.cell),
+        }
 
 
 def kinds_from_rows(rows: list[str] | tuple[str, ...]) -> np.ndarray:
     """``(H, W)`` int8 FLOOR/TABLE/WALL of equal-length rows: ``#`` wall, ``T`` table, else floor."""
-    return np.array([[WALL if ch == "#" else TABLE if ch == "T" else FLOOR for ch in row] for row in rows],
-                    dtype=np.int8)
+    return np.array(
+        [[WALL if ch == "#" else TABLE if ch == "T" else FLOOR for ch in row] for row in rows], dtype=np.int8
+    )
 
 
 def slot_names(kinds: np.ndarray) -> dict[Cell, str]:
@@ -218,8 +246,11 @@ def reach_errors(scene: Scene, state: State, reach: Reach, placing: bool) -> lis
     if off is not None:
         return [f"the reach leaves the table at {list(off)}"]
     occupant = state.occupant(scene.shape)
-    errors = [f"object {scene.objects[occupant[c]].name!r} obstructs the reach at {list(c)}"
-              for c in reach.swept if occupant[c] >= 0]
+    errors = [
+        f"object {scene.objects[occupant[c]].name!r} obstructs the reach at {list(c)}"
+        for c in reach.swept
+        if occupant[c] >= 0
+    ]
     end = occupant[reach.cell]
     if placing and end >= 0:
         errors.append(f"the placement cell {list(reach.cell)} holds object {scene.objects[end].name!r}")
@@ -248,19 +279,28 @@ def scene_issues(scene: Scene) -> list[Issue]:
     lowered: dict[str, str] = {}
     for i, o in enumerate(scene.objects):
         if not NAME_PATTERN.fullmatch(o.name) or o.name.lower() in RESERVED_NAMES:
-            issues.append(Issue(f"object name {o.name!r} is reserved or not a letter then letters or digits",
-                                "name", i))
+            issues.append(
+                Issue(f"object name {o.name!r} is reserved or not a letter then letters or digits", "name", i)
+            )
         elif o.name.lower() in lowered:
-            issues.append(Issue(f"objects {lowered[o.name.lower()]!r} and {o.name!r} share a name (ignoring case)",
-                                "name", i))
+            issues.append(
+                Issue(
+                    f"objects {lowered[o.name.lower()]!r} and {o.name!r} share a name (ignoring case)",
+                    "name",
+                    i,
+                )
+            )
         lowered.setdefault(o.name.lower(), o.name)
         if not inside(scene.shape, o.cell):
-            issues.append(Issue(f"object {o.name!r} at {list(o.cell)} is outside the {h}x{w} grid", "cell", i))
+            issues.append(
+                Issue(f"object {o.name!r} at {list(o.cell)} is outside the {h}x{w} grid", "cell", i)
+            )
         elif scene.kinds[o.cell] != TABLE:
             issues.append(Issue(f"object {o.name!r} at {list(o.cell)} is not on a table cell", "cell", i))
         elif o.cell in seen:
-            issues.append(Issue(f"objects {seen[o.cell]!r} and {o.name!r} share the cell {list(o.cell)}",
-                                "cell", i))
+            issues.append(
+                Issue(f"objects {seen[o.cell]!r} and {o.name!r} share the cell {list(o.cell)}", "cell", i)
+            )
         seen.setdefault(o.cell, o.name)
     if scene.target not in scene.names:
         issues.append(Issue(f"target {scene.target!r} is not one of the objects", "target"))
@@ -269,4 +309,3 @@ def scene_issues(scene: Scene) -> list[Issue]:
     elif scene.reach > max(h, w):
         issues.append(Issue(f"reach {scene.reach} is longer than the {h}x{w} grid", "reach"))
     return issues
-
