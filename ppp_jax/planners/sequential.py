@@ -616,7 +616,7 @@ class Search:
                 [],
                 (
                     f"movables {', '.join(map(repr, self.frozen_names(est)))} block each other's "
-                    f"every push (but into dead positions), so {stuck[0]!r} can never reach its goal"
+                    f"every push (a push onto a dead position aside), so {stuck[0]!r} can never reach its goal"
                 ),
             )
         best = {self.start: 0}
