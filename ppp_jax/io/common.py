@@ -62,6 +62,7 @@ def name_errors(problem: Problem) -> list[str]:
 
 
 def refuse(errors: list[str], what: str, source: str) -> None:
+    """InputError when ``errors`` holds one: ``what`` (a format) cannot write the problem."""
     if errors:
         raise InputError(f"{what} cannot represent this problem: {errors[0]}", source)
 
@@ -82,6 +83,7 @@ def comment_name(name: str, line: str, source: str, number: int) -> str:
 
 
 def wall_chars(problem: Problem) -> list[list[str]]:
+    """The grid as rows of characters: ``#`` walls, spaces elsewhere (the text formats draw on it)."""
     return [["#" if w else " " for w in row] for row in problem.walls]
 
 
