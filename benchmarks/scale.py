@@ -16,7 +16,7 @@ status ``timeout``; ``--wall-factor`` times that in wall seconds, status ``wall 
 it loads the backend (``load_s``, one tiny query), generates the problem (``gen_s``), builds its
 precedence graph once (``graph_s``: the n alone checks and 2n(n-1) pair checks, one batch),
 plans it (``plan_s``: the planner, which builds the graph again; LPLAN and ELPLAN with Plan()'s
-option ``learn`` unless ``--no-learn``, see :mod:`ppp_jax.planners.lplan`) and replays the plan in the
+option ``learn`` unless ``--no-learn``, see :mod:`ppp_jax.planners.learn`) and replays the plan in the
 simulator (a plan that fails to replay stops the table). ``total_s = gen_s + plan_s + replay``; all
 times are CPU seconds (``time.process_time``), so they hold under load. ``peak`` is the process's
 peak RSS. ``status``: the planner's (solved, unsolvable, limit, error), ``no problem`` (the

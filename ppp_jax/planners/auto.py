@@ -3,7 +3,7 @@
 The stages of :data:`~ppp_jax.vocab.AUTO_STAGES` run in order until one solves the problem:
 ELPLAN (bounded by its Plan() call limit, n**3 by default), ELPLAN-k (bounded by its perturbation
 budget), then the sequential planner; the Plan() of both ELPLANs with option ``learn`` (see
-:mod:`~ppp_jax.planners.lplan`: with many movables a chronological Plan() fails on interactions of
+:mod:`~ppp_jax.planners.learn`: with many movables a chronological Plan() fails on interactions of
 three or more movables that the pairwise graphs miss). The budget split: the whole run has
 ``budget.seconds`` of wall time (:data:`~ppp_jax.planners.sequential.DEFAULT_TIME_BUDGET` by default);
 ELPLAN may spend all of it (it stops at its Plan() call limit, or with ``limit`` when the time is up,

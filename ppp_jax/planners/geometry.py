@@ -7,6 +7,7 @@ question goes to the backend instead.
 from __future__ import annotations
 
 from collections import deque
+from functools import lru_cache
 
 import numpy as np
 from scipy import ndimage
@@ -86,3 +87,25 @@ def walk(obstacles: np.ndarray, start: Cell, goal: Cell) -> str:
         cell, letter = parent[cell]
         steps.append(letter)
     return "".join(reversed(steps))
+
+
+def component_ids(obstacles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The 4-connected components of the free cells of ``obstacles`` ``(H, W)``: their ``(H, W)``
+    labels (0 on obstacles) and, per label, the flat index of its first cell (row-major); read-only.
+
+    Memoized by the grid's content: Plan() asks for the same few grids again and again (2,115
+    distinct among 29,731 calls in a paper_tables slice at n = 10), and labelling was a fifth of
+    its time."""
+    return _component_ids(np.packbits(obstacles).tobytes(), obstacles.shape)
+
+
+@lru_cache(maxsize=4096)  # at most about 64 MiB of labels at 64x64
+def _component_ids(packed: bytes, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    obstacles = (
+        np.unpackbits(np.frombuffer(packed, np.uint8), count=shape[0] * shape[1]).reshape(shape).astype(bool)
+    )
+    labels, _ = ndimage.label(~obstacles)
+    _, first = np.unique(labels.ravel(), return_index=True)
+    labels.setflags(write=False)
+    first.setflags(write=False)
+    return labels, first

@@ -1,67 +1,28 @@
 """LPLAN (Section VI-C): depth-first search of the permutation net, guided by a precedence graph.
 
-Each level pushes one movable non-preemptively to its goal. The candidates of a level are the
-movables with zero in-degree among those left, closest to the robot first (Manhattan distance from
-the robot's cell to the nearest footprint cell, ties by problem order); for each, the contacts the
-robot may end in are examined in :func:`~ppp_jax.queries.contact_cells` order, and the option
-``contacts`` (:data:`~ppp_jax.vocab.CONTACTS_MODES`) says which of them Plan() recurses into:
-
-- ``all``: every reachable contact;
-- ``components``: one per connected component (4-connected) of the robot's free space in the next
-  level's environment (walls, the pushed movable at its goal, the others where they are), its first
-  reachable contact standing for it: the robot walks between the others, so their subtrees are the
-  same; the plan's leg ends at that representative;
-- ``literal``: the paper's pseudo-code as written: once a contact has been recursed into, ``I_tmp``
-  is FREEZE(I, M_c, goal) (the other movables no longer frozen, M_c's own goal frozen) and the
-  remaining contacts are asked in that environment.
-
-A movable already at its goal is a candidate like any other: first the "stay" option (the empty leg,
-the robot stays; one PushCPath() call), then its reachable goal contacts outside the robot's
-component: a loop push takes it away from its goal and back while nothing else moves, one
-non-preemptive manipulation. On the last level the robot must end at its goal (anywhere if it has
-none). A cyclic graph is reported as not linear without a search.
-
-Beyond the paper, ``dead_ends`` memoizes failed subtrees: a Plan() node is determined by the movables
-left (the others sit at their goals, those left where the search found them) and the robot's free-
-space component (the robot walks anywhere in it), so a node whose whole subtree failed fails again.
-
-Also beyond the paper, option ``learn`` (off by default and in the paper tables' modes) acts where a
-Plan() node fails, on each candidate that had no push at all ("stuck"); with many movables the
-pairwise graphs miss interactions of three or more, and chronological backtracking then tries the
-orders of movables far from the few that interact:
-
-- a minimal set of the movables already placed whose goal footprints keep it from its goal (all
-  lifted, then put back one by one) becomes a :class:`Nogood` (it goes before the last of them);
-- two sound proofs that no linear plan exists from the search's root end the search with
-  ``unsolvable`` (:class:`Locked`): when it is stuck even with those all lifted, a locked set of the
-  movables left (:meth:`LinearSearch.locked_set`); in any case, its cluster of nearby movables
-  without a linear plan even alone (:meth:`LinearSearch.cluster_check`, once per cluster);
-- the movables involved are bumped, candidates go by activity first, and the search restarts from
-  the root at growing intervals (the contact memo makes the replayed prefix cheap; failed nodes stay
-  failed, since nogoods only remove options).
-
-Nogoods are a heuristic, not a proof: when the search with them is exhausted, the plain search runs
-from the root (with the Plan() calls left), so its ``unsolvable`` keeps the meaning it has without
-learning. Plans are built from the same queries either way.
+Each level of Plan() (:class:`LinearSearch`) pushes one movable non-preemptively to its goal: the
+zero in-degree movables left, closest to the robot first, each from the contacts the option
+``contacts`` (:data:`~ppp_jax.vocab.CONTACTS_MODES`) lets it recurse into; a movable at its goal may
+stay or make a loop push; ``dead_ends`` memoizes failed subtrees and option ``learn`` hands failing
+nodes to :mod:`.learn` (both beyond the paper). A cyclic graph is reported as not linear without a
+search. See docs/planners.md, "LPLAN" and "LPLAN's option `learn`".
 """
 
 from __future__ import annotations
 
 from collections.abc import Generator
 from dataclasses import dataclass, replace
-from functools import lru_cache
 from typing import Any, NamedTuple
 
 import networkx as nx
-import numpy as np
-from scipy import ndimage
 
 from ..backends import Backend
 from ..queries import Costs, PushQuery
 from ..vocab import CONTACTS_MODES, ContactsMode, Failure
-from ..world import Cell, Config, Problem, freeze, manhattan
+from ..world import Cell, Config, Problem, freeze
 from .assemble import Leg, Push, join, realize, stays
-from .geometry import by_distance, free_contacts, others
+from .geometry import by_distance, component_ids, free_contacts, others
+from .learn import Learner, Locked, Restart
 from .precedence import (
     build_steps,
     describe_cycle,
@@ -84,7 +45,7 @@ DEFAULT_LEARN = False
 class SearchOptions:
     """How Plan() branches: ``contacts`` (one of :data:`~ppp_jax.vocab.CONTACTS_MODES`), whether
     failed subtrees are memoized (``dead_ends``) and whether ordering constraints are learned from
-    failures (``learn``, off in both of the paper tables' modes; see the module docstring)."""
+    failures (``learn``, off in both of the paper tables' modes; see :mod:`.learn`)."""
 
     contacts: ContactsMode = DEFAULT_CONTACTS
     dead_ends: bool = DEFAULT_DEAD_ENDS
@@ -94,19 +55,6 @@ class SearchOptions:
         if self.contacts not in CONTACTS_MODES:
             raise ValueError(f"contacts {self.contacts!r} is not one of {', '.join(CONTACTS_MODES)}")
 
-
-#: Option ``learn``: the first restart after RESTART_FIRST * n Plan() calls, each next one
-#: RESTART_GROWTH times later (so the search ends exhaustive: its verdict is Plan()'s); each failure
-#: bumps the movables involved by ACTIVITY_GROWTH times more than the one before (recent ones weigh more).
-#: Option ``learn``: the cluster of a stuck movable checked alone (:meth:`LinearSearch.cluster_check`):
-#: at most CLUSTER_SIZE movables within CLUSTER_RADIUS cells (Manhattan, starts and goals), searched
-#: with at most CLUSTER_CALLS Plan() calls.
-CLUSTER_SIZE = 8
-CLUSTER_RADIUS = 4
-CLUSTER_CALLS = 2000
-RESTART_FIRST = 2
-RESTART_GROWTH = 1.5
-ACTIVITY_GROWTH = 1.1
 
 #: Asking ahead (:meth:`LinearSearch.speculate`): once the search has backtracked SPECULATE_AFTER
 #: times, every Plan() node asks the first contact queries of its candidates and of the nodes below it
@@ -152,24 +100,6 @@ class LimitReached(Exception):
     """Plan() was about to exceed its call limit (no argument) or its time budget (the reason)."""
 
 
-class Nogood(NamedTuple):
-    """Learned (option ``learn``): movable ``movable`` cannot be pushed to its goal once every one of
-    ``blockers`` is at its goal, so it goes before the last of them."""
-
-    movable: int
-    blockers: frozenset[int]
-
-
-class Restart(Exception):
-    """Plan() learned new ordering constraints (option ``learn``): search again from the root."""
-
-
-class Locked(Exception):
-    """Option ``learn``: no linear plan exists, since the movables ``args[0]`` (a frozenset of
-    indices) lock each other (:meth:`LinearSearch.locked_set`) or, when ``args[1]``, have no linear
-    plan alone (:meth:`LinearSearch.cluster_check`)."""
-
-
 #: A Plan() node up to the robot's place in its component: the movables left and the component's
 #: first cell (row-major).
 Node = tuple[tuple[int, ...], Cell]
@@ -180,28 +110,6 @@ class Branch(NamedTuple):
 
     choice: Choice
     node: Node
-
-
-def component_ids(obstacles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The 4-connected components of the free cells of ``obstacles`` ``(H, W)``: their ``(H, W)``
-    labels (0 on obstacles) and, per label, the flat index of its first cell (row-major); read-only.
-
-    Memoized by the grid's content: Plan() asks for the same few grids again and again (2,115
-    distinct among 29,731 calls in a paper_tables slice at n = 10), and labelling was a fifth of
-    its time."""
-    return _component_ids(np.packbits(obstacles).tobytes(), obstacles.shape)
-
-
-@lru_cache(maxsize=4096)  # at most about 64 MiB of labels at 64x64
-def _component_ids(packed: bytes, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    obstacles = (
-        np.unpackbits(np.frombuffer(packed, np.uint8), count=shape[0] * shape[1]).reshape(shape).astype(bool)
-    )
-    labels, _ = ndimage.label(~obstacles)
-    _, first = np.unique(labels.ravel(), return_index=True)
-    labels.setflags(write=False)
-    first.setflags(write=False)
-    return labels, first
 
 
 class LinearSearch:
@@ -241,14 +149,7 @@ class LinearSearch:
         self.options = options
         self.memo: dict[tuple, tuple[Cell, ...]] = {}
         self.dead: set[Node] = set()
-        self.nogoods: list[Nogood] = []  # option ``learn``: what was learned, in order
-        self.lock_checked: set[tuple[int, tuple[int, ...]]] = set()
-        self.clusters: set[frozenset[int]] = set()
-        self.root = problem.start
-        self.activity = [0.0] * len(problem.movables)  # option ``learn``: bumped by failures
-        self.bump, self.bumped = 1.0, False
-        self.since, self.interval = 0, float(RESTART_FIRST * len(problem.movables))
-        self.restarts = 0
+        self.learner: Learner | None = Learner(problem, counters, exhaustive_steps) if options.learn else None
         self.ahead: dict[tuple, tuple[Cell, ...]] = {}  # contact answers asked ahead, not yet read
 
     def run(self, config: Config) -> Outcome:
@@ -258,10 +159,9 @@ class LinearSearch:
     def steps(self, config: Config) -> Steps[Outcome]:
         """:meth:`run` as a resumable search (its contact queries are requests)."""
         remaining = self.problem.placed  # movables without a goal stay where they are
-        self.root = config
         try:
             choices = yield from (
-                self.learning(config, remaining) if self.options.learn else self.plan(config, remaining)
+                self.learning(config, remaining) if self.learner else self.plan(config, remaining)
             )
         except LimitReached as stop:
             return Outcome(
@@ -269,13 +169,7 @@ class LinearSearch:
                 reason=stop.args[0] if stop.args else f"Plan() call limit of {self.max_calls} reached",
             )
         except Locked as proof:
-            names = ", ".join(repr(self.problem.names[i]) for i in sorted(proof.args[0]))
-            why = (
-                "have no linear plan even alone (every other movable lifted)"
-                if proof.args[1]
-                else "lock each other (none can be pushed to its goal while the others stand where they are)"
-            )
-            return Outcome("unsolvable", reason=f"no linear plan exists: movables {names} {why}")
+            return Outcome("unsolvable", reason=proof.reason(self.problem))
         if choices is None:
             return Outcome("unsolvable", reason="LPLAN found no linear plan")
         return Outcome("solved", tuple(choices))
@@ -283,17 +177,10 @@ class LinearSearch:
     def learning(self, config: Config, remaining: tuple[int, ...]) -> Steps[list[Choice] | None]:
         """Option ``learn``: Plan() restarted from the root after each failure that taught an ordering
         constraint; once exhausted with them, the plain Plan() on the original graph (its verdict)."""
-        while True:
-            self.since = self.counters.plan_calls
-            try:
-                choices = yield from self.plan(config, remaining)
-                break
-            except Restart:
-                self.restarts += 1
-                self.interval *= RESTART_GROWTH
-        if choices is not None or not self.nogoods:
+        choices = yield from self.learner.restarting(config, lambda: self.plan(config, remaining))
+        if choices is not None or not self.learner.nogoods:
             return choices
-        self.dead = set()  # the nogoods are no proof: search again without them
+        self.dead, self.learner = set(), None  # the nogoods are no proof: search again without them
         self.options = replace(self.options, learn=False)
         return (yield from self.plan(config, remaining))
 
@@ -303,8 +190,7 @@ class LinearSearch:
             raise LimitReached
         if self.deadline.passed():
             raise LimitReached(self.deadline.reason)
-        if self.options.learn and self.bumped and self.counters.plan_calls - self.since >= self.interval:
-            self.bumped = False
+        if self.learner and self.learner.restart_due():
             raise Restart
         self.counters.plan_calls += 1
         order = self.candidates(config, remaining)
@@ -344,10 +230,10 @@ class LinearSearch:
                     if self.options.dead_ends:
                         self.dead.add(node)
                 item = resume(branches)
-            if self.options.learn and not pushed:
+            if self.learner and not pushed:
                 stuck.append(index)
         self.counters.backtracks += 1
-        if stuck and (yield from self.learn(config, remaining, stuck)):
+        if stuck and (yield from self.learner.learn(config, remaining, stuck)):
             raise Restart
         return None
 
@@ -357,169 +243,9 @@ class LinearSearch:
         left = {names[i] for i in remaining}
         current = [i for i in remaining if not any(p in left for p in self.graph.predecessors(names[i]))]
         order = by_distance(self.problem, config, current)
-        if self.options.learn:  # the most active first (stable: by distance among equals)
-            order = sorted((i for i in order if self.allowed(i, remaining)), key=lambda i: -self.activity[i])
+        if self.learner:  # the most active first (stable: by distance among equals)
+            order = self.learner.order(order, remaining)
         return order
-
-    def learn(self, config: Config, remaining: tuple[int, ...], stuck: list[int]) -> Steps[bool]:
-        """Option ``learn``: for each of ``stuck`` (movables of ``remaining`` without any push from
-        ``config``), a minimal set of the movables already at their goals that blocks it
-        (:meth:`culprits`), learned as a :class:`Nogood`; when there is none (it is stuck even with
-        them lifted), whether a :meth:`locked_set` of the movables left holds it (raises
-        :class:`Locked`: no linear plan exists). True if a new nogood was learned."""
-        added = False
-        for x in stuck:
-            blockers = yield from self.culprits(config, remaining, x)
-            involved = {x, *(blockers or ())}
-            if blockers is None:
-                key = (x, remaining)
-                if key not in self.lock_checked:
-                    self.lock_checked.add(key)
-                    held, lock = yield from self.locked_set(config, remaining, x)
-                    if lock:
-                        raise Locked(lock, False)
-                    involved.update(held)
-            elif blockers and Nogood(x, blockers) not in self.nogoods:
-                self.nogoods.append(Nogood(x, blockers))
-                added = True
-            proof = yield from self.cluster_check(x, involved)
-            if proof:
-                raise Locked(proof, True)
-            for j in involved:
-                self.activity[j] += self.bump
-            self.bumped = True
-        self.bump *= ACTIVITY_GROWTH
-        if self.bump > 1e100:  # rescale, keeping the order
-            self.activity = [a / self.bump for a in self.activity]
-            self.bump = 1.0
-        return added
-
-    def cluster_check(self, x: int, involved: set[int]) -> Steps[frozenset[int] | None]:
-        """Option ``learn``: the movables near ``x`` (``involved`` first, then by distance from ``x``'s
-        start and goal, at most :data:`CLUSTER_SIZE`) if they alone, from the search's root
-        (the robot where it stood, every other movable lifted), have no linear plan by an exhaustive
-        Plan() of at most :data:`CLUSTER_CALLS` calls; else None. Sound: a linear plan of the whole
-        problem, restricted to them, is one of theirs (fewer obstacles, the same robot walks)."""
-        p, root = self.problem, self.root
-        here, goal = root.anchors[x], p.movables[x].goal
-
-        def near(j: int) -> int:
-            a, g = root.anchors[j], p.movables[j].goal or root.anchors[j]
-            return min(manhattan(a, here), manhattan(a, goal), manhattan(g, here), manhattan(g, goal))
-
-        pool = sorted(
-            (j for j in range(len(p.movables)) if j != x), key=lambda j: (j not in involved, near(j), j)
-        )
-        cluster = frozenset(
-            [x, *[j for j in pool if j in involved or near(j) <= CLUSTER_RADIUS][: CLUSTER_SIZE - 1]]
-        )
-        if len(cluster) < 2 or cluster in self.clusters:
-            return None
-        self.clusters.add(cluster)
-        members = sorted(cluster)
-        sub = Problem(
-            f"{p.name}-cluster",
-            p.walls,
-            root.robot,
-            None,
-            tuple(replace(p.movables[j], start=root.anchors[j], group=None) for j in members),
-        )
-        search = LinearSearch(sub, None, empty_graph(sub.names), CLUSTER_CALLS, Counters(), DEFAULT_SEARCH)
-        outcome = yield from search.steps(sub.start)
-        self.counters.contact_queries += search.counters.contact_queries
-        return cluster if outcome.status == "unsolvable" else None
-
-    def stuck_anywhere(self, config: Config, index: int, present: list[int]) -> Steps[bool]:
-        """Whether movable ``index`` cannot be pushed to its goal with the walls and ``present`` (at
-        their anchors in ``config``) as the only obstacles, wherever the robot stands: one IsPushable
-        query per free-space component that touches a free contact of it (none when none does)."""
-        p = self.problem
-        m = p.movables[index]
-        grid = freeze(p, config, present)
-        labels, _ = component_ids(freeze(p, config, [*present, index]))
-        starts = {}
-        for contact in free_contacts(grid, m.shape, config.anchors[index]):
-            starts.setdefault(labels[contact], contact)
-        queries = [PushQuery(grid, m.shape, config.anchors[index], m.goal, cell) for cell in starts.values()]
-        if not queries:
-            return True
-        self.counters.is_pushable_calls += len(queries)
-        return not any((yield from ask("is_pushable", queries)))
-
-    def locked_set(
-        self, config: Config, remaining: tuple[int, ...], x: int
-    ) -> Steps[tuple[list[int], frozenset[int] | None]]:
-        """A minimal set of the movables of ``remaining`` that keep ``x`` from its goal with the robot
-        anywhere (empty when the robot's place is what matters), and a set K of them holding ``x``
-        such that none of K can be pushed to
-        its goal with the rest of K where it stands, every other movable lifted and the robot
-        anywhere (:meth:`stuck_anywhere`); None if this finds none. Sound: the movables left have not
-        moved since the search's root, and a linear plan moves each once, so the first of K to move
-        would do so with the rest of K in place, in an environment with at least these obstacles.
-        K is ``x`` and a minimal set of its blockers (lifted one by one, farthest first), checked."""
-        p = self.problem
-        rest = [j for j in remaining if j != x]
-        if not (yield from self.stuck_anywhere(config, x, rest)):
-            return [], None
-        blockers = list(rest)
-        for j in sorted(rest, key=lambda j: -manhattan(config.anchors[j], config.anchors[x])):
-            fewer = [k for k in blockers if k != j]
-            if (yield from self.stuck_anywhere(config, x, fewer)):
-                blockers = fewer
-        lock = [x, *blockers]
-        for y in blockers:
-            if p.movables[y].goal == config.anchors[y] or not (
-                yield from self.stuck_anywhere(config, y, [k for k in lock if k != y])
-            ):
-                return blockers, None
-        return blockers, frozenset(lock)
-
-    def culprits(self, config: Config, remaining: tuple[int, ...], x: int) -> Steps[frozenset[int] | None]:
-        """The movables placed by the search whose goal footprints, all together, keep movable ``x``
-        from its goal in ``config`` (the others where they stand): None when ``x`` is stuck even
-        without them; else minimal (each one matters once the rest of the set is lifted), found by
-        putting the placed movables back one by one, farthest from ``x`` first (one IsPushable
-        query each)."""
-        p = self.problem
-        m = p.movables[x]
-        placed = [j for j in p.placed if j not in remaining]
-        goal = p.robot_goal if len(remaining) == 1 else None
-        keep = [j for j in range(len(p.movables)) if j != x and j not in placed]
-
-        def pushable(present: list[int]) -> Steps[bool]:
-            grid = freeze(p, config, [*keep, *present])
-            self.counters.is_pushable_calls += 1
-            return bool(
-                (
-                    yield from ask(
-                        "is_pushable",
-                        [PushQuery(grid, m.shape, config.anchors[x], m.goal, config.robot, goal)],
-                    )
-                )[0]
-            )
-
-        if not (yield from pushable([])):
-            return None
-        far = sorted(placed, key=lambda j: -manhattan(config.anchors[j], config.anchors[x]))
-        present: list[int] = []
-        blockers = []
-        for j in far:
-            if (yield from pushable([*present, j])):
-                present.append(j)
-            else:
-                blockers.append(j)
-        return frozenset(blockers)
-
-    def allowed(self, index: int, remaining: tuple[int, ...]) -> bool:
-        """Option ``learn``: pushing ``index`` now completes no learned nogood (a movable left whose
-        whole blocker set would then be at its goals)."""
-        return not any(
-            index in ng.blockers
-            and ng.movable in remaining
-            and ng.movable != index
-            and all(j == index or j not in remaining for j in ng.blockers)
-            for ng in self.nogoods
-        )
 
     def choices(
         self, config: Config, index: int, rest: tuple[int, ...]
@@ -700,6 +426,15 @@ class LinearSearch:
                 ahead if ahead is not None else tuple((yield from ask("reachable_contacts", [query]))[0])
             )
         return self.memo[key]
+
+
+def exhaustive_steps(problem: Problem, max_calls: int, counters: Counters) -> Steps[str]:
+    """The status of Plan() of ``problem`` from its start on the null graph, with the default search
+    (what option ``learn``'s cluster checks ask, :data:`~.learn.Exhaustive`)."""
+    outcome = yield from LinearSearch(problem, None, empty_graph(problem.names), max_calls, counters).steps(
+        problem.start
+    )
+    return outcome.status
 
 
 def call_limit(problem: Problem, limit: int | None) -> int:
