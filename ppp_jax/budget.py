@@ -1,36 +1,12 @@
 """The size guard and the ``auto`` backend: which backend runs a problem, and whether it fits.
 
-:func:`estimate` is the peak resident memory of a ``ppp-jax plan`` process on one backend: the
-process before its first query (:data:`BASE`) plus the largest backend query the planner asks, the
-answers it holds at once and their host-side processing; :func:`check` refuses a problem (one line,
-exit 2) only when no backend the world supports fits the budget, and names the one that would. The
-model, per backend (``A`` the most valid anchors of a movable, ``F`` free cells, ``S = A x F``
-composite states, ``D = (H x W)^2 x 4`` bytes a dense ``(H, W, H, W)`` int32 cost map):
-
-- ``numba`` (one query at a time, compiled): a C-path searches a lazily zeroed ``(H W, H W)`` array
-  (only the rows of reached anchors are touched: at most ``A x H x W x 4`` bytes) with two FIFO
-  queues of 12 bytes a state (one when the step costs are equal); a neighbourhood (ELPLAN's
-  perturbation) or a forward map fills a dense map (``D``) and the queues for the states it reaches.
-- ``jax``: the cost-map kernels hold bit-packed planes of ``(A, H, W/32)`` words (:data:`JAX_PLANES`
-  of them, on the grid padded to :data:`ppp_jax.port_tables.GRID_QUANTUM`), about twice that at their peak, and
-  decode a map into the padded dense array (the port searches hold one small record per distinct
-  grid, at most a few MiB in all since issue 21: no term of their own).
-- ``reference``: the explicit composite graph of every query (:data:`REFERENCE_BYTES_PER_STATE`).
-- The planners: LPLAN, the flat and basic planners ask C-paths (and IsPushable and contact
-  queries, which are small); ELPLAN adds one eps-neighbourhood map at a time; ELPLAN-k one full
-  forward map; the sequential planner and ``auto`` hold a batch of forward maps
-  (:data:`~ppp_jax.planners.sequential.FORWARD_MAP_BYTES`, at least one map) with the previous
-  map and its processing (about 1.5 maps), and their open list grows with the time budget
-  (:data:`SEARCH_BYTES_PER_S`).
-
-Calibrated by ``python benchmarks/memory.py`` (the measured peaks and the estimates, both
-backends, 32x32 to 128x128: docs/benchmarks.md): the estimate is never below the measured peak and
-at most twice it.
-
-``auto`` (:func:`preference`): the backends a world supports (:attr:`ppp_jax.task.Task.backends`,
-fastest on a CPU first), those not installed left out; JAX first when ``JAX_PLATFORMS`` names an
-accelerator; on a CPU the reference before JAX for problems too small to repay JAX's start-up
-(:data:`AUTO_JAX_WORK`); then the first that fits the memory budget.
+:func:`estimate` is the peak resident memory of a ``ppp-jax plan`` process on one backend (the
+process, the planner's largest backend query, the answers it holds and their processing; a model
+per backend, calibrated by ``python benchmarks/memory.py`` to be never below the measured peak and
+at most twice it); :func:`choose` refuses a problem (one line, exit 2) only when no backend the world
+supports fits the budget, and names the one that would; :func:`preference` is ``auto``'s order.
+See docs/benchmarks.md, "Memory" (the model and the measurements) and docs/cli.md (``--backend
+auto``).
 """
 
 from __future__ import annotations
@@ -98,7 +74,7 @@ PLANNER_QUERIES = {
 
 
 class Estimate(NamedTuple):
-    """The peak memory of planning a problem on one backend (see the module docstring)."""
+    """The peak memory of planning a problem on one backend (the model: docs/benchmarks.md, "Memory")."""
 
     bytes: int
     states: int  # (anchor, robot cell) states of its largest query

@@ -1,54 +1,11 @@
 """Tables II-IV of the paper (and one beyond it) from experiment records, beside the paper's numbers.
 
-``build_tables(records)`` gives one DataFrame per table, indexed by ``(row, quantity)`` with
-quantity in :data:`QUANTITIES` (``ours``, ``paper``, ``ci_low``, ``ci_high``) and with columns n
-and ``"Avg."``; ``render`` turns one into text cells ``71% (paper 71%) [64, 78]``; ``write_tables``
-writes Markdown, CSV (the raw numbers) and LaTeX; ``markdown_report`` is every table in one string;
-``cmd_tables`` is ``ppp-jax tables``. No Hydra: records in, tables out.
-
-Conventions where the paper is silent:
-
-- A cell is a statistic over the problems of one n: one record per (problem, mode); Tables II and
-  IV and the beyond table read mode ``graph``, Table III both modes.
-- Every statistic is a ratio of sums of per-problem values (a share, a mean, a share of a subset,
-  a time share), or built from such ratios (the normalized success), so the bootstrap resamples the
-  problems of each n (multinomial weights, ``bootstrap`` replicates, a NumPy Generator seeded
-  ``(seed, mode, n)``) and the interval is the 2.5th to 97.5th percentile of the replicates where
-  the statistic is defined. ``Avg.`` is the mean over the n columns where ours is defined, its
-  interval from the means of the per-n replicates (a stratified bootstrap). The paper's ``Avg.`` is
-  its printed "Total Avg." (Table II over n = 3..10), else the mean of its shown columns.
-- Table II: *linear* = class ``linear`` (cycle-free maximal precedence graph and LPLAN solved);
-  *sequential* = all others; *linearly treated sequential* = cycle-free graph but not solved (handed
-  to LPLAN unperturbed and failed), as a share of all problems; *success on sequential* = solved
-  among the problems whose graph has a cycle (those that went through perturbation): the paper's
-  figures fit this denominator within a point at n = 3, 7, 8, 9, 10, and with "all non-linear" the
-  normalized success ``%linear + %sequential x %success`` would equal the total success. With no
-  sequential problems the normalized success is %linear.
-- Table III: backtracks = ``plan_calls - n`` clipped at 0, for every run: a run that stops before
-  Plan() (a movable stuck alone, a failed perturbation) has zero backtracks, one at the resource
-  limit more than n^2. Bins: 0, 1..n, n+1..n^2, above n^2. Normalized PushCPath() calls add
-  n(n-1), as the paper's do: its normalized minus raw counts are exactly 6, 12, 20, ..., 90 for
-  n = 3..10 in every column (9.0-3.0, 19.3-7.3, ..., 913-823), i.e. n(n-1) graph checks; graph mode
-  only. Our full count, every IsPushable call of the run (the n alone checks, the 2n(n-1) pair
-  checks and the perturbation's), is an extra row.
-- Table II, beyond the paper: *proven unsolvable at the start* = the share of problems whose
-  start has movables that can never move, off their goals (``dead_start``, the sequential
-  planner's sound frozen-set test); the success on sequential problems is also given over the
-  cyclic problems not proven so, beside the paper's success on sequential problems.
-- Table II's breakdown: the share of all problems that ELPLAN failed on, per failure reason
-  (:data:`ppp_jax.vocab.FAILURES`; records without a ``failure`` column count in none).
-- Table IV: the split is of precedence_s + perturb_s + search_s + paths_s; the Plan() search row
-  holds search_s + paths_s (our search answers PushCPath() from memoized contact queries and
-  realizes the chosen pushes afterwards: the paper's Plan() did both). The shares are pooled (a
-  ratio of sums over the problems, as the paper's presumably are) and, beside them, the mean of
-  per-problem shares (problems with no time left out); the kernel rows are the time spent in
-  backend queries (``kernel_s``), a part of all four phases.
-- Error rows (status ``error``: a problem that could not be generated, or whose planner raised) are
-  left out of every statistic of every table (of either world) and counted in a last row,
-  :data:`ERROR_ROWS`, present only when there are some: a cell over errors alone is n/a.
-- Distance to the paper: per table, the mean absolute difference |ours - paper| over its cells
-  (the n columns, not Avg.) where both are defined, and the same per row; the total time (seconds
-  on other hardware) is left out.
+``build_tables(records)`` gives one DataFrame per table (rows by quantity: ours, the paper's, the
+bootstrap interval; columns n and ``"Avg."``); ``render``, ``write_tables`` and ``markdown_report``
+turn them into text, Markdown, CSV and LaTeX; ``cmd_tables`` is ``ppp-jax tables``. No Hydra:
+records in, tables out. The conventions where the paper is silent (which records a cell reads, the
+bootstrap, what each row counts, error rows, the distance to the paper) are in docs/sweeps.md,
+"Conventions where the paper is silent".
 """
 
 from __future__ import annotations

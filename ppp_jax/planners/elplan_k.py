@@ -1,36 +1,11 @@
 """ELPLAN-k (LP_eps^k): Perturb-Configuration as a bounded search instead of one greedy pass.
 
-ELPLAN perturbs the reachable unhandled movable of largest beta to the first admissible anchor of
-its epsilon-neighbourhood, again until the maximal precedence graph is acyclic, then runs LPLAN; it
-never backtracks. ELPLAN-k searches the same moves depth first:
-
-- at a node whose graph has a cycle, the candidates are the reachable movables perturbed fewer than
-  ``k`` times, those of beta > 0 first in ELPLAN's Select() order (largest beta, then the robot's
-  distance, then problem order), then those of beta = 0 that lie on a cycle of the graph (a movable
-  at its goal, or one whose goal edges close a goal-goal cycle, can be moved aside), by distance;
-  each candidate's admissible anchors (Perturb()'s conditions, in cost order) are its children;
-- at a node whose graph is acyclic LPLAN runs; if it fails there, every reachable movable perturbed
-  fewer than ``k`` times is a candidate (the graph is only a necessary test of linearity);
-- a configuration (anchors and robot cell) is visited once; the search stops at ``budget``
-  perturbation nodes (status ``limit``, failure ``perturbation budget``).
-
-When that search finds nothing, a second pass (``relax``, with its own ``budget`` of nodes) searches
-again from the start with *relaxed* perturbations tried first at every node: any reachable movable
-perturbed fewer than ``k`` times, pushed to any anchor it can reach (no eps), provided the push makes
-progress and still meets Perturb()'s conditions (1)+(2) and (4). Progress is one of: the movable
-leaves the strongly connected component of the graph it was on (its recomputed IPG in-edges and GPG
-out-edges no longer close a cycle with those movables: a goal-goal cycle is broken by parking a
-movable beyond the goal that blocks it), or the push opens a region (the robot's free space then
-meets free cells it could not reach before: a movable of beta 0 that walls off the selected movable's
-pushers is moved out of the way). At most :data:`RELAXED_PER_MOVABLE` such anchors per movable, the
-cheapest first. They come before the strict moves at a node where the strict step is stuck (the
-first candidate, Select()'s movable, has no admissible anchor), after them elsewhere.
-
-With ``k = 1`` and ``backtrack=False`` only the first candidate of beta > 0 and its first admissible
-anchor are tried: exactly ELPLAN (same plans, same counters; a test checks it). Deterministic.
-Counters beyond ELPLAN's: ``perturbation_nodes`` (nodes visited, both passes), ``perturbation_depth``
-(the perturbations of the plan found), ``perturbation_backtracks`` and ``relaxed_nodes`` (the nodes
-of the second pass; 0 when the first one solved the problem or could not backtrack).
+Where ELPLAN perturbs one movable at a time greedily and never backtracks, ELPLAN-k searches the
+same moves depth first (each movable perturbed at most ``k`` times, LPLAN at every acyclic node, a
+configuration visited once, at most ``budget`` nodes), then, if that finds nothing, a second pass
+that also tries *relaxed* perturbations (any reachable anchor that makes progress on a cycle or
+opens a region). With ``k = 1`` and ``backtrack=False`` it is exactly ELPLAN. See docs/planners.md,
+"ELPLAN-k".
 """
 
 from __future__ import annotations
@@ -211,7 +186,7 @@ class PerturbSearch:
         return None
 
     def candidates(self, state: Perturbation, cyclic: bool) -> list[int]:
-        """The movables to perturb at ``state``, in order (see the module docstring)."""
+        """The movables to perturb at ``state``, in order (docs/planners.md, "ELPLAN-k")."""
         p, prec = self.problem, state.prec
         names = p.names
         pool = [
@@ -231,7 +206,7 @@ class PerturbSearch:
         return blocking + by_distance(p, state.config, rest)
 
     def relaxed_children(self, state: Perturbation) -> Iterator[Perturbation]:
-        """The relaxed perturbations of ``state`` (see the module docstring): per reachable movable
+        """The relaxed perturbations of ``state`` (docs/planners.md, "ELPLAN-k"): per reachable movable
         perturbed fewer than ``k`` times (those on a cycle first, then by distance), its cheapest
         anchors that make progress and meet conditions (1)+(2) and (4)."""
         p, config, names = self.problem, state.config, self.problem.names

@@ -1,47 +1,12 @@
 """The sequential planner: a complete best-first (weighted A*) search of SP^1 over macro pushes, any shapes.
 
-A state is every movable's anchor and the robot's free-space component, named by its canonical
-cell (the smallest in row-major order), since the robot can walk anywhere inside it for free in
-the plan's eyes. A *macro push* walks the robot to a contact of one movable and pushes it one or
-more cells, ending with the robot anywhere it can then reach. The successors of a state come from
-ONE batched ``backend.forward_maps`` query, one per movable the robot can touch, the others
-frozen: every reached ``(anchor, robot cell)`` of a map, grouped into the components of the
-configuration with the movable at that anchor, is a successor whose step cost is the forward cost
-to its canonical cell. Every leg of a plan starts and ends on those cells, so a state's g is the
-cost of the plan that reaches it; the plan's C-paths come from one ``push_c_paths`` batch at the end.
-
-The heuristic is admissible: the larger of (a) the sum over movables of their push distances to
-the goal with only walls, the robot's reach relaxed to "any free contact cell" (times the push
-cost), and (b) the largest one-movable cost to its goal with only walls, the robot starting
-anywhere (one batched ``cost_maps`` query per movable at the start, transit priced at the cheaper
-of the two costs, because in that projection every push of another movable is a robot step).
-(b) is also the dead-state test: a movable that cannot reach its goal alone (IsPushable with
-walls only) can never be brought there, and a successor that puts one there is pruned. A second,
-pairwise test sees what the walls-only one cannot: :func:`frozen` finds the movables that block
-each other's every push (two boxes side by side on a wall's edge, each standing where the other's
-pusher must stand); they can never move again, so a state where one of them is off its goal is
-dead (checked when the state is popped).
-
-Movables without a goal are moved as the search needs and cost nothing in the heuristic; a movable
-of a group may end on any of its group's goals and the goal test is
-:func:`~ppp_jax.world.misplaced`'s, so the set is honoured. In (a) a group of two or more counts
-the assignment bound (a minimum-cost matching of its members to its goals on those push distances;
-each goal ends with one member), and a state where no matching of finite cost exists is pruned;
-with ``bound=False``, and under chain pushes, each member counts its least distance over the goals.
-
-Under chain pushes (``pushes: chain``) the successors also hold every single push that moves more
-than one movable (:meth:`Search.chain_pushes`), the dead test takes every shape with the ``any``
-contact rule and :func:`frozen` the chain rule; (a) is then no bound (one push may move several
-movables), so the plan has no cost guarantee, but the search stays complete.
-
-The search orders states by f = g + weight * h (:data:`DEFAULT_WEIGHT`; weight 1 is A*) and
-reopens a state reached again at a lower g, so a plan costs at most weight times the cheapest plan
-whose legs start and end on canonical cells.
-
-No plan: ``unsolvable`` only when the search space is exhausted; ``limit`` when ``node_budget``
-states were expanded or ``time_budget`` seconds (wall) passed. Deterministic when no time budget
-binds: successors are generated in movable, anchor and component order, and ties of f are broken
-by the smaller h, then by generation order.
+A state is every movable's anchor and the robot's free-space component (its canonical cell); a
+*macro push* walks the robot to a contact of one movable and pushes it one or more cells, and a
+state's successors come from ONE batched ``backend.forward_maps`` query. The heuristic is
+admissible (walls-only push distances, the assignment bound for groups, the largest one-movable
+cost), dead states are pruned (walls-only and :func:`frozen`), and chain pushes add every push that
+moves several movables. ``unsolvable`` only when the space is exhausted, ``limit`` at the node or
+time budget. See docs/planners.md, "Sequential" and "Chain pushes".
 """
 
 from __future__ import annotations
@@ -784,7 +749,7 @@ def plan_sequential(
     weight: float = DEFAULT_WEIGHT,
     bound: bool = True,
 ) -> PlanResult:
-    """A plan from the A* search of macro pushes (see the module docstring), or why none was found.
+    """A plan from the A* search of macro pushes (docs/planners.md, "Sequential"), or why none was found.
     ``bound``: the assignment bound for groups of interchangeable movables (:class:`Estimates`).
 
     Counters: the :class:`SearchStats`. Timings: ``heuristic_s`` (the goal tables), ``search_s``,
