@@ -186,7 +186,7 @@ def generator_shortcuts(backend: str, repeats: int) -> None:
             else [
                 mock.patch.object(generate, "_connected_alone", lambda p: True),
                 mock.patch.object(generate, "_flat_may_solve", lambda p: True),
-                mock.patch.object(generate, "_flat_verdict", lambda p, b: None),
+                mock.patch.object(generate, "flat_verdict", lambda p, b: None),
             ]
         )
         for patch in off:

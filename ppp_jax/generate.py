@@ -422,7 +422,7 @@ def _pushable_alone(problem: Problem, backend) -> bool:
 
 
 def _flat_solves(problem: Problem, backend) -> bool:
-    verdict = _flat_verdict(problem, backend)
+    verdict = flat_verdict(problem, backend)
     if verdict is not None:
         return verdict
     from .planners import plan_problem
@@ -430,7 +430,7 @@ def _flat_solves(problem: Problem, backend) -> bool:
     return plan_problem(problem, planner="flat", backend=backend).status == "solved"
 
 
-def _flat_verdict(problem: Problem, backend) -> bool | None:
+def flat_verdict(problem: Problem, backend) -> bool | None:
     """Whether the flat planner solves ``problem``, from reachable contacts instead of its optimal
     paths (one cheap query per push instead of a cost map); None when that cannot tell.
 

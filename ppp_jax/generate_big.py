@@ -26,7 +26,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy import ndimage
 
-from .generate import SHAPES, GenerationError, _flat_verdict, movable_name, narrow_cells, rooms_and_corridors
+from .generate import SHAPES, GenerationError, flat_verdict, movable_name, narrow_cells, rooms_and_corridors
 from .queries import PushQuery
 from .reference import valid_anchors
 from .world import Cell, Config, Movable, Problem, Shape, freeze
@@ -274,7 +274,7 @@ def _flat_fails(problem: Problem, backend) -> bool:
     2. some movable's start and goal are not connected through the valid anchors of that grid: no
        push reaches it (proof, no backend);
     3. the reachable goal contacts of each push in turn (one cheap query each, not a C-path;
-       :func:`~ppp_jax.generate._flat_verdict`, the paper generator's): the flat planner fails at
+       :func:`~ppp_jax.generate.flat_verdict`, the paper generator's): the flat planner fails at
        the first push without any; when a push's contacts lie in more than one
        component of the robot's next free space (which one the optimal path ends in matters), or a
        movable starts at its goal, this cannot tell and
@@ -297,7 +297,7 @@ def _flat_fails(problem: Problem, backend) -> bool:
             if not labels[m.start] or labels[m.start] != labels[m.goal]:
                 return True
         anchors[i] = m.goal
-    verdict = _flat_verdict(problem, backend)
+    verdict = flat_verdict(problem, backend)
     if verdict is not None:
         return not verdict
     from .planners import plan_problem

@@ -37,7 +37,7 @@ def test_cheap_draw_tests_agree_with_the_filters_they_shortcut_on_every_draw():
             solves = plan_problem(problem, planner="flat", backend=be).status == "solved"
             flat_runs += 1
             assert generate._flat_may_solve(problem) or not solves
-            verdict = generate._flat_verdict(problem, be)
+            verdict = generate.flat_verdict(problem, be)
             if verdict is not None:
                 decided += 1
                 assert verdict == solves
@@ -51,7 +51,7 @@ def test_the_generator_draws_the_same_problems_with_and_without_the_cheap_tests(
     with (
         mock.patch.object(generate, "_connected_alone", lambda p: True),
         mock.patch.object(generate, "_flat_may_solve", lambda p: True),
-        mock.patch.object(generate, "_flat_verdict", lambda p, b: None),
+        mock.patch.object(generate, "flat_verdict", lambda p, b: None),
     ):
         slow = [random_problem(cfg, seed, backend=be) for cfg, seed in cases]
     assert [(p.digest, p.meta) for p in fast] == [(p.digest, p.meta) for p in slow]

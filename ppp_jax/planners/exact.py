@@ -139,7 +139,8 @@ def plan_exact(
     seconds: float | None = None,
     prune: bool = False,
 ) -> PlanResult:
-    """An optimal SP^1 plan and the true class (``linear`` or ``sequential``), or ``unsolvable``.
+    """An optimal plan under the problem's push rule and its class (``linear`` or ``sequential``),
+    or ``unsolvable``.
 
     Raises InputError when :func:`state_estimate` exceeds ``budget``. The counters are those of
     the exhaustive linear check (Plan() with the null graph, no call limit, branching as ``options``
@@ -181,31 +182,23 @@ def plan_exact(
         )
     segments = segments_of(problem, moves)
     if problem.pushes != "single":  # linear plans are SP^1's: the class is the plan's own
-        return PlanResult(
-            "solved",
-            "exact",
-            backend.name,
-            moves,
-            segments,
-            plan_class(segments),
-            counters={**counters.as_dict(), **extra},
-            timings=timings,
-        )
-    with timed(timings, "linear_check_s"):
-        linear = LinearSearch(
-            problem, backend, empty_graph(problem.names), math.inf, counters, options, deadline
-        ).run(problem.start)
-    if linear.status == "limit":
-        return PlanResult(
-            "limit",
-            "exact",
-            backend.name,
-            problem_class="unsolved",
-            reason=f"{linear.reason} in the linear check (a plan of {len(moves)} moves was found)",
-            counters={**counters.as_dict(), **extra},
-            timings=timings,
-        )
-    cls = "linear" if linear.status == "solved" else "sequential"
+        cls = plan_class(segments)
+    else:
+        with timed(timings, "linear_check_s"):
+            linear = LinearSearch(
+                problem, backend, empty_graph(problem.names), math.inf, counters, options, deadline
+            ).run(problem.start)
+        if linear.status == "limit":
+            return PlanResult(
+                "limit",
+                "exact",
+                backend.name,
+                problem_class="unsolved",
+                reason=f"{linear.reason} in the linear check (a plan of {len(moves)} moves was found)",
+                counters={**counters.as_dict(), **extra},
+                timings=timings,
+            )
+        cls = "linear" if linear.status == "solved" else "sequential"
     return PlanResult(
         "solved",
         "exact",

@@ -11,13 +11,13 @@ so the tables take every shape with the ``any`` contact rule, and ``frozen`` tak
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..vocab import INF
 from ..world import Cell, Config, Problem
-from .sequential import frozen_off_goal, goal_set, push_distances
+from .sequential import frozen_off_goal, goal_set, push_distances, pushed_shape
 
 #: How many pruned configurations a :class:`Pruner` keeps (for the soundness tests).
 KEPT = 32
@@ -30,9 +30,7 @@ def live_anchors(problem: Problem, index: int) -> np.ndarray | None:
     goals = goal_set(problem, index)
     if not goals:
         return None
-    shape = problem.movables[index].shape
-    if problem.pushes == "chain":
-        shape = replace(shape, contact="any")
+    shape = pushed_shape(problem, index)
     return np.any([push_distances(problem.walls, shape, g) < INF for g in goals], axis=0)
 
 

@@ -250,7 +250,7 @@ def frozen(problem: Problem, anchors: tuple[Cell, ...], live: Sequence[np.ndarra
     pushes = []
     for i, m in enumerate(problem.movables):
         r, c = anchors[i]
-        ports = (replace(m.shape, contact="any") if chain else m.shape).pusher_offsets
+        ports = pushed_shape(problem, i).pusher_offsets
         pushes.append(
             [
                 (
@@ -327,6 +327,13 @@ def frozen_off_goal(
     ]
 
 
+def pushed_shape(problem: Problem, index: int) -> Shape:
+    """Movable ``index``'s shape as a push sees it: under chain pushes on any face (a movable pushed
+    along by another may be pushed there), else its own contact rule."""
+    shape = problem.movables[index].shape
+    return replace(shape, contact="any") if problem.pushes == "chain" else shape
+
+
 def goal_set(problem: Problem, index: int) -> tuple[Cell, ...]:
     """Where movable ``index`` may end: its goal, its group's goals, or nowhere in particular (empty)."""
     m = problem.movables[index]
@@ -356,7 +363,7 @@ def estimates(
     each map: 40 maps at 64x64 take about 7 s)."""
     relaxed = Costs(min(costs.transit, costs.push), costs.push)
     chain = problem.pushes == "chain"
-    shapes = [replace(m.shape, contact="any") if chain else m.shape for m in problem.movables]
+    shapes = [pushed_shape(problem, i) for i in range(len(problem.movables))]
     keys = list(dict.fromkeys((shapes[i], g) for i in range(len(shapes)) for g in goal_set(problem, i)))
     queries = [PushQuery(problem.walls, shape, goal, goal) for shape, goal in keys]
     stats.cost_map_queries += len(queries)
