@@ -203,6 +203,19 @@ def default_backend(supported: Sequence[str] = BACKENDS) -> str:
     return order[0]
 
 
+def resolve_backend(name: str, supported: Sequence[str], key: str = "backend.name") -> str:
+    """The backend ``name`` stands for among a world's ``supported`` ones (``auto``: the fastest
+    installed here, :func:`default_backend`), installed; else InputError naming ``key``."""
+    from .configs import one_of
+
+    if name == "auto":
+        return default_backend(supported)
+    name = one_of(name, key, supported)
+    if not installed(name):
+        raise InputError(f"the {name} backend is not installed here (pip install '.[{name}]')", key)
+    return name
+
+
 def choose(
     problem: Problem,
     backend: str,

@@ -11,12 +11,10 @@ from pathlib import Path
 from typing import NoReturn
 
 from . import kernels
-from .errors import InputError
+from .errors import EXIT_BAD_INPUT, EXIT_ERROR_ROWS, EXIT_NO, EXIT_OK, InputError
 from .queries import MAX_COST
 
-EXIT_OK, EXIT_NO, EXIT_BAD_INPUT = 0, 1, 2
-#: The sweep app (``experiments/sweep.py``): it ran, but its records hold error rows.
-EXIT_ERROR_ROWS = 3
+__all__ = ["EXIT_BAD_INPUT", "EXIT_ERROR_ROWS", "EXIT_NO", "EXIT_OK", "main"]
 
 
 def _load(args: argparse.Namespace):
@@ -292,9 +290,9 @@ def _grid(text: str) -> tuple[int, int]:
 
 
 def _costs(args: argparse.Namespace):
-    from . import configs
+    from .queries import costs
 
-    return configs.costs(args.transit_cost, args.push_cost)
+    return costs(args.transit_cost, args.push_cost)
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -503,7 +501,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--push-cost", type=int, default=1, help=f"cost of a pushing step, 1..{MAX_COST} (default 1)"
     )
 
-    from .tables import add_tables_parser
+    from .tables_command import add_tables_parser
 
     add_tables_parser(sub)
 

@@ -1,12 +1,14 @@
 """Typed configs and the one validation layer for every value a user sets.
 
-The sweep's config (``conf/``) is checked twice: its shape by the dataclass schemas below, stored in
-Hydra's ConfigStore as ``base_config`` and named first in ``conf/config.yaml``'s defaults (a
-misspelt key such as ``planner.epss=4`` or a wrong type is a composition error naming the key), and
-its ranges by :func:`validate` before any job runs (``planner.eps=-1``, ``experiment.chunks=0``).
-The CLI checks its flags with the same functions (:func:`int_in`, :func:`float_in`, :func:`costs`),
-so a flag and its config key share one rule and one message: ``KEY: must be ..., got VALUE``.
-Every default of the sweep is written once, here (the YAML files hold only what a choice changes).
+The sweep's config (``conf/``) is checked twice: its shape by the dataclass schemas, stored in
+Hydra's ConfigStore (the shared :class:`SweepConf` as ``base_config``, named first in
+``conf/config.yaml``'s defaults; each world's groups under ``schema/<group>/<kind>``, named by that
+world's YAML files), so a misspelt key such as ``planner.epss=4`` or a wrong type is a composition
+error naming the key; and its ranges by :func:`validate` before any job runs (``planner.eps=-1``,
+``experiment.chunks=0``), the shared keys here and each world's by its task's ``validate``. This
+module knows no world: a world brings its schema (:attr:`ppp_jax.task.Task.schema`). The CLI checks
+its flags with the same functions (:func:`int_in`, :func:`float_in`, :func:`one_of`), so a flag and
+its config key share one rule and one message: ``KEY: must be ..., got VALUE``.
 """
 
 from __future__ import annotations
@@ -18,16 +20,10 @@ from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from . import task as tasks
 from .errors import InputError
 from .files import write_error
-from .generate import GeneratorConfig
-from .planners.elplan import DEFAULT_EPS, DEFAULT_SELECT
-from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
-from .planners.exact import DEFAULT_STATE_BUDGET
-from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS, DEFAULT_LEARN
-from .planners.sequential import DEFAULT_NODE_BUDGET
-from .queries import MAX_COST, Costs
-from .vocab import RESUME_MODES
+from .vocab import BOOTSTRAP, RESUME_MODES
 
 # ------------------------------------------------------------------------------------ checks
 
@@ -66,11 +62,6 @@ def one_of(value: object, key: str, choices: Iterable[str]) -> str:
     return str(value)
 
 
-def costs(transit: object, push: object, keys: tuple[str, str] = ("--transit-cost", "--push-cost")) -> Costs:
-    """The step costs, each in ``1..MAX_COST`` (see :data:`ppp_jax.queries.MAX_COST` for why)."""
-    return Costs(int_in(transit, keys[0], 1, MAX_COST), int_in(push, keys[1], 1, MAX_COST))
-
-
 def limit(value: object, key: str = "--limit") -> int | None:
     return None if value is None else int_in(value, key, 1)
 
@@ -103,19 +94,6 @@ def output_file(path: str | os.PathLike | None, key: str) -> None:
         )
 
 
-def backend(name: object, supported: tuple[str, ...], key: str = "backend.name") -> str:
-    """The backend ``name`` stands for among a world's ``supported`` ones (``auto``: the fastest
-    installed here, :func:`ppp_jax.budget.default_backend`), installed; else InputError naming ``key``."""
-    from .budget import default_backend, installed
-
-    if name == "auto":
-        return default_backend(supported)
-    name = one_of(name, key, supported)
-    if not installed(name):
-        raise InputError(f"the {name} backend is not installed here (pip install '.[{name}]')", key)
-    return name
-
-
 def empty_dict(key: str) -> InputError:
     """The error of an empty ``{}`` given to a dict setting with defaults (it would merge into them)."""
     return InputError(
@@ -128,108 +106,46 @@ def empty_dict(key: str) -> InputError:
 # ----------------------------------------------------------------------------------- schemas
 
 
-def _generator_default(name: str) -> Any:
-    return next(f.default for f in fields(GeneratorConfig) if f.name == name)
-
-
-@dataclass
-class GeneratorConf:
-    """A random problem's settings (:class:`ppp_jax.generate.GeneratorConfig` without ``movables``,
-    which is the sweep's ``n``); the defaults are GeneratorConfig's."""
-
-    name: str = "maze24"
-    height: int = _generator_default("height")
-    width: int = _generator_default("width")
-    rooms: list[int] = field(default_factory=lambda: list(_generator_default("rooms")))
-    room_size: list[int] = field(default_factory=lambda: list(_generator_default("room_size")))
-    corridor_width: int = _generator_default("corridor_width")
-    extra_doors: float = _generator_default("extra_doors")
-    #: shape -> probability of a movable having it
-    shapes: dict[str, float] = field(default_factory=lambda: dict(_generator_default("shapes")))
-    narrow_bias: float = _generator_default("narrow_bias")
-    robot_goal_probability: float = _generator_default("robot_goal_probability")
-    require_pushable_alone: bool = _generator_default("require_pushable_alone")
-    nontrivial: bool = _generator_default("nontrivial")
-    max_attempts: int = _generator_default("max_attempts")
-    #: many movables on big maps (conf/generator/rooms64.yaml): goals near starts, repaired draws
-    goal_radius: int | None = _generator_default("goal_radius")
-    repair_rounds: int = _generator_default("repair_rounds")
-    corridor_margin: int = _generator_default("corridor_margin")
-    wall_margin: int = _generator_default("wall_margin")
-    #: beyond the paper's text: no draw whose start is a dead start (generate.dead_start); off in paper mode
-    reject_dead_starts: bool = _generator_default("reject_dead_starts")
-
-
-@dataclass
-class PlannerConf:
-    name: str = "elplan"
-    #: Plan() calls per problem; None = n**3 (our reading of the paper)
-    limit: int | None = None
-    #: ELPLAN's perturbation radius in cells (3 robot diameters), Euclidean on anchors
-    eps: float = DEFAULT_EPS
-    transit_cost: int = 1
-    push_cost: int = 1
-    contacts: str = DEFAULT_CONTACTS
-    #: memoize Plan() nodes whose whole subtree failed (beyond the paper)
-    dead_ends: bool = DEFAULT_DEAD_ENDS
-    #: learn ordering constraints from Plan()'s failures, restarts, no-linear-plan proofs (beyond the paper)
-    learn: bool = DEFAULT_LEARN
-    #: ELPLAN's Select() tie-break: nearest (paper mode's), random (seeded) or best (every tie, an upper bound)
-    select: str = DEFAULT_SELECT
-    #: ELPLAN-k: perturbations of one movable, and perturbation nodes per problem
-    k: int = DEFAULT_K
-    perturbation_budget: int = DEFAULT_BUDGET
-    #: sequential and auto: states expanded per problem
-    node_budget: int = DEFAULT_NODE_BUDGET
-    #: wall seconds per problem (on its own clock) before any planner gives up with limit; None: the
-    #: planner's default, DEFAULT_TIME_BUDGET for sequential and auto, none for the others (their
-    #: records then do not depend on the machine's speed); hashed as DEFAULT_TIME_BUDGET when None
-    time_budget: float | None = None
-
-
 @dataclass
 class BackendConf:
-    name: str = "jax"
+    #: a backend of the world (its task's ``backends``) or ``auto`` (the fastest installed there)
+    name: str = "auto"
 
 
 @dataclass
 class ExperimentConf:
+    """The experiment keys every world has; a world's schema for ``experiment`` subclasses it
+    (:attr:`ppp_jax.task.Task.schema`), adding its own keys and its defaults of these."""
+
     name: str = "default"
-    kind: str = "ppp"  # ppp (Tables II-IV) | tabletop (Lee & Kim Table 1)
-    n_values: list[int] = field(default_factory=lambda: list(range(3, 11)))
+    #: which world runs (:func:`ppp_jax.task.tasks`); set by the world's experiment schema
+    kind: str = tasks.DEFAULT_KIND
+    n_values: list[int] = field(default_factory=list)
     problems_per_n: int = 8
     chunks: int = 1
-    modes: list[str] = field(default_factory=lambda: ["graph", "null"])
+    modes: list[str] = field(default_factory=list)
     seed: int = 0
-    exact_labels: bool = False
-    exact_budget: int = DEFAULT_STATE_BUDGET
-    fail_index: int | None = None  # tests: make this problem index fail
-    batch_across_problems: bool = True  # all the searches of a job side by side (planners.scheduler)
     allow_errors: bool = False  # a sweep with error rows exits 0, not 3 (exploratory runs)
-    task_planner: str = "pyperplan"  # tabletop: the PDDL planner
-    room: dict[str, Any] = field(default_factory=dict)  # tabletop: the scenes' room (tabletop.generate.Room)
-    #: tabletop: None, each problem index its own scene (seed = seed + index); a number, every index
-    #: runs on the one scene of each size drawn from it, the index seeding only the run (the baseline's
-    #: random choices): one fixed scene per size, N randomized runs (issue 24)
-    scene_seed: int | None = None
 
 
 @dataclass
 class TablesConf:
     print: bool = True
     write: bool = True
-    bootstrap: int = 1000
+    bootstrap: int = BOOTSTRAP
     #: a records root of several readings (experiment=paper_sensitivity): when the run ends, print
-    #: the sensitivity table of everything under it (ppp_jax.sensitivity) instead of Tables II-IV
+    #: the task's table of every reading under it (:meth:`ppp_jax.task.Task.readings`) instead of
+    #: its tables
     sensitivity: str | None = None
 
 
 @dataclass
 class SweepConf:
-    """The whole sweep config (``conf/config.yaml`` on top of this)."""
+    """The whole sweep config (``conf/config.yaml`` on top of this); ``generator`` and ``planner`` are
+    the worlds' groups, typed by the schema their YAML files name."""
 
-    generator: GeneratorConf = field(default_factory=GeneratorConf)
-    planner: PlannerConf = field(default_factory=PlannerConf)
+    generator: Any = None
+    planner: Any = None
     backend: BackendConf = field(default_factory=BackendConf)
     experiment: ExperimentConf = field(default_factory=ExperimentConf)
     #: which slice of the experiment this job runs; None = all (one job does everything)
@@ -242,36 +158,57 @@ class SweepConf:
     tables: TablesConf = field(default_factory=TablesConf)
 
 
-#: The schema of each config group.
-GROUPS: dict[str, type] = {
-    "generator": GeneratorConf,
-    "planner": PlannerConf,
-    "backend": BackendConf,
-    "experiment": ExperimentConf,
-    "tables": TablesConf,
-}
+#: The schema of each shared config group; a world's :attr:`~ppp_jax.task.Task.schema` adds its
+#: groups and replaces ``experiment`` by its subclass of :class:`ExperimentConf`.
+GROUPS: dict[str, type] = {"backend": BackendConf, "experiment": ExperimentConf, "tables": TablesConf}
+
+
+_storing = False
 
 
 def register() -> None:
-    """Store the schema in Hydra's ConfigStore as ``base_config`` (idempotent). Done when
-    ``ppp_jax.experiment`` or ``ppp_jax.sweep`` is imported, so any compose of ``conf/`` after
-    ``import ppp_jax.experiment`` finds it; not by this module itself, which the CLI imports for its
-    checks without paying Hydra's import."""
+    """Store the schemas in Hydra's ConfigStore (idempotent): the shared one as ``base_config`` and
+    each world's group ``G`` as ``schema/G/<kind>`` (:func:`ppp_jax.task.schemas`: light modules, no
+    planner is imported). Done when ``ppp_jax.experiment`` or ``ppp_jax.sweep`` is imported, so any
+    compose of ``conf/`` after ``import ppp_jax.experiment`` finds them; not by this module itself,
+    which the CLI imports for its checks without paying Hydra's import."""
+    global _storing
+    if _storing:  # a world module being imported by the call below imports ppp_jax.experiment
+        return
     from hydra.core.config_store import ConfigStore
 
-    ConfigStore.instance().store(name="base_config", node=SweepConf)
+    _storing = True
+    try:
+        store = ConfigStore.instance()
+        store.store(name="base_config", node=SweepConf)
+        for kind, schema in tasks.schemas().items():
+            for group, node in schema.items():
+                store.store(group=f"schema/{group}", name=kind, node=node)
+    finally:
+        _storing = False
+
+
+def kind_of(cfg: Mapping) -> str:
+    """The config's world (``experiment.kind``, :data:`~ppp_jax.task.DEFAULT_KIND` when absent)."""
+    return str((cfg.get("experiment") or {}).get("kind") or tasks.DEFAULT_KIND)
+
+
+def groups_of(kind: str) -> dict[str, type]:
+    """The schema of each config group of world ``kind``: the shared groups and the world's."""
+    return {**GROUPS, **tasks.schemas().get(kind, {})}
 
 
 def normalize(cfg: Mapping, strict: bool = True) -> dict:
-    """``cfg``'s groups (those of :data:`GROUPS`) with the schema's defaults filled in and its types
-    applied (``eps: 4`` becomes ``4.0``); other keys are kept as they are. An unknown key is an
-    InputError naming it (``strict``) or dropped (records of an older schema)."""
+    """``cfg``'s groups (those of its world, :func:`groups_of`) with the schema's defaults filled in
+    and its types applied (``eps: 4`` becomes ``4.0``); other keys are kept as they are. An unknown
+    key is an InputError naming it (``strict``) or dropped (records of an older schema)."""
     from omegaconf import OmegaConf
     from omegaconf.errors import OmegaConfBaseException
 
+    groups = groups_of(kind_of(cfg))
     out = {}
     for group, value in cfg.items():
-        schema = GROUPS.get(group)
+        schema = groups.get(group)
         if schema is None:
             out[group] = value
             continue
@@ -296,60 +233,46 @@ def normalize(cfg: Mapping, strict: bool = True) -> dict:
 
 def validate(cfg: Mapping) -> dict:
     """Check a resolved sweep config (a plain dict): its keys, types and ranges; InputError naming the
-    first bad key. Returns it with the schema's defaults filled in. Runs before any job, so a
-    mistake costs no planning; ``out_dir`` is created if need be.
+    first bad key. Returns it with the schema's defaults filled in and ``backend.name`` resolved
+    (``auto``: the world's pick). The shared keys are checked here, the world's by its task's
+    ``validate``. Runs before any job, so a mistake costs no planning; ``out_dir`` is created if need be.
     """
-    from .backends import BACKENDS
-
     known = {f.name for f in fields(SweepConf)} | {"hydra"}
     unknown = sorted(set(cfg) - known)
     if unknown:
         raise InputError(f"unknown key (known: {', '.join(sorted(known - {'hydra'}))})", unknown[0])
-    for group, schema in GROUPS.items():  # before the schema's defaults are merged in
+    known_tasks = tasks.tasks()
+    task = known_tasks[one_of(kind_of(cfg), "experiment.kind", known_tasks)]
+    groups = groups_of(task.kind)
+    for group, schema in groups.items():  # before the schema's defaults are merged in
         for f in fields(schema):
             given = (cfg.get(group) or {}).get(f.name)
             if given == {} and f.default_factory is not MISSING and f.default_factory():
                 raise empty_dict(f"{group}.{f.name}")
-    cfg = {**cfg, **normalize({g: cfg.get(g, {}) for g in GROUPS})}
+    cfg = {**cfg, **normalize({g: cfg.get(g, {}) for g in groups})}
     exp = cfg["experiment"]
-    from . import task as tasks
-
-    known_tasks = tasks.tasks()
-    kind = one_of(exp.get("kind", "ppp"), "experiment.kind", known_tasks)
-    task = known_tasks[kind]
     for mode in exp["modes"]:
         one_of(mode, "experiment.modes", task.modes)
+    if not list(exp["modes"]):
+        raise InputError(f"must list at least one mode (one of {', '.join(task.modes)})", "experiment.modes")
     if not list(exp["n_values"]):
         raise InputError("must list at least one number of movables", "experiment.n_values")
     for n in exp["n_values"]:
         int_in(n, "experiment.n_values", 1)
     int_in(exp["problems_per_n"], "experiment.problems_per_n", 1)
     chunks = int_in(exp["chunks"], "experiment.chunks", 1)
-    int_in(exp.get("seed", 0), "experiment.seed", 0)
-    int_in(exp.get("exact_budget", DEFAULT_STATE_BUDGET), "experiment.exact_budget", 1)
-    if exp.get("scene_seed") is not None:
-        int_in(exp["scene_seed"], "experiment.scene_seed", 0)
+    int_in(exp["seed"], "experiment.seed", 0)
     if cfg.get("n") is not None:
         int_in(cfg["n"], "n", 1)
     if cfg.get("chunk") is not None:
         int_in(cfg["chunk"], "chunk", 0, chunks - 1)
-    planner = cfg["planner"]
-    limit(planner.get("limit"), "planner.limit")
-    float_in(planner.get("eps", DEFAULT_EPS), "planner.eps", 0)
-    costs(
-        planner.get("transit_cost", 1),
-        planner.get("push_cost", 1),
-        ("planner.transit_cost", "planner.push_cost"),
-    )
-    cfg["backend"] = {
-        **cfg["backend"],
-        "name": backend(cfg["backend"]["name"], tuple(getattr(task, "backends", BACKENDS))),
-    }
+    name = cfg["backend"]["name"]
+    if name != "auto":
+        one_of(name, "backend.name", task.backends)
+    cfg["backend"] = {**cfg["backend"], "name": task.resolve_backend(name, "backend.name")}
     one_of(cfg.get("resume", "check"), "resume", RESUME_MODES)
-    int_in(cfg.get("tables", {}).get("bootstrap", 1000), "tables.bootstrap", 0)
-    check = getattr(task, "validate", None)  # what only the task's world knows (its planners, generator)
-    if check is not None:
-        check(cfg)
+    int_in(cfg["tables"]["bootstrap"], "tables.bootstrap", 0)
+    task.validate(cfg)  # what only the world knows (its planners, its generator)
     if "out_dir" not in cfg:
         raise InputError("missing: the folder of the records", "out_dir")
     writable_dir(cfg["out_dir"], "out_dir")

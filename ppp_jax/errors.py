@@ -2,6 +2,12 @@
 
 from __future__ import annotations
 
+#: The exit codes of ``ppp-jax`` and the sweep app (a contract, docs/cli.md): 0 solved / valid,
+#: 1 no plan / invalid, 2 bad input.
+EXIT_OK, EXIT_NO, EXIT_BAD_INPUT = 0, 1, 2
+#: The sweep app (``experiments/sweep.py``): it ran, but its records hold error rows.
+EXIT_ERROR_ROWS = 3
+
 
 class InputError(Exception):
     """A user mistake in an input file or argument: reported in one line, exit code 2, no traceback.

@@ -22,35 +22,18 @@ from tqdm import tqdm
 
 from . import records
 from . import task as tasks
-from .backends import Backend, get_backend
-from .configs import normalize, register, validate, writable_dir
+from .configs import kind_of, normalize, register, validate, writable_dir
 from .errors import InputError
-from .generate import LATE_DEFAULTS
-from .planners.elplan import DEFAULT_SELECT
-from .planners.lplan import DEFAULT_LEARN
-from .planners.sequential import DEFAULT_TIME_BUDGET
 
 #: Config keys that say which slice of the sweep a job runs; left out of the ``config`` column.
 SLICE_KEYS = ("n", "chunk")
-#: The config groups that change a record: hashed (``config_hash``) to decide what a rerun resumes.
+#: The config groups that may change a record (each world names its own, :attr:`~ppp_jax.task.Task.record_groups`):
+#: hashed (``config_hash``) to decide what a rerun resumes.
 RECORD_GROUPS = ("generator", "planner", "experiment")
 #: Experiment keys that only say how much of the sweep to run (or, ``allow_errors``, how it exits):
 #: changing them extends (or shrinks) a sweep, and a rerun resumes the records it shares with the
 #: earlier one.
 BOOKKEEPING_KEYS = ("n_values", "problems_per_n", "chunks", "modes", "allow_errors")
-#: Planner settings added after sweeps first wrote records, at their do-nothing values (as
-#: :data:`~ppp_jax.generate.LATE_DEFAULTS` for the generator): older records keep their hash.
-LATE_PLANNER_DEFAULTS: dict[str, object] = {"learn": DEFAULT_LEARN, "select": DEFAULT_SELECT}
-#: Experiment settings added after sweeps first wrote records, at their do-nothing values (issue 24:
-#: the tabletop world's ``scene_seed``): older records keep their hash.
-LATE_EXPERIMENT_DEFAULTS: dict[str, object] = {"scene_seed": None}
-#: Planner settings whose default became None ("the planner's default") after records were written
-#: with a number: hashed as that number, so older records keep their hash (``time_budget``: before
-#: issue 23 the sequential and auto planners read 60 s and the others ignored it; now None means
-#: the same).
-NULL_PLANNER_DEFAULTS: dict[str, object] = {"time_budget": DEFAULT_TIME_BUDGET}
-
-
 register()  # the schema, for any compose of conf/ after this import
 
 
@@ -75,20 +58,20 @@ def chunk_indices(cfg: dict, chunk: int) -> range:
 
 def record_config(cfg: dict) -> dict:
     """What of ``cfg`` changes a record: the generator, the planner and its options (costs, limit),
-    and the experiment less its bookkeeping; defaults filled in and typed as the schema says, so an
-    omitted default, ``eps=4`` and ``eps=4.0`` hash alike. Not ``out_dir``, ``progress``, the tables'
-    settings, the slice, nor the backend (both backends give identical records)."""
-    body = normalize({g: cfg.get(g, {}) for g in RECORD_GROUPS}, strict=False)
+    and the experiment less its bookkeeping; defaults filled in and typed as the world's schema says,
+    so an omitted default, ``eps=4`` and ``eps=4.0`` hash alike. Not ``out_dir``, ``progress``, the
+    tables' settings, the slice, nor the backend (every backend gives identical records). The
+    world's :attr:`~ppp_jax.task.Task.late_defaults`, ``null_defaults`` and ``hashed_as`` keep the
+    hash of records written before its keys changed."""
+    task = tasks.get(kind_of(cfg))
+    body = normalize({"experiment": {}, **{g: cfg.get(g) or {} for g in task.record_groups}}, strict=False)
     body["experiment"] = {k: v for k, v in body["experiment"].items() if k not in BOOKKEEPING_KEYS}
-    for group, late in (
-        ("generator", LATE_DEFAULTS),
-        ("planner", LATE_PLANNER_DEFAULTS),
-        ("experiment", LATE_EXPERIMENT_DEFAULTS),
-    ):
+    for group, late in task.late_defaults.items():
         body[group] = {k: v for k, v in body[group].items() if not (k in late and v == late[k])}
-    body["planner"].update(
-        {k: v for k, v in NULL_PLANNER_DEFAULTS.items() if body["planner"].get(k, v) is None}
-    )
+    for group, nulls in task.null_defaults.items():
+        body[group].update({k: v for k, v in nulls.items() if body[group].get(k, v) is None})
+    for group, then in task.hashed_as.items():
+        body[group] = {**then, **body[group]}
     return body
 
 
@@ -105,14 +88,14 @@ def run(cfg: dict) -> pd.DataFrame:
     """
     cfg = validate(cfg)
     out_dir = Path(cfg["out_dir"])
-    kind = cfg["experiment"].get("kind", "ppp")
+    task = tasks.get(kind_of(cfg))
     digest = config_digest(cfg)
     slices = [(n, chunk, out_dir / f"n{n}" / f"chunk{chunk}.parquet") for n, chunk in job_slices(cfg)]
-    done = {path: _resume(path, cfg, digest, tasks.get(kind).columns) for _, _, path in slices}
+    done = {path: _resume(path, cfg, digest, task.columns) for _, _, path in slices}
     for _, _, path in slices:
         writable_dir(path.parent, "out_dir")
-    backend = get_backend(cfg["backend"]["name"])
-    prepare = getattr(tasks.get(kind), "prepare", None)  # e.g. compile the kernels before the first problem
+    backend = task.open_backend(cfg["backend"]["name"])
+    prepare = getattr(task, "prepare", None)  # e.g. compile the kernels before the first problem
     if prepare is not None and any(len(done[path]) < _expected_rows(cfg, chunk) for _, chunk, path in slices):
         prepare(cfg, _stderr if cfg.get("progress", True) else None)
     frames = [run_slice(cfg, n, chunk, path, backend, done[path]) for n, chunk, path in slices]
@@ -141,7 +124,7 @@ def check_existing(cfg: dict) -> None:
     only this job's) as a rerun would, so a sweep refuses records of another config, or a corrupt
     file, before its first job runs (``ppp_jax.sweep.check_command_line``). ``cfg`` is validated."""
     digest = config_digest(cfg)
-    columns = dict(tasks.get(cfg["experiment"].get("kind", "ppp")).columns)
+    columns = columns_of(cfg)
     for n, chunk in job_slices({**cfg, "n": None, "chunk": None}):
         _resume(Path(cfg["out_dir"]) / f"n{n}" / f"chunk{chunk}.parquet", cfg, digest, columns, quiet=True)
 
@@ -156,11 +139,11 @@ def _stderr(line: str) -> None:
 
 
 def run_slice(
-    cfg: dict, n: int, chunk: int, path: Path, backend: Backend, done: pd.DataFrame | None = None
+    cfg: dict, n: int, chunk: int, path: Path, backend: object, done: pd.DataFrame | None = None
 ) -> pd.DataFrame:
     """Run the problems of one ``(n, chunk)``, resuming from ``path`` (or the rows ``done`` read
     from it) and rewriting it as it goes."""
-    task = tasks.get(cfg["experiment"].get("kind", "ppp"))
+    task = tasks.get(kind_of(cfg))
     columns = dict(task.columns)
     digest = config_digest(cfg)
     if done is None:
@@ -275,7 +258,7 @@ def _changes(then: dict, now: dict, prefix: str = "") -> list[str]:
 
 def columns_of(cfg: dict) -> dict[str, str]:
     """The record schema of the config's task."""
-    return dict(tasks.get(cfg["experiment"].get("kind", "ppp")).columns)
+    return dict(tasks.get(kind_of(cfg)).columns)
 
 
 def base_row(
@@ -293,9 +276,10 @@ def base_row(
         chunk=chunk,
         index=index,
         seed=seed,
-        planner=cfg["planner"]["name"],
+        planner=(cfg.get("planner") or {}).get(
+            "name"
+        ),  # a world may name its own (tabletop: the task planner)
         backend=cfg["backend"]["name"],
-        moves="",
         config=json.dumps({k: v for k, v in cfg.items() if k not in SLICE_KEYS}, sort_keys=True, default=str),
         versions=records.versions(),
         git_revision=records.git_revision(),

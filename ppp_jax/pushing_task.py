@@ -5,7 +5,8 @@ with the maximal precedence graph (mode ``graph``) and with the null graph (mode
 these searches side by side so each backend call carries the queries of every one of them
 (:func:`plan_chunk`), replays every plan in the simulator, and writes
 one record per (problem, mode) with the columns :data:`COLUMNS` (a contract, docs/sweeps.md). Its
-tables are the paper's Tables II-IV (:mod:`ppp_jax.tables`), its figures :mod:`ppp_jax.plots`.
+tables are the paper's Tables II-IV (:mod:`ppp_jax.paper_tables`), its figures :mod:`ppp_jax.plots`;
+its config schema is :mod:`ppp_jax.pushing_conf`.
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 
+from . import pushing_conf
+from . import records as rec
 from . import task as tasks
 from .backends import BACKENDS, Backend, MemoBackend
 from .errors import InputError
@@ -33,6 +36,7 @@ from .generate import (
 )
 from .planners.elplan import DEFAULT_EPS
 from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
+from .planners.exact import DEFAULT_STATE_BUDGET
 from .planners.result import PlanResult
 from .planners.run import plan_steps
 from .planners.scheduler import Finished, Steps, schedule
@@ -40,62 +44,70 @@ from .planners.sequential import DEFAULT_NODE_BUDGET
 from .queries import Costs
 from .simulate import replay
 from .task import Rows
+from .vocab import PAPER_NS
 from .world import Problem, Shape
 
-MODES = ("graph", "null")
+MODES = pushing_conf.MODES  # graph (maximal precedence graph) | null (null graph)
 
-#: The records' columns: column name -> pandas dtype. Counters are the paper's (Section VIII); times are seconds.
-COLUMNS: dict[str, str] = {
-    "experiment": "string",  # experiment name
-    "config_hash": "string",  # sha256 of experiment.record_config(cfg): what changes a record
-    "n": "int64",  # number of movables
-    "chunk": "int64",  # which chunk of the problems of this n
-    "index": "int64",  # problem index within its n (seed = base seed + index)
-    "seed": "int64",
-    "attempt": "int64",  # generator attempt that passed the filters
-    "problem": "string",  # problem name
-    "problem_hash": "string",  # Problem.digest
-    "mode": "string",  # graph (maximal precedence graph) | null (null graph)
-    "planner": "string",
-    "backend": "string",
-    "status": "string",  # one of OUTCOMES
-    "problem_class": "string",  # linear | eps-linear | unsolved | ... (planners.result.CLASSES)
-    "reason": "string",  # why not solved (or the error message)
-    "graph_acyclic": "boolean",  # the maximal precedence graph of the start is cycle-free
-    "plan_calls": "int64",
-    "backtracks": "int64",
-    "push_c_path_calls": "int64",
-    "contact_queries": "int64",
-    "is_pushable_calls": "int64",
-    "perturbed_movables": "int64",
-    "perturbation_pushes": "int64",
-    "limit": "int64",  # the Plan() call limit in force
-    "precedence_s": "float64",
-    "perturb_s": "float64",
-    "search_s": "float64",
-    "paths_s": "float64",
-    "total_s": "float64",
-    "exact_solvable": "boolean",  # the exact planner's label (NA unless the experiment asks for it)
-    "exact_linear": "boolean",  # some permutation of non-preemptive pushes solves it (exact label)
-    "moves": "string",  # the LURD plan ("" unless solved)
-    "plan_valid": "boolean",  # the simulator replayed the plan to the goal
-    "problem_json": "string",  # the problem's canonical JSON (records are self-contained)
-    "config": "string",  # the job's resolved config as JSON
-    "versions": "string",  # JSON: python, ppp_jax, jax, numpy, ...
-    "git_revision": "string",
-    # added by issue 10 (older records lack them; readers treat them as missing)
-    "contacts": "string",  # Plan()'s contact mode: components | all | literal (vocab.CONTACTS_MODES)
-    "dead_ends": "boolean",  # Plan() memoized failed subtrees (beyond the paper)
-    "failure": "string",  # why LPLAN/ELPLAN found no plan (vocab.FAILURES), NA when solved
-    "branches": "Int64",  # recursions Plan() made (push_c_path_calls counts every contact examined)
-    "dead_end_skips": "Int64",  # recursions the dead-end memo saved
-    "kernel_s": "float64",  # time in backend queries (a part of the four times above)
-    # added by issue 15
-    "learn": "boolean",  # Plan() learned ordering constraints from its failures (beyond the paper)
-    # added by issue 24
-    "dead_start": "boolean",  # the start is proven unsolvable: movables that can never move, off goal
-    "select": "string",  # how Select() broke beta ties: nearest | random | best (vocab.SELECT_MODES)
-}
+#: The records' columns: column name -> pandas dtype, the shared ones (records.BASE_COLUMNS) by name.
+#: Counters are the paper's (Section VIII); times are seconds.
+COLUMNS: dict[str, str] = rec.schema(
+    "experiment",
+    "config_hash",
+    "n",  # number of movables
+    "chunk",
+    "index",
+    "seed",
+    {"attempt": "int64"},  # generator attempt that passed the filters
+    "problem",
+    "problem_hash",  # Problem.digest
+    "mode",
+    "planner",
+    "backend",
+    "status",
+    {"problem_class": "string"},  # linear | eps-linear | unsolved | ... (planners.result.CLASSES)
+    "reason",
+    {
+        "graph_acyclic": "boolean",  # the maximal precedence graph of the start is cycle-free
+        "plan_calls": "int64",
+        "backtracks": "int64",
+        "push_c_path_calls": "int64",
+        "contact_queries": "int64",
+        "is_pushable_calls": "int64",
+        "perturbed_movables": "int64",
+        "perturbation_pushes": "int64",
+        "limit": "int64",  # the Plan() call limit in force
+        "precedence_s": "float64",
+        "perturb_s": "float64",
+        "search_s": "float64",
+        "paths_s": "float64",
+    },
+    "total_s",
+    {
+        "exact_solvable": "boolean",  # the exact planner's label (NA unless the experiment asks for it)
+        "exact_linear": "boolean",  # some permutation of non-preemptive pushes solves it (exact label)
+        "moves": "string",  # the LURD plan ("" unless solved)
+    },
+    "plan_valid",
+    "problem_json",
+    "config",
+    "versions",
+    "git_revision",
+    {
+        # added by issue 10 (older records lack them; readers treat them as missing)
+        "contacts": "string",  # Plan()'s contact mode: components | all | literal (vocab.CONTACTS_MODES)
+        "dead_ends": "boolean",  # Plan() memoized failed subtrees (beyond the paper)
+        "failure": "string",  # why LPLAN/ELPLAN found no plan (vocab.FAILURES), NA when solved
+        "branches": "Int64",  # recursions Plan() made (push_c_path_calls counts every contact examined)
+        "dead_end_skips": "Int64",  # recursions the dead-end memo saved
+        "kernel_s": "float64",  # time in backend queries (a part of the four times above)
+        # added by issue 15
+        "learn": "boolean",  # Plan() learned ordering constraints from its failures (beyond the paper)
+        # added by issue 24
+        "dead_start": "boolean",  # the start is proven unsolvable: movables that can never move, off goal
+        "select": "string",  # how Select() broke beta ties: nearest | random | best (vocab.SELECT_MODES)
+    },
+)
 
 
 def generator_config(cfg: dict, n: int) -> GeneratorConfig:
@@ -250,7 +262,7 @@ def plan_chunks(chunks: Sequence[Chunk], backend: Backend) -> list[dict[int, lis
         out: dict[int, list[dict]] = {}
         outs.append(out)
         for index, problem in problems.items():
-            base = base_row(cfg, COLUMNS, n, chunk, index, int(exp["seed"]) + index, digest)
+            base = {**base_row(cfg, COLUMNS, n, chunk, index, int(exp["seed"]) + index, digest), "moves": ""}
             if cfg["planner"].get("name") in ("lplan", "elplan"):
                 base.update(_search_options(cfg["planner"]))
             if isinstance(problem, str):
@@ -358,7 +370,7 @@ def _exact_labels(problem: Problem, backend: Backend, cfg: dict) -> dict:
             problem,
             planner="exact",
             backend=backend,
-            state_budget=int(cfg["experiment"].get("exact_budget", 2_000_000)),
+            state_budget=int(cfg["experiment"].get("exact_budget", DEFAULT_STATE_BUDGET)),
         )
     except InputError:
         return {}
@@ -369,23 +381,39 @@ def _exact_labels(problem: Problem, backend: Backend, cfg: dict) -> dict:
 class PushingTask:
     """The pushing world's :class:`~ppp_jax.task.Task`."""
 
-    kind = "ppp"
+    kind = pushing_conf.KIND
     modes = MODES
     columns = COLUMNS
     backends = BACKENDS
     title = "# PPP experiments: Tables II-IV"
+    record_groups = ("generator", "planner", "experiment")
+    late_defaults = pushing_conf.LATE
+    null_defaults = pushing_conf.NULL
+    hashed_as = pushing_conf.HASHED_AS
 
     @property
     def required(self) -> tuple[str, ...]:
-        from .tables import REQUIRED
+        from .paper_tables import REQUIRED
 
         return REQUIRED
 
     @property
     def specs(self) -> Mapping:
-        from .tables import SPECS
+        from .paper_tables import SPECS
 
         return SPECS
+
+    def resolve_backend(self, name: str, key: str) -> str:
+        from .budget import resolve_backend
+
+        return resolve_backend(name, self.backends, key)
+
+    def open_backend(self, name: str) -> Backend:
+        from . import kernels
+        from .backends import get_backend
+
+        kernels.configure()  # JAX's process settings, applied if a JAX kernel runs
+        return get_backend(name)
 
     def runner(
         self, cfg: dict, n: int, chunk: int, digest: str, backend: Backend, todo: Sequence[int]
@@ -394,12 +422,17 @@ class PushingTask:
 
     def validate(self, cfg: dict) -> None:
         """What only this world checks in a sweep config: its planner and options, its generator."""
-        from .configs import float_in, int_in, one_of
+        from .configs import float_in, int_in, limit, one_of
         from .experiment import job_slices
         from .planners import PLANNERS
+        from .queries import costs
         from .vocab import CONTACTS_MODES, SELECT_MODES
 
         planner = cfg["planner"]
+        int_in(cfg["experiment"]["exact_budget"], "experiment.exact_budget", 1)
+        limit(planner["limit"], "planner.limit")
+        float_in(planner["eps"], "planner.eps", 0)
+        costs(planner["transit_cost"], planner["push_cost"], ("planner.transit_cost", "planner.push_cost"))
         one_of(planner["name"], "planner.name", PLANNERS)
         one_of(planner["contacts"], "planner.contacts", CONTACTS_MODES)
         one_of(planner["select"], "planner.select", SELECT_MODES)
@@ -414,8 +447,8 @@ class PushingTask:
     def prepare(self, cfg: dict, report: Callable[[str], None] | None) -> None:
         """Compile the kernels the job's problems will need before the first one (once per process;
         :mod:`ppp_jax.warmup`): each n's grid bucket, the generator's shapes, the planner's costs."""
-        from .configs import costs
         from .experiment import job_slices
+        from .queries import costs
         from .warmup import warm
 
         backend = cfg["backend"]["name"]
@@ -437,14 +470,20 @@ class PushingTask:
     def tables(
         self, records: pd.DataFrame, bootstrap: int, seed: int, n_values: Iterable[int] | None = None
     ) -> dict[str, pd.DataFrame]:
-        from .tables import build_paper_tables
+        from .paper_tables import build_paper_tables
 
-        return build_paper_tables(records, range(3, 11) if n_values is None else n_values, bootstrap, seed)
+        return build_paper_tables(records, PAPER_NS if n_values is None else n_values, bootstrap, seed)
 
     def figures(self, tables: Mapping[str, pd.DataFrame]) -> dict:
         from .plots import figures
 
         return figures(tables)
+
+    def readings(self, records: pd.DataFrame, bootstrap: int, seed: int) -> str:
+        """Table II's success per reading of eps and Select() (experiment=paper_sensitivity)."""
+        from .sensitivity import sensitivity_markdown, sensitivity_table
+
+        return sensitivity_markdown(sensitivity_table(records[records["status"] != "error"], bootstrap, seed))
 
 
 TASK = tasks.register(PushingTask())

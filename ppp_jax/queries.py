@@ -11,10 +11,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .configs import int_in
 from .vocab import INF
 from .world import Cell, Shape
 
-__all__ = ["INF", "MAX_COST", "CPath", "Costs", "PushQuery", "Step", "contact_cells"]
+__all__ = ["INF", "MAX_COST", "CPath", "Costs", "costs", "PushQuery", "Step", "contact_cells"]
 
 #: The largest cost of one step. The JAX cost-map kernel (:mod:`ppp_jax.kernels.costmap`) runs one
 #: Dial layer per unit of cost, carries a ring of ``max(transit, push)`` planes and writes costs as
@@ -137,3 +138,9 @@ class CPath:
         if not self.steps:
             return self.start, self.robot_start
         return self.steps[-1].anchor, self.steps[-1].robot
+
+
+def costs(transit: object, push: object, keys: tuple[str, str] = ("--transit-cost", "--push-cost")) -> Costs:
+    """The step costs of a flag or config pair, each in ``1..MAX_COST`` (see :data:`MAX_COST` for
+    why); InputError naming the key."""
+    return Costs(int_in(transit, keys[0], 1, MAX_COST), int_in(push, keys[1], 1, MAX_COST))

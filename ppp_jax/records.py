@@ -23,6 +23,45 @@ from . import task as tasks
 from .files import atomic_write
 from .vocab import STATUSES
 
+#: The columns every world's records may share, with their pandas dtype; a world's schema
+#: (:attr:`ppp_jax.task.Task.columns`) picks those it writes, in its own order (:func:`schema`).
+BASE_COLUMNS: dict[str, str] = {
+    "experiment": "string",  # experiment name
+    "config_hash": "string",  # sha256 of experiment.record_config(cfg): what changes a record
+    "n": "int64",  # the problem's size (movables, objects)
+    "chunk": "int64",  # which chunk of the problems of this n
+    "index": "int64",  # problem index within its n (seed = base seed + index)
+    "seed": "int64",
+    "problem": "string",  # problem name
+    "problem_hash": "string",  # the problem's digest
+    "mode": "string",  # how the problem was run (one of the task's modes)
+    "planner": "string",
+    "backend": "string",
+    "status": "string",  # one of OUTCOMES
+    "reason": "string",  # why not solved (or the error message)
+    "total_s": "float64",
+    "plan_valid": "boolean",  # the simulator replayed the plan (to the goal when solved)
+    "problem_json": "string",  # the problem's canonical JSON (records are self-contained)
+    "config": "string",  # the job's resolved config as JSON
+    "versions": "string",  # JSON: python, ppp_jax, jax, numpy, ...
+    "git_revision": "string",
+}
+
+
+def schema(*parts: str | Mapping[str, str]) -> dict[str, str]:
+    """A world's record schema in file order: each part a name of :data:`BASE_COLUMNS` (its dtype
+    from there) or a mapping of the world's own columns; ValueError for a world column that
+    redefines a shared one or a name given twice."""
+    out: dict[str, str] = {}
+    for part in parts:
+        items = [(part, BASE_COLUMNS[part])] if isinstance(part, str) else list(part.items())
+        for name, dtype in items:
+            if name in out or (not isinstance(part, str) and name in BASE_COLUMNS):
+                raise ValueError(f"column {name!r} given twice or shadowing a shared column")
+            out[name] = dtype
+    return out
+
+
 #: The closed list of outcomes, :data:`ppp_jax.vocab.STATUSES` (kept under its old name for readers).
 OUTCOMES = STATUSES
 #: Each task's schema and modes live with the task (:mod:`ppp_jax.task`); these names are kept for

@@ -22,8 +22,9 @@ from collections.abc import Iterable
 import numpy as np
 import pandas as pd
 
+from .paper_tables import DEAD_ROW, LIVE_ROW, PAPER, PAPER_NS, SPECS
 from .planners.elplan import DEFAULT_EPS, DEFAULT_SELECT
-from .tables import AVG, DEAD_ROW, LIVE_ROW, PAPER, PAPER_NS, SPECS, build_table
+from .tables import AVG, BOOTSTRAP, build_table
 from .vocab import SELECT_MODES
 
 SEQUENTIAL_ROW = "Planning success rate - sequential problems"
@@ -57,7 +58,7 @@ def reading(config_json: str) -> tuple[str, float, str]:
 
 
 def sensitivity_table(
-    records: pd.DataFrame, bootstrap: int = 1000, seed: int = 0, ns: Iterable[int] = PAPER_NS
+    records: pd.DataFrame, bootstrap: int = BOOTSTRAP, seed: int = 0, ns: Iterable[int] = PAPER_NS
 ) -> pd.DataFrame:
     """One row per reading (generator, eps, Select() tie-break) of the graph-mode ``records``: the
     Avg. over ``ns`` of each :data:`COLUMNS` row of Table II with its 95% bootstrap interval, and the

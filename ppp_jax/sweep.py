@@ -17,6 +17,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from . import configs
 from .errors import InputError
+from .vocab import BOOTSTRAP
 
 configs.register()  # the schema (base_config) that conf/config.yaml names
 
@@ -26,9 +27,8 @@ def job(cfg: DictConfig) -> None:
     plain = OmegaConf.to_container(cfg, resolve=True)
     if plain.get("progress", True):  # the first output, before the heavy imports (jax: 2 s)
         print(start_line(plain), file=sys.stderr, flush=True)
-    from . import experiment, kernels
+    from . import experiment
 
-    kernels.configure()  # JAX's process settings, applied if a JAX kernel runs
     try:
         experiment.run(plain)
     except InputError as err:
@@ -136,8 +136,9 @@ def _one_line(err: BaseException) -> str:
     return f"{key}: " * bool(key) + "; ".join(parts)
 
 
-def report(out_dir: str | Path, write: bool = True, bootstrap: int = 1000) -> str | None:
-    """Tables II-IV of the records under ``out_dir`` as Markdown (written to ``out_dir/tables``)."""
+def report(out_dir: str | Path, write: bool = True, bootstrap: int = BOOTSTRAP) -> str | None:
+    """The tables of the records under ``out_dir`` (their task's: Tables II-IV for the pushing world)
+    as Markdown, written to ``out_dir/tables``."""
     return _report(_records(out_dir), out_dir, write, bootstrap)
 
 
@@ -159,15 +160,15 @@ def _report(df, out_dir: str | Path, write: bool, bootstrap: int) -> str | None:
 
 
 def _sensitivity(root: str | Path, show: bool, write: bool, bootstrap: int):
-    """The records under ``root``; their sensitivity table printed and written to ``root/tables``."""
-    from . import sensitivity
+    """The records under ``root``; their task's table of readings printed and written to
+    ``root/tables/sensitivity.md``."""
+    from . import task as tasks
     from .files import make_dir, write_text_atomic
+    from .tables_command import readings
 
     df = _records(root)
     if len(df) and (show or write):
-        text = sensitivity.sensitivity_markdown(
-            sensitivity.sensitivity_table(df[df["status"] != "error"], bootstrap)
-        )
+        text = readings(tasks.of_modes(df["mode"].dropna()), df, bootstrap, 0, "tables.sensitivity")
         if write:
             write_text_atomic(make_dir(Path(root) / "tables") / "sensitivity.md", text)
         if show:
@@ -188,7 +189,7 @@ class TablesCallback(Callback):
 
     def _done(self, config: DictConfig) -> None:
         from . import experiment
-        from .cli import EXIT_BAD_INPUT, EXIT_ERROR_ROWS
+        from .errors import EXIT_BAD_INPUT, EXIT_ERROR_ROWS
 
         opts = config.get("tables", {})
         try:
@@ -197,13 +198,13 @@ class TablesCallback(Callback):
                     opts["sensitivity"],
                     bool(opts.get("print", True)),
                     bool(opts.get("write", True)),
-                    int(opts.get("bootstrap", 1000)),
+                    int(opts.get("bootstrap", BOOTSTRAP)),
                 )
             else:
                 df = _records(config.out_dir)
             if not opts.get("sensitivity") and (opts.get("print", True) or opts.get("write", True)):
                 text = _report(
-                    df, config.out_dir, bool(opts.get("write", True)), int(opts.get("bootstrap", 1000))
+                    df, config.out_dir, bool(opts.get("write", True)), int(opts.get("bootstrap", BOOTSTRAP))
                 )
                 if text and opts.get("print", True):
                     print(text, flush=True)

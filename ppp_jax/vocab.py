@@ -106,3 +106,8 @@ RESUME_MODES: tuple[Resume, ...] = get_args(Resume)
 #: The tabletop world's PDDL task planners (``ppp-jax retrieve --planner``, ``experiment.task_planner``).
 TaskPlanner = Literal["pyperplan", "fast-downward"]
 TASK_PLANNERS: tuple[TaskPlanner, ...] = get_args(TaskPlanner)
+
+#: The paper's columns (numbers of movables) in Tables II-IV, the pushing world's default sweep.
+PAPER_NS: tuple[int, ...] = tuple(range(3, 11))
+#: Bootstrap replicates per table cell unless told otherwise (``tables.bootstrap``, ``--bootstrap``).
+BOOTSTRAP = 1000

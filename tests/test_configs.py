@@ -14,7 +14,7 @@ from hydra import compose, initialize_config_dir
 from hydra.errors import ConfigCompositionException
 from omegaconf import OmegaConf
 
-from ppp_jax import configs, experiment, records
+from ppp_jax import configs, experiment, pushing_conf, records
 from ppp_jax import task as tasks
 from ppp_jax.errors import InputError
 from ppp_jax.sweep import check_command_line
@@ -96,10 +96,12 @@ def test_every_experiment_generator_planner_and_backend_composes_and_validates(t
 
 def test_each_default_is_written_once_in_the_schema():
     cfg = composed()
-    assert cfg["planner"]["eps"] == configs.PlannerConf.eps and cfg["experiment"]["chunks"] == 1
+    assert cfg["planner"]["eps"] == pushing_conf.PlannerConf.eps and cfg["experiment"]["chunks"] == 1
     assert cfg["out_dir"] == "results/default" and cfg["tables"]["bootstrap"] == 1000
-    assert OmegaConf.load(CONF / "planner" / "elplan.yaml") == {"name": "elplan"}
-    assert OmegaConf.load(CONF / "generator" / "maze24.yaml") == {"name": "maze24"}
+    schema = ["/schema/planner/ppp@_here_", "_self_"]
+    assert OmegaConf.load(CONF / "planner" / "elplan.yaml") == {"defaults": schema, "name": "elplan"}
+    schema[0] = "/schema/generator/ppp@_here_"
+    assert OmegaConf.load(CONF / "generator" / "maze24.yaml") == {"defaults": schema, "name": "maze24"}
 
 
 @pytest.mark.parametrize(

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from ppp_jax import experiment, records, tables
+from ppp_jax import experiment, paper_tables, records, tables
 from ppp_jax.budget import default_backend
 from ppp_jax.generate import GeneratorConfig, dead_start, random_problem
 from ppp_jax.io import load_problem, parse_text
@@ -84,7 +84,10 @@ HASHES = {
     "default": "67ca3486f774",
     "paper_tables": "033c9c909dde",
     "paper_tables_improved": "e92e9f1f7d80",
-    "lee_kim_table1": "ca82593b7380",
+    # issue 25: the tabletop world's records hash its own groups only (experiment), no longer the
+    # pushing world's generator and planner (ca82593b7380 before); older records are re-hashed from
+    # their config column when a sweep resumes them (experiment._resume)
+    "lee_kim_table1": "6d4ba07a6c14",
     "beyond_paper": "1b914da4946e",
 }
 
@@ -103,6 +106,10 @@ def composed(name: str, *overrides: str) -> dict:
 def test_the_new_options_keep_the_record_hashes_of_existing_experiments():
     for name, digest in HASHES.items():
         assert experiment.config_digest(composed(name))[:12] == digest, name
+    assert (
+        experiment.config_digest(composed("lee_kim_table1", "planner=auto", "generator=tiny"))[:12]
+        == (HASHES["lee_kim_table1"])
+    )
     # their do-nothing values are left out; any other value changes the hash
     assert (
         experiment.config_digest(composed("paper_tables", "planner.select=random"))[:12]
@@ -137,28 +144,28 @@ def test_records_carry_dead_start_and_select_and_resume_records_made_before_them
     again = experiment.run(cfg)  # resumes the old row, plans the other
     assert len(again) == 2 and again["dead_start"].isna().sum() == 1
     built = tables.build_tables(again, bootstrap=0)["table2"]
-    assert np.isnan(built.loc[(tables.DEAD_ROW, "ours")].to_numpy(float)).all()  # n/a, not 0%
+    assert np.isnan(built.loc[(paper_tables.DEAD_ROW, "ours")].to_numpy(float)).all()  # n/a, not 0%
 
 
 def test_table2_has_the_dead_start_rows_and_the_slope_line():
     df = records.read([FIXTURES / "records_small.parquet"])
     df = df.assign(dead_start=[i % 4 == 0 for i in df["index"]])
     t2 = tables.build_tables(df, bootstrap=0)["table2"]
-    dead = t2.loc[(tables.DEAD_ROW, "ours")][[3, 4, 5, tables.AVG]]
+    dead = t2.loc[(paper_tables.DEAD_ROW, "ours")][[3, 4, 5, tables.AVG]]
     assert np.isfinite(dead.to_numpy(float)).all()
-    live = t2.loc[(tables.LIVE_ROW, "paper")]
+    live = t2.loc[(paper_tables.LIVE_ROW, "paper")]
     assert live.equals(t2.loc[("Planning success rate - sequential problems", "paper")])
     text = tables.table_markdown("table2", t2)
     assert "Slope of the linear share per movable" in text and "the paper's -1.40" in text
 
 
 def test_fit_slope():
-    flat = tables.fit_slope(range(3, 11), [70.0] * 8, [125] * 8)
+    flat = paper_tables.fit_slope(range(3, 11), [70.0] * 8, [125] * 8)
     assert flat.slope == pytest.approx(0) and flat.low < 0 < flat.high
-    assert tables.PAPER_SLOPE.slope == pytest.approx(-1.405, abs=1e-3)
-    assert tables.PAPER_SLOPE.se == pytest.approx(1.387, abs=1e-3)
-    assert (round(tables.PAPER_SLOPE.low, 2), round(tables.PAPER_SLOPE.high, 2)) == (-4.8, 1.99)
-    falling = tables.fit_slope(range(3, 11), [83 - 3.6 * k for k in range(8)], [125] * 8)
+    assert paper_tables.PAPER_SLOPE.slope == pytest.approx(-1.405, abs=1e-3)
+    assert paper_tables.PAPER_SLOPE.se == pytest.approx(1.387, abs=1e-3)
+    assert (round(paper_tables.PAPER_SLOPE.low, 2), round(paper_tables.PAPER_SLOPE.high, 2)) == (-4.8, 1.99)
+    falling = paper_tables.fit_slope(range(3, 11), [83 - 3.6 * k for k in range(8)], [125] * 8)
     assert falling.slope == pytest.approx(-3.6) and falling.high < 0
 
 

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from ppp_jax import cli, records, tables
+from ppp_jax import cli, paper_tables, records, tables, tables_command
 from ppp_jax.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -283,7 +283,7 @@ def test_bootstrap_intervals(hand, built):
 
 
 def test_distance_to_the_paper(built):
-    total, rows = tables.distance(built["table2"])
+    total, rows = tables.distance(built["table2"], paper_tables.SPECS["table2"])
     # linear: |25 - 80| and |100 - 76|
     assert rows["Percent of linear problems"] == pytest.approx((55 + 24) / 2)
     assert "Problems" not in rows and "Failed: limit" not in rows  # no paper value
@@ -296,12 +296,15 @@ def test_distance_to_the_paper(built):
         if np.isfinite(o)
     ]
     assert total == pytest.approx(np.mean(cells))
-    assert "Total planning time (seconds)" not in tables.distance(built["table4"])[1]  # other hardware
+    assert (
+        "Total planning time (seconds)"
+        not in tables.distance(built["table4"], paper_tables.SPECS["table4"])[1]
+    )
     assert "Distance to the paper: " in tables.table_markdown("table2", built["table2"])
 
 
 def test_paper_numbers():
-    p = tables.PAPER
+    p = paper_tables.PAPER
     assert p["table2"]["Percent of linear problems"][-1] == 71
     assert [v[-1] for v in p["table2"].values()] == [71, 29, 85, 9, 75, 92]
     for row in p["table2"].values():  # the printed Total Avg. is the rounded mean of the columns
@@ -327,7 +330,7 @@ def test_paper_numbers():
     assert null["Average number of Plan() calls"][-1] == 373.8
     assert null["Average number of PushCPath() calls"][-1] == 3234.5
     assert null["Problems that reached resource limit"][-1] == 32
-    for i, n in enumerate(tables.PAPER_NS):
+    for i, n in enumerate(paper_tables.PAPER_NS):
         assert sum(v[i] for k, v in g.items() if "backtracks" in k) == 100
         # the paper's normalization added n(n-1) calls
         assert g["Normalized number of PushCPath() calls"][i] - g["Average number of PushCPath() calls"][
@@ -399,7 +402,7 @@ def main(monkeypatch):
         p = build()
         sub = next(a for a in p._actions if isinstance(a, argparse._SubParsersAction))
         if "tables" not in sub.choices:
-            tables.add_tables_parser(sub)
+            tables_command.add_tables_parser(sub)
         return p
 
     monkeypatch.setattr(cli, "build_parser", parser)

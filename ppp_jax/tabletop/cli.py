@@ -53,7 +53,7 @@ def add_retrieve_parser(subparsers: argparse._SubParsersAction) -> argparse.Argu
 
 
 def cmd_retrieve(args: argparse.Namespace) -> int:
-    from .. import configs
+    from ..budget import resolve_backend
     from ..configs import output_file
     from .io import load_scene, plan_dict, save_plan
 
@@ -61,7 +61,7 @@ def cmd_retrieve(args: argparse.Namespace) -> int:
         raise InputError(f"expected a positive number of rounds, got {args.max_rounds}", "--max-rounds")
     output_file(args.out, "--out")  # before the work: a bad path is known now (writers check again)
     output_file(args.gif, "--gif")
-    backend = configs.backend(args.backend, BACKENDS, "--backend")
+    backend = resolve_backend(args.backend, BACKENDS, "--backend")
     scene = load_scene(args.scene)
     h, w = scene.shape
     print(

@@ -19,54 +19,39 @@ from collections.abc import Iterable, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from .. import records as rec
 from .. import task as tasks
 from ..errors import InputError
 from ..experiment import base_row
-from ..pushing_task import COLUMNS as PUSHING_COLUMNS
-from ..tables import CALLS, KEY, Row, Spec, build_table, count, flag, percent
+from ..tables import BOOTSTRAP, CALLS, KEY, Row, Spec, build_table, check_records, count, flag, percent
 from ..task import Rows
+from . import conf
+from .conf import MODES, TABLE1_SIZES
 from .motion import BACKENDS
-
-MODES = ("srivastava", "clearance", "srivastava_sampled")
 
 #: The grasping side's records (Table 1 of Lee & Kim): one row per (scene, method); ``n`` is the
 #: number of objects, ``mode`` the method, ``problem``/``problem_hash``/``problem_json`` the scene.
-COLUMNS: dict[str, str] = {
-    **{
-        k: PUSHING_COLUMNS[k]
-        for k in (
-            "experiment",
-            "config_hash",
-            "n",
-            "chunk",
-            "index",
-            "seed",
-            "problem",
-            "problem_hash",
-            "mode",
-            "planner",
-            "backend",
-            "status",
-            "reason",
-        )
+COLUMNS: dict[str, str] = rec.schema(
+    *("experiment", "config_hash", "n", "chunk", "index", "seed", "problem", "problem_hash", "mode"),
+    *("planner", "backend", "status", "reason"),
+    {
+        "clearances": "int64",  # put-downs of obstacles
+        "duplicated": "int64",  # put-downs of an object already put down once
+        "rounds": "int64",  # task-planning rounds (re-plans + 1)
+        "steps": "int64",  # executed actions
     },
-    "clearances": "int64",  # put-downs of obstacles
-    "duplicated": "int64",  # put-downs of an object already put down once
-    "rounds": "int64",  # task-planning rounds (re-plans + 1)
-    "steps": "int64",  # executed actions
-    **{
-        k: PUSHING_COLUMNS[k]
-        for k in ("total_s", "plan_valid", "problem_json", "config", "versions", "git_revision")
+    *("total_s", "plan_valid", "problem_json", "config", "versions", "git_revision"),
+    {
+        "distinct_moved": "int64",  # distinct objects put down (clearances - duplicated)
+        "new_obstacles": "int64",  # put-downs in the negative goal region of an object grasped later
+        "planner_calls": "int64",  # task-planner calls
+        "motion_checks": "int64",  # actions whose poses and motions were instantiated
+        "planner_s": "float64",  # time in the task planner
+        "motion_s": "float64",  # time in the motion level (instantiating and executing actions)
+        # added by issue 24
+        "scene_seed": "Int64",  # the scene's seed: seed (a scene per run) or experiment.scene_seed (one per size)
     },
-    "distinct_moved": "int64",  # distinct objects put down (clearances - duplicated)
-    "new_obstacles": "int64",  # put-downs in the negative goal region of an object grasped later
-    "planner_calls": "int64",  # task-planner calls
-    "motion_checks": "int64",  # actions whose poses and motions were instantiated
-    "planner_s": "float64",  # time in the task planner
-    "motion_s": "float64",  # time in the motion level (instantiating and executing actions)
-    # added by issue 24
-    "scene_seed": "Int64",  # the scene's seed: seed (a scene per run) or experiment.scene_seed (one per size)
-}
+)
 REQUIRED = ("n", "index", "mode", "status", "clearances", "duplicated")
 
 
@@ -77,14 +62,14 @@ def runner(cfg: dict, n: int, chunk: int, digest: str) -> Rows:
     from .tamp import retrieve
 
     exp = cfg["experiment"]
-    room = room_from_config(exp.get("room") or {})
+    room = room_from_config(exp["room"])
 
     fixed = exp.get("scene_seed")
 
     def rows(index: int) -> list[dict]:
         seed = int(exp["seed"]) + index
         base = base_row(cfg, COLUMNS, n, chunk, index, seed, digest)
-        base["planner"] = exp.get("task_planner", "pyperplan")
+        base["planner"] = exp["task_planner"]
         base["scene_seed"] = scene_seed = seed if fixed is None else int(fixed)
         try:
             scene = object_scene(n, scene_seed, room)
@@ -132,7 +117,6 @@ def runner(cfg: dict, n: int, chunk: int, digest: str) -> Rows:
 
 
 #: Lee & Kim's Table 1 as far as the OCR can be read, per method, for 15, 20, ..., 40 objects.
-TABLE1_SIZES = (15, 20, 25, 30, 35, 40)
 PAPER: dict[str, dict[str, tuple[float, ...]]] = {
     "table1_srivastava": {
         "Average clearances": (3.4, 6.6, 7.5, 8.2, 10.7, 11.2),
@@ -201,14 +185,10 @@ TABLE1_SPECS: dict[str, Spec] = {
 }
 
 
-def build_table1(records: pd.DataFrame, bootstrap: int = 1000, seed: int = 0) -> dict[str, pd.DataFrame]:
+def build_table1(records: pd.DataFrame, bootstrap: int = BOOTSTRAP, seed: int = 0) -> dict[str, pd.DataFrame]:
     """Lee & Kim's Table 1 from grasping-side records: per method, clearances and duplicated
     clearances per scene size, beside the paper's values, with bootstrap intervals."""
-    missing = [
-        c for c in ("n", "index", "mode", "status", "clearances", "duplicated") if c not in records.columns
-    ]
-    if missing:
-        raise InputError(f"the records lack the columns {', '.join(missing)}", "records")
+    check_records(records, required=REQUIRED)
     records = records.sort_values(KEY, kind="stable").reset_index(drop=True)
     ns = sorted(set(records["n"].astype(int)))
     return {
@@ -221,25 +201,43 @@ def build_table1(records: pd.DataFrame, bootstrap: int = 1000, seed: int = 0) ->
 class TabletopTask:
     """The tabletop world's :class:`~ppp_jax.task.Task`."""
 
-    kind = "tabletop"
+    kind = conf.KIND
     modes = MODES
     columns = COLUMNS
     required = REQUIRED
     backends = BACKENDS
     title = "# Lee & Kim: Table 1"
     specs = TABLE1_SPECS
+    #: the generator and planner groups are the pushing world's: they change no tabletop record
+    record_groups = ("experiment",)
+    late_defaults = conf.LATE
+    null_defaults = conf.NULL
+    hashed_as = conf.HASHED_AS
+
+    def resolve_backend(self, name: str, key: str) -> str:
+        from ..budget import resolve_backend
+
+        return resolve_backend(name, self.backends, key)
+
+    def open_backend(self, name: str) -> str:
+        from .. import kernels
+
+        kernels.configure()  # JAX's process settings, applied if the JAX motion kernel runs
+        return name
 
     def validate(self, cfg: dict) -> None:
         """What only this world checks in a sweep config: its task planner, its room, and that each
         job's scene sizes can be drawn in that room (one scene each, a few milliseconds)."""
-        from ..configs import one_of
+        from ..configs import int_in, one_of
         from ..experiment import job_slices
         from ..vocab import TASK_PLANNERS as PLANNERS
         from .generate import object_scene, room_from_config
 
         exp = cfg["experiment"]
-        one_of(exp.get("task_planner", "pyperplan"), "experiment.task_planner", PLANNERS)
-        room = room_from_config(exp.get("room") or {})
+        one_of(exp["task_planner"], "experiment.task_planner", PLANNERS)
+        if exp["scene_seed"] is not None:
+            int_in(exp["scene_seed"], "experiment.scene_seed", 0)
+        room = room_from_config(exp["room"])
         for n in sorted({n for n, _ in job_slices(cfg)}):
             try:
                 object_scene(n, int(exp["seed"]), room)
