@@ -164,7 +164,7 @@ def _sensitivity(root: str | Path, show: bool, write: bool, bootstrap: int):
     ``root/tables/sensitivity.md``."""
     from . import task as tasks
     from .files import make_dir, write_text_atomic
-    from .tables_command import readings
+    from .tables import readings
 
     df = _records(root)
     if len(df) and (show or write):

@@ -476,6 +476,15 @@ def write_tables(
 # ------------------------------------------------------------------------------------- command
 
 
+def readings(task: tasks.Task, records: pd.DataFrame, bootstrap: int, seed: int, source: str) -> str:
+    """The task's Markdown table of the readings in ``records``; InputError naming ``source`` when its
+    world has none."""
+    table = getattr(task, "readings", None)
+    if table is None:
+        raise InputError(f"the {task.kind} world has no table of readings", source)
+    return table(records, bootstrap, seed)
+
+
 def load_records(paths: Sequence[str], key: Sequence[str] = KEY) -> pd.DataFrame:
     """The records under ``paths`` (Parquet files or directories), each checked (``key`` unique); InputError
     if bad or none."""

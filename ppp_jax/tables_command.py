@@ -11,8 +11,6 @@ from __future__ import annotations
 import argparse
 import sys
 
-import pandas as pd
-
 from . import task as tasks
 from .errors import InputError
 from .files import make_dir
@@ -25,17 +23,9 @@ from .tables import (
     compare_report,
     load_records,
     markdown_report,
+    readings,
     write_tables,
 )
-
-
-def readings(task: tasks.Task, records: pd.DataFrame, bootstrap: int, seed: int, source: str) -> str:
-    """The task's Markdown table of the readings in ``records``; InputError naming ``source`` when its
-    world has none."""
-    table = getattr(task, "readings", None)
-    if table is None:
-        raise InputError(f"the {task.kind} world has no table of readings", source)
-    return table(records, bootstrap, seed)
 
 
 def _formats(text: str) -> list[str]:
