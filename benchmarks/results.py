@@ -255,7 +255,8 @@ def rows_block(root: Path) -> str:
 
 
 def rows_check(root: Path) -> pd.DataFrame | None:
-    from ppp_jax.tables import AVG, PERCENT, SPECS, unit
+    from ppp_jax.paper_tables import SPECS
+    from ppp_jax.tables import AVG, PERCENT, unit
 
     paper, calibrated = _pushing(root, "paper_tables", 0), _pushing(root, "paper_tables_calibrated", 0)
     if paper is None:

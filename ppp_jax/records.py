@@ -68,10 +68,10 @@ OUTCOMES = STATUSES
 #: readers of earlier versions: ``COLUMNS`` (the pushing world's), ``TABLETOP_COLUMNS``, ``SCHEMAS``
 #: (by kind), ``PPP_MODES``, ``TABLETOP_MODES`` and ``MODES`` (every task's).
 _ALIASES = {
-    "COLUMNS": lambda: dict(tasks.get("ppp").columns),
+    "COLUMNS": lambda: dict(tasks.get(tasks.DEFAULT_KIND).columns),
     "TABLETOP_COLUMNS": lambda: dict(tasks.get("tabletop").columns),
     "SCHEMAS": lambda: {kind: dict(t.columns) for kind, t in tasks.tasks().items()},
-    "PPP_MODES": lambda: tasks.get("ppp").modes,
+    "PPP_MODES": lambda: tasks.get(tasks.DEFAULT_KIND).modes,
     "TABLETOP_MODES": lambda: tasks.get("tabletop").modes,
     "MODES": lambda: tasks.all_modes(),
 }
@@ -92,7 +92,7 @@ def empty(columns: Mapping[str, str] | None = None) -> pd.DataFrame:
 def frame(rows: Sequence[dict], columns: Mapping[str, str] | None = None) -> pd.DataFrame:
     """Rows (dicts with every column) as a typed DataFrame in column order (``columns``: the schema of
     the rows' task; default the pushing world's, as in earlier versions)."""
-    columns = dict(tasks.get("ppp").columns) if columns is None else columns
+    columns = dict(tasks.get(tasks.DEFAULT_KIND).columns) if columns is None else columns
     missing = {k for row in rows for k in columns if k not in row}
     if missing:
         raise ValueError(f"record rows lack columns {sorted(missing)}")

@@ -130,6 +130,9 @@ def _extra() -> list[str]:
 
 
 def _import(module: str) -> ModuleType:
+    """A world module; one that ``PPP_JAX_TASKS`` names and that cannot be imported is an InputError."""
+    if module not in _extra():
+        return importlib.import_module(module)
     from .errors import InputError
 
     try:

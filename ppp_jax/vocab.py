@@ -106,6 +106,7 @@ RESUME_MODES: tuple[Resume, ...] = get_args(Resume)
 #: The tabletop world's PDDL task planners (``ppp-jax retrieve --planner``, ``experiment.task_planner``).
 TaskPlanner = Literal["pyperplan", "fast-downward"]
 TASK_PLANNERS: tuple[TaskPlanner, ...] = get_args(TaskPlanner)
+DEFAULT_TASK_PLANNER: TaskPlanner = "pyperplan"
 
 #: The paper's columns (numbers of movables) in Tables II-IV, the pushing world's default sweep.
 PAPER_NS: tuple[int, ...] = tuple(range(3, 11))

@@ -10,6 +10,7 @@ import argparse
 import time
 
 from ..errors import InputError
+from ..vocab import DEFAULT_TASK_PLANNER
 from ..vocab import TASK_PLANNERS as PLANNERS
 from .methods import METHODS
 from .motion import BACKENDS
@@ -34,7 +35,7 @@ def add_retrieve_parser(subparsers: argparse._SubParsersAction) -> argparse.Argu
     p.add_argument(
         "--planner",
         choices=PLANNERS,
-        default="pyperplan",
+        default=DEFAULT_TASK_PLANNER,
         help="PDDL task planner: pyperplan on the ground task, or Fast Downward through unified-planning "
         "(default: pyperplan)",
     )

@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from ..configs import ExperimentConf
-from ..vocab import TASK_PLANNERS
+from ..vocab import DEFAULT_TASK_PLANNER
 from .generate import Room
 
 KIND = "tabletop"
@@ -37,7 +37,7 @@ class TabletopExperimentConf(ExperimentConf):
     n_values: list[int] = field(default_factory=lambda: list(TABLE1_SIZES))
     modes: list[str] = field(default_factory=lambda: list(MODES[:2]))
     #: the PDDL task planner (vocab.TASK_PLANNERS)
-    task_planner: str = TASK_PLANNERS[0]
+    task_planner: str = DEFAULT_TASK_PLANNER
     #: the scenes' room (tabletop.generate.Room): the grid's shape with its wall border, the tables as
     #: [top, left, rows, cols], the arm's reach and how tightly clutter gathers around the target
     #: (0: uniformly); a dict setting, so ``experiment.room.reach=5`` changes one entry

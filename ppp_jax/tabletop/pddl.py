@@ -41,7 +41,7 @@ from unified_planning.shortcuts import (
     get_environment,
 )
 
-from ..vocab import TASK_PLANNERS
+from ..vocab import DEFAULT_TASK_PLANNER, TASK_PLANNERS
 
 PLANNERS = TASK_PLANNERS
 GRIPPER = "lgripper"
@@ -149,7 +149,7 @@ def lifted(task: Task) -> up_model.Problem:
     return problem
 
 
-def solve(task: Task, planner: str = "pyperplan") -> list[TaskAction] | None:
+def solve(task: Task, planner: str = DEFAULT_TASK_PLANNER) -> list[TaskAction] | None:
     """A plan for ``task`` from the named planner, or None when the planner proves there is none."""
     if planner not in PLANNERS:
         raise ValueError(f"unknown planner {planner!r}: expected one of {', '.join(PLANNERS)}")

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..vocab import Status
+from ..vocab import DEFAULT_TASK_PLANNER, Status
 from . import pddl
 from .methods import METHODS, Method, Needs, Placement
 from .motion import MotionTables, motion_tables
@@ -161,7 +161,7 @@ class Retrieval:
 def retrieve(
     scene: Scene,
     method: str = "clearance",
-    planner: str = "pyperplan",
+    planner: str = DEFAULT_TASK_PLANNER,
     backend: str = "reference",
     seed: int = 0,
     max_rounds: int = 200,
