@@ -118,3 +118,11 @@ def test_records_of_two_worlds_or_of_no_known_world_are_refused(corridor_task):
         tasks.get("sokoban")
     with pytest.raises(ValueError, match="already belongs to task 'ppp'"):
         tasks.register(type("Clash", (CorridorTask,), {"kind": "clash", "modes": ("graph",)})())
+
+
+def test_a_world_module_that_cannot_be_imported_is_one_line_naming_it(monkeypatch):
+    monkeypatch.setenv(tasks.EXTRA, "tests.no_such_world")
+    with pytest.raises(
+        InputError, match=r"^PPP_JAX_TASKS: cannot import the world module 'tests.no_such_world'"
+    ):
+        tasks.tasks()
