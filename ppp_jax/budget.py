@@ -20,11 +20,10 @@ import numpy as np
 
 from .backends import BACKENDS
 from .errors import InputError
+from .registry import needs
 from .world import Problem
 
 MIB = 1 << 20
-#: The module each backend needs (the reference needs nothing beyond the dependencies).
-MODULES = {"numba": "numba", "jax": "jax", "reference": None}
 #: Resident memory of a plan process before its queries: the interpreter, NumPy, SciPy and the
 #: planners; numba's compiled kernels; JAX's runtime and its compiled programs. Measured: a 12x16
 #: problem peaks at 166 / 267 MiB (reference / numba), a 32x32 one with 8 movables at 270 MiB on
@@ -171,8 +170,8 @@ def estimate(
 
 
 def installed(backend: str) -> bool:
-    """Whether ``backend``'s module can be imported (found without importing it)."""
-    module = MODULES.get(backend)
+    """Whether ``backend``'s module (its registry entry's) can be imported (found without importing it)."""
+    module = needs(backend)[0]
     return module is None or available(module)
 
 

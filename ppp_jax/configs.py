@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import MISSING, dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -103,16 +103,19 @@ def output_file(path: str | os.PathLike | None, key: str) -> None:
         )
 
 
-def backend(name: object, supported: tuple[str, ...], key: str = "backend.name") -> str:
-    """The backend ``name`` stands for among a world's ``supported`` ones (``auto``: the fastest
-    installed here, :func:`ppp_jax.budget.default_backend`), installed; else InputError naming ``key``."""
+def backend(name: object, supported: Sequence[str], key: str = "backend.name") -> str:
+    """The backend ``name`` stands for among a world's ``supported`` ones (its
+    :class:`~ppp_jax.registry.BackendRegistry`, or their names; ``auto``: the fastest installed here,
+    :func:`ppp_jax.budget.default_backend`), installed; else InputError naming ``key``."""
     from .budget import default_backend, installed
+    from .registry import needs
 
     if name == "auto":
         return default_backend(supported)
     name = one_of(name, key, supported)
     if not installed(name):
-        raise InputError(f"the {name} backend is not installed here (pip install '.[{name}]')", key)
+        extra = needs(name)[1] or name
+        raise InputError(f"the {name} backend is not installed here (pip install '.[{extra}]')", key)
     return name
 
 

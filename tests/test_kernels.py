@@ -454,7 +454,8 @@ import ppp_jax.kernels
 print("jax" in sys.modules)
 import jax
 before = dict(jax.config.values)
-from ppp_jax.kernels import backend, batch, bits, config, costmap, ports, tabletop  # noqa: F401
+from ppp_jax.kernels import backend, batch, bits, config, costmap, ports  # noqa: F401
+from ppp_jax.tabletop import motion_jax  # noqa: F401 - jitted through kernels.batch
 print(dict(jax.config.values) == before, config.APPLIED is None)
 """
 

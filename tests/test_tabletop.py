@@ -276,7 +276,7 @@ def test_reference_tables_match_brute_force_on_random_scenes():
 
 
 def test_jax_tables_agree_exactly_with_the_reference_on_random_scenes():
-    from ppp_jax.kernels import tabletop as kernel
+    from ppp_jax.tabletop import motion_jax as kernel
 
     rng = np.random.default_rng(2)
     for _ in range(20):
@@ -288,7 +288,7 @@ def test_jax_tables_agree_exactly_with_the_reference_on_random_scenes():
 
 
 def test_jax_kernel_compiles_once_per_padded_size_across_a_batch():
-    from ppp_jax.kernels import tabletop as kernel
+    from ppp_jax.tabletop import motion_jax as kernel
 
     rng = np.random.default_rng(3)
     for h, w in [(9, 10), (16, 16), (12, 9), (10, 15), (17, 3), (20, 8)]:

@@ -1,4 +1,4 @@
-"""The JAX kernels: the only package that imports jax. See :class:`JaxBackend`.
+"""The JAX kernels: the only package that jits (the tabletop world's kernel too). See :class:`JaxBackend`.
 
 Importing it imports neither jax nor the kernels and changes no setting: :func:`configure` applies
 JAX's process-wide settings (the CLI, the Hydra job and the first :class:`JaxBackend` call it).

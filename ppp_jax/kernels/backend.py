@@ -7,7 +7,7 @@ from collections.abc import Iterator, Sequence
 import numpy as np
 
 from .. import reference
-from ..backends import BackendBase
+from ..backend_base import BackendBase
 from ..port_tables import contacts_of_ports, supports_ports
 from ..queries import Costs, CPath, PushQuery
 from ..world import Cell

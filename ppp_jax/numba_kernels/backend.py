@@ -12,7 +12,7 @@ from typing import NamedTuple, TypeVar
 import numpy as np
 
 from .. import reference
-from ..backends import BackendBase
+from ..backend_base import BackendBase
 from ..port_tables import c_path_of_moves, contacts_of_ports, shape_tables, supports_ports
 from ..queries import INF, Costs, CPath, PushQuery
 from ..world import DIR_LETTERS, Cell, Shape

@@ -3,25 +3,22 @@
 One call answers every motion question of a state at once, as :class:`MotionTables`: the base's
 floor distances, which reaches stay on the table, which objects each reach sweeps, where an object
 can be put down, and every object's **negative goal region** (the cells its grasps would sweep).
-``backend="jax"`` computes the same arrays with :mod:`ppp_jax.kernels.tabletop`; the two agree
-exactly. The helpers below read grasps, placements and base paths off the tables.
+``backend="jax"`` computes the same arrays with :mod:`.motion_jax`; the two agree exactly. The helpers below read grasps, placements and base paths off the tables.
 """
 
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..registry import BackendEntry, BackendRegistry
+
 #: Floor distance of a cell the base cannot reach.
 from ..vocab import INF
 from .world import FLOOR, TABLE, VECTORS, Cell, Reach, Scene, State, inside
-
-#: The motion level's backends, fastest on a CPU first: the scenes are small (14x20), so JAX's
-#: dispatch costs more than NumPy's work there (a 40-object scene: 1.6 s on the reference, 6.2 s
-#: on JAX, one CPU core each).
-BACKENDS = ("reference", "jax")
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,16 +82,8 @@ class MotionTables:
 
 def motion_tables(scene: Scene, state: State, backend: str = "reference") -> MotionTables:
     """The :class:`MotionTables` of ``state`` (the held object is on no cell)."""
-    occupant = state.occupant(scene.shape)
-    if backend == "jax":
-        from ..kernels import tabletop as kernel
-
-        return MotionTables(
-            **kernel.motion_tables(scene.kinds, occupant, state.base, scene.reach, len(scene.objects))
-        )
-    if backend != "reference":
-        raise ValueError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
-    return reference_tables(scene.kinds, occupant, state.base, scene.reach, len(scene.objects))
+    tables = BACKENDS.get(backend)
+    return tables(scene.kinds, state.occupant(scene.shape), state.base, scene.reach, len(scene.objects))
 
 
 def reference_tables(kinds: np.ndarray, occupant: np.ndarray, base: Cell, reach: int, n: int) -> MotionTables:
@@ -128,6 +117,22 @@ def reference_tables(kinds: np.ndarray, occupant: np.ndarray, base: Cell, reach:
                     for m in range(1, k):
                         ngr[i, r - m * dr, c - m * dc] = True
     return MotionTables(distance, valid, obstructs, placeable, ngr)
+
+
+def _jax_tables() -> Callable[..., MotionTables]:
+    from . import motion_jax
+
+    return lambda *args: MotionTables(**motion_jax.motion_tables(*args))
+
+
+#: The motion level's backends, fastest on a CPU first: the scenes are small (14x20), so JAX's
+#: dispatch costs more than NumPy's work there (a 40-object scene: 1.6 s on the reference, 6.2 s
+#: on JAX, one CPU core each). Each builds the function ``(kinds, occupant, base, reach, n) ->
+#: MotionTables``; a sequence of their names (``backend=auto`` resolves among these only).
+BACKENDS = BackendRegistry(
+    "tabletop",
+    (BackendEntry("reference", lambda: reference_tables), BackendEntry("jax", _jax_tables, module="jax")),
+)
 
 
 def floor_distances(floor: np.ndarray, start: Cell) -> np.ndarray:

@@ -7,6 +7,10 @@ reaches, swept objects, placements and negative goal regions by shifts over stat
 padded with wall cells up to a multiple of :data:`GRID_QUANTUM` and the object axis up to one of
 :data:`OBJECT_SIZES`, so a sweep over scenes compiles once per padded size (and reach). Padding is
 exact: a wall cell is neither floor nor table, just like the outside of the grid.
+
+The tabletop world's own kernel, beside the world it reads (under ``kernels/`` it lifted ``kernels/``
+above ``tabletop/``); it is jitted through :func:`ppp_jax.kernels.batch.jit_kernel`, the one place
+that jits, and counted in its one trace counter.
 """
 
 from __future__ import annotations
@@ -16,14 +20,14 @@ import jax.numpy as jnp
 import numpy as np
 from jax import Array
 
-from ..tabletop.world import FLOOR, TABLE, VECTORS, WALL, Cell
+from ..kernels.batch import KernelTraces, jit_kernel
 from ..vocab import INF
-from .batch import KernelTraces, jit_kernel
+from .world import FLOOR, TABLE, VECTORS, WALL, Cell
 
 GRID_QUANTUM = 8
 OBJECT_SIZES = (8, 16, 32, 64, 128, 256)
 #: How often the kernel was traced, per ``(padded H, padded W, reach, padded N)`` (its share of the
-#: one counter :data:`~.batch.TRACES`).
+#: one counter :data:`ppp_jax.kernels.batch.TRACES`).
 TRACES = KernelTraces("motion_tables")
 
 
