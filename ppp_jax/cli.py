@@ -12,7 +12,6 @@ from typing import NoReturn
 
 from . import kernels
 from .errors import InputError
-from .queries import MAX_COST
 
 EXIT_OK, EXIT_NO, EXIT_BAD_INPUT = 0, 1, 2
 #: The sweep app (``experiments/sweep.py``): it ran, but its records hold error rows.
@@ -155,33 +154,17 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     from . import configs, io
     from .planners import plan_problem
+    from .planners.options import PlannerOptions
     from .progress import PIECE, CountingBackend, Progress
 
     configs.output_file(args.out, "--out")
     configs.output_file(args.gif, "--gif")
-    costs, limit = _costs(args), configs.limit(args.limit)
-    eps = configs.float_in(args.eps, "--eps", 0)
-    state_budget = configs.int_in(args.state_budget, "--state-budget", 1)
-    time_budget = (
-        None if args.time_budget is None else configs.float_in(args.time_budget, "--time-budget", 1e-3)
-    )
+    options = PlannerOptions.from_args(args).checked()
     problem = _load(args)
-    from .planners.run import check_arguments, time_limit
+    from .planners.run import checked_options, time_limit
 
     try:  # every refusal before the header line, so an error stays one line
-        check_arguments(
-            problem,
-            args.planner,
-            limit,
-            eps,
-            args.contacts,
-            args.k,
-            args.perturbation_budget,
-            args.node_budget,
-            time_budget,
-            state_budget,
-            args.assignments,
-        )
+        options = checked_options(problem, args.planner, options)
     except InputError as err:
         raise InputError(
             err.message,
@@ -192,31 +175,13 @@ def cmd_plan(args: argparse.Namespace) -> int:
         ) from None
     show = args.progress or sys.stderr.isatty()
     backend = CountingBackend(
-        _backend(args, problem, args.planner, time_limit(args.planner, time_budget), costs),
+        _backend(args, problem, args.planner, time_limit(args.planner, options.time_budget), options.costs),
         piece=PIECE if show else None,
     )
     t0 = time.perf_counter()
     try:
         with Progress(backend) if show else nullcontext():
-            result = plan_problem(
-                problem,
-                planner=args.planner,
-                backend=backend,
-                costs=costs,
-                limit=limit,
-                null_graph=args.null_graph,
-                eps=eps,
-                state_budget=state_budget,
-                contacts=args.contacts,
-                dead_ends=args.dead_ends,
-                learn=args.learn,
-                k=configs.int_in(args.k, "--k", 1),
-                perturbation_budget=configs.int_in(args.perturbation_budget, "--perturbation-budget", 1),
-                node_budget=configs.int_in(args.node_budget, "--node-budget", 1),
-                time_budget=time_budget,
-                assignments=configs.int_in(args.assignments, "--assignments", 1),
-                anytime=args.anytime,
-            )
+            result = plan_problem(problem, args.planner, backend, options)
     except InputError as err:  # the planners name the problem; the user knows the file
         if err.source != problem.name:
             raise
@@ -292,9 +257,10 @@ def _grid(text: str) -> tuple[int, int]:
 
 
 def _costs(args: argparse.Namespace):
-    from . import configs
+    """The step costs of ``--transit-cost`` and ``--push-cost``, checked."""
+    from .planners.options import PlannerOptions
 
-    return configs.costs(args.transit_cost, args.push_cost)
+    return PlannerOptions.from_args(args).checked().costs
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -359,113 +325,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="write the plan JSON here")
     p.add_argument("--gif", help="write an animation of the plan")
     from .planners import PLANNERS
-    from .planners.assignment import DEFAULT_ASSIGNMENTS
-    from .planners.elplan import DEFAULT_EPS
-    from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
-    from .planners.exact import DEFAULT_STATE_BUDGET
-    from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS, DEFAULT_LEARN
-    from .planners.sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET
-    from .vocab import CONTACTS_MODES
+    from .planners.options import DEFAULT_PLANNER, add_arguments
+    from .planners.registry import described
 
-    p.add_argument(
-        "--planner",
-        choices=PLANNERS,
-        default="elplan",
-        help="elplan (default): perturb if the precedence graph has a cycle, then LPLAN; "
-        "elplan-k: a bounded search over perturbations (LP_eps^k), then LPLAN; "
-        "lplan: precedence-guided search of push orders; flat: one fixed order; "
-        "exact: optimal search of the full composite space (tiny problems); "
-        "basic: PPP's one-movable planner; sequential: complete search of macro pushes; "
-        "auto: elplan, then elplan-k, then sequential (within --time-budget and --node-budget)",
-    )
+    p.add_argument("--planner", choices=PLANNERS, default=DEFAULT_PLANNER, help=described(DEFAULT_PLANNER))
     backend_arg(p)
-    p.add_argument("--limit", type=int, default=None, help="Plan() call limit (default n**3)")
-    p.add_argument(
-        "--null-graph",
-        action="store_true",
-        help="search without the precedence graph (every movable allowed at every level)",
-    )
-    p.add_argument(
-        "--eps",
-        type=float,
-        default=DEFAULT_EPS,
-        help=f"ELPLAN's perturbation radius in cells, Euclidean on anchors (default {DEFAULT_EPS:g})",
-    )
-    p.add_argument(
-        "--state-budget",
-        type=int,
-        default=DEFAULT_STATE_BUDGET,
-        help=f"the exact planner refuses problems with more estimated states (default {DEFAULT_STATE_BUDGET})",
-    )
-    p.add_argument(
-        "--transit-cost", type=int, default=1, help=f"cost of a transit step, 1..{MAX_COST} (default 1)"
-    )
+    add_arguments(p)
     p.add_argument(
         "--progress",
         action="store_true",
         help="print a progress line on stderr every 2 s (default: only when stderr is a terminal)",
-    )
-    p.add_argument(
-        "--push-cost", type=int, default=1, help=f"cost of a pushing step, 1..{MAX_COST} (default 1)"
-    )
-    p.add_argument(
-        "--contacts",
-        choices=CONTACTS_MODES,
-        default=DEFAULT_CONTACTS,
-        help=f"Plan()'s contacts (default {DEFAULT_CONTACTS}): components: one recursion per "
-        "free-space component; all: every reachable contact; literal: the paper's pseudo-code",
-    )
-    p.add_argument(
-        "--dead-ends",
-        action=argparse.BooleanOptionalAction,
-        default=DEFAULT_DEAD_ENDS,
-        help="memoize Plan() nodes whose subtree failed (beyond the paper)",
-    )
-    p.add_argument(
-        "--learn",
-        action=argparse.BooleanOptionalAction,
-        default=DEFAULT_LEARN,
-        help="lplan/elplan/elplan-k: learn ordering constraints from Plan()'s failures, with restarts "
-        "and proofs that no linear plan exists (beyond the paper; auto always learns)",
-    )
-    p.add_argument(
-        "--assignments",
-        type=int,
-        default=DEFAULT_ASSIGNMENTS,
-        help="lplan/elplan on interchangeable movables: goal assignments tried, in order of the "
-        f"assignment bound (default {DEFAULT_ASSIGNMENTS})",
-    )
-    p.add_argument(
-        "--anytime",
-        action="store_true",
-        help="sequential/auto: after a plan, search on for cheaper ones within the budgets and return "
-        "the cheapest (with a lower bound on the cost)",
-    )
-    p.add_argument(
-        "--node-budget",
-        type=int,
-        default=DEFAULT_NODE_BUDGET,
-        help=f"sequential/auto: composite states expanded before giving up (default {DEFAULT_NODE_BUDGET})",
-    )
-    p.add_argument(
-        "--time-budget",
-        type=float,
-        default=None,
-        metavar="SECONDS",
-        help=f"wall seconds before any planner gives up with status limit (default: "
-        f"{DEFAULT_TIME_BUDGET:g} for sequential and auto, none for the others)",
-    )
-    p.add_argument(
-        "--k",
-        type=int,
-        default=DEFAULT_K,
-        help=f"elplan-k: how many times one movable may be perturbed (default {DEFAULT_K})",
-    )
-    p.add_argument(
-        "--perturbation-budget",
-        type=int,
-        default=DEFAULT_BUDGET,
-        help=f"elplan-k: perturbation nodes searched before giving up (default {DEFAULT_BUDGET})",
     )
 
     p = add("validate", cmd_validate, "replay a plan in the simulator; exit 0 if it reaches the goal")
@@ -496,12 +365,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--backend", choices=("jax", "numba", "all"), default="jax", help="which kernels (default jax)"
     )
-    p.add_argument(
-        "--transit-cost", type=int, default=1, help=f"cost of a transit step, 1..{MAX_COST} (default 1)"
-    )
-    p.add_argument(
-        "--push-cost", type=int, default=1, help=f"cost of a pushing step, 1..{MAX_COST} (default 1)"
-    )
+    add_arguments(p, ("transit_cost", "push_cost"))
 
     from .tables import add_tables_parser
 

@@ -78,7 +78,7 @@ def test_assignments_come_cheapest_first_each_once_and_skip_unreachable_pairs():
 
 def test_the_assignment_cap_is_checked():
     p = parse_xsb(NONE, "none.xsb")[0]
-    with pytest.raises(InputError, match="positive integer"):
+    with pytest.raises(InputError, match=r"^--assignments: must be an integer >= 1, got 0$"):
         plan_problem(p, "lplan", assignments=0)
 
 

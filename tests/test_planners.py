@@ -297,7 +297,7 @@ def test_an_unexpected_exception_becomes_status_error():
 def test_bad_arguments_are_input_errors():
     with pytest.raises(InputError, match="one movable"):
         plan_problem(problem("flat"), "basic")
-    with pytest.raises(InputError, match="at least 1"):
+    with pytest.raises(InputError, match="--limit: must be an integer >= 1, got 0"):
         plan_problem(problem("flat"), "lplan", limit=0)
 
 

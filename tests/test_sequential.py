@@ -13,6 +13,7 @@ from ppp_jax.cli import main
 from ppp_jax.errors import InputError
 from ppp_jax.io import format_xsb, load_problem, parse_xsb
 from ppp_jax.planners import plan_problem
+from ppp_jax.planners.options import MIN_TIME_BUDGET
 from ppp_jax.planners.sequential import SearchStats, components, estimates, plan_sequential, push_distances
 from ppp_jax.queries import Costs
 from ppp_jax.simulate import replay
@@ -79,11 +80,11 @@ def test_budgets_end_the_search_with_limit():
     assert (
         result.status == "limit" and "node budget of 1" in result.reason and result.counters["expanded"] == 1
     )
-    result = plan_problem(p, "sequential", time_budget=1e-9)
+    result = plan_problem(p, "sequential", time_budget=MIN_TIME_BUDGET)  # the least one accepted
     assert result.status == "limit" and "time budget" in result.reason
-    with pytest.raises(InputError, match="node budget"):
+    with pytest.raises(InputError, match="--node-budget: must be an integer >= 1"):
         plan_problem(p, "sequential", node_budget=0)
-    with pytest.raises(InputError, match="time budget"):
+    with pytest.raises(InputError, match="--time-budget: must be a number >= 0.001"):
         plan_problem(p, "auto", time_budget=0)
 
 
