@@ -130,15 +130,10 @@ class Option:
 
 
 def option(default: Any, rule: Rule, help: str | None, *, sweep: bool = True, metavar: str | None = None):
-    """A :class:`PlannerOptions` field: its default and its :class:`Option`."""
-    return field(default=default, metadata={"option": Option(rule, help, sweep, metavar)})
-
-
-def _time_help() -> str:
-    return (
-        f"wall seconds before any planner gives up with status limit (default: {DEFAULT_TIME_BUDGET:g} for "
-        "sequential and auto, none for the others)"
-    )
+    """A :class:`PlannerOptions` field: its default and its :class:`Option` (``{default}`` in
+    ``help`` reads the default)."""
+    text = None if help is None else help.format(default=default)
+    return field(default=default, metadata={"option": Option(rule, text, sweep, metavar)})
 
 
 @dataclass(frozen=True)
@@ -156,24 +151,24 @@ class PlannerOptions:
     eps: float = option(
         DEFAULT_EPS,
         Number(0),
-        f"ELPLAN's perturbation radius in cells, Euclidean on anchors (default {DEFAULT_EPS:g})",
+        "ELPLAN's perturbation radius in cells, Euclidean on anchors (default {default:g})",
     )
     state_budget: int = option(
         DEFAULT_STATE_BUDGET,
         Integer(1),
-        f"the exact planner refuses problems with more estimated states (default {DEFAULT_STATE_BUDGET})",
+        "the exact planner refuses problems with more estimated states (default {default})",
         sweep=False,  # a sweep's exact labels have their own: experiment.exact_budget
     )
     transit_cost: int = option(
-        Costs().transit, Integer(1, MAX_COST), f"cost of a transit step, 1..{MAX_COST} (default 1)"
+        Costs().transit, Integer(1, MAX_COST), f"cost of a transit step, 1..{MAX_COST} (default {{default}})"
     )
     push_cost: int = option(
-        Costs().push, Integer(1, MAX_COST), f"cost of a pushing step, 1..{MAX_COST} (default 1)"
+        Costs().push, Integer(1, MAX_COST), f"cost of a pushing step, 1..{MAX_COST} (default {{default}})"
     )
     contacts: ContactsMode = option(
         DEFAULT_CONTACTS,
         Choice(CONTACTS_MODES),
-        f"Plan()'s contacts (default {DEFAULT_CONTACTS}): components: one recursion per "
+        "Plan()'s contacts (default {default}): components: one recursion per "
         "free-space component; all: every reachable contact; literal: the paper's pseudo-code",
     )
     dead_ends: bool = option(
@@ -193,7 +188,7 @@ class PlannerOptions:
         DEFAULT_ASSIGNMENTS,
         Integer(1),
         "lplan/elplan on interchangeable movables: goal assignments tried, in order of the "
-        f"assignment bound (default {DEFAULT_ASSIGNMENTS})",
+        "assignment bound (default {default})",
         sweep=False,
     )
     anytime: bool = option(
@@ -204,21 +199,25 @@ class PlannerOptions:
         sweep=False,
     )
     k: int = option(
-        DEFAULT_K, Integer(1), f"elplan-k: how many times one movable may be perturbed (default {DEFAULT_K})"
+        DEFAULT_K, Integer(1), "elplan-k: how many times one movable may be perturbed (default {default})"
     )
     perturbation_budget: int = option(
         DEFAULT_BUDGET,
         Integer(1),
-        f"elplan-k: perturbation nodes searched before giving up (default {DEFAULT_BUDGET})",
+        "elplan-k: perturbation nodes searched before giving up (default {default})",
     )
     node_budget: int = option(
         DEFAULT_NODE_BUDGET,
         Integer(1),
-        f"sequential/auto: composite states expanded before giving up (default {DEFAULT_NODE_BUDGET})",
+        "sequential/auto: composite states expanded before giving up (default {default})",
     )
     #: None: the planner's default (:func:`~ppp_jax.planners.run.time_limit`)
     time_budget: float | None = option(
-        None, Number(MIN_TIME_BUDGET, optional=True), _time_help(), metavar="SECONDS"
+        None,
+        Number(MIN_TIME_BUDGET, optional=True),
+        f"wall seconds before any planner gives up with status limit (default: {DEFAULT_TIME_BUDGET:g} "
+        "for sequential and auto, none for the others)",
+        metavar="SECONDS",
     )
 
     @property
