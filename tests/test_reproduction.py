@@ -14,6 +14,7 @@ import pytest
 
 from ppp_jax import experiment, records, tables
 from ppp_jax.budget import default_backend
+from ppp_jax.errors import InputError
 from ppp_jax.generate import GeneratorConfig, dead_start, random_problem
 from ppp_jax.io import load_problem, parse_text
 from ppp_jax.planners import plan_problem
@@ -67,7 +68,7 @@ def test_select_ties_nearest_random_best():
     assert (first.status, first.moves, first.counters) == (second.status, second.moves, second.counters)
     best = plan_problem(p, "elplan", backend, contacts="literal", select="best")
     assert best.status == "solved" and replay(p, best.moves).ok and best.problem_class == "eps-linear"
-    with pytest.raises(Exception, match="select must be one of nearest, random, best"):
+    with pytest.raises(InputError, match=r"^select: must be one of nearest, random, best, got 'first'$"):
         plan_problem(p, "elplan", backend, select="first")
 
 
