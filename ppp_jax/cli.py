@@ -61,13 +61,14 @@ def _backend(
 def _time_note(args: argparse.Namespace, problem) -> str:
     """What bounds the plan's time, in words (the header of ``plan``)."""
     from .planners.lplan import call_limit
+    from .planners.registry import REGISTRY
     from .planners.run import time_limit
 
     seconds = time_limit(args.planner, args.time_budget)
     text = f"planner {args.planner}, " + (
         f"time budget {seconds:g} s" if seconds is not None else "no time budget"
     )
-    if args.planner in ("elplan", "lplan", "elplan-k") and seconds is None:
+    if REGISTRY[args.planner].call_limited and seconds is None:
         text += f" (Plan() call limit {call_limit(problem, args.limit):,})"
     return text
 

@@ -425,9 +425,9 @@ def _flat_solves(problem: Problem, backend) -> bool:
     verdict = flat_verdict(problem, backend)
     if verdict is not None:
         return verdict
-    from .planners import plan_problem
+    from .planners.flat import plan_flat  # the flat planner alone, not the front door (which reads configs)
 
-    return plan_problem(problem, planner="flat", backend=backend).status == "solved"
+    return plan_flat(problem, backend).status == "solved"
 
 
 def flat_verdict(problem: Problem, backend) -> bool | None:

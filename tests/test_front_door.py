@@ -139,6 +139,7 @@ def test_the_registry_lists_every_planner_with_its_push_rules():
     )
     assert all(e.name == name and e.description for name, e in REGISTRY.items())
     assert {name for name, e in REGISTRY.items() if e.check is not None} == {"exact", "basic"}
+    assert tuple(name for name, e in REGISTRY.items() if e.call_limited) == SINGLE_PUSH_PLANNERS
     with pytest.raises(ValueError, match="unknown planner 'best': expected one of elplan, elplan-k"):
         plan_problem(problem("flat"), "best")
 
@@ -203,3 +204,18 @@ def test_a_backend_name_means_one_backend_kind_in_every_world():
     assert toy.get("reference") is toy.get("reference")  # built once a process
     with pytest.raises(ValueError, match="unknown backend 'jax': expected one of reference"):
         toy.get("jax")
+
+
+def test_the_backends_import_their_protocol_not_the_switch_that_builds_them():
+    """No import cycle in the backend wing: ``backends`` builds the jax and numba backends, so their
+    packages import :mod:`ppp_jax.backend_base`, never :mod:`ppp_jax.backends` (local imports too)."""
+    import ast
+
+    root = Path(__file__).resolve().parent.parent / "ppp_jax"
+    for package in ("kernels", "numba_kernels"):
+        for path in sorted((root / package).glob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, ast.ImportFrom):
+                    target = node.module if node.level != 2 else f"ppp_jax.{node.module}"
+                    names = {f"{target}.{a.name}" for a in node.names} | {target}
+                    assert "ppp_jax.backends" not in names, f"{path.name}: imports ppp_jax.backends"

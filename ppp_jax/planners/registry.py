@@ -39,6 +39,8 @@ class PlannerEntry:
     pushes: tuple[PushRule, ...] = PUSH_RULES
     #: whether it has a time budget when none is given (:data:`~.sequential.DEFAULT_TIME_BUDGET`)
     timed: bool = False
+    #: whether it stops at the Plan() call limit (``limit``, :func:`~.lplan.call_limit`)
+    call_limited: bool = False
     #: its own refusals of a problem (InputError), before any search
     check: Callable[[Problem, PlannerOptions], None] | None = None
 
@@ -93,14 +95,23 @@ def _auto(problem: Problem, be: Backend, o: PlannerOptions, seconds: float | Non
 
 SINGLE: tuple[PushRule, ...] = ("single",)
 _ENTRIES = (
-    PlannerEntry("elplan", _elplan, "perturb if the precedence graph has a cycle, then LPLAN", pushes=SINGLE),
+    PlannerEntry(
+        "elplan",
+        _elplan,
+        "perturb if the precedence graph has a cycle, then LPLAN",
+        pushes=SINGLE,
+        call_limited=True,
+    ),
     PlannerEntry(
         "elplan-k",
         whole(_elplan_k),
         "a bounded search over perturbations (LP_eps^k), then LPLAN",
         pushes=SINGLE,
+        call_limited=True,
     ),
-    PlannerEntry("lplan", _lplan, "precedence-guided search of push orders", pushes=SINGLE),
+    PlannerEntry(
+        "lplan", _lplan, "precedence-guided search of push orders", pushes=SINGLE, call_limited=True
+    ),
     # SP^1 pushes are legal under both rules
     PlannerEntry("flat", whole(lambda p, be, o, s: plan_flat(p, be, o.costs)), "one fixed order"),
     PlannerEntry(
