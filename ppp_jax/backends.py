@@ -13,8 +13,8 @@ import numpy as np
 
 from . import reference
 from .backend_base import QUERY_METHODS, Backend, BackendBase
+from .backend_registry import BackendEntry, BackendRegistry
 from .queries import Costs, CPath, PushQuery
-from .registry import BackendEntry, BackendRegistry
 from .world import Cell
 
 __all__ = [

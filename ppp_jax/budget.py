@@ -18,9 +18,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .backend_registry import needs
 from .backends import BACKENDS
 from .errors import InputError
-from .registry import needs
 from .world import Problem
 
 MIB = 1 << 20

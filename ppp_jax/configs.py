@@ -105,10 +105,10 @@ def output_file(path: str | os.PathLike | None, key: str) -> None:
 
 def backend(name: object, supported: Sequence[str], key: str = "backend.name") -> str:
     """The backend ``name`` stands for among a world's ``supported`` ones (its
-    :class:`~ppp_jax.registry.BackendRegistry`, or their names; ``auto``: the fastest installed here,
-    :func:`ppp_jax.budget.default_backend`), installed; else InputError naming ``key``."""
+    :class:`~ppp_jax.backend_registry.BackendRegistry`, or their names; ``auto``: the fastest
+    installed here, :func:`ppp_jax.budget.default_backend`), installed; else InputError naming ``key``."""
+    from .backend_registry import needs
     from .budget import default_backend, installed
-    from .registry import needs
 
     if name == "auto":
         return default_backend(supported)

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from ppp_jax import budget, configs
+from ppp_jax.backend_registry import BackendEntry, BackendRegistry
 from ppp_jax.backends import BACKENDS, get_backend
 from ppp_jax.cli import build_parser
 from ppp_jax.errors import InputError
@@ -26,7 +27,6 @@ from ppp_jax.planners.run import SINGLE_PUSH_PLANNERS, TIMED_BY_DEFAULT, plan_st
 from ppp_jax.planners.scheduler import drive
 from ppp_jax.planners.sequential import DEFAULT_NODE_BUDGET
 from ppp_jax.queries import Costs
-from ppp_jax.registry import BackendEntry, BackendRegistry
 from ppp_jax.simulate import replay
 from ppp_jax.tabletop.motion import BACKENDS as TABLETOP
 

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..registry import BackendEntry, BackendRegistry
+from ..backend_registry import BackendEntry, BackendRegistry
 
 #: Floor distance of a cell the base cannot reach.
 from ..vocab import INF
