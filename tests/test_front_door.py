@@ -219,3 +219,34 @@ def test_the_backends_import_their_protocol_not_the_switch_that_builds_them():
                     target = node.module if node.level != 2 else f"ppp_jax.{node.module}"
                     names = {f"{target}.{a.name}" for a in node.names} | {target}
                     assert "ppp_jax.backends" not in names, f"{path.name}: imports ppp_jax.backends"
+
+
+#: The sweep's planner keys (the schema less ``name``).
+SWEEP_KEYS = [f.name for f in dataclasses.fields(planner_schema())][1:]
+
+
+@pytest.mark.parametrize(
+    "name", ["limit", "eps", "transit_cost", "push_cost", "contacts", "select", "k", "node_budget"]
+)
+def test_a_sweep_and_the_options_refuse_a_bad_planner_value_with_one_message(name, tmp_path):
+    from .test_configs import composed, edited
+
+    value = BAD[name][0]  # of the type the schema takes (others are refused by the schema first)
+    cfg = edited(composed(), out_dir=str(tmp_path / "rec"), **{f"planner__{name}": value})
+    with pytest.raises(InputError) as sweep:
+        configs.validate(cfg)
+    with pytest.raises(InputError) as ours:
+        PlannerOptions.from_config(configs.normalize({"planner": cfg["planner"]})["planner"]).checked(
+            "config"
+        )
+    assert str(sweep.value) == str(ours.value) and str(ours.value).startswith(f"planner.{name}: ")
+
+
+@pytest.mark.parametrize("experiment", ["default", "paper_tables", "paper_sensitivity"])
+def test_every_planner_config_gives_checked_options(experiment):
+    from .test_configs import composed, options
+
+    for planner in options("planner"):
+        cfg = composed(f"experiment={experiment}", f"planner={planner}")["planner"]
+        checked = PlannerOptions.from_config(cfg).checked("config")
+        assert {k: getattr(checked, k) for k in SWEEP_KEYS} == {k: cfg[k] for k in SWEEP_KEYS}
