@@ -32,7 +32,8 @@ from .sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET, Budget
 
 #: The planner a call, a ``ppp-jax plan`` and a sweep use when none is named.
 DEFAULT_PLANNER = "elplan"
-#: The least time budget accepted (seconds): below it no planner can even start.
+#: The least time budget accepted (seconds): the CLI's and the sweep's rule, the library's too
+#: since issue 25 (before, any positive number).
 MIN_TIME_BUDGET = 1e-3
 #: How :meth:`PlannerOptions.checked` names a bad value: by its CLI flag (``--eps``; an option
 #: without one by its name) or by its sweep config key (``planner.eps``).
