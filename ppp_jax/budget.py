@@ -18,13 +18,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .backend_registry import needs
 from .backends import BACKENDS
 from .errors import InputError
 from .world import Problem
 
 MIB = 1 << 20
-#: The module each backend needs (the reference needs nothing beyond the dependencies).
-MODULES = {"numba": "numba", "jax": "jax", "reference": None}
 #: Resident memory of a plan process before its queries: the interpreter, NumPy, SciPy and the
 #: planners; numba's compiled kernels; JAX's runtime and its compiled programs. Measured: a 12x16
 #: problem peaks at 166 / 267 MiB (reference / numba), a 32x32 one with 8 movables at 270 MiB on
@@ -171,8 +170,8 @@ def estimate(
 
 
 def installed(backend: str) -> bool:
-    """Whether ``backend``'s module can be imported (found without importing it)."""
-    module = MODULES.get(backend)
+    """Whether ``backend``'s module (its registry entry's) can be imported (found without importing it)."""
+    module = needs(backend)[0]
     return module is None or available(module)
 
 
@@ -204,15 +203,18 @@ def default_backend(supported: Sequence[str] = BACKENDS) -> str:
 
 
 def resolve_backend(name: str, supported: Sequence[str], key: str = "backend.name") -> str:
-    """The backend ``name`` stands for among a world's ``supported`` ones (``auto``: the fastest
+    """The backend ``name`` stands for among a world's ``supported`` ones (its
+    :class:`~ppp_jax.backend_registry.BackendRegistry`, or their names; ``auto``: the fastest
     installed here, :func:`default_backend`), installed; else InputError naming ``key``."""
+    from .backend_registry import needs
     from .configs import one_of
 
     if name == "auto":
         return default_backend(supported)
     name = one_of(name, key, supported)
     if not installed(name):
-        raise InputError(f"the {name} backend is not installed here (pip install '.[{name}]')", key)
+        extra = needs(name)[1] or name
+        raise InputError(f"the {name} backend is not installed here (pip install '.[{extra}]')", key)
     return name
 
 

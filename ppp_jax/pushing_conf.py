@@ -16,11 +16,11 @@ from typing import Any
 
 from .configs import ExperimentConf
 from .generate import LATE_DEFAULTS, GeneratorConfig
-from .planners.elplan import DEFAULT_EPS, DEFAULT_SELECT
-from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
+from .planners.elplan import DEFAULT_SELECT
 from .planners.exact import DEFAULT_STATE_BUDGET
-from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS, DEFAULT_LEARN
-from .planners.sequential import DEFAULT_NODE_BUDGET, DEFAULT_TIME_BUDGET
+from .planners.lplan import DEFAULT_LEARN
+from .planners.options import planner_schema
+from .planners.sequential import DEFAULT_TIME_BUDGET
 from .vocab import PAPER_NS
 
 KIND = "ppp"
@@ -59,31 +59,10 @@ class GeneratorConf:
     reject_dead_starts: bool = _generator_default("reject_dead_starts")
 
 
-@dataclass
-class PlannerConf:
-    name: str = "elplan"
-    #: Plan() calls per problem; None = n**3 (our reading of the paper)
-    limit: int | None = None
-    #: ELPLAN's perturbation radius in cells (3 robot diameters), Euclidean on anchors
-    eps: float = DEFAULT_EPS
-    transit_cost: int = 1
-    push_cost: int = 1
-    contacts: str = DEFAULT_CONTACTS
-    #: memoize Plan() nodes whose whole subtree failed (beyond the paper)
-    dead_ends: bool = DEFAULT_DEAD_ENDS
-    #: learn ordering constraints from Plan()'s failures, restarts, no-linear-plan proofs (beyond the paper)
-    learn: bool = DEFAULT_LEARN
-    #: ELPLAN's Select() tie-break: nearest (paper mode's), random (seeded) or best (every tie, an upper bound)
-    select: str = DEFAULT_SELECT
-    #: ELPLAN-k: perturbations of one movable, and perturbation nodes per problem
-    k: int = DEFAULT_K
-    perturbation_budget: int = DEFAULT_BUDGET
-    #: sequential and auto: states expanded per problem
-    node_budget: int = DEFAULT_NODE_BUDGET
-    #: wall seconds per problem (on its own clock) before any planner gives up with limit; None: the
-    #: planner's default, DEFAULT_TIME_BUDGET for sequential and auto, none for the others (their
-    #: records then do not depend on the machine's speed); hashed as DEFAULT_TIME_BUDGET when None
-    time_budget: float | None = None
+#: ``planner``: its name and the sweep options of :class:`~ppp_jax.planners.options.PlannerOptions`
+#: (each option's default, check and help are written there once).
+PlannerConf = planner_schema()
+PlannerConf.__module__ = __name__  # found here by name: the joblib launcher pickles the config
 
 
 @dataclass

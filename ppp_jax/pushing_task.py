@@ -34,14 +34,11 @@ from .generate import (
     random_problem,
     rooms_and_corridors,
 )
-from .planners.elplan import DEFAULT_EPS
-from .planners.elplan_k import DEFAULT_BUDGET, DEFAULT_K
 from .planners.exact import DEFAULT_STATE_BUDGET
+from .planners.options import PlannerOptions
 from .planners.result import PlanResult
 from .planners.run import plan_steps
 from .planners.scheduler import Finished, Steps, schedule
-from .planners.sequential import DEFAULT_NODE_BUDGET
-from .queries import Costs
 from .simulate import replay
 from .task import Rows
 from .vocab import PAPER_NS
@@ -298,22 +295,11 @@ def _limit(problem: Problem, cfg: dict) -> int:
 
 
 def _plan_search(problem: Problem, mode: str, cfg: dict, backend_name: str) -> Steps[PlanResult]:
-    """The resumable search planning ``problem`` in ``mode`` with the config's planner."""
-    planner = cfg["planner"]
-    costs = Costs(int(planner.get("transit_cost", 1)), int(planner.get("push_cost", 1)))
+    """The resumable search planning ``problem`` in ``mode`` with the config's planner and options."""
+    options = PlannerOptions.from_config(cfg["planner"])
+    limit = _limit(problem, cfg)
     return plan_steps(
-        problem,
-        planner["name"],
-        backend_name,
-        costs=costs,
-        limit=_limit(problem, cfg),
-        null_graph=(mode == "null"),
-        eps=float(planner.get("eps", DEFAULT_EPS)),
-        k=int(planner.get("k", DEFAULT_K)),
-        perturbation_budget=int(planner.get("perturbation_budget", DEFAULT_BUDGET)),
-        node_budget=int(planner.get("node_budget", DEFAULT_NODE_BUDGET)),
-        time_budget=planner.get("time_budget"),
-        **_search_options(planner),
+        problem, cfg["planner"]["name"], backend_name, options, limit=limit, null_graph=mode == "null"
     )
 
 
@@ -350,15 +336,8 @@ def _result_row(problem: Problem, done: Finished[PlanResult]) -> dict:
 def _search_options(planner: dict) -> dict:
     """The planner config's Plan() options (``contacts``, ``dead_ends``, ``learn``) and ELPLAN's
     Select() tie-break (``select``), defaults filled in (record columns of the same names)."""
-    from .planners.elplan import DEFAULT_SELECT
-    from .planners.lplan import DEFAULT_CONTACTS, DEFAULT_DEAD_ENDS, DEFAULT_LEARN
-
-    return {
-        "contacts": str(planner.get("contacts") or DEFAULT_CONTACTS),
-        "dead_ends": bool(planner.get("dead_ends", DEFAULT_DEAD_ENDS)),
-        "learn": bool(planner.get("learn", DEFAULT_LEARN)),
-        "select": str(planner.get("select") or DEFAULT_SELECT),
-    }
+    options = PlannerOptions.from_config(planner)
+    return {k: getattr(options, k) for k in ("contacts", "dead_ends", "learn", "select")}
 
 
 def _exact_labels(problem: Problem, backend: Backend, cfg: dict) -> dict:
@@ -422,25 +401,14 @@ class PushingTask:
 
     def validate(self, cfg: dict) -> None:
         """What only this world checks in a sweep config: its planner and options, its generator."""
-        from .configs import float_in, int_in, limit, one_of
+        from .configs import int_in, one_of
         from .experiment import job_slices
         from .planners import PLANNERS
-        from .queries import costs
-        from .vocab import CONTACTS_MODES, SELECT_MODES
 
         planner = cfg["planner"]
         int_in(cfg["experiment"]["exact_budget"], "experiment.exact_budget", 1)
-        limit(planner["limit"], "planner.limit")
-        float_in(planner["eps"], "planner.eps", 0)
-        costs(planner["transit_cost"], planner["push_cost"], ("planner.transit_cost", "planner.push_cost"))
+        PlannerOptions.from_config(planner).checked("config")
         one_of(planner["name"], "planner.name", PLANNERS)
-        one_of(planner["contacts"], "planner.contacts", CONTACTS_MODES)
-        one_of(planner["select"], "planner.select", SELECT_MODES)
-        int_in(planner["k"], "planner.k", 1)
-        int_in(planner["perturbation_budget"], "planner.perturbation_budget", 1)
-        int_in(planner["node_budget"], "planner.node_budget", 1)
-        if planner["time_budget"] is not None:
-            float_in(planner["time_budget"], "planner.time_budget", 1e-3)
         for n in sorted({n for n, _ in job_slices(cfg)}):
             generator_config(cfg, n)
 
@@ -448,7 +416,6 @@ class PushingTask:
         """Compile the kernels the job's problems will need before the first one (once per process;
         :mod:`ppp_jax.warmup`): each n's grid bucket, the generator's shapes, the planner's costs."""
         from .experiment import job_slices
-        from .queries import costs
         from .warmup import warm
 
         backend = cfg["backend"]["name"]
@@ -460,7 +427,7 @@ class PushingTask:
         done = warm(
             {(g.height, g.width) for g in gens},
             shapes,
-            costs(planner.get("transit_cost", 1), planner.get("push_cost", 1)),
+            PlannerOptions.from_config(planner).costs,
             backend,
             report,
         )
