@@ -37,16 +37,7 @@ NUMBA_QUEUE_BYTES = 12
 #: Bit planes of ``(A, H, W/32)`` words the JAX cost-map kernels hold per query: 16 cost planes,
 #: the ring, masks and the decode (24: refitted after issue 21 on 32x32 to 128x128 maps).
 JAX_PLANES = 24
-#: Resident memory of a plan process before its queries: the interpreter, NumPy, SciPy and the
-#: planners; numba's compiled kernels; JAX's runtime and its compiled programs. Measured: a 12x16
-#: problem peaks at 166 / 267 MiB (reference / numba), a 32x32 one with 8 movables at 270 MiB on
-#: numba and 338 MiB on JAX; JAX's base rises with the grid (its programs for the bucket, compiling:
-#: 0.39-0.54 GiB at 48x48 and 64x64 with maps of 21 and 67 MiB), so its base is taken at 500 MiB.
-BASE = {
-    "reference": 200 * MIB,
-    "numba": 300 * MIB,
-    "jax": 500 * MIB,
-}  #: The sequential planner's open list and its maps of states, per second of its time budget (a
+#: The sequential planner's open list and its maps of states, per second of its time budget (a
 #: 32x32 map with 8 movables: 140 MiB in 10 s on numba).
 SEARCH_BYTES_PER_S = 16 * MIB
 #: The default budget: this share of the machine's (or the container's) memory.
