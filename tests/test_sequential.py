@@ -46,7 +46,7 @@ def test_sequential_agrees_with_the_exact_planner(seed):
     if seq.status == "solved":
         solved(seq, p)
     else:
-        assert "search space is exhausted" in seq.reason and seq.moves == ""
+        assert ("search space is exhausted" in seq.reason or "corral" in seq.reason) and seq.moves == ""
 
 
 def test_sequential_solves_what_elplan_cannot():

@@ -14,7 +14,8 @@ stage is skipped when no time is left.
 Under chain pushes (``pushes: chain``) only the sequential stage runs: the precedence-graph planners
 are SP^1-only. ELPLAN-k is also skipped when the start is dead by the sequential planner's pairwise test
 (:func:`~ppp_jax.planners.sequential.frozen_off_goal`: movables that block each other's every push,
-one off its goal), which the sequential stage then reports at once as ``unsolvable``.
+one off its goal) or, with ``corral``, by its corral test (:func:`~ppp_jax.planners.pruning.cornered_start`),
+which the sequential stage then reports at once as ``unsolvable``.
 :func:`stages` is the one place that lists them. The result is the
 solving stage's, with planner ``auto``, the counters and timings of every stage tried summed, the
 counter ``stage`` (the 1-based index in AUTO_STAGES of the stage whose result it is) and the facts
@@ -38,6 +39,7 @@ from .assignment import one_assignment
 from .elplan import DEFAULT_EPS, plan_elplan
 from .elplan_k import DEFAULT_BOUNDS, Bounds, plan_elplan_k
 from .lplan import DEFAULT_SEARCH, SearchOptions
+from .pruning import cornered_start
 from .result import PlanResult
 from .sequential import DEFAULT_BUDGET, Budget, frozen_off_goal, plan_sequential
 
@@ -61,8 +63,10 @@ def stages(
     options: SearchOptions = DEFAULT_SEARCH,
     bounds: Bounds = DEFAULT_BOUNDS,
     bound: bool = True,
+    corral: bool = True,
 ) -> tuple[Stage, ...]:
-    """The stages in AUTO_STAGES order; ``bound``: the sequential stage's assignment bound."""
+    """The stages in AUTO_STAGES order; ``bound`` and ``corral``: the sequential stage's assignment
+    bound and corral test."""
 
     learning = replace(options, learn=True)
 
@@ -79,7 +83,7 @@ def stages(
         )
 
     def sequential(problem: Problem, backend: Backend, costs: Costs, budget: Budget) -> PlanResult:
-        return plan_sequential(problem, backend, costs, budget, bound=bound)
+        return plan_sequential(problem, backend, costs, budget, bound=bound, corral=corral)
 
     return (Stage("elplan", elplan), Stage("elplan-k", elplan_k), Stage("sequential", sequential))
 
@@ -103,14 +107,16 @@ def plan_auto(
     options: SearchOptions = DEFAULT_SEARCH,
     bounds: Bounds = DEFAULT_BOUNDS,
     bound: bool = True,
+    corral: bool = True,
 ) -> PlanResult:
-    """The first stage's plan that solves ``problem``, or why none did (see the module docstring)."""
+    """The first stage's plan that solves ``problem``, or why none did (see the module docstring);
+    ``bound`` and ``corral`` as in :func:`~ppp_jax.planners.sequential.plan_sequential`."""
     deadline = time.perf_counter() + budget.seconds
     results: list[PlanResult] = []
     names: list[AutoStage] = []
     chain = problem.pushes == "chain"
-    dead = bool(frozen_off_goal(problem, problem.start.anchors))
-    for stage in stages(limit, eps, options, bounds, bound):
+    dead = bool(frozen_off_goal(problem, problem.start.anchors)) or (corral and bool(cornered_start(problem)))
+    for stage in stages(limit, eps, options, bounds, bound, corral):
         if chain and stage.name != "sequential":
             continue  # the precedence-graph planners are SP^1-only
         if dead and stage.name == "elplan-k":

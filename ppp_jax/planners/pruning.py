@@ -17,6 +17,7 @@ import numpy as np
 
 from ..vocab import INF
 from ..world import Cell, Config, Problem
+from .corral import Corrals, applies
 from .sequential import frozen_off_goal, goal_set, push_distances, pushed_shape
 
 #: How many pruned configurations a :class:`Pruner` keeps (for the soundness tests).
@@ -32,6 +33,17 @@ def live_anchors(problem: Problem, index: int) -> np.ndarray | None:
         return None
     shape = pushed_shape(problem, index)
     return np.any([push_distances(problem.walls, shape, g) < INF for g in goals], axis=0)
+
+
+def cornered_start(problem: Problem) -> list[int]:
+    """The movables of a dead corral at ``problem``'s start (:mod:`.corral`, with the
+    :func:`live_anchors` tables), empty when there is none or the test does not apply."""
+    if not applies(problem):
+        return []
+    n = len(problem.movables)
+    live = tuple(live_anchors(problem, i) for i in range(n))
+    goals = tuple(goal_set(problem, i) for i in range(n))
+    return Corrals(problem, live, goals).dead(problem.start.anchors, problem.robot_start)
 
 
 @dataclass

@@ -28,6 +28,7 @@ from ..simulate import InvalidMove, chained
 from ..vocab import DIR_VECTORS, ProblemClass
 from ..world import DIRECTIONS, Cell, Config, Problem, Shape, freeze, misplaced, occupancy, shifted
 from .assemble import Leg, Push, join, realize
+from .corral import Corrals, applies
 from .geometry import free_contacts, others, walk, walk_tree
 from .result import PlanResult, Segment, timed, zero_timings
 from .scheduler import NO_DEADLINE, Deadline
@@ -109,6 +110,7 @@ class SearchStats:
     plans_found: int = 0
     plan_g: int = 0
     lower_bound: int = 0
+    corral_searches: int = 0
 
     def as_dict(self) -> dict[str, int]:
         return {k: int(v) for k, v in self.__dict__.items()}
@@ -441,6 +443,8 @@ class Search:
     weight: float = DEFAULT_WEIGHT
     #: When the search gives up (looked at before each expansion and each movable's successors).
     deadline: Deadline = NO_DEADLINE
+    #: the corral test (:mod:`.corral`) where it applies: SP^1 and one-cell movables only
+    corral: bool = True
 
     def __post_init__(self) -> None:
         p = self.problem
@@ -575,6 +579,14 @@ class Search:
 
     def run(self, est: Estimates) -> tuple[str, list[Macro], str | None]:
         """``(status, macro pushes (before, movable, after, chain push), reason)``; the pushes when ``solved``."""
+        corrals = self.corrals(est)
+        try:
+            return self.explore(est, corrals)
+        finally:
+            self.stats.corral_searches = corrals.searches if corrals else 0
+
+    def explore(self, est: Estimates, corrals: Corrals | None) -> tuple[str, list[Macro], str | None]:
+        """:meth:`run` with the corral test ``corrals`` (None: off)."""
         dead = [self.problem.movables[i].name for i, a in enumerate(self.start.anchors) if est.dead(i, a)]
         if dead:
             how = " (pushed on any face, as a chain may push it)" if self.chain else ""
@@ -589,6 +601,17 @@ class Search:
                 (
                     f"movables {', '.join(map(repr, self.frozen_names(est)))} block each other's "
                     f"every push (a push onto a dead position aside), so {stuck[0]!r} can never reach its goal"
+                ),
+            )
+        cornered = corrals.dead(self.start.anchors, self.cell(self.start)) if corrals else []
+        if cornered:
+            names = ", ".join(repr(self.problem.movables[i].name) for i in cornered)
+            return (
+                "unsolvable",
+                [],
+                (
+                    f"the corral of {names} (a region the robot cannot reach): even with every other "
+                    "movable removed, no pushes put them all on goals"
                 ),
             )
         best = {self.start: 0}
@@ -616,8 +639,11 @@ class Search:
                 continue
             if found is not None and g + (0 if self.chain else h) >= found[0]:
                 continue  # no cheaper plan below it
-            if state != self.start and frozen_off_goal(self.problem, state.anchors, est.live):
-                self.stats.pruned += 1  # dead: a movable off its goal can never move again
+            if state != self.start and (
+                frozen_off_goal(self.problem, state.anchors, est.live)
+                or (corrals is not None and corrals.dead(state.anchors, state.robot))
+            ):
+                self.stats.pruned += 1  # dead: a movable off its goal can never move again, or a corral
                 continue
             self.stats.best_f = f
             if self.is_goal(state):
@@ -655,7 +681,7 @@ class Search:
                 heapq.heappush(heap, (new + self.weight * hn, hn, next(tie), new, nxt))
         if found is not None:
             return self.done(heap, found)
-        rule = "with chain pushes" if self.chain else "SP^1"
+        rule = "chain-push" if self.chain else "SP^1"
         return (
             "unsolvable",
             [],
@@ -664,6 +690,13 @@ class Search:
                 f"({self.stats.expanded:,} states expanded)"
             ),
         )
+
+    def corrals(self, est: Estimates) -> Corrals | None:
+        """The corral test of this search (None where it is off or does not apply), counting into the stats."""
+        if not (self.corral and applies(self.problem)):
+            return None
+        goals = tuple(goal_set(self.problem, i) for i in range(len(self.problem.movables)))
+        return Corrals(self.problem, est.live, goals)
 
     def done(self, heap: list, found: tuple[int, list[Macro]]) -> tuple[str, list[Macro], None]:
         """``found`` as the search's answer, with :class:`SearchStats`'s ``plan_g`` and ``lower_bound`` set."""
@@ -755,9 +788,12 @@ def plan_sequential(
     budget: Budget = DEFAULT_BUDGET,
     weight: float = DEFAULT_WEIGHT,
     bound: bool = True,
+    corral: bool = True,
 ) -> PlanResult:
     """A plan from the A* search of macro pushes (docs/planners.md, "Sequential"), or why none was found.
-    ``bound``: the assignment bound for groups of interchangeable movables (:class:`Estimates`).
+    ``bound``: the assignment bound for groups of interchangeable movables (:class:`Estimates`);
+    ``corral``: the corral test (:mod:`.corral`; SP^1 and one-cell movables only), which prunes
+    dead states only, so the plan is the same with fewer expansions.
 
     Counters: the :class:`SearchStats`. Timings: ``heuristic_s`` (the goal tables), ``search_s``,
     ``paths_s``, and the unused Table IV keys at zero. The class is ``linear`` when the plan pushes
@@ -765,7 +801,7 @@ def plan_sequential(
     """
     deadline = Deadline.start(budget.seconds)
     stats, timings = SearchStats(), zero_timings()
-    search = Search(problem, backend, costs, budget, stats, weight, deadline)
+    search = Search(problem, backend, costs, budget, stats, weight, deadline, corral)
     try:
         with timed(timings, "heuristic_s"):
             est = estimates(problem, backend, costs, stats, deadline, bound)
