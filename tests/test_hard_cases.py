@@ -50,10 +50,15 @@ def test_hard_case_gets_its_verdict_from_sequential_auto_and_exact(case):
 
 @pytest.mark.parametrize("case", CASES, ids=[c["name"] for c in CASES])
 def test_corral_test_keeps_verdict_and_plan_with_no_more_expansions(case):
+    """The same verdict and plan with and without the corral test; the corral levels are unsolvable
+    at the start by it (no expansion), while without it the search must expand states to prove it."""
     p = case_problem(case)
     on, off = plan_sequential(p, REF, budget=SMALL), plan_sequential(p, REF, budget=SMALL, corral=False)
     assert (on.status, on.moves) == (off.status, off.moves)
     assert on.counters["expanded"] <= off.counters["expanded"]
+    if case["name"].startswith("corral_"):
+        assert on.counters["expanded"] == 0 and "corral" in on.reason
+        assert off.counters["expanded"] > 0 and "exhausted" in off.reason
 
 
 def test_cases_cover_every_kind_and_both_verdicts():
@@ -63,15 +68,3 @@ def test_cases_cover_every_kind_and_both_verdicts():
         assert sum(kind in n for n in names) >= 2, kind
     assert {c["expect"] for c in CASES} == {"solved", "unsolvable"}
     assert len(CASES) >= 30 and len(set(names)) == len(names)
-
-
-def test_corral_cases_are_proven_at_once_only_with_the_corral_test():
-    """The corral levels are unsolvable at the start by the corral test (no expansion), while
-    without it the search must expand states to prove it."""
-    for case in CASES:
-        if not case["name"].startswith("corral_"):
-            continue
-        p = case_problem(case)
-        on, off = plan_sequential(p, REF, budget=SMALL), plan_sequential(p, REF, budget=SMALL, corral=False)
-        assert on.counters["expanded"] == 0 and "corral" in on.reason, case["name"]
-        assert off.status == "unsolvable" and "exhausted" in off.reason, case["name"]

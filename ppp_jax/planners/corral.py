@@ -17,18 +17,21 @@ nothing (not dead). See docs/planners.md, "Sequential".
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy import ndimage
 
 from ..vocab import DIR_VECTORS
-from ..world import Cell, Problem
+from ..world import Cell, Problem, Shape
 
-#: The most states one corral search visits before it gives up (proving nothing). 2,000 states of
-#: two to four boxes take about 0.1 s on this machine.
-CORRAL_STATES = 2_000
+#: The most states one corral search visits before it gives up (proving nothing): 500 states take
+#: about 0.05 s at 12x12; the dead corrals of tests/fixtures/hard need under 100.
+CORRAL_STATES = 500
+
+#: 4-connectivity, built once (``ndimage.label`` would build it at every call).
+_CROSS = ndimage.generate_binary_structure(2, 1)
 
 #: A memo key: the kept movables, their anchors and the robot's free component (its smallest cell).
 Key = tuple[tuple[int, ...], tuple[Cell, ...], Cell]
@@ -57,29 +60,45 @@ class Corrals:
         """The movables of a corral of ``anchors`` (robot at ``robot``) that cannot all reach goals
         (the module docstring); empty when there is none."""
         labels = self.labels(anchors)
-        regions, count = ndimage.label(~self.problem.walls & (labels != labels[robot]))
+        reach = labels == labels[robot]
+        regions, count = ndimage.label(~self.problem.walls & ~reach, structure=_CROSS)
         for k in range(1, count + 1):
-            members = [i for i, a in enumerate(anchors) if regions[a] == k]
-            empty = int((regions == k).sum()) > len(members)
-            if empty and not self.placed(members, [anchors[i] for i in members]) and self.stuck(
-                members, anchors, robot
+            inside = regions == k
+            members = [i for i, a in enumerate(anchors) if inside[a]]
+            cells = tuple(anchors[i] for i in members)
+            if (
+                int(inside.sum()) > len(members)  # an empty cell: a corral, not a row of boxes
+                and not self.placed(members, cells)
+                and self.closed(members, cells, reach)
+                and self.stuck(members, cells, robot, inside)
             ):
                 return members
         return []
+
+    def closed(self, members: Sequence[int], cells: Sequence[Cell], reach: np.ndarray) -> bool:
+        """Whether no push the robot can make from ``reach`` moves one of ``members`` (at ``cells``)
+        into ``reach`` (Sokoban's I-corral: the robot can only push them into the corral; only
+        then is the search worth its cost, the test is sound either way)."""
+        return not any(
+            reach[pusher] and reach[to]
+            for i, cell in zip(members, cells, strict=True)
+            for pusher, to in pushes(self.problem.movables[i].shape, cell, reach.shape)
+        )
 
     def placed(self, members: Sequence[int], cells: Sequence[Cell]) -> bool:
         """Whether each of ``members`` stands (at ``cells``) on one of its goals (goal-free: anywhere)."""
         return all(not self.goals[i] or cell in self.goals[i] for i, cell in zip(members, cells, strict=True))
 
-    def stuck(self, members: list[int], anchors: tuple[Cell, ...], robot: Cell) -> bool:
-        """Whether the pushes of ``members`` alone from ``anchors`` (robot at ``robot``) put them all
-        on goals in no way: the search exhausted below :attr:`limit` states."""
-        start = tuple(anchors[i] for i in members)
-        key = (tuple(members), start, smallest(self.labels(start), robot))
+    def stuck(self, members: list[int], cells: tuple[Cell, ...], robot: Cell, inside: np.ndarray) -> bool:
+        """Whether the pushes of ``members`` alone from ``cells`` (robot at ``robot``) put them all
+        on goals in no way and never push one out of the corral ``inside`` (a box that leaves it is
+        taken as a way out: proving nothing is always sound): the search exhausted below
+        :attr:`limit` states."""
+        key = (tuple(members), cells, smallest(self.labels(cells), robot))
         verdict = self.memo.get(key)
         if verdict is None:
             self.searches += 1
-            verdict = self.memo[key] = self.exhausted(members, start, robot)
+            verdict = self.memo[key] = self.exhausted(members, cells, robot, inside)
         return verdict
 
     def labels(self, cells: tuple[Cell, ...]) -> np.ndarray:
@@ -87,11 +106,10 @@ class Corrals:
         grid = self.problem.walls.copy()
         for r, c in cells:
             grid[r, c] = True
-        return ndimage.label(~grid)[0]
+        return ndimage.label(~grid, structure=_CROSS)[0]
 
-    def exhausted(self, members: list[int], start: tuple[Cell, ...], robot: Cell) -> bool:
+    def exhausted(self, members: list[int], start: tuple[Cell, ...], robot: Cell, inside: np.ndarray) -> bool:
         """The depth-first search behind :meth:`stuck`: True when it ran out of states to visit."""
-        h, w = self.problem.walls.shape
         shapes = [self.problem.movables[i].shape for i in members]
         stack: list[tuple[tuple[Cell, ...], Cell]] = [(start, robot)]
         seen: set[tuple[tuple[Cell, ...], Cell]] = set()
@@ -103,18 +121,13 @@ class Corrals:
             if key in seen:
                 continue
             seen.add(key)
-            if len(seen) > self.limit or self.placed(members, cells):
+            if len(seen) > self.limit or self.placed(members, cells) or not all(inside[a] for a in cells):
                 return False
-            for j, (r, c) in enumerate(cells):
+            for j, cell in enumerate(cells):
                 table = self.live[members[j]]
-                for letter, (pr, pc) in shapes[j].pusher_offsets:
-                    dr, dc = DIR_VECTORS[letter]
-                    pusher, to = (r + pr, c + pc), (r + dr, c + dc)
-                    if not (0 <= pusher[0] < h and 0 <= pusher[1] < w and 0 <= to[0] < h and 0 <= to[1] < w):
-                        continue
-                    if labels[pusher] != own or labels[to] == 0 or (table is not None and not table[to]):
-                        continue
-                    stack.append(((*cells[:j], to, *cells[j + 1 :]), (r, c)))
+                for pusher, to in pushes(shapes[j], cell, labels.shape):
+                    if labels[pusher] == own and labels[to] and (table is None or table[to]):
+                        stack.append(((*cells[:j], to, *cells[j + 1 :]), cell))
         return True
 
 
@@ -122,3 +135,14 @@ def smallest(labels: np.ndarray, cell: Cell) -> Cell:
     """The smallest (row-major) cell of the component of ``labels`` holding ``cell``."""
     first = int(np.argmax(labels.ravel() == labels[cell]))
     return divmod(first, labels.shape[1])
+
+
+def pushes(shape: Shape, cell: Cell, size: tuple[int, int]) -> Iterator[tuple[Cell, Cell]]:
+    """``(pusher cell, cell pushed to)`` of each push of the one-cell ``shape`` at ``cell``, both in a grid of ``size``."""
+    h, w = size
+    r, c = cell
+    for letter, (pr, pc) in shape.pusher_offsets:
+        dr, dc = DIR_VECTORS[letter]
+        pusher, to = (r + pr, c + pc), (r + dr, c + dc)
+        if 0 <= pusher[0] < h and 0 <= pusher[1] < w and 0 <= to[0] < h and 0 <= to[1] < w:
+            yield pusher, to
