@@ -1,17 +1,19 @@
 """Harder random Sokoban levels and the chain-push puzzles (issue 22): auto with and without the
-assignment bound.
+corral test and the assignment bound.
 
-    python benchmarks/hard.py [--configs 10:4 12:6 14:8] [--levels 10] [--easy 20] [--seconds 60] [--backend numba]
+    python benchmarks/hard.py [--configs 10:4 12:6 14:8] [--levels 10] [--easy 20] [--seconds 60]
+                              [--variants auto main] [--backend numba]
 
 Levels: ``sokoban.hard_config(size, boxes)`` (reverse play, solvable by construction), the first
-``--levels`` seeds from 0 that draw one, of each ``SIZE:BOXES``. Each level is planned by ``auto`` as it is now (the
-sequential stage with the assignment bound) and by ``auto`` with ``bound=False`` (the heuristic
-before issue 22: each box's least push distance), ``--seconds`` each; every plan is replayed. Per
-configuration and variant: the share solved, the median and p90 CPU seconds (unsolved levels count
-as the budget), the sequential stage's expansions per second (median, over the levels it ran on), the
-median plan pushes. Then the same for ``--easy`` levels of the default ``SokobanConfig`` (10x10, four
-boxes: the easy set, where nothing may get worse), and ``examples/chain/*.txt`` under ``auto``. CPU
-seconds by ``time.process_time``.
+``--levels`` seeds from 0 that draw one, of each ``SIZE:BOXES``. Each level is planned by ``auto``
+in each of ``--variants`` (:data:`VARIANTS`: ``auto`` as it is now, ``main`` without the corral test,
+as before it, ``nobound`` without the assignment bound either), ``--seconds`` each (60 by default, as
+issue 22 asks); every plan is replayed. Per configuration and variant: the share solved, the median
+and p90 CPU seconds (unsolved levels count as the budget), the sequential stage's expansions per
+second (median, over the levels it ran on), the median plan pushes. Then the same for ``--easy``
+levels of the default ``SokobanConfig`` (10x10, four boxes: the easy set, where nothing may get
+worse), and ``examples/chain/*.txt`` and the chain cases of ``tests/fixtures/hard`` under ``auto``.
+CPU seconds by ``time.process_time``.
 """
 
 from __future__ import annotations
@@ -33,13 +35,27 @@ from ppp_jax.planners.sequential import Budget
 from ppp_jax.simulate import replay
 from ppp_jax.sokoban import SokobanConfig, hard_config, random_level
 
-CHAIN = Path(__file__).resolve().parent.parent / "examples" / "chain"
+ROOT = Path(__file__).resolve().parent.parent
+CHAIN = [
+    *sorted((ROOT / "examples" / "chain").glob("*.txt")),
+    *sorted((ROOT / "tests" / "fixtures" / "hard").glob("chain_*.txt")),
+]
+
+#: ``plan_auto``'s options per variant: now, before the corral test (main), before the bound too.
+VARIANTS: dict[str, dict[str, bool]] = {
+    "auto": {},
+    "main": {"corral": False},
+    "nobound": {"bound": False, "corral": False},
+}
 
 
-def solve(problem, backend, seconds: float, bound: bool) -> tuple[bool, float, float | None, int]:
-    """(solved, CPU s, expansions per second of the search or None, plan pushes)."""
+def solve(
+    problem, backend, seconds: float, options: dict[str, bool]
+) -> tuple[bool, float, float | None, int, str]:
+    """(solved, CPU s (the budget when not solved), expansions per second of the search or None,
+    plan pushes, the status)."""
     t0 = time.process_time()
-    result = plan_auto(problem, backend, budget=Budget(10**9, seconds), bound=bound)
+    result = plan_auto(problem, backend, budget=Budget(10**9, seconds), **options)
     cpu = time.process_time() - t0
     solved = result.status == "solved"
     if solved:
@@ -49,7 +65,14 @@ def solve(problem, backend, seconds: float, bound: bool) -> tuple[bool, float, f
     rate = (
         result.counters.get("expanded", 0) / search if search > 0 and "expanded" in result.counters else None
     )
-    return solved, cpu if solved else max(cpu, seconds), rate, sum(m.isupper() for m in result.moves)
+    pushes = sum(m.isupper() for m in result.moves)
+    return (
+        solved,
+        cpu if solved or result.status != "limit" else max(cpu, seconds),
+        rate,
+        pushes,
+        result.status,
+    )
 
 
 def drawn(cfg: SokobanConfig, count: int, backend) -> list:
@@ -69,6 +92,7 @@ def main() -> None:
     parser.add_argument("--easy", type=int, default=20)
     parser.add_argument("--levels", type=int, default=10)
     parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--variants", nargs="*", default=["auto", "main"], choices=list(VARIANTS))
     parser.add_argument("--backend", default="numba")
     args = parser.parse_args()
     backend = get_backend(args.backend)
@@ -81,25 +105,23 @@ def main() -> None:
             ("easy 10:4", [random_level(seed, SokobanConfig(), backend) for seed in range(args.easy)])
         )
     for label, problems in sets:
-        for bound in (True, False):
-            rows = [solve(p, backend, args.seconds, bound) for p in problems]
+        for variant in args.variants:
+            rows = [solve(p, backend, args.seconds, VARIANTS[variant]) for p in problems]
             cpu = [r[1] for r in rows]
             rates = [r[2] for r in rows if r[2] is not None]
             pushes = [r[3] for r in rows if r[0]]
             print(
-                f"{label}, bound {'on ' if bound else 'off'}: solved "
+                f"{label}, {variant}: solved "
                 f"{sum(r[0] for r in rows)}/{len(rows)} within {args.seconds:g} s; CPU median "
                 f"{statistics.median(cpu):.2f} s, p90 {np.percentile(cpu, 90):.2f} s; expansions/s median "
                 f"{statistics.median(rates) if rates else 0:.0f}; plan pushes median "
                 f"{statistics.median(pushes) if pushes else 0:.0f}",
                 flush=True,
             )
-    for path in sorted(CHAIN.glob("*.txt")):
+    for path in CHAIN:
         p = load_problem(path)
-        solved, cpu, _, pushes = solve(p, backend, args.seconds, True)
-        print(
-            f"chain puzzle {p.name}: {'solved' if solved else 'not solved'} in {cpu:.3f} s CPU, {pushes} pushes"
-        )
+        _, cpu, _, pushes, status = solve(p, backend, args.seconds, VARIANTS["auto"])
+        print(f"chain puzzle {p.name}: {status} in {cpu:.3f} s CPU, {pushes} pushes")
     print(f"peak RSS {peak_rss_mib():.0f} MiB")
 
 
