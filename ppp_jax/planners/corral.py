@@ -2,17 +2,20 @@
 planner's third dead test, beside dead anchors and :func:`~ppp_jax.planners.sequential.frozen`.
 
 A *corral* is a 4-connected region of free cells the robot cannot reach (its empty cells and the
-movables standing in it or on its edge). The test takes the region's movables alone (walls only,
-every other movable removed) and searches their pushes from the robot's cell, up to
-:data:`CORRAL_STATES` states: when that search is exhausted without a state where each of them
-stands on one of its goals, the state is dead.
+movables standing in it or on its edge). The test looks at a corral with an empty cell, a movable
+off its goals, and no push the robot can make from its reach that moves one of its movables into
+that reach (closed: Sokoban's I-corral; the others are left alone, only to save time). It takes the
+corral's movables alone (walls only, every other movable removed) and searches their pushes from
+the robot's cell, up to :data:`CORRAL_STATES` states: when that search is exhausted without a
+state where each of them stands on one of its goals, the state is dead.
 
 Sound: under single pushes, removing movables never removes a plan (a push of a removed movable
 becomes a robot step into a cell that is now free; every other move stays legal), and every plan
-ends with each movable on a goal of its own. So any plan from the state, with only the region's
-movables kept, is a plan of the small search that reaches its goal; pushes onto dead anchors
-(``live``) are left out, as no plan makes them. A search cut at :data:`CORRAL_STATES` proves
-nothing (not dead). See docs/planners.md, "Sequential".
+ends with each movable on a goal of its own. So any plan from the state, with only the corral's
+movables kept, is a path of the small search to its goal; pushes onto dead anchors (``live``) are
+left out, as no plan makes them. A search cut at :data:`CORRAL_STATES`, or one that pushes a movable
+out of the corral (taken as a way out, to keep the searches short), proves nothing (not dead). See
+docs/planners.md, "Sequential".
 """
 
 from __future__ import annotations
@@ -26,9 +29,11 @@ from scipy import ndimage
 from ..vocab import DIR_VECTORS
 from ..world import Cell, Problem, Shape
 
-#: The most states one corral search visits before it gives up (proving nothing): 500 states take
-#: about 0.05 s at 12x12; the dead corrals of tests/fixtures/hard need under 100.
-CORRAL_STATES = 500
+#: The most states one corral search pops before it gives up (proving nothing). Measured on the
+#: hard 10x10 and 12x12 levels (benchmarks/hard.py) and tests/fixtures/hard: the dead corrals took
+#: 1-22 states, the searches that found a way out 5-92, and those cut at a cap of 2,000 cost about
+#: 0.3 s each, most of the test's time; 128 keeps every dead one found there.
+CORRAL_STATES = 128
 
 #: 4-connectivity, built once (``ndimage.label`` would build it at every call).
 _CROSS = ndimage.generate_binary_structure(2, 1)
@@ -109,11 +114,14 @@ class Corrals:
         return ndimage.label(~grid, structure=_CROSS)[0]
 
     def exhausted(self, members: list[int], start: tuple[Cell, ...], robot: Cell, inside: np.ndarray) -> bool:
-        """The depth-first search behind :meth:`stuck`: True when it ran out of states to visit."""
+        """The depth-first search behind :meth:`stuck`: True when it ran out of states to visit
+        within :attr:`limit` pops."""
         shapes = [self.problem.movables[i].shape for i in members]
         stack: list[tuple[tuple[Cell, ...], Cell]] = [(start, robot)]
         seen: set[tuple[tuple[Cell, ...], Cell]] = set()
-        while stack:
+        for _ in range(self.limit):
+            if not stack:
+                return True
             cells, at = stack.pop()
             labels = self.labels(cells)
             own = labels[at]
@@ -121,14 +129,14 @@ class Corrals:
             if key in seen:
                 continue
             seen.add(key)
-            if len(seen) > self.limit or self.placed(members, cells) or not all(inside[a] for a in cells):
+            if self.placed(members, cells) or not all(inside[a] for a in cells):
                 return False
             for j, cell in enumerate(cells):
                 table = self.live[members[j]]
                 for pusher, to in pushes(shapes[j], cell, labels.shape):
                     if labels[pusher] == own and labels[to] and (table is None or table[to]):
                         stack.append(((*cells[:j], to, *cells[j + 1 :]), cell))
-        return True
+        return not stack  # states left: cut at the limit, proving nothing
 
 
 def smallest(labels: np.ndarray, cell: Cell) -> Cell:

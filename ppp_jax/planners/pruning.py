@@ -41,8 +41,15 @@ def cornered_start(problem: Problem) -> list[int]:
     if not applies(problem):
         return []
     n = len(problem.movables)
-    live = tuple(live_anchors(problem, i) for i in range(n))
     goals = tuple(goal_set(problem, i) for i in range(n))
+    tables: dict[
+        tuple, np.ndarray | None
+    ] = {}  # one table per shape and goal set: a group's members share it
+    for i in range(n):
+        key = (problem.movables[i].shape, goals[i])
+        if key not in tables:
+            tables[key] = live_anchors(problem, i)
+    live = tuple(tables[(problem.movables[i].shape, goals[i])] for i in range(n))
     return Corrals(problem, live, goals).dead(problem.start.anchors, problem.robot_start)
 
 
