@@ -156,13 +156,7 @@ class Estimates:
         )
         for members, tables in self.groups:
             if index in members:
-                own = own + np.asarray(
-                    [
-                        self.matching(members, tables, anchors, index, (int(r), int(c)))
-                        for r, c in to.tolist()
-                    ],
-                    dtype=np.int64,
-                )
+                own = own + self.matchings(members, tables, anchors, index, to)
             else:
                 pushes += self.matching(members, tables, anchors)
         total = (pushes + own) * self.push_cost
@@ -184,6 +178,31 @@ class Estimates:
             rows, cols = linear_sum_assignment(cost)
             value = self.memo[(members, cells)] = int(cost[rows, cols].sum())
         return value
+
+    def matchings(
+        self,
+        members: tuple[int, ...],
+        tables: np.ndarray,
+        anchors: tuple[Cell, ...],
+        index: int,
+        to: np.ndarray,
+    ) -> np.ndarray:
+        """``(K,)`` int64: :meth:`matching` with ``index`` moved to each of ``to`` ``(K, 2)``, one
+        cost matrix for all (only ``index``'s row changes; the sequential search's hot spot)."""
+        row = members.index(index)
+        cost = tables[:, [anchors[j][0] for j in members], [anchors[j][1] for j in members]].T.copy()
+        rows = tables[:, to[:, 0], to[:, 1]].T  # (K, goals)
+        head, tail = tuple(anchors[j] for j in members[:row]), tuple(anchors[j] for j in members[row + 1 :])
+        out = np.empty(len(to), dtype=np.int64)
+        for k, at in enumerate(map(tuple, to.tolist())):
+            key = (members, (*head, at, *tail))
+            value = self.memo.get(key)
+            if value is None:
+                cost[row] = rows[k]
+                r, c = linear_sum_assignment(cost)
+                value = self.memo[key] = int(cost[r, c].sum())
+            out[k] = value
+        return out
 
     def dead(self, index: int, anchor: Cell) -> bool:
         """Whether movable ``index`` at ``anchor`` can no longer reach its goal, even alone."""
