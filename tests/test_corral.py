@@ -48,7 +48,7 @@ def dead_configs(p: Problem, draws: int, rng: np.random.Generator) -> list[Confi
     """The configurations, of ``draws`` random ones of ``p``, that the corral test calls dead while
     the exact planner's pruning (dead anchors, frozen sets) does not."""
     free = [(int(r), int(c)) for r, c in np.argwhere(~p.walls)]
-    test, pruner, out = corrals(p), Pruner(p), []
+    test, pruner, out = corrals(p), Pruner(p, corral=False), []
     n = len(p.movables)
     for _ in range(draws):
         k = rng.permutation(len(free))
