@@ -72,6 +72,7 @@ BAD = {
     "select": ("first", "must be one of nearest, random, best, got 'first'"),
     "assignments": (0, "must be an integer >= 1, got 0"),
     "anytime": (2, "must be true or false, got 2"),
+    "corral": ("yes", "must be true or false, got 'yes'"),
     "k": (0, "must be an integer >= 1, got 0"),
     "perturbation_budget": (1.5, "must be an integer >= 1, got 1.5"),
     "node_budget": (-3, "must be an integer >= 1, got -3"),

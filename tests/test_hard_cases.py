@@ -68,3 +68,16 @@ def test_cases_cover_every_kind_and_both_verdicts():
         assert sum(kind in n for n in names) >= 2, kind
     assert {c["expect"] for c in CASES} == {"solved", "unsolvable"}
     assert len(CASES) >= 30 and len(set(names)) == len(names)
+
+
+def test_the_corral_option_reaches_the_planners_through_the_front_door():
+    """``plan_problem(..., corral=False)`` (``ppp-jax plan --no-corral``) turns the corral test off
+    in the sequential planner and in auto's sequential stage."""
+    from ppp_jax.planners import plan_problem
+
+    p = case_problem(next(c for c in CASES if c["name"] == "corral_three_boxes"))
+    for planner in ("sequential", "auto"):
+        on = plan_problem(p, planner, REF, node_budget=2_000, time_budget=20.0)
+        off = plan_problem(p, planner, REF, node_budget=2_000, time_budget=20.0, corral=False)
+        assert on.status == off.status == "unsolvable"
+        assert "corral" in on.reason and "corral" not in off.reason

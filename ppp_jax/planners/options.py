@@ -193,6 +193,13 @@ class PlannerOptions:
         "the cheapest (with a lower bound on the cost)",
         sweep=False,
     )
+    corral: bool = option(
+        True,
+        Switch(negatable=True),
+        "sequential/auto: prune states with a dead corral, a region the robot cannot reach whose "
+        "boxes cannot all reach goals (single pushes, one-cell movables; sound)",
+        sweep=False,
+    )
     k: int = option(
         DEFAULT_K, Integer(1), "elplan-k: how many times one movable may be perturbed (default {default})"
     )

@@ -90,7 +90,9 @@ def _elplan_k(problem: Problem, be: Backend, o: PlannerOptions, seconds: float |
 
 
 def _auto(problem: Problem, be: Backend, o: PlannerOptions, seconds: float | None) -> PlanResult:
-    return plan_auto(problem, be, o.costs, o.limit, o.eps, o.budget(seconds), o.search, o.bounds(seconds))
+    return plan_auto(
+        problem, be, o.costs, o.limit, o.eps, o.budget(seconds), o.search, o.bounds(seconds), corral=o.corral
+    )
 
 
 SINGLE: tuple[PushRule, ...] = ("single",)
@@ -130,7 +132,7 @@ _ENTRIES = (
     ),
     PlannerEntry(
         "sequential",
-        whole(lambda p, be, o, s: plan_sequential(p, be, o.costs, o.budget(s))),
+        whole(lambda p, be, o, s: plan_sequential(p, be, o.costs, o.budget(s), corral=o.corral)),
         "complete search of macro pushes",
         timed=True,
     ),
