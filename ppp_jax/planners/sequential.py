@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import weakref
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from typing import NamedTuple
@@ -132,6 +133,8 @@ class Estimates:
     push_cost: int
     groups: tuple[tuple[tuple[int, ...], np.ndarray], ...] = ()
     memo: dict = field(default_factory=dict, compare=False)
+    #: :meth:`spare`'s memo: per group and the cells of all its members but one, per goal
+    spares: dict = field(default_factory=dict, compare=False)
     #: per movable, the anchors it is not dead on (``alone`` below INF), None for one without a goal
     live: tuple[np.ndarray | None, ...] = ()
 
@@ -187,22 +190,30 @@ class Estimates:
         index: int,
         to: np.ndarray,
     ) -> np.ndarray:
-        """``(K,)`` int64: :meth:`matching` with ``index`` moved to each of ``to`` ``(K, 2)``, one
-        cost matrix for all (only ``index``'s row changes; the sequential search's hot spot)."""
-        row = members.index(index)
-        cost = tables[:, [anchors[j][0] for j in members], [anchors[j][1] for j in members]].T.copy()
+        """``(K,)`` int64: :meth:`matching` with ``index`` moved to each of ``to`` ``(K, 2)`` (the
+        sequential search's hot spot). Only ``index``'s row changes, and a least matching gives it
+        some goal g and the rest their least matching to the other goals, so the value is
+        ``min_g rows[k, g] + spare[g]`` (:meth:`spare`): one assignment per goal instead of one per
+        successor, the same integers (the least sum is unique even where the matching is not)."""
+        rest = tuple(anchors[j] for j in members if j != index)
         rows = tables[:, to[:, 0], to[:, 1]].T  # (K, goals)
-        head, tail = tuple(anchors[j] for j in members[:row]), tuple(anchors[j] for j in members[row + 1 :])
-        out = np.empty(len(to), dtype=np.int64)
-        for k, at in enumerate(map(tuple, to.tolist())):
-            key = (members, (*head, at, *tail))
-            value = self.memo.get(key)
-            if value is None:
-                cost[row] = rows[k]
-                r, c = linear_sum_assignment(cost)
-                value = self.memo[key] = int(cost[r, c].sum())
-            out[k] = value
-        return out
+        return (rows + self.spare(members, tables, rest)).min(axis=1)
+
+    def spare(self, members: tuple[int, ...], tables: np.ndarray, cells: tuple[Cell, ...]) -> np.ndarray:
+        """``(goals,)`` int64: per goal g, the least total relaxed push distance of movables at
+        ``cells`` (all of ``members`` but one) to the group's goals other than g, memoized."""
+        key = (members, cells)
+        value = self.spares.get(key)
+        if value is None:
+            cost = tables[:, [r for r, _ in cells], [c for _, c in cells]].T  # (members - 1, goals)
+            goals = cost.shape[1]
+            value = np.empty(goals, dtype=np.int64)
+            for g in range(goals):
+                sub = cost[:, [k for k in range(goals) if k != g]]
+                rows, cols = linear_sum_assignment(sub)
+                value[g] = sub[rows, cols].sum()
+            self.spares[key] = value
+        return value
 
     def dead(self, index: int, anchor: Cell) -> bool:
         """Whether movable ``index`` at ``anchor`` can no longer reach its goal, even alone."""
@@ -258,42 +269,39 @@ def frozen(problem: Problem, anchors: tuple[Cell, ...], live: Sequence[np.ndarra
     so the first member to move in any plan still needs a push of the other kind (Sokoban's freeze
     test with dead squares: a box between two dead squares is stuck along that axis).
     """
+    # plain Python over a few cells per movable: NumPy's per-call cost dominated (issue 22)
     h, w = problem.shape
     n = len(problem.movables)
-    occupant = np.full((h + 2, w + 2), -1, dtype=np.int64)  # padded: off the grid is a wall
-    wall = np.ones((h + 2, w + 2), dtype=bool)
-    wall[1:-1, 1:-1] = problem.walls
-    for i, m in enumerate(problem.movables):
-        cells = m.shape.footprint(anchors[i]) + 1
-        occupant[cells[:, 0], cells[:, 1]] = i
-    # per movable and direction: the padded cells ahead of it and its pusher cells
-    chain = problem.pushes == "chain"
-    pushes = []
+    wall, offsets, extents = freeze_tables(problem)
+    occupant: dict[Cell, int] = {}  # padded cell -> the movable on it
     for i, m in enumerate(problem.movables):
         r, c = anchors[i]
-        ports = pushed_shape(problem, i).pusher_offsets
-        pushes.append(
-            [
-                (
-                    np.clip(m.shape.footprint((r + dr + 1, c + dc + 1)), 0, (h + 1, w + 1)),
-                    np.clip(
-                        np.asarray(
-                            [(r + pr + 1, c + pc + 1) for d, (pr, pc) in ports if d == letter], dtype=np.int64
-                        ).reshape(-1, 2),
-                        0,
-                        (h + 1, w + 1),
-                    ),
-                )
-                for letter, (dr, dc) in DIRECTIONS
-            ]
-        )
-    member = np.ones(n + 1, dtype=bool)
-    member[n] = False  # occupant -1 indexes this "nobody" slot
+        for dr, dc in m.shape.cells:
+            occupant[(r + dr + 1, c + dc + 1)] = i
 
-    def free(cells: np.ndarray, index: int) -> np.ndarray:
-        """Per cell of ``cells`` ``(k, 2)`` (padded): no wall and no member but ``index`` on it."""
-        who = occupant[cells[:, 0], cells[:, 1]]
-        return ~wall[cells[:, 0], cells[:, 1]] & ((who == index) | ~member[who])
+    def clip(r: int, c: int) -> Cell:
+        return (min(max(r, 0), h + 1), min(max(c, 0), w + 1))
+
+    def cells(i: int) -> list[tuple[tuple[Cell, ...], tuple[Cell, ...]]]:
+        """Per direction: the padded cells ahead of movable ``i`` and its pusher cells (clipped to
+        the padded grid; only where one lies off it, as none does for an anchor in the grid)."""
+        r, c = anchors[i][0] + 1, anchors[i][1] + 1
+        lo_r, lo_c, hi_r, hi_c = extents[i]
+        inside = r + lo_r >= 0 and c + lo_c >= 0 and r + hi_r <= h + 1 and c + hi_c <= w + 1
+        at = (lambda a, b: (a, b)) if inside else clip
+        return [
+            (tuple(at(r + dr, c + dc) for dr, dc in ahead), tuple(at(r + pr, c + pc) for pr, pc in pushers))
+            for ahead, pushers in offsets[i]
+        ]
+
+    chain = problem.pushes == "chain"
+    pushes = [cells(i) for i in range(n)]
+    member = [True] * n + [False]  # occupant -1 indexes this "nobody" slot
+
+    def free(cell: Cell, index: int) -> bool:
+        """Whether ``cell`` (padded) holds no wall and no member but ``index``."""
+        who = occupant.get(cell, -1)
+        return not wall[cell[0]][cell[1]] and (who == index or not member[who])
 
     def lands_live(index: int, d: int) -> bool:
         """Whether movable ``index`` pushed in direction ``d`` stands on an anchor it can still leave alive."""
@@ -306,11 +314,14 @@ def frozen(problem: Problem, anchors: tuple[Cell, ...], live: Sequence[np.ndarra
     def can_move(index: int) -> bool:
         if chain:
             return any(
-                len(pushers) and free(pushers, index).any() and chain_free(index, d)
+                pushers and any(free(x, index) for x in pushers) and chain_free(index, d)
                 for d, (_, pushers) in enumerate(pushes[index])
             )
         return any(
-            len(pushers) and free(ahead, index).all() and free(pushers, index).any() and lands_live(index, d)
+            pushers
+            and all(free(x, index) for x in ahead)
+            and any(free(x, index) for x in pushers)
+            and lands_live(index, d)
             for d, (ahead, pushers) in enumerate(pushes[index])
         )
 
@@ -319,9 +330,10 @@ def frozen(problem: Problem, anchors: tuple[Cell, ...], live: Sequence[np.ndarra
         line, seen = [index], {index}
         for j in line:  # grows while it is read
             ahead = pushes[j][d][0]
-            if wall[ahead[:, 0], ahead[:, 1]].any() or not lands_live(j, d):
+            if any(wall[r][c] for r, c in ahead) or not lands_live(j, d):
                 return False
-            for k in occupant[ahead[:, 0], ahead[:, 1]].tolist():
+            for cell in ahead:
+                k = occupant.get(cell, -1)
                 if k >= 0 and member[k] and k not in seen:
                     seen.add(k)
                     line.append(k)
@@ -330,11 +342,48 @@ def frozen(problem: Problem, anchors: tuple[Cell, ...], live: Sequence[np.ndarra
     changed = True
     while changed:
         changed = False
-        for i in np.flatnonzero(member[:n]):
-            if can_move(int(i)):
+        for i in [k for k in range(n) if member[k]]:
+            if can_move(i):
                 member[i] = False
                 changed = True
-    return [int(i) for i in np.flatnonzero(member[:n])]
+    return [i for i in range(n) if member[i]]
+
+
+#: :func:`freeze_tables` per problem (dropped with it)
+_FREEZE_TABLES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+#: Per movable and direction (in :data:`DIRECTIONS` order): its footprint's offsets one step that
+#: way and its pusher offsets for that push.
+PushOffsets = tuple[tuple[tuple[tuple[Cell, ...], tuple[Cell, ...]], ...], ...]
+
+
+def freeze_tables(
+    problem: Problem,
+) -> tuple[tuple[tuple[bool, ...], ...], PushOffsets, tuple[tuple[int, int, int, int], ...]]:
+    """What :func:`frozen` reads of ``problem`` whatever the anchors, built once per problem: the
+    walls padded by one wall cell all round (rows of bools), the :data:`PushOffsets`, and per
+    movable the least and largest row and column among them."""
+    tables = _FREEZE_TABLES.get(problem)
+    if tables is None:
+        padded = np.ones((problem.shape[0] + 2, problem.shape[1] + 2), dtype=bool)
+        padded[1:-1, 1:-1] = problem.walls
+        offsets = tuple(
+            tuple(
+                (
+                    tuple((r + dr, c + dc) for r, c in m.shape.cells),
+                    tuple(port for d, port in pushed_shape(problem, i).pusher_offsets if d == letter),
+                )
+                for letter, (dr, dc) in DIRECTIONS
+            )
+            for i, m in enumerate(problem.movables)
+        )
+        extents = tuple(
+            (min(rows), min(cols), max(rows), max(cols))
+            for per in offsets
+            for rows, cols in [tuple(zip(*(x for ahead, pushers in per for x in (*ahead, *pushers)), strict=True))]
+        )
+        tables = _FREEZE_TABLES[problem] = (tuple(map(tuple, padded.tolist())), offsets, extents)
+    return tables
 
 
 def frozen_off_goal(
