@@ -380,7 +380,9 @@ def freeze_tables(
         extents = tuple(
             (min(rows), min(cols), max(rows), max(cols))
             for per in offsets
-            for rows, cols in [tuple(zip(*(x for ahead, pushers in per for x in (*ahead, *pushers)), strict=True))]
+            for rows, cols in [
+                tuple(zip(*(x for ahead, pushers in per for x in (*ahead, *pushers)), strict=True))
+            ]
         )
         tables = _FREEZE_TABLES[problem] = (tuple(map(tuple, padded.tolist())), offsets, extents)
     return tables
