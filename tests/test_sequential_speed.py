@@ -9,12 +9,20 @@ import hashlib
 from dataclasses import fields
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
 from ppp_jax.backends import get_backend
 from ppp_jax.io import load_problems
-from ppp_jax.planners.sequential import Budget, SearchStats, plan_sequential
+from ppp_jax.planners.sequential import (
+    Budget,
+    SearchStats,
+    compiled_components,
+    components,
+    labelled_components,
+    plan_sequential,
+)
 from ppp_jax.simulate import replay
 from ppp_jax.sokoban import hard_config, random_level
 from ppp_jax.world import Problem
@@ -118,3 +126,20 @@ def test_recorded_searches_include_solved_cut_and_unsolvable_ones():
     statuses = [s for s, _, _ in EXPECTED.values()]
     assert {"solved", "limit", "unsolvable"} <= set(statuses)
     assert COUNTERS[0] == "expanded" and sum(c[0] for _, _, c in EXPECTED.values()) > 200
+
+
+def test_compiled_components_equal_the_labelled_ones_on_random_stacks():
+    """The numba labelling (where installed) finds the components that ``ndimage.label`` finds, in
+    the same order, on random stacks of every density (empty ones too)."""
+    compiled = compiled_components()
+    if compiled is None:
+        pytest.skip("numba is not installed: components() is labelled_components() itself")
+    rng = np.random.default_rng(22)
+    for _ in range(500):
+        reached = rng.random((rng.integers(0, 5), rng.integers(1, 9), rng.integers(1, 9))) < rng.random()
+        planes, rows, cols = compiled(reached)
+        want_planes, want_cells = labelled_components(reached)
+        assert planes.tolist() == want_planes.tolist()
+        assert np.stack((rows, cols), axis=1).tolist() == want_cells.tolist()
+        got_planes, got_cells = components(reached)
+        assert got_cells.shape == want_cells.shape and got_cells.dtype == want_cells.dtype

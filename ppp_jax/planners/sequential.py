@@ -11,6 +11,7 @@ time budget. See docs/planners.md, "Sequential" and "Chain pushes".
 
 from __future__ import annotations
 
+import functools
 import heapq
 import itertools
 import weakref
@@ -61,6 +62,11 @@ class State(NamedTuple):
 
     anchors: tuple[Cell, ...]
     robot: Cell
+
+
+#: ``State(anchors, robot)`` without the NamedTuple's Python-level ``__new__`` (the hot loop makes
+#: hundreds of successors per expansion)
+_new_state = tuple.__new__
 
 
 class ChainPush(NamedTuple):
@@ -453,15 +459,18 @@ def estimates(
             else zero
         )
 
+    @functools.cache
+    def distances(shape: Shape, goal: Cell) -> np.ndarray:
+        """:func:`push_distances` once per shape and goal (the pushes and the groups ask the same)."""
+        return push_distances(problem.walls, shape, goal)
+
     n = len(problem.movables)
     alone = tuple(least(i, lambda shape, goal: maps[(shape, goal)]) for i in range(n))
-    pushes = tuple(least(i, lambda shape, goal: push_distances(problem.walls, shape, goal)) for i in range(n))
+    pushes = tuple(least(i, distances) for i in range(n))
     groups = tuple(
         (
             members,
-            np.stack(
-                [push_distances(problem.walls, shapes[members[0]], problem.movables[j].goal) for j in members]
-            ),
+            np.stack([distances(shapes[members[0]], problem.movables[j].goal) for j in members]),
         )
         for members in problem.groups.values()
         if len(members) > 1 and bound and not chain
@@ -489,16 +498,38 @@ def canonical(obstacles: np.ndarray, cell: Cell) -> Cell:
 
 def components(reached: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The components of the robot cells reached in each plane of ``reached`` ``(K, H, W)``:
-    their plane indices and canonical cells ``(C, 2)``, in plane then row-major order.
+    their plane indices and canonical cells ``(C, 2)``, in plane then row-major order (compiled
+    where numba is installed: :func:`compiled_components`, the same answer; else
+    :func:`labelled_components`).
 
     The reached cells of one anchor are closed under transit steps, so each 4-connected set of
     them is a whole free-space component of that configuration.
     """
+    compiled = compiled_components()
+    if compiled is None:
+        return labelled_components(reached)
+    planes, rows, cols = compiled(np.ascontiguousarray(reached))
+    return planes, np.stack((rows, cols), axis=1)
+
+
+def labelled_components(reached: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`components` by ``ndimage.label`` (NumPy/SciPy only)."""
     labels, _ = ndimage.label(reached, structure=_PLANE_CROSS)
     # labels are numbered in scan order, so a component's first cell is where the running max grows
     first = np.flatnonzero(np.diff(np.maximum.accumulate(labels.ravel()), prepend=0) > 0)
     k, rest = np.divmod(first, reached.shape[1] * reached.shape[2])
     return k, np.stack(np.divmod(rest, reached.shape[2]), axis=1)
+
+
+@functools.cache
+def compiled_components():
+    """numba's :func:`~ppp_jax.numba_kernels.components.plane_components`, or None without numba
+    (the optional extra): imported on first use, so a planner that never labels never loads numba."""
+    try:
+        from ..numba_kernels.components import plane_components
+    except ImportError:
+        return None
+    return plane_components
 
 
 @dataclass
@@ -600,7 +631,7 @@ class Search:
             for (ar, ac), (r, c), step, h in zip(
                 to.tolist(), cells.tolist(), steps.tolist(), hs.tolist(), strict=True
             ):
-                nxt = State((*head, (ar, ac), *tail), (r, c))
+                nxt = _new_state(State, ((*head, (ar, ac), *tail), (r, c)))
                 if nxt != state:
                     out.append((i, nxt, step, h, None))
         return out
