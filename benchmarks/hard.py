@@ -2,7 +2,7 @@
 corral test and the assignment bound.
 
     python benchmarks/hard.py [--configs 10:4 12:6 14:8] [--levels 10] [--easy 20] [--seconds 60]
-                              [--variants auto main] [--backend numba]
+                              [--variants auto main] [--backend numba] [--rate NODES] [--repeats 3]
 
 Levels: ``sokoban.hard_config(size, boxes)`` (reverse play, solvable by construction), the first
 ``--levels`` seeds from 0 that draw one, of each ``SIZE:BOXES``. Each level is planned by ``auto``
@@ -14,6 +14,12 @@ second (median, over the levels it ran on), the median plan pushes. Then the sam
 levels of the default ``SokobanConfig`` (10x10, four boxes: the easy set, where nothing may get
 worse), and ``examples/chain/*.txt`` and the chain cases of ``tests/fixtures/hard`` under ``auto``.
 CPU seconds by ``time.process_time``.
+
+``--rate NODES`` measures the sequential planner's expansion rate instead (issue 22's speed-up):
+``plan_sequential`` alone on the same levels at a node budget of ``NODES`` (no time limit, so the
+answer depends on the code only), ``--repeats`` times; per level its status, expansions and
+successors (equal before and after a speed-up that changes no decision) and the median CPU
+seconds, then the total and expansions per CPU second. Run it under two checkouts to compare.
 """
 
 from __future__ import annotations
@@ -27,11 +33,12 @@ from pathlib import Path
 import numpy as np
 from common import peak_rss_mib
 
+import ppp_jax
 from ppp_jax.backends import get_backend
 from ppp_jax.generate import GenerationError
 from ppp_jax.io import load_problem
 from ppp_jax.planners.auto import plan_auto
-from ppp_jax.planners.sequential import Budget
+from ppp_jax.planners.sequential import Budget, plan_sequential
 from ppp_jax.simulate import replay
 from ppp_jax.sokoban import SokobanConfig, hard_config, random_level
 
@@ -86,6 +93,36 @@ def drawn(cfg: SokobanConfig, count: int, backend) -> list:
     return out
 
 
+def rate(sets: list[tuple[str, list]], backend, nodes: int, repeats: int) -> None:
+    """The ``--rate`` report (the module docstring): per level, then per set and in all."""
+    print(f"ppp_jax from {Path(ppp_jax.__file__).parent}")
+    total_cpu, total_expanded = 0.0, 0
+    for label, problems in sets:
+        cpu_sum, expanded_sum = 0.0, 0
+        for k, p in enumerate(problems):
+            runs = []
+            for _ in range(repeats):
+                t0 = time.process_time()
+                result = plan_sequential(p, backend, budget=Budget(nodes, 10**9))
+                runs.append(time.process_time() - t0)
+            c = result.counters
+            cpu = statistics.median(runs)
+            print(
+                f"{label} level {k}: {result.status}, {c['expanded']} expanded, {c['generated']} generated, "
+                f"median {cpu:.2f} s CPU of {repeats}",
+                flush=True,
+            )
+            cpu_sum, expanded_sum = cpu_sum + cpu, expanded_sum + c["expanded"]
+        print(
+            f"{label}: {expanded_sum} expanded in {cpu_sum:.2f} s CPU, {expanded_sum / cpu_sum:.1f} expansions/s"
+        )
+        total_cpu, total_expanded = total_cpu + cpu_sum, total_expanded + expanded_sum
+    print(
+        f"all: {total_expanded} expanded in {total_cpu:.2f} s CPU, {total_expanded / total_cpu:.1f} expansions/s"
+    )
+    print(f"peak RSS {peak_rss_mib():.0f} MiB")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--configs", nargs="*", default=["10:4", "12:6", "14:8"])
@@ -94,12 +131,17 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--variants", nargs="*", default=["auto", "main"], choices=list(VARIANTS))
     parser.add_argument("--backend", default="numba")
+    parser.add_argument("--rate", type=int, default=0, help="node budget of the expansion-rate mode")
+    parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     backend = get_backend(args.backend)
     sets = [
         (f"hard {spec}", drawn(hard_config(*map(int, spec.split(":"))), args.levels, backend))
         for spec in args.configs
     ]
+    if args.rate:
+        rate(sets, backend, args.rate, args.repeats)
+        return
     if args.easy:
         sets.append(
             ("easy 10:4", [random_level(seed, SokobanConfig(), backend) for seed in range(args.easy)])

@@ -214,8 +214,8 @@ class Estimates:
             cost = tables[:, [r for r, _ in cells], [c for _, c in cells]].T  # (members - 1, goals)
             goals = cost.shape[1]
             value = np.empty(goals, dtype=np.int64)
-            for g in range(goals):
-                sub = cost[:, [k for k in range(goals) if k != g]]
+            subs = cost[:, _others(goals)].transpose(1, 0, 2)  # per goal g: cost without column g
+            for g, sub in enumerate(subs):
                 rows, cols = linear_sum_assignment(sub)
                 value[g] = sub[rows, cols].sum()
             self.spares[key] = value
@@ -224,6 +224,14 @@ class Estimates:
     def dead(self, index: int, anchor: Cell) -> bool:
         """Whether movable ``index`` at ``anchor`` can no longer reach its goal, even alone."""
         return int(self.alone[index][anchor]) >= INF
+
+
+@functools.cache
+def _others(count: int) -> np.ndarray:
+    """``(count, count - 1)``: row g lists ``range(count)`` without g."""
+    return np.asarray([[k for k in range(count) if k != g] for g in range(count)], dtype=np.int64).reshape(
+        count, count - 1
+    )
 
 
 def push_distances(walls: np.ndarray, shape: Shape, goal: Cell) -> np.ndarray:
@@ -615,12 +623,13 @@ class Search:
             if self.deadline.passed():  # one map and its successors take up to a second on big maps
                 raise OutOfTime(f"while expanding state {self.stats.expanded + 1:,}")
             fmap = np.asarray(fmap)
-            reached = fmap < INF
-            anchors = np.argwhere(reached.any(axis=(2, 3)))
+            h, w = fmap.shape[:2]
+            # the anchors reached and, below, the reached cells of the live ones only
+            anchors = np.argwhere(fmap.reshape(h, w, -1).min(axis=2) < INF)
             alive = est.alone[i][anchors[:, 0], anchors[:, 1]] < INF
             self.stats.pruned += int((~alive).sum())
             anchors = anchors[alive]
-            planes, cells = components(reached[anchors[:, 0], anchors[:, 1]])
+            planes, cells = components(fmap[anchors[:, 0], anchors[:, 1]] < INF)
             to = anchors[planes]
             steps = fmap[to[:, 0], to[:, 1], cells[:, 0], cells[:, 1]]
             hs = est.moved(state.anchors, i, to)
