@@ -636,13 +636,15 @@ class Search:
             matched = hs < INF  # no finite matching of a group's members to its goals: dead
             self.stats.pruned += int((~matched).sum())
             to, cells, steps, hs = to[matched], cells[matched], steps[matched], hs[matched]
+            moved = (to != state.anchors[i]).any(axis=1) | (cells != state.robot).any(axis=1)  # not state
+            to, cells, steps, hs = to[moved], cells[moved], steps[moved], hs[moved]
             head, tail = state.anchors[:i], state.anchors[i + 1 :]
-            for (ar, ac), (r, c), step, h in zip(
-                to.tolist(), cells.tolist(), steps.tolist(), hs.tolist(), strict=True
-            ):
-                nxt = _new_state(State, ((*head, (ar, ac), *tail), (r, c)))
-                if nxt != state:
-                    out.append((i, nxt, step, h, None))
+            out.extend(
+                (i, _new_state(State, ((*head, (ar, ac), *tail), (r, c))), step, h, None)
+                for (ar, ac), (r, c), step, h in zip(
+                    to.tolist(), cells.tolist(), steps.tolist(), hs.tolist(), strict=True
+                )
+            )
         return out
 
     def chain_pushes(
@@ -780,15 +782,17 @@ class Search:
                     else ("limit", [], f"{self.deadline.reason} {out.args[0]} (f >= {f:g})")
                 )
             self.stats.expanded += 1
+            self.stats.generated += len(successors)
+            duplicates, parent, weight, push = 0, self.parent, self.weight, heapq.heappush  # hot loop
             for i, nxt, step, hn, via in successors:
-                self.stats.generated += 1
                 new = g + step
                 if new >= best.get(nxt, INF):
-                    self.stats.duplicates += 1
+                    duplicates += 1
                     continue
                 best[nxt] = new
-                self.parent[nxt] = (state, i, via)
-                heapq.heappush(heap, (new + self.weight * hn, hn, next(tie), new, nxt))
+                parent[nxt] = (state, i, via)
+                push(heap, (new + weight * hn, hn, next(tie), new, nxt))
+            self.stats.duplicates += duplicates
         if found is not None:
             return self.done(heap, found)
         rule = "chain-push" if self.chain else "SP^1"
