@@ -8,6 +8,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .ports import DC, DR
+
 
 @njit(cache=True)
 def plane_components(reached):
@@ -33,8 +35,8 @@ def plane_components(reached):
                 while top:
                     top -= 1
                     r, c = divmod(stack[top], w)
-                    for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
-                        rr, cc = r + dr, c + dc
+                    for d in range(4):
+                        rr, cc = r + DR[d], c + DC[d]
                         if 0 <= rr < h and 0 <= cc < w and reached[k, rr, cc] and not seen[rr, cc]:
                             seen[rr, cc] = True
                             stack[top] = rr * w + cc
