@@ -23,6 +23,30 @@ DR = np.array([-1, 1, 0, 0], np.int64)
 DC = np.array([0, 0, -1, 1], np.int64)
 
 
+#: The 8 king steps (the obstacle components' connectivity).
+DR8 = np.array([-1, -1, -1, 0, 0, 1, 1, 1], np.int64)
+DC8 = np.array([-1, 0, 1, -1, 1, -1, 0, 1], np.int64)
+
+
+@njit(cache=True)
+def fill(mask, labels, r0, c0, value, dr, dc, stack):
+    """Flood fill: give ``value`` to every cell of ``mask`` (H, W) connected to ``(r0, c0)`` by the
+    steps ``(dr, dc)`` whose ``labels`` (H, W) is still negative; ``stack`` holds H*W int64."""
+    h, w = mask.shape
+    labels[r0, c0] = value
+    stack[0] = r0 * w + c0
+    top = 1
+    while top:
+        top -= 1
+        r, c = divmod(stack[top], w)
+        for d in range(dr.size):
+            rr, cc = r + dr[d], c + dc[d]
+            if 0 <= rr < h and 0 <= cc < w and mask[rr, cc] and labels[rr, cc] < 0:
+                labels[rr, cc] = value
+                stack[top] = rr * w + cc
+                top += 1
+
+
 @njit(cache=True)
 def obstacle_labels(obst):
     """``(H+2, W+2) int32``: 8-connected obstacle components of ``obst`` inside a one-cell obstacle
@@ -36,22 +60,9 @@ def obstacle_labels(obst):
     n = 0
     for r0 in range(hp):
         for c0 in range(wp):
-            if not blocked[r0, c0] or labels[r0, c0] >= 0:
-                continue
-            labels[r0, c0] = n
-            stack[0] = r0 * wp + c0
-            top = 1
-            while top:
-                top -= 1
-                r, c = divmod(stack[top], wp)
-                for dr in range(-1, 2):
-                    for dc in range(-1, 2):
-                        rr, cc = r + dr, c + dc
-                        if 0 <= rr < hp and 0 <= cc < wp and blocked[rr, cc] and labels[rr, cc] < 0:
-                            labels[rr, cc] = n
-                            stack[top] = rr * wp + cc
-                            top += 1
-            n += 1
+            if blocked[r0, c0] and labels[r0, c0] < 0:
+                fill(blocked, labels, r0, c0, n, DR8, DC8, stack)
+                n += 1
     return labels
 
 
