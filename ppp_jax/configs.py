@@ -266,10 +266,7 @@ def validate(cfg: Mapping) -> dict:
         int_in(cfg["n"], "n", 1)
     if cfg.get("chunk") is not None:
         int_in(cfg["chunk"], "chunk", 0, chunks - 1)
-    name = cfg["backend"]["name"]
-    if name != "auto":
-        one_of(name, "backend.name", task.backends)
-    cfg["backend"] = {**cfg["backend"], "name": task.resolve_backend(name, "backend.name")}
+    cfg["backend"] = {**cfg["backend"], "name": task.resolve_backend(cfg["backend"]["name"], "backend.name")}
     one_of(cfg.get("resume", "check"), "resume", RESUME_MODES)
     int_in(cfg["tables"]["bootstrap"], "tables.bootstrap", 0)
     task.validate(cfg)  # what only the world knows (its planners, its generator)

@@ -412,6 +412,13 @@ def plan_gif(
     finally:
         scene.close()
 
+    write_gif(path, frames, fps)
+    return result
+
+
+def write_gif(path: str | os.PathLike, frames: Sequence[np.ndarray], fps: float) -> None:
+    """Write ``frames`` (RGB pixel arrays, one palette for all: :func:`quantize`) as a looping GIF at
+    ``fps`` frames a second (20 ms a frame at least), holding the last frame 1.5 s; atomically."""
     images = quantize(frames)
     step_ms = max(int(round(1000 / fps)), 20)
     durations = [step_ms] * len(images)
@@ -430,7 +437,6 @@ def plan_gif(
         )
 
     atomic_write(path, write)
-    return result
 
 
 def subsample(count: int, max_frames: int) -> list[int]:
@@ -440,7 +446,7 @@ def subsample(count: int, max_frames: int) -> list[int]:
     return [int(i) for i in np.unique(np.round(np.linspace(0, count - 1, max_frames)).astype(int))]
 
 
-def quantize(frames: list[np.ndarray]) -> list[Image.Image]:
+def quantize(frames: Sequence[np.ndarray]) -> list[Image.Image]:
     """The frames as palette images sharing one palette (no flicker between frames).
 
     The palette holds the 256 most frequent exact colours of the first and the last frame, so the

@@ -18,7 +18,6 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 
 from .. import render as base_render
-from ..files import atomic_write
 from .motion import reference_tables
 from .simulate import replay
 from .tamp import Step
@@ -59,24 +58,7 @@ def plan_gif(
         frames.append((after, None, label))
     picture = _Picture(scene)
     chosen = base_render.subsample(len(frames), max_frames)
-    images = base_render.quantize([picture.draw(*frames[i]) for i in chosen])
-    step_ms = max(int(round(1000 / fps)), 20)
-    durations = [step_ms] * len(images)
-    durations[-1] = max(step_ms, 1500)
-
-    def write(tmp: str) -> None:
-        images[0].save(
-            tmp,
-            format="GIF",
-            save_all=True,
-            append_images=images[1:],
-            duration=durations,
-            loop=0,
-            disposal=1,
-            optimize=False,
-        )
-
-    atomic_write(path, write)
+    base_render.write_gif(path, [picture.draw(*frames[i]) for i in chosen], fps)
 
 
 class _Picture:
