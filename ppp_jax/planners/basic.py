@@ -32,11 +32,10 @@ def plan_basic(problem: Problem, backend: Backend, costs: Costs = Costs()) -> Pl
     with timed(timings, "push_c_path_s"):
         path = backend.push_c_paths([query], costs)[0]
     if path is None:
-        return PlanResult(
+        return PlanResult.unsolved(
             "unsolvable",
             "basic",
             backend.name,
-            problem_class="unsolved",
             reason="no pushing C-path",
             counters={"push_c_path_calls": 1},
             timings=timings,

@@ -427,11 +427,10 @@ def elplan_steps(
     facts = {"graph_acyclic": find_cycle(prec.mpg) is None}
 
     def unsolved(status: str, reason: str | None, failure: Failure) -> PlanResult:
-        return PlanResult(
+        return PlanResult.unsolved(
             status,
             "elplan",
             backend_name,
-            problem_class="unsolved",
             reason=reason,
             failure=failure,
             counters=counters.as_dict(),

@@ -365,11 +365,10 @@ def plan_elplan_k(
         counters.perturbation_pushes = sum(ch.isupper() for leg in state.legs for ch in leg.moves)
 
     def unsolved(status: str, reason: str, failure: Failure) -> PlanResult:
-        return PlanResult(
+        return PlanResult.unsolved(
             status,
             "elplan-k",
             backend.name,
-            problem_class="unsolved",
             reason=reason,
             failure=failure,
             counters=extra(),

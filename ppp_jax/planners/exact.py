@@ -159,11 +159,10 @@ def plan_exact(
             pruner = Pruner(problem) if prune else None
             moves, settled = shortest_plan(problem, costs, deadline, pruner)
         except LimitReached as stop:
-            return PlanResult(
+            return PlanResult.unsolved(
                 "limit",
                 "exact",
                 backend.name,
-                problem_class="unsolved",
                 reason=stop.args[0],
                 counters=counters.as_dict(),
                 timings=timings,
@@ -171,11 +170,10 @@ def plan_exact(
     extra = {"states": settled, "state_estimate": estimate} | ({"pruned": pruner.pruned} if pruner else {})
     rule = "SP^1" if problem.pushes == "single" else f"{problem.pushes}-push"
     if moves is None:
-        return PlanResult(
+        return PlanResult.unsolved(
             "unsolvable",
             "exact",
             backend.name,
-            problem_class="unsolved",
             reason=f"no {rule} plan exists (exhaustive search of {settled:,} states)",
             counters={**counters.as_dict(), **extra},
             timings=timings,
@@ -189,11 +187,10 @@ def plan_exact(
                 problem, backend, empty_graph(problem.names), math.inf, counters, options, deadline
             ).run(problem.start)
         if linear.status == "limit":
-            return PlanResult(
+            return PlanResult.unsolved(
                 "limit",
                 "exact",
                 backend.name,
-                problem_class="unsolved",
                 reason=f"{linear.reason} in the linear check (a plan of {len(moves)} moves was found)",
                 counters={**counters.as_dict(), **extra},
                 timings=timings,

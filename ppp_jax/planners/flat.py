@@ -34,11 +34,10 @@ def plan_flat(problem: Problem, backend: Backend, costs: Costs = Costs()) -> Pla
             counters.push_c_path_calls += 1
             path = backend.push_c_paths([query], costs)[0]
             if path is None:
-                return PlanResult(
+                return PlanResult.unsolved(
                     "unsolvable",
                     "flat",
                     backend.name,
-                    problem_class="unsolved",
                     reason=f"the flat order fails at movable {m.name!r} (push {k + 1} of {n})",
                     counters=counters.as_dict(),
                     timings=timings,

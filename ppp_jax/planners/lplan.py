@@ -476,11 +476,10 @@ def lplan_steps(
     graph = empty_graph(problem.names)
 
     def unsolved(status: str, reason: str | None, failure: Failure) -> PlanResult:
-        return PlanResult(
+        return PlanResult.unsolved(
             status,
             "lplan",
             backend_name,
-            problem_class="unsolved",
             reason=reason,
             failure=failure,
             counters=counters.as_dict(),

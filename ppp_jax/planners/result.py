@@ -6,6 +6,7 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
+from typing import Any
 
 from ..vocab import CLASSES, FAILURES, STATUSES, Failure, ProblemClass, SegmentKind, Status
 from ..world import Problem
@@ -91,6 +92,11 @@ class PlanResult:
             raise ValueError(f"class {self.problem_class!r} is not one of {CLASSES}")
         if self.failure not in (None, *FAILURES):
             raise ValueError(f"failure {self.failure!r} is not one of {FAILURES}")
+
+    @classmethod
+    def unsolved(cls, status: Status, planner: str, backend: str, **fields: Any) -> PlanResult:
+        """A result without a plan (class ``unsolved``): ``status`` and the other fields as given."""
+        return cls(status, planner, backend, problem_class="unsolved", **fields)
 
     def to_plan(self, problem: Problem) -> dict:
         """The plan JSON object."""

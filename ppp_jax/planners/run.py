@@ -83,9 +83,7 @@ def _search(problem: Problem, planner: str, backend_name: str, options: PlannerO
     except InputError:
         raise
     except Exception as err:  # noqa: BLE001 - a failing planner is a result, not a crash
-        return PlanResult(
-            "error", planner, backend_name, problem_class="unsolved", reason=f"{type(err).__name__}: {err}"
-        )
+        return PlanResult.unsolved("error", planner, backend_name, reason=f"{type(err).__name__}: {err}")
 
 
 def time_limit(planner: str, time_budget: float | None) -> float | None:

@@ -920,11 +920,10 @@ def plan_sequential(
         with timed(timings, "heuristic_s"):
             est = estimates(problem, backend, costs, stats, deadline, bound)
     except OutOfTime as stop:
-        return PlanResult(
+        return PlanResult.unsolved(
             "limit",
             "sequential",
             backend.name,
-            problem_class="unsolved",
             reason=f"{deadline.reason} {stop.args[0]}",
             counters=stats.as_dict(),
             timings=timings,
@@ -932,11 +931,10 @@ def plan_sequential(
     with timed(timings, "search_s"):
         status, macros, reason = search.run(est)
     if status != "solved":
-        return PlanResult(
+        return PlanResult.unsolved(
             status,
             "sequential",
             backend.name,
-            problem_class="unsolved",
             reason=reason,
             counters=stats.as_dict(),
             timings=timings,
