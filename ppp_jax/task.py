@@ -131,13 +131,13 @@ def _extra() -> list[str]:
 
 def _import(module: str) -> ModuleType:
     """A world module; one that ``PPP_JAX_TASKS`` names and that cannot be imported is an InputError."""
-    if module not in _extra():
-        return importlib.import_module(module)
-    from .errors import InputError
-
     try:
         return importlib.import_module(module)
     except ImportError as err:
+        if module not in _extra():
+            raise
+        from .errors import InputError
+
         raise InputError(f"cannot import the world module {module!r}: {err}", EXTRA) from None
 
 
